@@ -1,0 +1,162 @@
+"""Performance metrics as pure functions of a :class:`~hydroact.result.Result`.
+
+Times come from linear interpolation between output samples, so their resolution
+is well below the output spacing for smooth responses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .experiments import Disturbance, Step
+from .result import Result
+
+__all__ = [
+    "StepInfo",
+    "step_info",
+    "rise_time",
+    "max_disturbance_force",
+    "peak_pressures",
+    "energy",
+    "summary",
+]
+
+
+def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> float:
+    """First time after index ``start`` at which ``y`` reaches ``level`` (linear interpolation)."""
+    above = y[start:] >= level
+    if not above.any():
+        return math.nan
+    i = int(np.argmax(above)) + start
+    if i == 0:
+        return float(t[0])
+    y0, y1 = y[i - 1], y[i]
+    w = 0.0 if y1 == y0 else (level - y0) / (y1 - y0)
+    return float(t[i - 1] + w * (t[i] - t[i - 1]))
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """Step response characteristics (times in s, overshoot in %, error in m)."""
+
+    rise_time: float
+    overshoot: float
+    settling_time: float
+    steady_state_error: float
+    peak_time: float
+
+
+def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float = 0.02) -> StepInfo:
+    """Rise time (``low``-``high`` of the commanded change), overshoot, settling time, error.
+
+    Parameters
+    ----------
+    result : Result
+        A step (or any) response; the command change is the position command's
+        final value minus its value at t = 0.
+    low, high : float
+        Fractions of the commanded change that bound the rise (default 10 %-90 %).
+    band : float
+        Settling band as a fraction of the commanded change (default 2 %).
+
+    Returns
+    -------
+    StepInfo
+        ``nan`` where the response never reaches a level (e.g. no rise).
+    """
+    t = result.t
+    x = result["x"]
+    xd = result["x_command"]
+    x0 = x[0]
+    step = float(xd[-1] - xd[0])
+    t_step = float(result.experiment.start_time) if isinstance(result.experiment, Step) else 0.0
+    if step == 0.0:
+        return StepInfo(math.nan, math.nan, math.nan, float(xd[-1] - x[-1]), math.nan)
+    s = np.sign(step)
+    y = s * (x - x0) / abs(step)  # normalised progress, 0 -> 1
+    k0 = int(np.searchsorted(t, t_step))
+    t_lo = _crossing(t, y, low, k0)
+    t_hi = _crossing(t, y, high, k0)
+    rise = t_hi - t_lo
+    ipk = int(np.argmax(y[k0:])) + k0
+    overshoot = max(0.0, float(y[ipk] - 1.0)) * 100.0
+    outside = np.nonzero(np.abs(y[k0:] - 1.0) > band)[0]
+    if outside.size == 0:
+        settling = 0.0
+    elif outside[-1] + k0 == y.size - 1:
+        settling = math.nan  # still outside the band at the end
+    else:
+        settling = float(t[outside[-1] + k0 + 1] - t_step)
+    return StepInfo(float(rise), overshoot, settling, float(xd[-1] - x[-1]), float(t[ipk] - t_step))
+
+
+def rise_time(result: Result) -> float:
+    """10-90 % rise time of the position response [s] (Wells et al. 1990: active performance)."""
+    return step_info(result).rise_time
+
+
+def max_disturbance_force(result: Result, signal: str = "force_actuator") -> float:
+    """Largest change of the actuator force caused by the disturbance [N].
+
+    Wells et al. (1990), passive performance: the maximum force generated at the
+    actuator by the sin^2 velocity disturbance, measured here as
+    ``max |F(t) - F(t_start)|`` over ``t >= t_start``.
+
+    Parameters
+    ----------
+    result : Result
+        A :class:`~hydroact.experiments.Disturbance` result.
+    signal : str
+        ``"force_actuator"`` (hydraulic force on the piston) or ``"force_load"``
+        (rod force on the load).
+
+    Returns
+    -------
+    float
+        Force [N].
+    """
+    exp = result.experiment
+    if not isinstance(exp, Disturbance):
+        raise ValueError("max_disturbance_force needs a Disturbance result")
+    t = result.t
+    f = result[signal]
+    f0 = float(np.interp(exp.start_time, t, f))
+    sel = t >= exp.start_time
+    return float(np.max(np.abs(f[sel] - f0)))
+
+
+def peak_pressures(result: Result) -> tuple[float, float]:
+    """Highest absolute pressure in chamber 1 and chamber 2 [Pa]."""
+    return float(np.max(result["p1"])), float(np.max(result["p2"]))
+
+
+def energy(result: Result) -> dict[str, float]:
+    """Energy drawn from the supplies and throttled in each valve over the run [J].
+
+    Supply energy is the gauge supply pressure times supply flow, integrated; the
+    throttled energy of a valve is its pressure drop times its flow, integrated.
+    """
+    out = {"energy_supply": float(result["energy_supply"][-1] - result["energy_supply"][0])}
+    for v in ("s1", "r1", "s2", "r2"):
+        key = f"energy_throttle_{v}"
+        out[key] = float(result[key][-1] - result[key][0])
+    out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
+    return out
+
+
+def summary(result: Result) -> dict[str, float]:
+    """All metrics that apply to the result's experiment, as one flat dict (SI units)."""
+    out: dict[str, float] = {}
+    if isinstance(result.experiment, Disturbance):
+        out["max_disturbance_force"] = max_disturbance_force(result)
+        out["max_disturbance_force_load"] = max_disturbance_force(result, "force_load")
+    else:
+        out.update(asdict(step_info(result)))
+    p1, p2 = peak_pressures(result)
+    out["peak_pressure_1"] = p1
+    out["peak_pressure_2"] = p2
+    out.update(energy(result))
+    return out

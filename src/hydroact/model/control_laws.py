@@ -1,0 +1,115 @@
+"""Compiled controller laws, dispatched on the controller ``kind`` code.
+
+Each law reads the measured signals and writes the commands of the four valve
+channels (spool position [m] for fixed-area control, areas [m^2] for independent
+control) and returns the integrator rate. See :mod:`hydroact.controllers` for the
+equations; adding a controller means adding a branch to :func:`control_law`.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .layout import K_A1, K_A2, K_AMAX0, K_PR1, K_PR2, K_PS1, K_PS2, K_XSMAX
+
+_JIT = {"cache": True, "nogil": True}
+
+KIND_FIXED_AREA = 0
+KIND_INDEPENDENT_AREA = 1
+
+
+@njit(**_JIT)
+def feedback(c, e, z, v, f_error, p_load):
+    """Shared feedback law: saturated command ``u`` and integrator rate ``dz/dt``.
+
+    ``c`` holds kp, ki, kd, force_gain, pressure_gain, integral_limit.
+    """
+    u_raw = c[0] * e + c[1] * z - c[2] * v + c[3] * f_error - c[4] * p_load
+    u = min(max(u_raw, -1.0), 1.0)
+    dz = e
+    if (u_raw >= 1.0 and e > 0.0) or (u_raw <= -1.0 and e < 0.0):
+        dz = 0.0  # conditional integration (anti-windup)
+    if (z >= c[5] and e > 0.0) or (z <= -c[5] and e < 0.0):
+        dz = 0.0
+    return u, dz
+
+
+@njit(**_JIT)
+def _gain(q, limit):
+    """Bounded modulation factor ``min(sqrt(q), limit)`` for a drop ratio ``q``."""
+    if not q > 0.0:
+        return 0.0
+    return min(math.sqrt(q), limit)
+
+
+@njit(**_JIT)
+def _ratio(num, den, limit):
+    """Drop ratio num/den with the denominator kept off zero so the gain stays bounded."""
+    floor = max(num, 0.0) / (limit * limit)
+    return num / max(den, floor, 1.0)
+
+
+@njit(**_JIT)
+def independent_areas(c, u, p1, p2, p, cmds):
+    """Area commands of the four valves under independent area control."""
+    law = int(c[6])
+    limit = c[7]
+    frac = c[8]
+    amax_s1 = p[K_AMAX0]
+    amax_r1 = p[K_AMAX0 + 1]
+    amax_s2 = p[K_AMAX0 + 2]
+    amax_r2 = p[K_AMAX0 + 3]
+    for i in range(4):
+        cmds[i] = 0.0
+    mag = abs(u)
+    if u >= 0.0:
+        # extend: supply 1 in, return 2 out
+        dp_s = p[K_PS1] - p1
+        dp_r = p2 - p[K_PR2]
+        r = p[K_A2] / p[K_A1]
+        dp0 = frac * (p[K_PS1] - p[K_PR2])
+        amax_s, amax_r = amax_s1, amax_r2
+    else:
+        dp_s = p[K_PS2] - p2
+        dp_r = p1 - p[K_PR1]
+        r = p[K_A1] / p[K_A2]
+        dp0 = frac * (p[K_PS2] - p[K_PR1])
+        amax_s, amax_r = amax_s2, amax_r1
+    if law == 0:  # pressure compensated
+        a_s = mag * amax_s * _gain(_ratio(dp0, dp_s, limit), limit)
+        a_r = mag * amax_s * r * _gain(_ratio(dp0, dp_r, limit), limit)
+    elif law == 1:  # flow matched
+        a_s = mag * amax_s
+        a_r = a_s * r * _gain(_ratio(dp_s, dp_r, limit), limit)
+    else:  # proportional
+        a_s = mag * amax_s
+        a_r = mag * amax_r
+    a_s = min(a_s, amax_s)
+    a_r = min(a_r, amax_r)
+    if u >= 0.0:
+        cmds[0] = a_s
+        cmds[3] = a_r
+    else:
+        cmds[2] = a_s
+        cmds[1] = a_r
+
+
+@njit(**_JIT)
+def control_law(kind, c, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p, cmds):
+    """Valve channel commands for controller ``kind``; returns ``(u, dz/dt)``."""
+    e = x_d - x
+    p_load = f_hyd / p[K_A1]
+    u, dz = feedback(c, e, z, v, f_d - f_load, p_load)
+    if kind == KIND_FIXED_AREA:
+        cmds[0] = u * p[K_XSMAX]
+        cmds[1] = cmds[0]
+        cmds[2] = cmds[0]
+        cmds[3] = cmds[0]
+    elif kind == KIND_INDEPENDENT_AREA:
+        independent_areas(c, u, p1, p2, p, cmds)
+    else:
+        for i in range(4):
+            cmds[i] = math.nan  # unknown controller: make the failure loud
+    return u, dz

@@ -1,0 +1,254 @@
+"""The compiled right-hand side of the generic actuator model.
+
+One function, :func:`evaluate`, computes the state derivative and (optionally)
+the named outputs from ``(t, y, p, tab, t_seg)``:
+
+- ``y``: state vector (:mod:`hydroact.model.layout`),
+- ``p``: packed parameters (:func:`hydroact.model.assembly.pack`),
+- ``tab``: command table, rows (time, position command, force command),
+- ``t_seg``: mid-time of the current integration segment; piecewise-constant
+  commands are read there so that a step taken up to a switching time never sees
+  the value after the switch.
+
+Equations (x from mid-stroke, pressures absolute, p_a ambient)::
+
+    F_hyd = (p1 - p_a) A1 - (p2 - p_a) A2
+    (M_p + M_L) dv/dt = F_hyd - F_fric(v) + F_stop(x, v) - B_L v - K_L x + F_ext
+    C1 dp1/dt = q_s1 - q_r1 - q_leak - A1 v - A_acc1 v_acc1,   C1 = V1/(beta f(p1)) or C_F1/f(p1)
+    C2 dp2/dt = q_s2 - q_r2 + q_leak + A2 v - A_acc2 v_acc2
+    M_acc dv_acc/dt = (p - p_a) A_acc - K_acc x_acc - B_acc v_acc - F_pre + F_stop,acc
+    servovalve: du/dt = (c - u)/tau, or d2u/dt2 = wn^2 (c - u) - 2 zeta wn du/dt
+
+with the valve flows from :func:`hydroact.physics.orifice_flow` and f(p) the
+cavitation factor (:func:`hydroact.physics.cavitation_factor`). Under a prescribed
+load motion (the disturbance experiment) dv/dt is the prescribed acceleration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..physics import (
+    accumulator_force,
+    cavitation_factor,
+    end_stop_force,
+    friction_force,
+    orifice_flow,
+    spool_edge_areas,
+)
+from .control_laws import KIND_FIXED_AREA, control_law
+from .layout import (
+    A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRE, A_PRESENT, A_STIFF,
+    E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
+    K_BVISC, K_CD, K_CF1, K_CF2, K_CLEAK, K_CMD_MODE, K_CTRL, K_CTRL_KIND, K_DIST_T,
+    K_DIST_T0, K_DIST_V, K_FC, K_FEXT, K_FS, K_KL, K_KSTOP, K_LAP0, K_ML, K_MP, K_PAMB,
+    K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2, K_PVAP, K_RHO, K_STROKE,
+    K_SVORDER, K_SVTAU, K_SVWN, K_SVZETA, K_V01, K_V02, K_VFRIC, K_VS, K_W1, K_W2, K_XSMAX,
+    O_A0, O_ACC, O_FD, O_FFRIC, O_FHYD, O_FLOAD, O_PLOAD, O_POWER, O_Q0, O_QLEAK, O_U, O_XD,
+    P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X, XA1, XA2, Z,
+)
+
+_JIT = {"cache": True, "nogil": True}
+
+
+@njit(**_JIT)
+def commands(t, t_seg, p, tab):
+    """Position and force commands at time ``t`` from the command table."""
+    n = tab.shape[1]
+    if n == 0:
+        return 0.0, 0.0
+    hold = p[K_CMD_MODE] < 0.5
+    tq = t_seg if hold else t
+    if tq <= tab[0, 0]:
+        return tab[1, 0], tab[2, 0]
+    if tq >= tab[0, n - 1]:
+        return tab[1, n - 1], tab[2, n - 1]
+    lo, hi = 0, n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if tab[0, mid] <= tq:
+            lo = mid
+        else:
+            hi = mid
+    if hold:
+        return tab[1, lo], tab[2, lo]
+    w = (tq - tab[0, lo]) / (tab[0, hi] - tab[0, lo])
+    return tab[1, lo] + w * (tab[1, hi] - tab[1, lo]), tab[2, lo] + w * (tab[2, hi] - tab[2, lo])
+
+
+@njit(**_JIT)
+def prescribed_acceleration(t, p):
+    """Acceleration of the sin^2 velocity pulse ``v = V sin^2(pi (t - t0) / T)``."""
+    t0 = p[K_DIST_T0]
+    dur = p[K_DIST_T]
+    if t <= t0 or t >= t0 + dur:
+        return 0.0
+    return p[K_DIST_V] * (math.pi / dur) * math.sin(2.0 * math.pi * (t - t0) / dur)
+
+
+@njit(**_JIT)
+def valve_areas(y, p):
+    """Open areas (s1, r1, s2, r2) from the valve channel states, leakage included."""
+    leak = p[K_ALEAK]
+    if int(p[K_CTRL_KIND]) == KIND_FIXED_AREA:
+        a1, a2, a3, a4 = spool_edge_areas(
+            y[U0], p[K_XSMAX], p[K_W1], p[K_W2],
+            p[K_LAP0], p[K_LAP0 + 1], p[K_LAP0 + 2], p[K_LAP0 + 3],
+        )
+        return a1 + leak, a2 + leak, a3 + leak, a4 + leak
+    return (
+        min(max(y[U0], 0.0), p[K_AMAX0]) + leak,
+        min(max(y[U0 + 1], 0.0), p[K_AMAX0 + 1]) + leak,
+        min(max(y[U0 + 2], 0.0), p[K_AMAX0 + 2]) + leak,
+        min(max(y[U0 + 3], 0.0), p[K_AMAX0 + 3]) + leak,
+    )
+
+
+@njit(**_JIT)
+def _accumulator(k, pres, xa, va, p):
+    f = accumulator_force(
+        pres, p[K_PAMB], p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE]
+    )
+    f += end_stop_force(xa, va, p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
+    return f / p[k + A_MASS]
+
+
+@njit(**_JIT)
+def evaluate(t, y, p, tab, t_seg, dy, out):
+    """State derivative ``dy`` and, if ``out.size > 0``, the outputs, at ``(t, y)``."""
+    x = y[X]
+    v = y[V]
+    p1 = y[P1]
+    p2 = y[P2]
+    pamb = p[K_PAMB]
+    a1 = p[K_A1]
+    a2 = p[K_A2]
+    rho = p[K_RHO]
+    cd = p[K_CD]
+    plam = p[K_PLAM]
+    half = 0.5 * p[K_STROKE]
+
+    has1 = p[K_ACC1 + A_PRESENT] > 0.5
+    has2 = p[K_ACC2 + A_PRESENT] > 0.5
+    xa1 = y[XA1] if has1 else 0.0
+    va1 = y[VA1] if has1 else 0.0
+    xa2 = y[XA2] if has2 else 0.0
+    va2 = y[VA2] if has2 else 0.0
+    aa1 = p[K_ACC1 + A_AREA] if has1 else 0.0
+    aa2 = p[K_ACC2 + A_AREA] if has2 else 0.0
+
+    # valves
+    ar_s1, ar_r1, ar_s2, ar_r2 = valve_areas(y, p)
+    dp_s1 = p[K_PS1] - p1
+    dp_r1 = p1 - p[K_PR1]
+    dp_s2 = p[K_PS2] - p2
+    dp_r2 = p2 - p[K_PR2]
+    q_s1 = orifice_flow(ar_s1, dp_s1, cd, rho, plam)
+    q_r1 = orifice_flow(ar_r1, dp_r1, cd, rho, plam)
+    q_s2 = orifice_flow(ar_s2, dp_s2, cd, rho, plam)
+    q_r2 = orifice_flow(ar_r2, dp_r2, cd, rho, plam)
+    q_leak = p[K_CLEAK] * (p1 - p2)
+
+    # mechanics
+    f_hyd = (p1 - pamb) * a1 - (p2 - pamb) * a2
+    f_fric = friction_force(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
+    f_stop = end_stop_force(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
+    if p[K_PRESCRIBED] > 0.5:
+        acc = prescribed_acceleration(t, p)
+    else:
+        f_net = f_hyd - f_fric + f_stop - p[K_BL] * v - p[K_KL] * x + p[K_FEXT]
+        acc = f_net / (p[K_MP] + p[K_ML])
+    f_load = f_hyd - f_fric + f_stop - p[K_MP] * acc  # force the rod exerts on the load
+
+    # chambers
+    vol1 = p[K_V01] + a1 * (half + x) + aa1 * xa1
+    vol2 = p[K_V02] + a2 * (half - x) + aa2 * xa2
+    c1 = p[K_CF1] if p[K_CF1] > 0.0 else vol1 / p[K_BETA]
+    c2 = p[K_CF2] if p[K_CF2] > 0.0 else vol2 / p[K_BETA]
+    c1 /= cavitation_factor(p1, p[K_PVAP], p[K_PCAVW])
+    c2 /= cavitation_factor(p2, p[K_PVAP], p[K_PCAVW])
+
+    dy[X] = v
+    dy[V] = acc
+    dy[P1] = (q_s1 - q_r1 - q_leak - a1 * v - aa1 * va1) / c1
+    dy[P2] = (q_s2 - q_r2 + q_leak + a2 * v - aa2 * va2) / c2
+    if has1:
+        dy[XA1] = va1
+        dy[VA1] = _accumulator(K_ACC1, p1, xa1, va1, p)
+    else:
+        dy[XA1] = 0.0
+        dy[VA1] = 0.0
+    if has2:
+        dy[XA2] = va2
+        dy[VA2] = _accumulator(K_ACC2, p2, xa2, va2, p)
+    else:
+        dy[XA2] = 0.0
+        dy[VA2] = 0.0
+
+    # controller and servovalves
+    x_d, f_d = commands(t, t_seg, p, tab)
+    cmds = np.empty(4)
+    kind = int(p[K_CTRL_KIND])
+    u, dz = control_law(kind, p[K_CTRL:K_CTRL + 16], x_d, f_d, x, v, p1, p2, f_load, f_hyd, y[Z], p, cmds)
+    dy[Z] = dz
+    nch = 1 if kind == KIND_FIXED_AREA else 4
+    order2 = p[K_SVORDER] > 1.5
+    for i in range(4):
+        if i >= nch:
+            dy[U0 + i] = 0.0
+            dy[UD0 + i] = 0.0
+        elif order2:
+            wn = p[K_SVWN]
+            dy[U0 + i] = y[UD0 + i]
+            dy[UD0 + i] = wn * wn * (cmds[i] - y[U0 + i]) - 2.0 * p[K_SVZETA] * wn * y[UD0 + i]
+        else:
+            dy[U0 + i] = (cmds[i] - y[U0 + i]) / p[K_SVTAU]
+            dy[UD0 + i] = 0.0
+
+    # quadratures
+    dy[VOL_IN1] = q_s1 - q_r1
+    dy[VOL_IN2] = q_s2 - q_r2
+    dy[VOL_LEAK] = q_leak
+    power = (p[K_PS1] - pamb) * q_s1 + (p[K_PS2] - pamb) * q_s2
+    dy[E_SUPPLY] = power
+    dy[E_THR0] = dp_s1 * q_s1
+    dy[E_THR0 + 1] = dp_r1 * q_r1
+    dy[E_THR0 + 2] = dp_s2 * q_s2
+    dy[E_THR0 + 3] = dp_r2 * q_r2
+
+    if out.size > 0:
+        out[O_XD] = x_d
+        out[O_FD] = f_d
+        out[O_U] = u
+        out[O_A0] = ar_s1
+        out[O_A0 + 1] = ar_r1
+        out[O_A0 + 2] = ar_s2
+        out[O_A0 + 3] = ar_r2
+        out[O_Q0] = q_s1
+        out[O_Q0 + 1] = q_r1
+        out[O_Q0 + 2] = q_s2
+        out[O_Q0 + 3] = q_r2
+        out[O_QLEAK] = q_leak
+        out[O_FHYD] = f_hyd
+        out[O_FLOAD] = f_load
+        out[O_FFRIC] = f_fric
+        out[O_ACC] = acc
+        out[O_PLOAD] = f_hyd / a1
+        out[O_POWER] = power
+
+
+@njit(**_JIT)
+def rhs(t, y, p, tab, t_seg, dy):
+    """State derivative only (the integrator's entry point)."""
+    evaluate(t, y, p, tab, t_seg, dy, np.empty(0))
+
+
+@njit(**_JIT)
+def evaluate_outputs(times, states, p, tab, mids, out):
+    """Outputs at every row of ``states`` (compiled loop over :func:`evaluate`)."""
+    dy = np.empty(states.shape[1])
+    for i in range(states.shape[0]):
+        evaluate(times[i], states[i], p, tab, mids[i], dy, out[i])

@@ -1,0 +1,324 @@
+"""Component physics as pure, compiled scalar functions in SI units.
+
+Every function here is a numba ``njit`` function: it is called from the compiled
+right-hand side of the actuator model and can equally be called from Python with
+plain floats. None of them keeps state.
+
+Sign conventions: pressures are absolute [Pa]; a flow is positive in the direction
+of the pressure drop it is given; the piston position ``x`` is measured from
+mid-stroke and positive when chamber 1 grows.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+__all__ = [
+    "orifice_flow",
+    "spool_edge_areas",
+    "cavitation_factor",
+    "chamber_pressure_rate",
+    "accumulator_force",
+    "friction_force",
+    "end_stop_force",
+    "smooth_sign",
+]
+
+_JIT = {"cache": True, "fastmath": False, "nogil": True}
+
+
+@njit(**_JIT)
+def orifice_flow(area: float, dp: float, cd: float, rho: float, p_lam: float) -> float:
+    """Volumetric flow through a sharp-edged orifice, regularised near zero drop.
+
+    Turbulent law ``q = cd a sqrt(2 |dp| / rho) sign(dp)`` written in the smooth form
+    used by Hopsan and Simscape Fluids::
+
+        q = cd * a * sqrt(2 / rho) * dp / (dp**2 + p_lam**2) ** 0.25
+
+    For ``|dp| >> p_lam`` it is the turbulent law (relative error ~ (p_lam/dp)^2 / 4);
+    for ``|dp| << p_lam`` it is laminar, ``q ~ cd a sqrt(2/rho) dp / sqrt(p_lam)``,
+    so the slope at zero drop is finite.
+
+    Parameters
+    ----------
+    area : float
+        Open area of the orifice [m^2], >= 0.
+    dp : float
+        Pressure drop across the orifice, upstream minus downstream [Pa].
+    cd : float
+        Discharge coefficient [-], typically 0.6-0.7.
+    rho : float
+        Fluid density [kg/m^3].
+    p_lam : float
+        Laminar transition pressure [Pa], > 0 (Hopsan default 1e4 Pa).
+
+    Returns
+    -------
+    float
+        Flow in the direction of the drop [m^3/s].
+
+    Examples
+    --------
+    Hopsan's 4/3 valve at full opening: area pi*0.01*(1.0e-3 + 0.1e-3) m^2,
+    10 MPa across the edge, Cq 0.67, rho 890 kg/m^3:
+
+    >>> q = orifice_flow(math.pi * 0.01 * 1.1e-3, 10e6, 0.67, 890.0, 1e4)
+    >>> round(q * 1e3, 2)
+    3.47
+    """
+    return cd * area * math.sqrt(2.0 / rho) * dp / (dp * dp + p_lam * p_lam) ** 0.25
+
+
+@njit(**_JIT)
+def _edge(gradient: float, opening: float) -> float:
+    return gradient * opening if opening > 0.0 else 0.0
+
+
+@njit(**_JIT)
+def spool_edge_areas(
+    x_spool: float,
+    x_max: float,
+    gradient_1: float,
+    gradient_2: float,
+    lap_s1: float,
+    lap_r1: float,
+    lap_s2: float,
+    lap_r2: float,
+) -> tuple[float, float, float, float]:
+    """Opening areas of the four metering edges of a 4-way spool valve.
+
+    A positive spool position opens supply to chamber 1 (P->A) and chamber 2 to
+    return (B->T). Each edge opens once the spool passes its lap::
+
+        a_s1 = w1 max(0,  x - lap_s1)     a_r1 = w1 max(0, -x - lap_r1)
+        a_s2 = w2 max(0, -x - lap_s2)     a_r2 = w2 max(0,  x - lap_r2)
+
+    with the spool position first limited to ``[-x_max, x_max]``. A positive lap is
+    an overlap (dead band), a negative lap an underlap (open at null, Merritt 1967).
+
+    Parameters
+    ----------
+    x_spool : float
+        Spool position [m].
+    x_max : float
+        Maximum spool stroke from null [m], > 0.
+    gradient_1, gradient_2 : float
+        Area gradients of the edges serving chamber 1 and chamber 2 [m^2/m]; for a
+        full-annulus port on a spool of diameter d the gradient is pi d.
+    lap_s1, lap_r1, lap_s2, lap_r2 : float
+        Lap of each edge [m]: > 0 overlapped, 0 critical, < 0 underlapped.
+
+    Returns
+    -------
+    tuple of float
+        Areas ``(a_s1, a_r1, a_s2, a_r2)`` [m^2].
+    """
+    x = min(max(x_spool, -x_max), x_max)
+    return (
+        _edge(gradient_1, x - lap_s1),
+        _edge(gradient_1, -x - lap_r1),
+        _edge(gradient_2, -x - lap_s2),
+        _edge(gradient_2, x - lap_r2),
+    )
+
+
+@njit(**_JIT)
+def cavitation_factor(p: float, p_vapour: float, p_width: float) -> float:
+    """Fraction of the fluid's bulk modulus that remains at absolute pressure ``p``.
+
+    Near the vapour (gas release) pressure the fluid stops being a stiff liquid:
+    released gas and vapour make it very compliant, so the pressure cannot be
+    pulled below the vapour pressure by a finite outflow. We model this with a
+    smooth, positive effective-bulk-modulus factor::
+
+        f(p) = 1 - exp(-softplus((p - p_vapour) / p_width))
+
+    ``f`` is 1 to machine precision a few ``p_width`` above the vapour pressure,
+    0.5 at the vapour pressure and decays like ``exp((p - p_vapour)/p_width)`` below
+    it, so ``dp/dt = f beta q / V`` drives the pressure asymptotically onto the
+    floor instead of through it.
+
+    Parameters
+    ----------
+    p : float
+        Absolute pressure [Pa].
+    p_vapour : float
+        Vapour / gas-release pressure [Pa] (absolute).
+    p_width : float
+        Width of the transition [Pa], > 0.
+
+    Returns
+    -------
+    float
+        Factor in (0, 1] [-].
+    """
+    z = (p - p_vapour) / p_width
+    if z > 40.0:
+        return 1.0
+    sp = z + math.log1p(math.exp(-z)) if z > 0.0 else math.log1p(math.exp(z))
+    return -math.expm1(-sp)
+
+
+@njit(**_JIT)
+def chamber_pressure_rate(net_inflow: float, capacitance: float) -> float:
+    """Pressure rate of a fluid chamber, ``dp/dt = q_net / C``.
+
+    For a volume ``V`` of fluid of effective bulk modulus ``beta`` the capacitance is
+    ``C = V / beta``; the paper (Wells et al. 1990) gives ``C_F`` directly.
+
+    Parameters
+    ----------
+    net_inflow : float
+        Valve inflow minus outflow minus the rate of volume growth of the chamber
+        (piston and accumulator motion) minus leakage [m^3/s].
+    capacitance : float
+        Fluid capacitance [m^3/Pa], > 0.
+
+    Returns
+    -------
+    float
+        Pressure rate [Pa/s].
+    """
+    return net_inflow / capacitance
+
+
+@njit(**_JIT)
+def accumulator_force(
+    p: float,
+    p_ambient: float,
+    area: float,
+    x: float,
+    v: float,
+    stiffness: float,
+    damping: float,
+    preload: float,
+) -> float:
+    """Net force on a spring-loaded accumulator piston, positive when it yields.
+
+    ``F = (p - p_ambient) A - K x - B v - F_pre``: the chamber pressure pushes the
+    piston against a spring of stiffness ``K`` preloaded by ``F_pre``; its back face
+    is vented to ambient. Travel limits are applied by :func:`end_stop_force`.
+
+    Parameters
+    ----------
+    p : float
+        Chamber pressure [Pa] (absolute).
+    p_ambient : float
+        Pressure on the vented side [Pa] (absolute).
+    area : float
+        Accumulator piston area [m^2].
+    x : float
+        Accumulator piston displacement, positive when fluid is taken in [m].
+    v : float
+        Accumulator piston velocity [m/s].
+    stiffness : float
+        Spring stiffness [N/m].
+    damping : float
+        Viscous damping [N s/m].
+    preload : float
+        Spring force at ``x = 0`` [N].
+
+    Returns
+    -------
+    float
+        Net force [N].
+    """
+    return (p - p_ambient) * area - stiffness * x - damping * v - preload
+
+
+@njit(**_JIT)
+def smooth_sign(v: float, v_scale: float) -> float:
+    """``tanh(v / v_scale)``: a sign function with a finite slope at zero.
+
+    Parameters
+    ----------
+    v : float
+        Velocity [m/s].
+    v_scale : float
+        Regularisation velocity [m/s], > 0.
+
+    Returns
+    -------
+    float
+        Value in (-1, 1) [-].
+    """
+    return math.tanh(v / v_scale)
+
+
+@njit(**_JIT)
+def friction_force(
+    v: float,
+    viscous: float,
+    coulomb: float,
+    stribeck_peak: float,
+    stribeck_velocity: float,
+    v_scale: float,
+) -> float:
+    """Piston seal friction opposing motion: viscous, Coulomb and Stribeck terms.
+
+    ``F = B v + tanh(v/v_s) [F_c + (F_s - F_c) exp(-(v/v_st)^2)]``, the smooth
+    regularisation used by Simscape's Translational Friction block. With
+    ``stribeck_peak <= coulomb`` the Stribeck term is off.
+
+    Parameters
+    ----------
+    v : float
+        Piston velocity [m/s].
+    viscous : float
+        Viscous friction coefficient [N s/m].
+    coulomb : float
+        Coulomb (sliding) friction force [N].
+    stribeck_peak : float
+        Breakaway friction force [N]; set equal to ``coulomb`` for none.
+    stribeck_velocity : float
+        Stribeck velocity [m/s], > 0.
+    v_scale : float
+        Regularisation velocity of the sign function [m/s], > 0.
+
+    Returns
+    -------
+    float
+        Friction force acting against positive velocity [N].
+    """
+    dry = coulomb
+    if stribeck_peak > coulomb:
+        r = v / stribeck_velocity
+        dry = coulomb + (stribeck_peak - coulomb) * math.exp(-r * r)
+    return viscous * v + dry * math.tanh(v / v_scale)
+
+
+@njit(**_JIT)
+def end_stop_force(
+    x: float, v: float, x_min: float, x_max: float, stiffness: float, damping: float
+) -> float:
+    """Contact force of stiff, damped end stops that only ever push.
+
+    Beyond a limit the stop acts as a spring-damper, ``K pen + B v_pen``, limited to
+    push the body back (never pull it onto the stop). Inside the travel it is zero.
+
+    Parameters
+    ----------
+    x : float
+        Position [m].
+    v : float
+        Velocity [m/s].
+    x_min, x_max : float
+        Travel limits [m]; use +-inf for none.
+    stiffness : float
+        Contact stiffness [N/m].
+    damping : float
+        Contact damping [N s/m].
+
+    Returns
+    -------
+    float
+        Force on the body, positive in +x [N].
+    """
+    if x > x_max:
+        return -max(stiffness * (x - x_max) + damping * v, 0.0)
+    if x < x_min:
+        return max(stiffness * (x_min - x) - damping * v, 0.0)
+    return 0.0

@@ -1,0 +1,275 @@
+"""The entry points: :func:`simulate` one actuator, :func:`simulate_batch` many.
+
+Solvers are small strategy objects: :class:`Rodas4` (the compiled default) and
+:class:`ScipyReference` (SciPy's ``solve_ivp`` over the same compiled equations,
+kept as an independent check of the integrator).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actuator import Actuator
+from .experiments import Experiment
+from .model import layout as L
+from .model.assembly import Assembled, assemble
+from .model.rhs import evaluate_outputs, rhs
+from .result import Result, SimulationError, SolverStats
+from .solver import rodas
+
+__all__ = ["Rodas4", "ScipyReference", "simulate", "simulate_batch", "BatchResult"]
+
+
+@dataclass(frozen=True)
+class Rodas4:
+    """Compiled Rodas4 integrator options.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance.
+    atol_factor : float
+        Absolute tolerance of each state as a fraction of ``rtol`` times its typical
+        magnitude (e.g. 1e6 Pa for pressures).
+    max_steps : int
+        Step budget per simulation.
+    first_step : float
+        Initial step [s].
+    max_step : float
+        Largest step [s].
+    """
+
+    rtol: float = 1e-6
+    atol_factor: float = 1e-2
+    max_steps: int = 200_000
+    first_step: float = 1e-6
+    max_step: float = math.inf
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.rtol < 1.0):
+            raise ValueError(f"rtol must lie in (0, 1), got {self.rtol}")
+        if not self.atol_factor > 0 or not self.first_step > 0 or not self.max_step > 0 or self.max_steps < 1:
+            raise ValueError("atol_factor, first_step, max_step and max_steps must be positive")
+
+
+@dataclass(frozen=True)
+class ScipyReference:
+    """SciPy ``solve_ivp`` on the same compiled equations (a reference backend).
+
+    Parameters
+    ----------
+    method : str
+        ``"Radau"``, ``"BDF"`` or ``"LSODA"``.
+    rtol : float
+        Relative tolerance.
+    atol_factor : float
+        As for :class:`Rodas4`.
+    """
+
+    method: str = "Radau"
+    rtol: float = 1e-6
+    atol_factor: float = 1e-2
+
+    def __post_init__(self) -> None:
+        if self.method not in ("Radau", "BDF", "LSODA"):
+            raise ValueError(f"method must be Radau, BDF or LSODA, got {self.method!r}")
+
+
+def _segment_mid(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    seg = np.clip(np.searchsorted(bounds, times, side="right") - 1, 0, bounds.size - 2)
+    return 0.5 * (bounds[seg] + bounds[seg + 1])
+
+
+def outputs_of(asm: Assembled, states: np.ndarray) -> np.ndarray:
+    """Outputs at every output time from the states there."""
+    out = np.empty((states.shape[0], L.N_OUTPUTS))
+    times = asm.times[: states.shape[0]]
+    evaluate_outputs(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds), out)
+    return out
+
+
+def _named(y: np.ndarray) -> dict[str, float]:
+    return {n: float(v) for n, v in zip(L.STATE_NAMES, y)}
+
+
+def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
+    y_out = np.full((asm.times.size, L.N_STATES), np.nan)
+    atol = opt.rtol * opt.atol_factor * asm.scale
+    t0 = time.perf_counter()
+    status, t_last, y_last, st = rodas.integrate(
+        asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, opt.rtol, atol,
+        asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out,
+    )
+    wall = time.perf_counter() - t0
+    if status != rodas.SUCCESS:
+        raise SimulationError(rodas.STATUS_TEXT[status], float(t_last), _named(y_last))
+    stats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[status], wall)
+    return y_out, stats
+
+
+def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverStats]:
+    from scipy.integrate import solve_ivp
+
+    atol = opt.rtol * opt.atol_factor * asm.scale
+    y = asm.y0.copy()
+    pieces = []
+    nfev = njev = nsteps = 0
+    t0 = time.perf_counter()
+    for a, b in zip(asm.bounds[:-1], asm.bounds[1:]):
+        mid = 0.5 * (a + b)
+        dy = np.empty(L.N_STATES)
+
+        def f(t: float, yy: np.ndarray, mid: float = mid, dy: np.ndarray = dy) -> np.ndarray:
+            rhs(t, yy, asm.params, asm.table, mid, dy)
+            return dy.copy()
+
+        sel = (asm.times >= a) & ((asm.times < b) | (b == asm.bounds[-1]))
+        sol = solve_ivp(f, (a, b), y, method=opt.method, rtol=opt.rtol, atol=atol,
+                        t_eval=asm.times[sel], first_step=1e-6 if opt.method != "LSODA" else None)
+        if sol.status != 0:
+            raise SimulationError(sol.message, float(sol.t[-1]), _named(sol.y[:, -1]))
+        pieces.append(sol.y.T)
+        y = sol.y[:, -1].copy() if sol.t.size and sol.t[-1] == b else _final(f, a, b, y, opt, atol)
+        nfev += sol.nfev
+        njev += sol.njev
+        nsteps += sol.t.size
+    wall = time.perf_counter() - t0
+    y_out = np.vstack(pieces)
+    return y_out, SolverStats(-1, -1, int(nfev), int(njev), f"scipy {opt.method}: reached the end time", wall)
+
+
+def _final(f, a, b, y, opt, atol):  # type: ignore[no-untyped-def]
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(f, (a, b), y, method=opt.method, rtol=opt.rtol, atol=atol)
+    return sol.y[:, -1].copy()
+
+
+def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyReference | None = None) -> Result:
+    """Simulate ``actuator`` under ``experiment``, starting from its steady state.
+
+    Parameters
+    ----------
+    actuator : Actuator
+        What to simulate.
+    experiment : Experiment
+        A :class:`~hydroact.experiments.Step`, :class:`~hydroact.experiments.Disturbance`, ...
+    solver : Rodas4 or ScipyReference, optional
+        Integrator and tolerances; default ``Rodas4()``.
+
+    Returns
+    -------
+    Result
+        States and outputs on the experiment's time grid.
+
+    Raises
+    ------
+    SimulationError
+        If the integrator fails; the time and state are in the message.
+    """
+    if not isinstance(actuator, Actuator):
+        raise TypeError(f"actuator must be an Actuator, got {type(actuator).__name__}")
+    if not isinstance(experiment, Experiment):
+        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
+    solver = Rodas4() if solver is None else solver
+    asm = assemble(actuator, experiment)
+    if isinstance(solver, Rodas4):
+        states, stats = _run_rodas(asm, solver)
+    elif isinstance(solver, ScipyReference):
+        states, stats = _run_scipy(asm, solver)
+    else:
+        raise TypeError(f"solver must be Rodas4 or ScipyReference, got {type(solver).__name__}")
+    outs = outputs_of(asm, states)
+    return Result(t=asm.times.copy(), states=states, outputs=outs, stats=stats,
+                  actuator=actuator, experiment=experiment)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Results of :func:`simulate_batch`: one entry per actuator, failures kept.
+
+    ``results[i]`` is a :class:`Result` or ``None`` when run ``i`` failed, in which
+    case ``errors[i]`` says why (time and state included).
+    """
+
+    results: list[Result | None]
+    errors: list[str | None]
+    wall_time: float
+
+
+def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Rodas4 | None = None,
+                   seed: int = 0) -> BatchResult:
+    """Simulate many actuators under one experiment, in parallel over all cores.
+
+    Runs are shuffled before the parallel loop so that expensive ones (stiff
+    accumulators) spread over the threads.
+
+    Parameters
+    ----------
+    actuators : list of Actuator
+        Parameter sets to run; they may differ in anything, including which states
+        are active.
+    experiment : Experiment
+        Shared by all runs.
+    solver : Rodas4, optional
+        Tolerances.
+    seed : int
+        Seed of the shuffle.
+
+    Returns
+    -------
+    BatchResult
+    """
+    solver = Rodas4() if solver is None else solver
+    if not isinstance(solver, Rodas4):
+        raise TypeError("simulate_batch runs the compiled Rodas4 solver only")
+    nb = len(actuators)
+    asms: list[Assembled | None] = []
+    errors: list[str | None] = []
+    for act in actuators:
+        try:
+            asms.append(assemble(act, experiment))
+            errors.append(None)
+        except Exception as exc:  # a bad point must not stop the batch
+            asms.append(None)
+            errors.append(f"{type(exc).__name__}: {exc}")
+    ok = [i for i, a in enumerate(asms) if a is not None]
+    t_wall = time.perf_counter()
+    results: list[Result | None] = [None] * nb
+    if ok:
+        ref = asms[ok[0]]
+        assert ref is not None
+        m = len(ok)
+        ps = np.stack([asms[i].params for i in ok])  # type: ignore[union-attr]
+        y0s = np.stack([asms[i].y0 for i in ok])  # type: ignore[union-attr]
+        scales = np.stack([asms[i].scale for i in ok])  # type: ignore[union-attr]
+        atols = solver.rtol * solver.atol_factor * scales
+        n_imp = np.array([asms[i].implicit.size for i in ok], dtype=np.int64)  # type: ignore[union-attr]
+        imps = np.zeros((m, L.N_STATES), dtype=np.int64)
+        for r, i in enumerate(ok):
+            imps[r, : n_imp[r]] = asms[i].implicit  # type: ignore[union-attr]
+        y_outs = np.full((m, ref.times.size, L.N_STATES), np.nan)
+        statuses = np.zeros(m, dtype=np.int64)
+        t_lasts = np.zeros(m)
+        y_lasts = np.zeros((m, L.N_STATES))
+        stats = np.zeros((m, 5), dtype=np.int64)
+        order = np.random.default_rng(seed).permutation(m).astype(np.int64)
+        rodas.integrate_batch(ps, ref.table, y0s, ref.times, ref.bounds, imps, n_imp, solver.rtol, atols,
+                              scales, solver.first_step, solver.max_step, solver.max_steps, order,
+                              y_outs, statuses, t_lasts, y_lasts, stats)
+        for r, i in enumerate(ok):
+            asm = asms[i]
+            assert asm is not None
+            if statuses[r] != rodas.SUCCESS:
+                err = SimulationError(rodas.STATUS_TEXT[int(statuses[r])], float(t_lasts[r]), _named(y_lasts[r]))
+                errors[i] = str(err)
+                continue
+            st = stats[r]
+            sstats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[0], math.nan)
+            results[i] = Result(t=asm.times.copy(), states=y_outs[r], outputs=outputs_of(asm, y_outs[r]),
+                                stats=sstats, actuator=actuators[i], experiment=experiment)
+    return BatchResult(results=results, errors=errors, wall_time=time.perf_counter() - t_wall)

@@ -1,0 +1,37 @@
+"""The problems the compiled integrator knows, dispatched on ``p[0]``.
+
+numba cannot cache a function that takes another compiled function as an
+argument, so the integrator calls this one dispatcher instead. Problem 0 is the
+actuator model; the others are reference problems with known solutions, used to
+measure the integrator's convergence order in the tests.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..model.rhs import rhs as actuator_rhs
+
+_JIT = {"cache": True, "nogil": True}
+
+ACTUATOR = 0
+PROTHERO_ROBINSON = 1   # y' = lam (y - sin t) + cos t, exact y = sin t;  p[1] = lam
+DAMPED_OSCILLATOR = 2   # y'' + 2 zeta w y' + w^2 y = 0;  p[1] = w, p[2] = zeta
+
+
+@njit(**_JIT)
+def problem_rhs(t, y, p, tab, t_seg, dy):
+    """Right-hand side of problem ``int(p[0])``."""
+    k = int(p[0])
+    if k == ACTUATOR:
+        actuator_rhs(t, y, p, tab, t_seg, dy)
+    elif k == PROTHERO_ROBINSON:
+        dy[0] = p[1] * (y[0] - math.sin(t)) + math.cos(t)
+    elif k == DAMPED_OSCILLATOR:
+        dy[0] = y[1]
+        dy[1] = -p[1] * p[1] * y[0] - 2.0 * p[2] * p[1] * y[1]
+    else:
+        for i in range(dy.size):
+            dy[i] = math.nan

@@ -1,0 +1,348 @@
+"""Compiled Rodas4: an L-stable, stiffly accurate Rosenbrock method with error control.
+
+Why this method: the actuator is stiff (fluid springs of 1e3-1e5 rad/s beside a
+slow load) and has lightly damped modes (accumulator mass on the fluid spring)
+on which BDF methods of order > 2 lose stability and take thousands of steps.
+Rodas4 (Hairer & Wanner, *Solving ODEs II*, 2nd ed., Sec. IV.7; coefficients as
+in their RODAS code) is L-stable of order 4 with an embedded order-3 estimate and
+needs only linear solves, no Newton iterations.
+
+Stage equations (the non-autonomous form)::
+
+    (I/(h gamma) - J) k_i = f(t + alpha_i h, y + sum_j a_ij k_j) + sum_j (c_ij/h) k_j + h gamma_i f_t
+    y_new = y + sum_i m_i k_i,     error = k_6
+
+Only the "implicit" states (``imp``) enter the linear solve. Every other state
+(quadratures such as energy, and states a configuration leaves unused) has a zero
+column block in the Jacobian, so its stage value follows explicitly from the same
+equation. The Jacobian columns are one-sided finite differences of the compiled
+right-hand side; ``f_t`` likewise.
+
+Integration runs segment by segment between breakpoints (command switches, the
+start and end of a disturbance pulse), so no step straddles a discontinuity.
+Outputs on the requested grid come from cubic Hermite interpolation between
+accepted steps (error O(h^4), consistent with the local error of the method).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .problems import problem_rhs
+
+_JIT = {"cache": True, "nogil": True}
+
+SUCCESS = 0
+MAX_STEPS = 1
+STEP_TOO_SMALL = 2
+SINGULAR = 3
+STATUS_TEXT = {
+    SUCCESS: "reached the end time",
+    MAX_STEPS: "maximum number of steps reached",
+    STEP_TOO_SMALL: "step size fell below the minimum (error test kept failing or the state became non-finite)",
+    SINGULAR: "iteration matrix singular at every step size tried",
+}
+
+# Rodas4 coefficients (Hairer & Wanner), A and C stored row-wise below the diagonal
+_GAMMA = 0.25
+_ALPHA = np.array([0.0, 0.386, 0.21, 0.63, 1.0, 1.0])
+_GAMMAI = np.array([0.25, -0.1043, 0.1035, -0.3620000000000023e-01, 0.0, 0.0])
+_A = np.array([
+    0.1544e01, 0.9466785280815826, 0.2557011698983284, 0.3314825187068521e01,
+    0.2896124015972201e01, 0.9986419139977817, 0.1221224509226641e01, 0.6019134481288629e01,
+    0.1253708332932087e02, -0.6878860361058950, 0.1221224509226641e01, 0.6019134481288629e01,
+    0.1253708332932087e02, -0.6878860361058950, 1.0,
+])
+_C = np.array([
+    -0.56688e01, -0.2430093356833875e01, -0.2063599157091915, -0.1073529058151375,
+    -0.9594562251023355e01, -0.2047028614809616e02, 0.7496443313967647e01,
+    -0.1024680431464352e02, -0.3399990352819905e02, 0.1170890893206160e02,
+    0.8083246795921522e01, -0.7981132988064893e01, -0.3152159432874371e02,
+    0.1631930543123136e02, -0.6058818238834054e01,
+])
+_M = np.array([0.1221224509226641e01, 0.6019134481288629e01, 0.1253708332932087e02,
+               -0.6878860361058950, 1.0, 1.0])
+
+_FAC_MIN = 0.2
+_FAC_MAX = 6.0
+_SAFETY = 0.9
+_H_MIN = 1e-13
+_SQRT_EPS = math.sqrt(np.finfo(np.float64).eps)
+
+
+@njit(**_JIT)
+def _lu(a, piv):
+    """In-place LU factorisation with partial pivoting; False if singular."""
+    n = a.shape[0]
+    for k in range(n):
+        m = k
+        big = abs(a[k, k])
+        for i in range(k + 1, n):
+            if abs(a[i, k]) > big:
+                big = abs(a[i, k])
+                m = i
+        piv[k] = m
+        if big == 0.0 or not math.isfinite(big):
+            return False
+        if m != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[m, j]
+                a[m, j] = tmp
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            a[i, k] *= inv
+            f = a[i, k]
+            if f != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= f * a[k, j]
+    return True
+
+
+@njit(**_JIT)
+def _lu_solve(a, piv, b):
+    n = a.shape[0]
+    for k in range(n):
+        m = piv[k]
+        if m != k:
+            tmp = b[k]
+            b[k] = b[m]
+            b[m] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= a[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= a[i, j] * b[j]
+        b[i] = s / a[i, i]
+
+
+@njit(**_JIT)
+def _hermite(theta, h, y0, f0, y1, f1, out):
+    for i in range(y0.size):
+        d = y1[i] - y0[i]
+        out[i] = (1.0 - theta) * y0[i] + theta * y1[i] + theta * (theta - 1.0) * (
+            (1.0 - 2.0 * theta) * d + (theta - 1.0) * h * f0[i] + theta * h * f1[i]
+        )
+
+
+@njit(**_JIT)
+def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, max_steps, y_out):
+    """Integrate problem ``p[0]`` from ``bounds[0]`` to ``bounds[-1]``.
+
+    Parameters
+    ----------
+    p : ndarray
+        Packed parameters.
+    tab : ndarray, shape (3, n)
+        Command table.
+    y0 : ndarray
+        Initial state.
+    t_out : ndarray
+        Output times, sorted, within ``[bounds[0], bounds[-1]]`` [s].
+    bounds : ndarray
+        Segment boundaries: start, breakpoints, end [s].
+    imp : ndarray of int
+        Indices of the states solved implicitly.
+    rtol : float
+        Relative tolerance.
+    atol, scale : ndarray
+        Absolute tolerance and typical magnitude of each state.
+    h_init, h_max : float
+        First and largest step [s].
+    max_steps : int
+        Step budget.
+    y_out : ndarray, shape (len(t_out), n_states)
+        Filled with the states at ``t_out``.
+
+    Returns
+    -------
+    status : int
+    t_last : float
+        Time reached.
+    y_last : ndarray
+        State at ``t_last``.
+    stats : ndarray of int
+        accepted steps, rejected steps, RHS evaluations, Jacobians, outputs written.
+    """
+    n = y0.size
+    ni = imp.size
+    y = y0.copy()
+    ynew = np.empty(n)
+    ytmp = np.empty(n)
+    f0 = np.empty(n)
+    fs = np.empty(n)
+    fdt = np.empty(n)
+    rhs_v = np.empty(n)
+    k = np.zeros((6, n))
+    jac = np.zeros((n, ni))
+    g = np.empty((ni, ni))
+    piv = np.zeros(ni, dtype=np.int64)
+    bi = np.empty(ni)
+    is_imp = np.zeros(n, dtype=np.bool_)
+    for jj in range(ni):
+        is_imp[imp[jj]] = True
+    stats = np.zeros(5, dtype=np.int64)
+
+    n_out = t_out.size
+    io = 0
+    t = bounds[0]
+    while io < n_out and t_out[io] <= t:
+        y_out[io, :] = y
+        io += 1
+    h = min(h_init, h_max)
+    status = SUCCESS
+    nseg = bounds.size - 1
+    for s in range(nseg):
+        ta = bounds[s]
+        tb = bounds[s + 1]
+        if tb <= ta:
+            continue
+        tseg = 0.5 * (ta + tb)
+        t = ta
+        problem_rhs(t, y, p, tab, tseg, f0)
+        stats[2] += 1
+        last_rejected = False
+        while t < tb:
+            if stats[0] + stats[1] >= max_steps:
+                status = MAX_STEPS
+                break
+            h = min(h, h_max)
+            if t + 1.05 * h >= tb:
+                h = tb - t
+            # Jacobian columns of the implicit states, and f_t
+            for jj in range(ni):
+                j = imp[jj]
+                delta = _SQRT_EPS * max(abs(y[j]), scale[j])
+                ytmp[:] = y
+                ytmp[j] = y[j] + delta
+                problem_rhs(t, ytmp, p, tab, tseg, fs)
+                for i in range(n):
+                    jac[i, jj] = (fs[i] - f0[i]) / delta
+            dt = _SQRT_EPS * max(abs(t), 1e-3)
+            problem_rhs(t + dt, y, p, tab, tseg, fs)
+            for i in range(n):
+                fdt[i] = (fs[i] - f0[i]) / dt
+            stats[2] += ni + 1
+            stats[3] += 1
+
+            accepted = False
+            while not accepted:
+                inv_hg = 1.0 / (h * _GAMMA)
+                for a in range(ni):
+                    for b in range(ni):
+                        g[a, b] = -jac[imp[a], b]
+                    g[a, a] += inv_hg
+                ok = _lu(g, piv)
+                err = math.inf
+                if ok:
+                    for st in range(6):
+                        if st == 0:
+                            fs[:] = f0
+                        else:
+                            base = st * (st - 1) // 2
+                            for i in range(n):
+                                acc = y[i]
+                                for j in range(st):
+                                    acc += _A[base + j] * k[j, i]
+                                ytmp[i] = acc
+                            problem_rhs(t + _ALPHA[st] * h, ytmp, p, tab, tseg, fs)
+                            stats[2] += 1
+                        hgi = h * _GAMMAI[st]
+                        base = st * (st - 1) // 2
+                        for i in range(n):
+                            acc = fs[i] + hgi * fdt[i]
+                            for j in range(st):
+                                acc += (_C[base + j] / h) * k[j, i]
+                            rhs_v[i] = acc
+                        for a in range(ni):
+                            bi[a] = rhs_v[imp[a]]
+                        _lu_solve(g, piv, bi)
+                        for a in range(ni):
+                            k[st, imp[a]] = bi[a]
+                        for i in range(n):
+                            if not is_imp[i]:
+                                acc = rhs_v[i]
+                                for a in range(ni):
+                                    acc += jac[i, a] * bi[a]
+                                k[st, i] = acc / inv_hg
+                    err = 0.0
+                    for i in range(n):
+                        acc = y[i]
+                        for st in range(6):
+                            acc += _M[st] * k[st, i]
+                        ynew[i] = acc
+                        sc = atol[i] + rtol * max(abs(y[i]), abs(acc))
+                        e = k[5, i] / sc
+                        err += e * e
+                    err = math.sqrt(err / n)
+                    if not math.isfinite(err):
+                        err = math.inf
+                if err <= 1.0:
+                    accepted = True
+                    tnew = t + h if t + h < tb else tb
+                    problem_rhs(tnew, ynew, p, tab, tseg, fs)
+                    stats[2] += 1
+                    while io < n_out and t_out[io] <= tnew:
+                        theta = (t_out[io] - t) / h
+                        _hermite(theta, h, y, f0, ynew, fs, ytmp)
+                        y_out[io, :] = ytmp
+                        io += 1
+                    t = tnew
+                    y[:] = ynew
+                    f0[:] = fs
+                    stats[0] += 1
+                    fac = _SAFETY * err ** -0.25 if err > 0.0 else _FAC_MAX
+                    fac = min(_FAC_MAX, max(_FAC_MIN, fac))
+                    if last_rejected:
+                        fac = min(fac, 1.0)
+                    h *= fac
+                    last_rejected = False
+                else:
+                    stats[1] += 1
+                    if ok and math.isfinite(err):
+                        fac = max(_FAC_MIN, _SAFETY * err ** -0.25)
+                    else:
+                        fac = 0.1
+                    h *= fac
+                    last_rejected = True
+                    if h < _H_MIN:
+                        status = STEP_TOO_SMALL if ok else SINGULAR
+                        break
+                    if stats[0] + stats[1] >= max_steps:
+                        status = MAX_STEPS
+                        break
+            if status != SUCCESS:
+                break
+        if status != SUCCESS:
+            break
+    stats[4] = io
+    return status, t, y, stats
+
+
+@njit(parallel=True, cache=True)
+def integrate_batch(ps, tab, y0s, t_out, bounds, imps, n_imp, rtol, atols, scales, h_init, h_max,
+                    max_steps, order, y_outs, statuses, t_lasts, y_lasts, stats):
+    """Run :func:`integrate` for each row of ``ps`` in parallel.
+
+    ``order`` is a permutation of the rows: the parallel loop walks it in chunks,
+    so a shuffled order spreads expensive points (stiff accumulators) over the
+    threads. ``imps[b, :n_imp[b]]`` are the implicit states of row ``b``.
+    """
+    nb = ps.shape[0]
+    for ii in prange(nb):
+        b = order[ii]
+        st, tl, yl, sts = integrate(
+            ps[b], tab, y0s[b], t_out, bounds, imps[b, : n_imp[b]], rtol, atols[b], scales[b],
+            h_init, h_max, max_steps, y_outs[b],
+        )
+        statuses[b] = st
+        t_lasts[b] = tl
+        y_lasts[b, :] = yl
+        stats[b, :] = sts
