@@ -55,8 +55,8 @@ def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float =
     Parameters
     ----------
     result : Result
-        A step (or any) response; the command change is the position command's
-        final value minus its value at t = 0.
+        A step (or any) response; the commanded change is the final position
+        command minus the initial position.
     low, high : float
         Fractions of the commanded change that bound the rise (default 10 %-90 %).
     band : float
@@ -71,7 +71,9 @@ def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float =
     x = result["x"]
     xd = result["x_command"]
     x0 = x[0]
-    step = float(xd[-1] - xd[0])
+    # the change asked for, from where the actuator started (the command at t = 0 may
+    # already be the stepped value when the step is at t = 0)
+    step = float(xd[-1] - x0)
     t_step = float(result.experiment.start_time) if isinstance(result.experiment, Step) else 0.0
     if step == 0.0:
         return StepInfo(math.nan, math.nan, math.nan, float(xd[-1] - x[-1]), math.nan)

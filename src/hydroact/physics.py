@@ -69,7 +69,7 @@ def orifice_flow(area: float, dp: float, cd: float, rho: float, p_lam: float) ->
     >>> round(q * 1e3, 2)
     3.47
     """
-    return cd * area * math.sqrt(2.0 / rho) * dp / (dp * dp + p_lam * p_lam) ** 0.25
+    return cd * area * math.sqrt(2.0 / rho) * dp / math.sqrt(math.sqrt(dp * dp + p_lam * p_lam))
 
 
 @njit(**_JIT)
@@ -153,13 +153,14 @@ def cavitation_factor(p: float, p_vapour: float, p_width: float) -> float:
     Returns
     -------
     float
-        Factor in (0, 1] [-].
+        Factor in [1e-9, 1] [-] (floored so the capacitance stays finite).
     """
     z = (p - p_vapour) / p_width
     if z > 40.0:
         return 1.0
     sp = z + math.log1p(math.exp(-z)) if z > 0.0 else math.log1p(math.exp(z))
-    return -math.expm1(-sp)
+    # floor: trial stages of the integrator may probe absurd pressures; keep C finite
+    return max(-math.expm1(-sp), 1e-9)
 
 
 @njit(**_JIT)

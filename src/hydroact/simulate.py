@@ -101,7 +101,7 @@ def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
     atol = opt.rtol * opt.atol_factor * asm.scale
     t0 = time.perf_counter()
     status, t_last, y_last, st = rodas.integrate(
-        asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, opt.rtol, atol,
+        asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
         asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out,
     )
     wall = time.perf_counter() - t0
@@ -249,16 +249,23 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
         scales = np.stack([asms[i].scale for i in ok])  # type: ignore[union-attr]
         atols = solver.rtol * solver.atol_factor * scales
         n_imp = np.array([asms[i].implicit.size for i in ok], dtype=np.int64)  # type: ignore[union-attr]
+        n_exl = np.array([asms[i].explicit.size for i in ok], dtype=np.int64)  # type: ignore[union-attr]
         imps = np.zeros((m, L.N_STATES), dtype=np.int64)
+        exls = np.zeros((m, L.N_STATES), dtype=np.int64)
         for r, i in enumerate(ok):
             imps[r, : n_imp[r]] = asms[i].implicit  # type: ignore[union-attr]
+            exls[r, : n_exl[r]] = asms[i].explicit  # type: ignore[union-attr]
+        for i in ok[1:]:
+            if not np.array_equal(asms[i].table, ref.table):  # type: ignore[union-attr]
+                raise ValueError("simulate_batch: all actuators must share the command table "
+                                 "(same initial position); run differing ones separately")
         y_outs = np.full((m, ref.times.size, L.N_STATES), np.nan)
         statuses = np.zeros(m, dtype=np.int64)
         t_lasts = np.zeros(m)
         y_lasts = np.zeros((m, L.N_STATES))
         stats = np.zeros((m, 5), dtype=np.int64)
         order = np.random.default_rng(seed).permutation(m).astype(np.int64)
-        rodas.integrate_batch(ps, ref.table, y0s, ref.times, ref.bounds, imps, n_imp, solver.rtol, atols,
+        rodas.integrate_batch(ps, ref.table, y0s, ref.times, ref.bounds, imps, n_imp, exls, n_exl, solver.rtol, atols,
                               scales, solver.first_step, solver.max_step, solver.max_steps, order,
                               y_outs, statuses, t_lasts, y_lasts, stats)
         for r, i in enumerate(ok):

@@ -106,6 +106,18 @@ def implicit_states(act: Actuator) -> np.ndarray:
     return np.array(idx, dtype=np.int64)
 
 
+def explicit_states(act: Actuator) -> np.ndarray:
+    """Indices of the states that evolve but feed back into nothing (quadratures).
+
+    Every state in neither this set nor :func:`implicit_states` is unused by the
+    configuration and stays constant.
+    """
+    idx = list(range(L.N_DYNAMIC, L.N_STATES))
+    if act.controller.ki <= 0.0:
+        idx.insert(0, L.Z)
+    return np.array(idx, dtype=np.int64)
+
+
 def state_scales(act: Actuator) -> np.ndarray:
     """Typical magnitude of each state: sets finite-difference steps and absolute tolerances."""
     sc = np.ones(L.N_STATES)
@@ -133,6 +145,7 @@ class Assembled:
     times: np.ndarray
     bounds: np.ndarray
     implicit: np.ndarray
+    explicit: np.ndarray
     scale: np.ndarray
 
 
@@ -162,13 +175,13 @@ def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.nda
     Raises :class:`SteadyStateError` if it does not converge.
     """
     dy = np.empty(L.N_STATES)
-    out = np.empty(0)
+    out = np.empty(L.N_OUTPUTS)
     y = guess.copy()
     rate_scale = scale[free] / 1e-3
 
     def resid(z: np.ndarray) -> np.ndarray:
         y[free] = guess[free] + z * scale[free]
-        evaluate(-1.0, y, p, tab, -1.0, dy, out)
+        evaluate(-1.0, y, p, tab, -1.0, dy, out, False)
         return dy[free] / rate_scale
 
     sol = optimize.root(resid, np.zeros(free.size), method="hybr", options={"xtol": 1e-12})
@@ -199,4 +212,5 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
     y0 = steady_state(p, tab, guess, free, scale)
     times = exp.times()
     bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
-    return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp, scale=scale)
+    return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp,
+                     explicit=explicit_states(act), scale=scale)

@@ -52,8 +52,8 @@ def _ratio(num, den, limit):
 
 
 @njit(**_JIT)
-def independent_areas(c, u, p1, p2, p, cmds):
-    """Area commands of the four valves under independent area control."""
+def independent_areas(c, u, p1, p2, p):
+    """Area commands (s1, r1, s2, r2) of the four valves under independent area control."""
     law = int(c[6])
     limit = c[7]
     frac = c[8]
@@ -61,8 +61,6 @@ def independent_areas(c, u, p1, p2, p, cmds):
     amax_r1 = p[K_AMAX0 + 1]
     amax_s2 = p[K_AMAX0 + 2]
     amax_r2 = p[K_AMAX0 + 3]
-    for i in range(4):
-        cmds[i] = 0.0
     mag = abs(u)
     if u >= 0.0:
         # extend: supply 1 in, return 2 out
@@ -89,27 +87,24 @@ def independent_areas(c, u, p1, p2, p, cmds):
     a_s = min(a_s, amax_s)
     a_r = min(a_r, amax_r)
     if u >= 0.0:
-        cmds[0] = a_s
-        cmds[3] = a_r
-    else:
-        cmds[2] = a_s
-        cmds[1] = a_r
+        return a_s, 0.0, 0.0, a_r
+    return 0.0, a_r, a_s, 0.0
 
 
 @njit(**_JIT)
-def control_law(kind, c, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p, cmds):
-    """Valve channel commands for controller ``kind``; returns ``(u, dz/dt)``."""
+def control_law(kind, c, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p):
+    """Commands for controller ``kind``: ``(u, dz/dt, c_s1, c_r1, c_s2, c_r2)``.
+
+    Channel commands are the spool position [m] (the same for all four channels)
+    under fixed-area control, and the four areas [m^2] under independent control.
+    """
     e = x_d - x
     p_load = f_hyd / p[K_A1]
     u, dz = feedback(c, e, z, v, f_d - f_load, p_load)
     if kind == KIND_FIXED_AREA:
-        cmds[0] = u * p[K_XSMAX]
-        cmds[1] = cmds[0]
-        cmds[2] = cmds[0]
-        cmds[3] = cmds[0]
-    elif kind == KIND_INDEPENDENT_AREA:
-        independent_areas(c, u, p1, p2, p, cmds)
-    else:
-        for i in range(4):
-            cmds[i] = math.nan  # unknown controller: make the failure loud
-    return u, dz
+        xs = u * p[K_XSMAX]
+        return u, dz, xs, xs, xs, xs
+    if kind == KIND_INDEPENDENT_AREA:
+        c0, c1, c2, c3 = independent_areas(c, u, p1, p2, p)
+        return u, dz, c0, c1, c2, c3
+    return u, dz, math.nan, math.nan, math.nan, math.nan  # unknown controller: fail loudly

@@ -117,8 +117,8 @@ def _accumulator(k, pres, xa, va, p):
 
 
 @njit(**_JIT)
-def evaluate(t, y, p, tab, t_seg, dy, out):
-    """State derivative ``dy`` and, if ``out.size > 0``, the outputs, at ``(t, y)``."""
+def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
+    """State derivative ``dy`` and, if ``want_out``, the outputs ``out``, at ``(t, y)``."""
     x = y[X]
     v = y[V]
     p1 = y[P1]
@@ -190,22 +190,22 @@ def evaluate(t, y, p, tab, t_seg, dy, out):
 
     # controller and servovalves
     x_d, f_d = commands(t, t_seg, p, tab)
-    cmds = np.empty(4)
     kind = int(p[K_CTRL_KIND])
-    u, dz = control_law(kind, p[K_CTRL:K_CTRL + 16], x_d, f_d, x, v, p1, p2, f_load, f_hyd, y[Z], p, cmds)
+    u, dz, c0, c1, c2, c3 = control_law(kind, p[K_CTRL:K_CTRL + 16], x_d, f_d, x, v, p1, p2, f_load, f_hyd, y[Z], p)
     dy[Z] = dz
     nch = 1 if kind == KIND_FIXED_AREA else 4
     order2 = p[K_SVORDER] > 1.5
     for i in range(4):
+        ci = c0 if i == 0 else (c1 if i == 1 else (c2 if i == 2 else c3))
         if i >= nch:
             dy[U0 + i] = 0.0
             dy[UD0 + i] = 0.0
         elif order2:
             wn = p[K_SVWN]
             dy[U0 + i] = y[UD0 + i]
-            dy[UD0 + i] = wn * wn * (cmds[i] - y[U0 + i]) - 2.0 * p[K_SVZETA] * wn * y[UD0 + i]
+            dy[UD0 + i] = wn * wn * (ci - y[U0 + i]) - 2.0 * p[K_SVZETA] * wn * y[UD0 + i]
         else:
-            dy[U0 + i] = (cmds[i] - y[U0 + i]) / p[K_SVTAU]
+            dy[U0 + i] = (ci - y[U0 + i]) / p[K_SVTAU]
             dy[UD0 + i] = 0.0
 
     # quadratures
@@ -219,7 +219,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out):
     dy[E_THR0 + 2] = dp_s2 * q_s2
     dy[E_THR0 + 3] = dp_r2 * q_r2
 
-    if out.size > 0:
+    if want_out:
         out[O_XD] = x_d
         out[O_FD] = f_d
         out[O_U] = u
@@ -243,7 +243,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out):
 @njit(**_JIT)
 def rhs(t, y, p, tab, t_seg, dy):
     """State derivative only (the integrator's entry point)."""
-    evaluate(t, y, p, tab, t_seg, dy, np.empty(0))
+    evaluate(t, y, p, tab, t_seg, dy, dy, False)
 
 
 @njit(**_JIT)
@@ -251,4 +251,4 @@ def evaluate_outputs(times, states, p, tab, mids, out):
     """Outputs at every row of ``states`` (compiled loop over :func:`evaluate`)."""
     dy = np.empty(states.shape[1])
     for i in range(states.shape[0]):
-        evaluate(times[i], states[i], p, tab, mids[i], dy, out[i])
+        evaluate(times[i], states[i], p, tab, mids[i], dy, out[i], True)

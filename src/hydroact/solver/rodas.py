@@ -133,7 +133,7 @@ def _hermite(theta, h, y0, f0, y1, f1, out):
 
 
 @njit(**_JIT)
-def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, max_steps, y_out):
+def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out):
     """Integrate problem ``p[0]`` from ``bounds[0]`` to ``bounds[-1]``.
 
     Parameters
@@ -150,6 +150,9 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
         Segment boundaries: start, breakpoints, end [s].
     imp : ndarray of int
         Indices of the states solved implicitly.
+    exl : ndarray of int
+        Indices of the states that evolve but that no state depends on
+        (quadratures); all other states stay frozen at their initial values.
     rtol : float
         Relative tolerance.
     atol, scale : ndarray
@@ -173,22 +176,25 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
     """
     n = y0.size
     ni = imp.size
+    ne = exl.size
+    nl = ni + ne
+    live = np.empty(nl, dtype=np.int64)
+    live[:ni] = imp
+    live[ni:] = exl
     y = y0.copy()
-    ynew = np.empty(n)
-    ytmp = np.empty(n)
-    f0 = np.empty(n)
-    fs = np.empty(n)
-    fdt = np.empty(n)
-    rhs_v = np.empty(n)
+    ynew = y0.copy()
+    ytmp = y0.copy()
+    f0 = np.zeros(n)
+    fs = np.zeros(n)
+    fdt = np.zeros(n)
+    rhs_v = np.zeros(n)
     k = np.zeros((6, n))
     jac = np.zeros((n, ni))
     g = np.empty((ni, ni))
     piv = np.zeros(ni, dtype=np.int64)
     bi = np.empty(ni)
-    is_imp = np.zeros(n, dtype=np.bool_)
-    for jj in range(ni):
-        is_imp[imp[jj]] = True
     stats = np.zeros(5, dtype=np.int64)
+    n_err = max(nl, 1)
 
     n_out = t_out.size
     io = 0
@@ -216,18 +222,21 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
             h = min(h, h_max)
             if t + 1.05 * h >= tb:
                 h = tb - t
-            # Jacobian columns of the implicit states, and f_t
+            # Jacobian columns of the implicit states (rows of all live states), and f_t
             for jj in range(ni):
                 j = imp[jj]
                 delta = _SQRT_EPS * max(abs(y[j]), scale[j])
-                ytmp[:] = y
                 ytmp[j] = y[j] + delta
                 problem_rhs(t, ytmp, p, tab, tseg, fs)
-                for i in range(n):
-                    jac[i, jj] = (fs[i] - f0[i]) / delta
+                ytmp[j] = y[j]
+                inv_d = 1.0 / delta
+                for ll in range(nl):
+                    i = live[ll]
+                    jac[i, jj] = (fs[i] - f0[i]) * inv_d
             dt = _SQRT_EPS * max(abs(t), 1e-3)
             problem_rhs(t + dt, y, p, tab, tseg, fs)
-            for i in range(n):
+            for ll in range(nl):
+                i = live[ll]
                 fdt[i] = (fs[i] - f0[i]) / dt
             stats[2] += ni + 1
             stats[3] += 1
@@ -242,12 +251,16 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
                 ok = _lu(g, piv)
                 err = math.inf
                 if ok:
+                    inv_h = 1.0 / h
                     for st in range(6):
+                        base = st * (st - 1) // 2
                         if st == 0:
-                            fs[:] = f0
+                            for ll in range(nl):
+                                i = live[ll]
+                                fs[i] = f0[i]
                         else:
-                            base = st * (st - 1) // 2
-                            for i in range(n):
+                            for ll in range(nl):
+                                i = live[ll]
                                 acc = y[i]
                                 for j in range(st):
                                     acc += _A[base + j] * k[j, i]
@@ -255,25 +268,29 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
                             problem_rhs(t + _ALPHA[st] * h, ytmp, p, tab, tseg, fs)
                             stats[2] += 1
                         hgi = h * _GAMMAI[st]
-                        base = st * (st - 1) // 2
-                        for i in range(n):
+                        for ll in range(nl):
+                            i = live[ll]
                             acc = fs[i] + hgi * fdt[i]
                             for j in range(st):
-                                acc += (_C[base + j] / h) * k[j, i]
+                                acc += (_C[base + j] * inv_h) * k[j, i]
                             rhs_v[i] = acc
                         for a in range(ni):
                             bi[a] = rhs_v[imp[a]]
                         _lu_solve(g, piv, bi)
                         for a in range(ni):
                             k[st, imp[a]] = bi[a]
-                        for i in range(n):
-                            if not is_imp[i]:
-                                acc = rhs_v[i]
-                                for a in range(ni):
-                                    acc += jac[i, a] * bi[a]
-                                k[st, i] = acc / inv_hg
+                        for e in range(ne):
+                            i = exl[e]
+                            acc = rhs_v[i]
+                            for a in range(ni):
+                                acc += jac[i, a] * bi[a]
+                            k[st, i] = acc / inv_hg
+                    for ll in range(nl):
+                        i = live[ll]
+                        ytmp[i] = y[i]
                     err = 0.0
-                    for i in range(n):
+                    for ll in range(nl):
+                        i = live[ll]
                         acc = y[i]
                         for st in range(6):
                             acc += _M[st] * k[st, i]
@@ -281,7 +298,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
                         sc = atol[i] + rtol * max(abs(y[i]), abs(acc))
                         e = k[5, i] / sc
                         err += e * e
-                    err = math.sqrt(err / n)
+                    err = math.sqrt(err / n_err)
                     if not math.isfinite(err):
                         err = math.inf
                 if err <= 1.0:
@@ -291,12 +308,14 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
                     stats[2] += 1
                     while io < n_out and t_out[io] <= tnew:
                         theta = (t_out[io] - t) / h
-                        _hermite(theta, h, y, f0, ynew, fs, ytmp)
-                        y_out[io, :] = ytmp
+                        _hermite(theta, h, y, f0, ynew, fs, y_out[io])
                         io += 1
                     t = tnew
-                    y[:] = ynew
-                    f0[:] = fs
+                    for ll in range(nl):
+                        i = live[ll]
+                        y[i] = ynew[i]
+                        ytmp[i] = ynew[i]
+                        f0[i] = fs[i]
                     stats[0] += 1
                     fac = _SAFETY * err ** -0.25 if err > 0.0 else _FAC_MAX
                     fac = min(_FAC_MAX, max(_FAC_MIN, fac))
@@ -327,19 +346,20 @@ def integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, 
 
 
 @njit(parallel=True, cache=True)
-def integrate_batch(ps, tab, y0s, t_out, bounds, imps, n_imp, rtol, atols, scales, h_init, h_max,
-                    max_steps, order, y_outs, statuses, t_lasts, y_lasts, stats):
+def integrate_batch(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl, rtol, atols, scales, h_init,
+                    h_max, max_steps, order, y_outs, statuses, t_lasts, y_lasts, stats):
     """Run :func:`integrate` for each row of ``ps`` in parallel.
 
     ``order`` is a permutation of the rows: the parallel loop walks it in chunks,
     so a shuffled order spreads expensive points (stiff accumulators) over the
-    threads. ``imps[b, :n_imp[b]]`` are the implicit states of row ``b``.
+    threads. ``imps[b, :n_imp[b]]`` are the implicit states of row ``b``, ``exls``
+    likewise its explicit ones.
     """
     nb = ps.shape[0]
     for ii in prange(nb):
         b = order[ii]
         st, tl, yl, sts = integrate(
-            ps[b], tab, y0s[b], t_out, bounds, imps[b, : n_imp[b]], rtol, atols[b], scales[b],
+            ps[b], tab, y0s[b], t_out, bounds, imps[b, : n_imp[b]], exls[b, : n_exl[b]], rtol, atols[b], scales[b],
             h_init, h_max, max_steps, y_outs[b],
         )
         statuses[b] = st
