@@ -1,0 +1,445 @@
+"""TOML configuration files: read them into an :class:`~hydroact.actuator.Actuator` and experiments, and write them back.
+
+A configuration has one table per component, named exactly like the
+:class:`~hydroact.actuator.Actuator` fields, plus optional experiment tables::
+
+    name = "my actuator"
+    source = "where the numbers come from"
+
+    [supply]
+    supply_pressure_1 = "21 MPa"      # strings carry units; plain numbers are SI
+    return_pressure_1 = 3e5
+
+    [accumulator_2]
+    present = false                   # no accumulator: a rigid chamber wall
+
+    [controller]
+    type = "independent_area"         # or "fixed_area" (the default)
+    law = "flow_matched"
+    kp = "300 1/m"
+
+    [experiment.step]
+    amplitude = "5 mm"
+
+Anything not given takes the dataclass default. Validation is strict: unknown
+tables and keys (with a did-you-mean), wrong dimensions, non-physical values
+all raise :class:`ConfigError`, whose message is one line naming the key.
+
+Overrides use the same dotted keys, e.g. ``"accumulator_1.stiffness=2e5 N/m"``
+or ``"experiment.step.amplitude=2 mm"``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import enum
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any, Iterable, Mapping
+
+import tomli_w
+
+from .actuator import SECTIONS, Actuator
+from .components import (
+    Accumulator,
+    Chamber,
+    Fluid,
+    IndependentValves,
+    Load,
+    ParameterError,
+    Piston,
+    Servovalve,
+    Spool,
+    Supply,
+    Valves,
+)
+from .controllers import CONTROLLER_KINDS, Controller
+from .experiments import Disturbance, Experiment, SquareWave, Step
+from .units import UnitError, format_value, parse_value
+
+__all__ = [
+    "ConfigError",
+    "Config",
+    "load_config",
+    "read_config",
+    "config_from_dict",
+    "to_toml",
+    "parse_override",
+    "apply_overrides",
+    "preset_names",
+    "preset_path",
+    "CONFIG_EXPERIMENTS",
+]
+
+#: Component class of each section (controllers are chosen by ``type``).
+COMPONENTS: dict[str, type] = {
+    "fluid": Fluid, "supply": Supply, "piston": Piston, "chamber_1": Chamber, "chamber_2": Chamber,
+    "accumulator_1": Accumulator, "accumulator_2": Accumulator, "valves": Valves, "spool": Spool,
+    "independent_valves": IndependentValves, "servovalve": Servovalve, "load": Load,
+}
+
+#: Experiments that a configuration file can parametrise, by table name.
+CONFIG_EXPERIMENTS: dict[str, type[Experiment]] = {"step": Step, "disturbance": Disturbance, "square": SquareWave}
+
+_TOP_KEYS = ("name", "source", "experiment")
+_UNSET = ("none", "unset")
+
+
+class ConfigError(ValueError):
+    """A configuration is invalid; the message is one line naming the key (and file)."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """A resolved configuration: the actuator, its experiments and where it came from."""
+
+    actuator: Actuator
+    experiments: dict[str, Experiment]
+    source: str = ""
+    origin: str = ""
+    overrides: tuple[str, ...] = field(default=())
+
+    def to_toml(self) -> str:
+        """The complete configuration as TOML text with readable units (reloads identically)."""
+        return to_toml(self.actuator, self.experiments, self.source)
+
+
+# --------------------------------------------------------------------------- presets
+
+def preset_names() -> list[str]:
+    """Names of the bundled presets (``default``, ``robot_joint``, ...)."""
+    base = resources.files("hydroact").joinpath("presets")
+    return sorted(p.name[:-5] for p in base.iterdir() if p.name.endswith(".toml"))
+
+
+def preset_path(name: str) -> Path:
+    """File of the bundled preset ``name``; :class:`ConfigError` if there is none."""
+    if name not in preset_names():
+        hint = _suggest(name, preset_names())
+        raise ConfigError(f"unknown preset {name!r}{hint}; available: {', '.join(preset_names())}")
+    return Path(str(resources.files("hydroact").joinpath("presets", f"{name}.toml")))
+
+
+def preset_source(name: str) -> str:
+    """The ``source`` note of a bundled preset."""
+    doc = tomllib.loads(preset_path(name).read_text(encoding="utf-8"))
+    return str(doc.get("source", ""))
+
+
+# --------------------------------------------------------------------------- helpers
+
+def _suggest(word: str, options: Iterable[str]) -> str:
+    close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _init_fields(cls: type) -> list[dataclasses.Field]:  # type: ignore[type-arg]
+    return [f for f in fields(cls) if f.init]
+
+
+def _is_optional(f: dataclasses.Field) -> bool:  # type: ignore[type-arg]
+    return "None" in str(f.type)
+
+
+def _is_int(f: dataclasses.Field) -> bool:  # type: ignore[type-arg]
+    return str(f.type) == "int"
+
+
+def _convert_field(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:  # type: ignore[type-arg]
+    unit = f.metadata.get("unit")
+    if unit is None:  # a choice, e.g. the independent law
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {type(value).__name__} {value!r}")
+        return value
+    if isinstance(value, str) and value.strip().lower() in _UNSET:
+        if _is_optional(f):
+            return None
+        raise ConfigError(f"{key}: cannot be unset; it needs a value in {unit or 'dimensionless'}")
+    try:
+        out = parse_value(value, unit, key)
+    except UnitError as exc:
+        raise ConfigError(str(exc)) from None
+    if _is_int(f):
+        if out != int(out):
+            raise ConfigError(f"{key}: must be an integer, got {value!r}")
+        return int(out)
+    return out
+
+
+def _table(value: Any, key: str) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ConfigError(f"{key}: must be a table [{key}], got {type(value).__name__} {value!r}")
+    return value
+
+
+def _param_error(exc: ParameterError, section: str) -> ConfigError:
+    name = exc.key.split(".")[-1]
+    return ConfigError(f"{section}.{name}: {exc.message}")
+
+
+def _build(cls: type, section: str, table: Mapping[str, Any]) -> Any:
+    names = {f.name: f for f in _init_fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for k, v in table.items():
+        if k not in names:
+            raise ConfigError(f"{section}.{k}: unknown key{_suggest(k, names)} (known: {', '.join(names)})")
+        kwargs[k] = _convert_field(cls, names[k], v, f"{section}.{k}")
+    try:
+        return cls(**kwargs)
+    except ParameterError as exc:
+        raise _param_error(exc, section) from None
+
+
+def _build_controller(table: Mapping[str, Any]) -> Controller:
+    table = dict(table)
+    kind = table.pop("type", "fixed_area")
+    if not isinstance(kind, str) or kind not in CONTROLLER_KINDS:
+        hint = _suggest(kind, CONTROLLER_KINDS) if isinstance(kind, str) else ""
+        raise ConfigError(
+            f"controller.type: unknown controller {kind!r}{hint} (choose one of {', '.join(CONTROLLER_KINDS)})"
+        )
+    return _build(CONTROLLER_KINDS[kind], "controller", table)  # type: ignore[no-any-return]
+
+
+def _build_accumulator(section: str, table: Mapping[str, Any]) -> Accumulator | None:
+    table = dict(table)
+    present = table.pop("present", True)
+    if not isinstance(present, bool):
+        raise ConfigError(f"{section}.present: must be true or false, got {present!r}")
+    if not present:
+        if table:
+            extra = ", ".join(sorted(table))
+            raise ConfigError(f"{section}: present = false takes no other keys (got {extra})")
+        return None
+    return _build(Accumulator, section, table)  # type: ignore[no-any-return]
+
+
+# --------------------------------------------------------------------------- reading
+
+def config_from_dict(doc: Mapping[str, Any], origin: str = "") -> Config:
+    """Build a :class:`Config` from a parsed TOML document (a nested dict).
+
+    Raises
+    ------
+    ConfigError
+        On any invalid table, key or value; the message names the key.
+    """
+    for k in doc:
+        if k not in SECTIONS and k not in _TOP_KEYS:
+            raise ConfigError(f"{k}: unknown section or key{_suggest(k, list(SECTIONS) + list(_TOP_KEYS))}")
+    name = doc.get("name", "actuator")
+    source = doc.get("source", "")
+    for key, val in (("name", name), ("source", source)):
+        if not isinstance(val, str):
+            raise ConfigError(f"{key}: must be a string, got {type(val).__name__} {val!r}")
+    comps: dict[str, Any] = {}
+    for sec in SECTIONS:
+        if sec not in doc:
+            continue
+        table = _table(doc[sec], sec)
+        if sec == "controller":
+            comps[sec] = _build_controller(table)
+        elif sec.startswith("accumulator_"):
+            comps[sec] = _build_accumulator(sec, table)
+        else:
+            comps[sec] = _build(COMPONENTS[sec], sec, table)
+    try:
+        actuator = Actuator(name=name, **comps)
+    except ParameterError as exc:
+        raise ConfigError(str(exc)) from None
+    exp_doc = _table(doc.get("experiment", {}), "experiment")
+    experiments: dict[str, Experiment] = {}
+    for k in exp_doc:
+        if k not in CONFIG_EXPERIMENTS:
+            raise ConfigError(f"experiment.{k}: unknown experiment{_suggest(k, CONFIG_EXPERIMENTS)} "
+                              f"(known: {', '.join(CONFIG_EXPERIMENTS)})")
+    for k, cls in CONFIG_EXPERIMENTS.items():
+        sec = f"experiment.{k}"
+        experiments[k] = _build(cls, sec, _table(exp_doc.get(k, {}), sec))
+    return Config(actuator=actuator, experiments=experiments, source=source, origin=origin)
+
+
+def _read_doc(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
+    p = Path(path_or_name)
+    if isinstance(path_or_name, str) and not p.exists() and p.suffix != ".toml" and "/" not in path_or_name:
+        p = preset_path(path_or_name)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    try:
+        return tomllib.loads(text), str(p)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{p}: malformed TOML: {exc}") from None
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """Split ``"KEY=VALUE"``; VALUE is read as a TOML value if it is one, else as a string.
+
+    ``piston.mass=2`` gives ``("piston.mass", 2)``, ``accumulator_1.present=false``
+    gives ``False``, ``supply.supply_pressure_1=21 MPa`` gives the string.
+    """
+    key, eq, raw = item.partition("=")
+    key = key.strip()
+    if not eq or not key:
+        raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. accumulator_1.stiffness=2e5 N/m")
+    raw = raw.strip()
+    if raw == "":
+        raise ConfigError(f"{key}: empty value in --set {item!r}")
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+        if isinstance(value, (dict, list)):
+            value = raw
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return key, value
+
+
+def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str] | Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of the TOML document ``doc`` with dotted overrides applied.
+
+    ``overrides`` is a list of ``"KEY=VALUE"`` strings or a mapping of dotted keys
+    to values. Keys are validated when the document is built.
+    """
+    out: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
+    exp = out.get("experiment")
+    if isinstance(exp, dict):
+        out["experiment"] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in exp.items()}
+    items = overrides.items() if isinstance(overrides, Mapping) else (parse_override(s) for s in overrides)
+    for key, value in items:
+        parts = key.split(".")
+        if len(parts) == 1 and parts[0] in ("name", "source"):
+            out[parts[0]] = value
+            continue
+        if parts[0] == "experiment":
+            if len(parts) != 3:
+                raise ConfigError(f"{key}: experiment overrides look like experiment.step.amplitude")
+            tables = out.setdefault("experiment", {})
+            tables = _table(tables, "experiment")
+            tab = _table(tables.setdefault(parts[1], {}), f"experiment.{parts[1]}")
+            tab[parts[2]] = value
+            continue
+        if len(parts) != 2:
+            raise ConfigError(f"{key}: expected SECTION.KEY, e.g. piston.mass")
+        sec, name = parts
+        if sec not in SECTIONS:
+            raise ConfigError(f"{key}: unknown section {sec!r}{_suggest(sec, SECTIONS)}")
+        tab = _table(out.setdefault(sec, {}), sec)
+        if sec.startswith("accumulator_"):
+            if name == "present" and isinstance(value, bool) and value != tab.get("present", True):
+                tab.clear()  # switching an accumulator off drops its keys; on gives the defaults
+            elif name != "present" and tab.get("present", True) is False:
+                raise ConfigError(f"{key}: {sec} is absent (present = false); set {sec}.present=true first")
+        tab[name] = value
+    return out
+
+
+def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] | Mapping[str, Any] = ()) -> Config:
+    """Read a configuration file or bundled preset, apply overrides, validate everything.
+
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A TOML file, or the name of a bundled preset (see :func:`preset_names`).
+    overrides : list of str or mapping
+        ``"KEY=VALUE"`` strings or ``{dotted key: value}``.
+
+    Raises
+    ------
+    ConfigError
+        Unreadable or malformed file, unknown preset, invalid key or value.
+    """
+    doc, origin = _read_doc(path_or_name)
+    ov = tuple(f"{k}={v}" for k, v in overrides.items()) if isinstance(overrides, Mapping) else tuple(overrides)
+    doc = apply_overrides(doc, overrides)
+    where = "" if not origin else f"{Path(origin).name}: "
+    try:
+        cfg = config_from_dict(doc, origin)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}{exc}") from None
+    return dataclasses.replace(cfg, overrides=ov)
+
+
+def load_config(
+    path_or_name: str | Path = "default", overrides: Iterable[str] | Mapping[str, Any] = ()
+) -> tuple[Actuator, dict[str, Experiment]]:
+    """The actuator and experiments ({"step", "disturbance", "square"}) of a file or preset.
+
+    >>> act, experiments = load_config("default", ["accumulator_1.stiffness=1e5 N/m"])
+    >>> act.accumulator_1.stiffness
+    100000.0
+    """
+    cfg = read_config(path_or_name, overrides)
+    return cfg.actuator, cfg.experiments
+
+
+# --------------------------------------------------------------------------- writing
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, enum.Enum):
+        v = v.value
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float, str)):
+        return tomli_w.dumps({"v": v})[4:].strip()
+    raise TypeError(f"cannot write {v!r}")
+
+
+def _field_lines(obj: Any, section: str) -> list[str]:
+    lines = []
+    for f in _init_fields(type(obj)):
+        v = getattr(obj, f.name)
+        unit = f.metadata.get("unit")
+        doc = f.metadata.get("doc", "")
+        if v is None:
+            lines.append(f"# {f.name} = (unset)  # {doc}")
+            continue
+        if unit is None or isinstance(v, (bool, enum.Enum, str)) or _is_int(f):
+            shown: Any = v
+        else:
+            shown = format_value(float(v), unit, f"{section}.{f.name}")
+        lines.append(f"{f.name} = {_toml_value(shown)}  # {doc}")
+    return lines
+
+
+def _doc_line(cls: type) -> str:
+    return (cls.__doc__ or "").strip().splitlines()[0]
+
+
+def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = None, source: str = "") -> str:
+    """The complete configuration as TOML with readable units; it reloads to an equal actuator.
+
+    Every parameter is written (unset optional ones as comments), so the output
+    documents the whole resolved actuator.
+    """
+    out = [
+        "# hydroact configuration (complete, resolved). Strings carry units; plain numbers are SI.",
+        f"name = {_toml_value(actuator.name)}",
+        f"source = {_toml_value(source)}",
+    ]
+    for sec in SECTIONS:
+        comp = getattr(actuator, sec)
+        out.append("")
+        out.append(f"[{sec}]")
+        if comp is None:
+            out.append("# " + _doc_line(Accumulator))
+            out.append("present = false  # no accumulator: a rigid chamber wall")
+            continue
+        out.append("# " + _doc_line(type(comp)))
+        if sec == "controller":
+            kind = next(k for k, c in CONTROLLER_KINDS.items() if type(comp) is c)
+            out.append(f"type = {_toml_value(kind)}  # {', '.join(CONTROLLER_KINDS)}")
+        out.extend(_field_lines(comp, sec))
+    for name, exp in (experiments or {}).items():
+        if name not in CONFIG_EXPERIMENTS:
+            continue
+        out.append("")
+        out.append(f"[experiment.{name}]")
+        out.append("# " + _doc_line(type(exp)))
+        out.extend(_field_lines(exp, f"experiment.{name}"))
+    return "\n".join(out) + "\n"

@@ -1,0 +1,215 @@
+"""Units at the edge: turn user values such as ``"21 MPa"`` into SI floats, and back.
+
+Inside hydroact every number is SI; the unit of each parameter is in its field's
+``metadata["unit"]`` (pint syntax, ``""`` for dimensionless). This module is the
+only place where user units are interpreted:
+
+* a plain number (``int`` or ``float``) is taken as SI;
+* a string is ``"<number> <unit>"`` (``"3000 psi"``, ``"5 cm^2"``, ``"12 L/min"``,
+  ``"2e5 N/m"``) or a bare number (SI); the unit is parsed by pint, the number by
+  a regular expression (nothing is ever evaluated);
+* booleans, NaN and infinities are rejected, as is a unit of the wrong dimension.
+
+Frequencies: ``Hz`` means cycles per second. A field in ``rad/s`` given in ``Hz``
+is converted with the factor 2 pi (pint alone would treat 1 Hz as 1 rad/s), and
+a field in ``Hz`` given in ``rad/s`` is divided by 2 pi. A bare ``1/s`` for such
+a field is ambiguous and rejected.
+
+>>> parse_value("21 MPa", "Pa", "supply.supply_pressure_1")
+21000000.0
+>>> format_value(2.1e7, "Pa")
+'21 MPa'
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from fractions import Fraction
+from typing import Any
+
+import pint
+
+__all__ = ["UnitError", "ureg", "parse_value", "format_value", "display_unit"]
+
+#: The one unit registry of hydroact. Exact rational conversion factors make
+#: "5 cm^3" exactly the float nearest to 5e-6, so written values read back identically.
+ureg = pint.UnitRegistry(non_int_type=Fraction)
+
+_NUMBER = re.compile(
+    r"^\s*(?P<num>[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity))(?P<unit>.*?)\s*$",
+    re.IGNORECASE,
+)
+_ANGULAR_NAMES = ("radian", "revolution", "turn", "cycle", "degree")
+
+
+class UnitError(ValueError):
+    """A value could not be converted to its field's SI unit; ``key`` names the field."""
+
+    def __init__(self, key: str, message: str) -> None:
+        super().__init__(f"{key}: {message}")
+        self.key = key
+        self.message = message
+
+
+def _units(text: str, key: str) -> Any:
+    try:
+        return ureg.parse_units(text)
+    except pint.errors.UndefinedUnitError as exc:
+        raise UnitError(key, f"unknown unit {text!r} ({exc})") from None
+    except Exception as exc:  # pint raises assorted errors on malformed unit text
+        raise UnitError(key, f"cannot parse unit {text!r} ({type(exc).__name__})") from None
+
+
+def _is_frequency(u: Any) -> bool:
+    return dict(u.dimensionality) == {"[time]": -1}
+
+
+def _dims(u: Any) -> str:
+    d = dict(u.dimensionality)
+    if not d:
+        return "dimensionless"
+    return "*".join(f"{k.strip('[]')}" + ("" if v == 1 else f"^{int(v) if v == int(v) else float(v)}") for k, v in d.items())
+
+
+def _name(u: Any) -> str:
+    d = dict(u._units)
+    if not d:
+        return "dimensionless"
+    return "*".join(k + ("" if v == 1 else f"^{int(v) if v == int(v) else float(v)}") for k, v in d.items())
+
+
+def _factor(src: Any, tgt: Any, key: str) -> Fraction:
+    try:
+        return Fraction(ureg.Quantity(Fraction(1), src).to(tgt).magnitude)
+    except pint.errors.DimensionalityError:
+        raise UnitError(
+            key, f"wrong dimension: {_name(src)} ({_dims(src)}) cannot be converted to {_name(tgt)} ({_dims(tgt)})"
+        ) from None
+
+
+def _convert(mag: Fraction, src: Any, target: str, key: str) -> float:
+    tgt = _units(target, key)
+    if src == tgt:
+        return float(mag)
+    if _is_frequency(tgt) and _is_frequency(src):
+        s_src, s_tgt = str(src), str(tgt)
+        tgt_angular = any(n in s_tgt for n in _ANGULAR_NAMES)
+        src_angular = any(n in s_src for n in _ANGULAR_NAMES)
+        if "hertz" in s_src and tgt_angular:
+            return 2.0 * math.pi * float(mag * _factor(src, ureg.parse_units("Hz"), key))
+        if src_angular and not tgt_angular:
+            omega = float(mag * _factor(src, ureg.parse_units("rad/s"), key))
+            return omega / (2.0 * math.pi) * float(_factor(ureg.parse_units("Hz"), tgt, key))
+        if not ("hertz" in s_src or src_angular):
+            raise UnitError(key, f"{_name(src)} is ambiguous for a frequency; write Hz (cycles/s) or rad/s")
+    return float(mag * _factor(src, tgt, key))
+
+
+def parse_value(value: Any, unit: str, key: str) -> float:
+    """Convert ``value`` to a float in the SI unit ``unit``.
+
+    Parameters
+    ----------
+    value : int, float or str
+        A plain number (already SI) or a string ``"<number> [<unit>]"``.
+    unit : str
+        Target SI unit in pint syntax; ``""`` means dimensionless.
+    key : str
+        Dotted parameter name, used in error messages.
+
+    Returns
+    -------
+    float
+        The value in ``unit``.
+
+    Raises
+    ------
+    UnitError
+        Booleans, non-numeric strings, NaN/inf, unknown units, wrong dimension.
+    """
+    if isinstance(value, bool):
+        raise UnitError(key, f"expected a number, got the boolean {str(value).lower()}")
+    if isinstance(value, (int, float)):
+        if math.isnan(value):
+            raise UnitError(key, "is NaN")
+        if math.isinf(value):
+            raise UnitError(key, "must be finite")
+        return float(value)
+    elif isinstance(value, str):
+        m = _NUMBER.match(value)
+        if m is None:
+            raise UnitError(key, f"expected a number with an optional unit (e.g. '5 {unit or '1'}'), got {value!r}")
+        num = m.group("num").lower().lstrip("+-")
+        if num == "nan":
+            raise UnitError(key, "is NaN")
+        if num.startswith("inf"):
+            raise UnitError(key, "must be finite")
+        mag = Fraction(m.group("num"))
+        text = m.group("unit").strip()
+        try:
+            out = float(mag) if not text else _convert(mag, _units(text, key), unit, key)
+        except OverflowError:
+            raise UnitError(key, f"{value!r} is too large") from None
+    else:
+        raise UnitError(key, f"expected a number, got {type(value).__name__} {value!r}")
+    if not math.isfinite(out):
+        raise UnitError(key, f"{value!r} overflows in {unit or 'dimensionless'}")
+    return out
+
+
+#: Readable units per SI unit: (threshold, display unit), largest first; the first
+#: threshold not above |value| wins, the last entry is the fallback.
+_DISPLAY: dict[str, list[tuple[float, str]]] = {
+    "Pa": [(1e9, "GPa"), (1e5, "MPa"), (1e3, "kPa"), (0.0, "Pa")],
+    "m": [(1.0, "m"), (1e-4, "mm"), (0.0, "um")],
+    "m^2": [(1e-4, "cm^2"), (0.0, "mm^2")],
+    "m^3": [(1e-3, "L"), (0.0, "cm^3")],
+    "s": [(1.0, "s"), (0.0, "ms")],
+    "rad/s": [(0.0, "Hz")],
+    "m^3/s": [(0.0, "L/min")],
+    "m/s": [(0.0, "m/s")],
+}
+
+
+def display_unit(value: float, unit: str) -> str:
+    """The readable unit in which :func:`format_value` writes ``value`` given in ``unit``."""
+    choices = _DISPLAY.get(unit)
+    if not choices or value == 0.0:
+        return unit
+    for thr, u in choices:
+        if abs(value) >= thr:
+            return u
+    return choices[-1][1]
+
+
+def _shortest(value: float, unit: str, shown: str, key: str) -> str | None:
+    approx = value / parse_value(f"1 {shown}", unit, key)
+    for p in range(1, 18):
+        c = f"{approx:.{p}g}"
+        if 1e-3 <= abs(float(c)) < 1e6:
+            c = repr(float(c))
+            c = c[:-2] if c.endswith(".0") else c
+        elif "e" in c:
+            mant, exp = c.split("e")
+            c = f"{mant}e{int(exp)}"
+        if parse_value(f"{c} {shown}", unit, key) == value:
+            return c
+    return None
+
+
+def format_value(value: float, unit: str, key: str = "value") -> str | float:
+    """Write an SI ``value`` as a short string in a readable unit that parses back exactly.
+
+    Dimensionless values stay plain floats. The shortest decimal that
+    :func:`parse_value` turns back into exactly ``value`` is used; if the readable
+    unit needs more digits than SI, SI is used.
+    """
+    if unit == "":
+        return float(value)
+    si = _shortest(value, unit, unit, key)
+    shown = display_unit(value, unit)
+    nice = _shortest(value, unit, shown, key) if shown != unit else None
+    if nice is not None and (si is None or len(nice.lstrip("-")) <= len(si.lstrip("-")) + 2):
+        return f"{nice} {shown}"
+    return f"{si} {unit}" if si is not None else f"{value!r} {unit}"
