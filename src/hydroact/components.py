@@ -350,12 +350,16 @@ class Load(_Checked):
     """Mass-spring-damper load rigidly coupled to the piston rod (Table 1: ML, BL, KL).
 
     Default: 20 kg effective mass (a robot limb reflected to the actuator),
-    200 N s/m damping, no spring.
+    200 N s/m damping, and a 5e5 N/m spring (5 kN at 10 mm: a limb working against
+    a compliant environment or a balancing spring). The spring matters to the
+    paper's rise-time trend: moving against it needs a pressure change, which the
+    accumulators must absorb first. With no spring, a 4-way valve's step is
+    velocity-limited and softer accumulators make it faster but less damped.
     """
 
     mass: float = _f(20.0, "kg", "load mass")
     damping: float = _f(200.0, "N*s/m", "load damping")
-    stiffness: float = _f(0.0, "N/m", "load stiffness (spring to ground, zero force at x = 0)")
+    stiffness: float = _f(5.0e5, "N/m", "load stiffness (spring to ground, zero force at x = 0)")
     _section = "load"
 
     def __post_init__(self) -> None:

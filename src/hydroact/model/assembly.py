@@ -124,8 +124,15 @@ def state_scales(act: Actuator) -> np.ndarray:
     sc[L.X] = 0.01
     sc[L.V] = 0.1
     sc[L.P1] = sc[L.P2] = 1e6
-    sc[L.XA1] = sc[L.XA2] = 1e-3
-    sc[L.VA1] = sc[L.VA2] = 0.01
+    # accumulators: their own range (deflection at full supply pressure), so a stiff
+    # accumulator's micrometre motion is resolved relative to its size, not to 1 mm
+    ps = max(act.supply.supply_pressure_1, act.supply.supply_pressure_2) - act.fluid.ambient_pressure
+    for acc, ix, iv in ((act.accumulator_1, L.XA1, L.VA1), (act.accumulator_2, L.XA2, L.VA2)):
+        if acc is None:
+            continue
+        xs = ps * acc.area / acc.stiffness
+        sc[ix] = xs
+        sc[iv] = xs * np.sqrt(acc.stiffness / acc.mass)
     u = act.spool.max_stroke if act.controller.kind == KIND_FIXED_AREA else max(act.independent_valves.resolved(act.spool))
     sc[L.U0:L.U0 + 4] = u
     sc[L.UD0:L.UD0 + 4] = u * 1e3
