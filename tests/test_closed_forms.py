@@ -1,0 +1,407 @@
+"""Closed-form checks of the full actuator model (equations of hydroact.model.rhs).
+
+Expected values come from textbook closed forms (no-load velocity, stall force,
+static accumulator deflection, hydraulic natural frequency, Esposito's example,
+volume conservation) or from eigenvalues of a linearisation derived by hand here
+and computed with NumPy. Nothing is hydroact output pasted back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import math
+
+import numpy as np
+import pytest
+
+from hydroact import (
+    Accumulator,
+    Actuator,
+    Chamber,
+    FixedAreaController,
+    Load,
+    Piston,
+    Rodas4,
+    Spool,
+    Step,
+    Valves,
+    simulate,
+)
+from hydroact.experiments import Experiment
+from hydroact.model import assembly
+from hydroact.model import layout as L
+from hydroact.solver import rodas
+
+
+def call_integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, max_steps, y_out, exl=None):
+    """Call the compiled ``rodas.integrate`` by parameter name.
+
+    The solver's signature is being changed concurrently (e.g. an ``exl`` argument
+    with the explicit, quadrature states); binding by name keeps this test valid.
+    """
+    names = list(inspect.signature(rodas.integrate.py_func).parameters)
+    vals = dict(p=p, tab=tab, y0=y0, t_out=t_out, bounds=bounds, imp=imp, rtol=rtol, atol=atol, scale=scale,
+                h_init=h_init, h_max=h_max, max_steps=max_steps, y_out=y_out)
+    if "exl" in names:
+        if exl is None:
+            exl = np.array([i for i in range(y0.size) if i not in set(imp.tolist())], dtype=np.int64)
+        vals["exl"] = exl
+    return rodas.integrate(*[vals[n] for n in names])
+
+
+# ============================================================================ no-load velocity
+
+
+def test_no_load_velocity() -> None:
+    """v = Cd a sqrt((Ps - Pr)/rho) / A for a symmetric cylinder, matched critical edges.
+
+    In steady motion q_s1 = A v = q_r2 through two equal, fully open edges and, with no
+    load force, p1 = p2, so each edge takes half the drop: q = Cd a sqrt(2 (Ps-Pr)/2 / rho).
+    Remaining small effects, all chosen < 0.1 %:
+    - orifice regularisation: relative deficit (p_lam/dp)^2/4 = (1e4/7.85e6)^2/4 ~ 4e-7;
+    - the tiny load damping B_L = 1 N s/m needs p1 - p2 = B_L v / A ~ 1 kPa, which lowers
+      each edge's drop by ~0.5 kPa: a velocity deficit ~ 0.5 kPa / (2 x 7.85 MPa) ~ 3e-5;
+    - valve leakage area and cross-piston leakage set to zero, no friction;
+    - servovalve lag: the spool approaches x_max like exp(-t/3 ms); measured > 20 ms in.
+    """
+    act = Actuator(
+        piston=Piston(viscous_friction=0.0, coulomb_friction=0.0, initial_position=-0.045, mass=0.5),
+        load=Load(mass=0.0, damping=1.0, stiffness=0.0),
+        accumulator_1=None,
+        accumulator_2=None,
+        valves=Valves(leakage_area=0.0),
+        spool=Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0),
+    )
+    # a step far beyond the stroke: the controller saturates the spool fully open
+    r = simulate(act, Step(amplitude=1.0, duration=0.17, sample_time=1e-4))
+    x, v = r["x"], r["v"]
+    sel = np.abs(x) < 0.02  # mid-stroke, long after the start transient
+    assert sel.sum() > 100
+    s, f, sp = act.supply, act.fluid, act.spool
+    a_open = sp.area_gradient * sp.max_stroke
+    v_th = act.valves.discharge_coefficient * a_open * math.sqrt((s.supply_pressure_1 - s.return_pressure_2) / f.density) / act.piston.area_1
+    rel = np.abs(v[sel] - v_th) / v_th
+    assert rel.max() < 1e-3, f"no-load velocity {v[sel].mean():.6g} vs closed form {v_th:.6g}"
+
+
+# ============================================================================ stall force
+
+
+def test_stall_force() -> None:
+    """Stall force (Ps - Pr) A of a double-rod cylinder pushing a very stiff spring.
+
+    Pressures are absolute and ambient acts on both piston faces' rod sides equally for
+    a double-rod cylinder, so F = (p1 - pa) A - (p2 - pa) A = (p1 - p2) A. At stall no
+    flow passes: chamber 1 sees only the open supply edge (critical lap, no leakage), so
+    p1 -> Ps; chamber 2 only the return edge, p2 -> Pr.
+    """
+    act = Actuator(
+        piston=Piston(viscous_friction=0.0, coulomb_friction=0.0),
+        load=Load(mass=20.0, damping=5e3, stiffness=1e7),
+        accumulator_1=None,
+        accumulator_2=None,
+        valves=Valves(leakage_area=0.0),
+        spool=Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0),
+    )
+    r = simulate(act, Step(amplitude=0.5, duration=0.2, sample_time=1e-3))
+    s, a = act.supply, act.piston.area_1
+    f_th = (s.supply_pressure_1 - s.return_pressure_2) * a
+    f = r["force_actuator"][-1]
+    assert f == pytest.approx(f_th, rel=1e-2)
+    assert f == pytest.approx(f_th, rel=1e-4)  # measured: far better than 1 %
+    # spring deflection carries the force (static equilibrium)
+    assert r["x"][-1] == pytest.approx(f_th / act.load.stiffness, rel=1e-3)
+
+
+# ============================================================================ accumulator static deflection
+
+
+@pytest.mark.parametrize("preload", [0.0, 60.0])
+def test_accumulator_static_deflection(preload: float) -> None:
+    """x_acc = ((p - p_ambient) A_acc - F_pre) / K at the initial steady state."""
+    acc1 = Accumulator(area=1.2e-4, stiffness=3e5, preload=preload)
+    acc2 = Accumulator(area=0.8e-4, stiffness=1e5, preload=preload)
+    act = Actuator(accumulator_1=acc1, accumulator_2=acc2, piston=Piston(external_force=300.0))
+    r = simulate(act, Step(duration=0.01, sample_time=1e-3))
+    pa = act.fluid.ambient_pressure
+    for acc, xa, pres in ((acc1, "xa1", "p1"), (acc2, "xa2", "p2")):
+        p = r[pres][0]
+        expected = ((p - pa) * acc.area - acc.preload) / acc.stiffness
+        assert r[xa][0] == pytest.approx(expected, rel=1e-6)
+    # the external force makes the chamber pressures differ: the two deflections differ
+    assert r["p1"][0] != pytest.approx(r["p2"][0], rel=1e-3)
+
+
+# ============================================================================ hydraulic natural frequency
+
+
+def closed_valve_actuator(a1: float, a2: float, stroke: float, dead: float, mass: float,
+                          acc: Accumulator | None = None, cap: float | None = None, x0: float = 0.0) -> Actuator:
+    """Actuator with all valves shut: overlapped spool held at null (kp = 0), no leakage,
+    no friction, no load damping or spring: a pure mass on two fluid springs."""
+    ch = Chamber(dead_volume=dead, capacitance=cap)
+    return Actuator(
+        piston=Piston(area_1=a1, area_2=a2, stroke=stroke, mass=mass, viscous_friction=0.0,
+                      coulomb_friction=0.0, initial_position=x0, leakage_coefficient=0.0),
+        chamber_1=ch,
+        chamber_2=ch,
+        load=Load(mass=0.0, damping=0.0, stiffness=0.0),
+        accumulator_1=acc,
+        accumulator_2=acc,
+        valves=Valves(leakage_area=0.0),
+        spool=Spool(lap_supply_1=1e-4, lap_return_1=1e-4, lap_supply_2=1e-4, lap_return_2=1e-4),
+        controller=FixedAreaController(kp=0.0),
+    )
+
+
+def equilibrium_state(act: Actuator, p2: float = 8e6, v0: float = 0.0) -> np.ndarray:
+    """Force balance (p1 - pa) A1 = (p2 - pa) A2, accumulators at static deflection."""
+    pa = act.fluid.ambient_pressure
+    y0 = np.zeros(L.N_STATES)
+    y0[L.X] = act.piston.initial_position
+    y0[L.V] = v0
+    y0[L.P2] = p2
+    y0[L.P1] = pa + (p2 - pa) * act.piston.area_2 / act.piston.area_1
+    for acc, k, pr in ((act.accumulator_1, L.XA1, y0[L.P1]), (act.accumulator_2, L.XA2, y0[L.P2])):
+        if acc is not None:
+            y0[k] = ((pr - pa) * acc.area - acc.preload) / acc.stiffness
+    return y0
+
+
+def chamber_volumes(act: Actuator, y0: np.ndarray) -> tuple[float, float]:
+    pi = act.piston
+    half = 0.5 * pi.stroke
+    x = y0[L.X]
+    v1 = act.chamber_1.dead_volume + pi.area_1 * (half + x)
+    v2 = act.chamber_2.dead_volume + pi.area_2 * (half - x)
+    if act.accumulator_1 is not None:
+        v1 += act.accumulator_1.area * y0[L.XA1]
+    if act.accumulator_2 is not None:
+        v2 += act.accumulator_2.area * y0[L.XA2]
+    return v1, v2
+
+
+def fluid_capacitances(act: Actuator, y0: np.ndarray) -> tuple[float, float]:
+    v1, v2 = chamber_volumes(act, y0)
+    beta = act.fluid.bulk_modulus
+    c1 = act.chamber_1.capacitance if act.chamber_1.capacitance is not None else v1 / beta
+    c2 = act.chamber_2.capacitance if act.chamber_2.capacitance is not None else v2 / beta
+    return c1, c2
+
+
+def omega_quasi_static(act: Actuator, y0: np.ndarray) -> float:
+    """omega_h^2 = (A1^2/C1 + A2^2/C2)/M, with an accumulator's A_acc^2/K added to C."""
+    c1, c2 = fluid_capacitances(act, y0)
+    if act.accumulator_1 is not None:
+        c1 += act.accumulator_1.area ** 2 / act.accumulator_1.stiffness
+    if act.accumulator_2 is not None:
+        c2 += act.accumulator_2.area ** 2 / act.accumulator_2.stiffness
+    m = act.piston.mass + act.load.mass
+    return math.sqrt((act.piston.area_1 ** 2 / c1 + act.piston.area_2 ** 2 / c2) / m)
+
+
+def linearised_matrix(act: Actuator, y0: np.ndarray) -> np.ndarray:
+    """Hand-derived linearisation about the closed-valve equilibrium.
+
+    States z = (x, v, p1, p2, xa1, va1, xa2, va2) (perturbations):
+        x'   = v
+        M v' = A1 p1 - A2 p2
+        C1 p1' = -A1 v - Aa1 va1            (C depends on x, xa, but multiplies p' = 0
+        C2 p2' = +A2 v - Aa2 va2             at equilibrium, so it is frozen)
+        xa_i' = va_i
+        Ma_i va_i' = Aa_i p_i - K_i xa_i - B_i va_i
+    """
+    pi = act.piston
+    m = pi.mass + act.load.mass
+    c1, c2 = fluid_capacitances(act, y0)
+    j = np.zeros((8, 8))
+    j[0, 1] = 1.0
+    j[1, 2] = pi.area_1 / m
+    j[1, 3] = -pi.area_2 / m
+    j[2, 1] = -pi.area_1 / c1
+    j[3, 1] = pi.area_2 / c2
+    for acc, ip, ix, sgn, c in ((act.accumulator_1, 2, 4, 1, c1), (act.accumulator_2, 3, 6, 1, c2)):
+        if acc is None:
+            j[ix, ix] = j[ix + 1, ix + 1] = -1.0  # inert placeholder states
+            continue
+        j[ip, ix + 1] = -acc.area / c
+        j[ix, ix + 1] = 1.0
+        j[ix + 1, ip] = acc.area / acc.mass
+        j[ix + 1, ix] = -acc.stiffness / acc.mass
+        j[ix + 1, ix + 1] = -acc.damping / acc.mass
+    return j
+
+
+def oscillatory_eigs(act: Actuator, y0: np.ndarray) -> np.ndarray:
+    ev = np.linalg.eigvals(linearised_matrix(act, y0))
+    w = np.sort(ev[ev.imag > 1e-6].imag)
+    return w
+
+
+def free_oscillation_frequency(act: Actuator, y0: np.ndarray, omega_guess: float, n_periods: int = 12,
+                               skip_periods: int = 2) -> float:
+    """Integrate the full nonlinear model from y0 (small initial velocity) and measure
+    the angular frequency from the zero crossings of the velocity.
+
+    Velocity crossings of a (possibly damped) single mode are spaced exactly pi/omega_d;
+    the first ``skip_periods`` are dropped so that any fast, damped accumulator mode has
+    died out.
+    """
+    p = assembly.pack(act)
+    tab = np.ascontiguousarray(Experiment().command_table(act.piston.initial_position)[0], dtype=float)
+    t_end = n_periods * 2 * math.pi / omega_guess
+    t_out = np.linspace(0.0, t_end, 400 * n_periods + 1)
+    imp = assembly.implicit_states(act)
+    scale = assembly.state_scales(act)
+    exl = assembly.explicit_states(act) if hasattr(assembly, "explicit_states") else None
+    rtol = 1e-10
+    y_out = np.full((t_out.size, L.N_STATES), np.nan)
+    status, t_last, _, stats = call_integrate(p, tab, y0, t_out, np.array([0.0, t_end]), imp, rtol,
+                                              rtol * 1e-2 * scale, scale, 1e-7, math.inf, 2_000_000, y_out, exl=exl)
+    assert status == rodas.SUCCESS, f"integration failed at t = {t_last}"
+    v = y_out[:, L.V]
+    # the valves are really shut: no flow ever reached the chambers
+    assert np.all(y_out[:, L.VOL_IN1] == 0.0) and np.all(y_out[:, L.VOL_IN2] == 0.0)
+    k0 = np.searchsorted(t_out, skip_periods * 2 * math.pi / omega_guess)
+    t, v = t_out[k0:], v[k0:]
+    i = np.nonzero(np.sign(v[:-1]) * np.sign(v[1:]) < 0)[0]
+    tc = t[i] - v[i] * (t[i + 1] - t[i]) / (v[i + 1] - v[i])
+    assert tc.size >= 2 * (n_periods - skip_periods) - 2
+    return math.pi * (tc.size - 1) / (tc[-1] - tc[0])
+
+
+# default geometry: 32/20 mm double rod, 100 mm stroke, 5 cm^3 dead volume
+A_SYM = 4.901e-4
+STROKE = 0.1
+DEAD = 5e-6
+MASS = 20.5
+
+# accumulator light enough that its own mode is far (>= 30x) above omega_h, lightly damped
+# so that it dies out within the skipped periods
+ACC_LIGHT = Accumulator(area=1e-4, mass=1e-4, damping=2.0, stiffness=2e5)
+
+
+@pytest.mark.parametrize(
+    "label, a2, x0, acc",
+    [
+        ("symmetric mid-stroke", A_SYM, 0.0, None),
+        ("single-rod A2=A1/2 off-centre", 0.5 * A_SYM, 0.02, None),
+        ("symmetric + accumulators", A_SYM, 0.0, ACC_LIGHT),
+        ("single-rod off-centre + accumulators", 0.5 * A_SYM, 0.02, ACC_LIGHT),
+    ],
+)
+def test_hydraulic_natural_frequency(label: str, a2: float, x0: float, acc: Accumulator | None) -> None:
+    act = closed_valve_actuator(A_SYM, a2, STROKE, DEAD, MASS, acc=acc, x0=x0)
+    y0 = equilibrium_state(act, v0=1e-3)
+    w_qs = omega_quasi_static(act, y0)
+    w_eig = oscillatory_eigs(act, y0)
+    w_meas = free_oscillation_frequency(act, y0, w_qs)
+    if acc is None:
+        # two-state fluid spring: the eigenvalue is the closed form exactly
+        assert w_eig[0] == pytest.approx(w_qs, rel=1e-9)
+        assert w_meas == pytest.approx(w_qs, rel=1e-6), label
+    else:
+        # the accumulator's own mode must be far above for the quasi-static formula
+        assert w_eig[-1] / w_eig[0] >= 30.0
+        assert w_meas == pytest.approx(w_qs, rel=1e-2), label
+        assert w_meas == pytest.approx(w_eig[0], rel=1e-5), label
+    # a correct model differs from the rigid-wall value when accumulators are present
+    if acc is not None:
+        rigid = omega_quasi_static(dataclasses.replace(act, accumulator_1=None, accumulator_2=None), y0)
+        assert w_meas < 0.9 * rigid
+
+
+def test_symmetric_mid_stroke_merritt_form() -> None:
+    """Symmetric cylinder at mid-stroke: omega_h = sqrt(4 beta A^2 / (Vt M)) (Merritt)."""
+    act = closed_valve_actuator(A_SYM, A_SYM, STROKE, DEAD, MASS)
+    y0 = equilibrium_state(act, v0=1e-3)
+    vt = 2 * (DEAD + A_SYM * STROKE / 2)
+    w_th = math.sqrt(4 * act.fluid.bulk_modulus * A_SYM ** 2 / (vt * MASS))
+    assert free_oscillation_frequency(act, y0, w_th) == pytest.approx(w_th, rel=1e-6)
+
+
+def test_natural_frequency_paper_capacitance_form() -> None:
+    """Paper's constant C_F: omega^2 = (A1^2/C1 + A2^2/C2)/M, independent of position."""
+    cf = 2.0e-14
+    act = closed_valve_actuator(A_SYM, 0.6 * A_SYM, STROKE, DEAD, MASS, cap=cf, x0=-0.03)
+    y0 = equilibrium_state(act, v0=1e-3)
+    w_th = math.sqrt((A_SYM ** 2 / cf + (0.6 * A_SYM) ** 2 / cf) / MASS)
+    assert free_oscillation_frequency(act, y0, w_th) == pytest.approx(w_th, rel=1e-6)
+
+
+@pytest.mark.parametrize("form", ["dead volume", "paper C_F"])
+def test_esposito_example(form: str) -> None:
+    """Esposito, Ex. 17 (SI): A = 32.3 cm^2, beta = 1200 MPa, V = 819 cm^3 per side,
+    M = 450 kg: omega_h = A sqrt(2 beta / (V M)) = 260.6 rad/s."""
+    a, beta, vol, m = 32.3e-4, 1200e6, 819e-6, 450.0
+    stroke = 0.2
+    if form == "dead volume":
+        dead = vol - a * stroke / 2  # each chamber holds 819 cm^3 at mid-stroke
+        cap = None
+    else:
+        dead = 1e-6
+        cap = vol / beta
+    act = closed_valve_actuator(a, a, stroke, dead, m, cap=cap)
+    act = act.replace(fluid=dataclasses.replace(act.fluid, bulk_modulus=beta))
+    y0 = equilibrium_state(act, v0=1e-3)
+    w = free_oscillation_frequency(act, y0, 260.6)
+    assert w == pytest.approx(260.6, rel=1e-2)
+    assert w == pytest.approx(a * math.sqrt(2 * beta / (vol * m)), rel=1e-6)
+
+
+# ============================================================================ fluid volume balance
+
+
+def test_fluid_volume_balance_paper_form() -> None:
+    """Volume conservation with constant C_F and cross-piston leakage.
+
+    Integrating C1 p1' = q_in1 - q_leak - A1 v - Aa1 va1 (cavitation factor 1):
+        volume_in_1 = A1 dx + Aa1 dxa1 + C1 dp1 + volume_leak
+    and C2 p2' = q_in2 + q_leak + A2 v - Aa2 va2:
+        volume_in_2 = -A2 dx + Aa2 dxa2 + C2 dp2 - volume_leak
+    """
+    c1, c2 = 3e-14, 2e-14
+    act = Actuator(
+        chamber_1=Chamber(capacitance=c1),
+        chamber_2=Chamber(capacitance=c2),
+        piston=Piston(leakage_coefficient=5e-12),
+    )
+    r = simulate(act, Step(amplitude=0.01, duration=0.1, sample_time=1e-4))
+    # cavitation factor is exactly 1 only well above the vapour pressure
+    pv, w = act.fluid.vapour_pressure, act.fluid.cavitation_width
+    assert min(r["p1"].min(), r["p2"].min()) > pv + 40 * w
+    pi, a1, a2 = act.piston, act.accumulator_1, act.accumulator_2
+    d = {k: r[k] - r[k][0] for k in ("x", "xa1", "xa2", "p1", "p2", "volume_in_1", "volume_in_2", "volume_leak")}
+    assert np.abs(d["volume_leak"]).max() > 1e-8  # leakage really is exercised
+    side1 = pi.area_1 * d["x"] + a1.area * d["xa1"] + c1 * d["p1"] + d["volume_leak"]
+    side2 = -pi.area_2 * d["x"] + a2.area * d["xa2"] + c2 * d["p2"] - d["volume_leak"]
+    for vin, rhs in ((d["volume_in_1"], side1), (d["volume_in_2"], side2)):
+        ref = np.abs(vin).max()
+        assert ref > 1e-6  # the step really moves fluid
+        assert np.abs(vin - rhs).max() <= 1e-6 * ref
+
+
+# ============================================================================ physical initial state
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "bug: assembly.steady_state accepts a 'steady state' with negative absolute pressure "
+    "(p1 = -7.77 MPa here): below the vapour pressure the cavitation factor floors at 1e-9, so "
+    "dp/dt ~ 0 and the root finder converges onto an unphysical point instead of raising "
+    "SteadyStateError"))
+def test_initial_state_is_physical_or_refused() -> None:
+    """Holding a 5e5 N/m load spring 45 mm off its rest point needs 22.5 kN, three times the
+    stall force (Ps - Pr) A = 7.7 kN: no steady state exists with pressures between the
+    vapour pressure and the supply. The model must refuse (SteadyStateError) rather than
+    start from a negative absolute pressure."""
+    act = Actuator(piston=Piston(initial_position=-0.045), load=Load(stiffness=5e5))
+    assert 5e5 * 0.045 > 2.5 * act.stall_force
+    try:
+        r = simulate(act, Step(duration=0.01, sample_time=1e-3))
+    except assembly.SteadyStateError:
+        return
+    pv = act.fluid.vapour_pressure
+    s = act.supply
+    for key in ("p1", "p2"):
+        assert pv <= r[key][0] <= max(s.supply_pressure_1, s.supply_pressure_2) + 1.0
