@@ -109,6 +109,9 @@ class SquareWave(Experiment):
     def command_table(self, x0: float) -> tuple[np.ndarray, bool]:
         ts = self._switches()
         xs = np.where(np.arange(ts.size) % 2 == 0, x0 + self.amplitude, x0)
+        # a leading node holds the initial position before t = 0 (the steady start)
+        ts = np.concatenate([[0.0], ts])
+        xs = np.concatenate([[x0], xs])
         return np.vstack([ts, xs, np.zeros_like(ts)]), False
 
     def breakpoints(self) -> list[float]:

@@ -203,6 +203,22 @@ def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.nda
     return y.copy()
 
 
+def _settle(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, imp: np.ndarray, scale: np.ndarray,
+            duration: float = 1.0) -> np.ndarray:
+    """State after ``duration`` seconds of holding the initial commands (t < 0)."""
+    from ..solver import rodas
+
+    bounds = np.array([-duration, 0.0])
+    y_out = np.zeros((1, L.N_STATES))
+    expl = np.array([i for i in range(L.N_STATES) if i not in set(imp.tolist()) and i >= L.Z], dtype=np.int64)
+    status, _, y_last, _ = rodas.integrate(p, tab, guess, np.array([0.0]), bounds, imp, expl, 1e-6,
+                                           1e-8 * scale, scale, 1e-6, np.inf, 200_000, y_out)
+    if status != rodas.SUCCESS:
+        raise SteadyStateError("no steady initial state: settling from the initial guess failed "
+                               f"({rodas.STATUS_TEXT[int(status)]})")
+    return np.asarray(y_last)
+
+
 def assemble(act: Actuator, exp: Experiment) -> Assembled:
     """Build the solver inputs for ``act`` under ``exp``, starting from steady state."""
     x0 = act.piston.initial_position
@@ -216,7 +232,11 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
     free = imp.copy()
     if exp.prescribed_motion:
         free = free[(free != L.X) & (free != L.V)]
-    y0 = steady_state(p, tab, guess, free, scale)
+    try:
+        y0 = steady_state(p, tab, guess, free, scale)
+    except SteadyStateError:
+        # let the actuator settle under its initial commands, then polish the result
+        y0 = steady_state(p, tab, _settle(p, tab, guess, imp, scale), free, scale)
     times = exp.times()
     bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
     return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp,
