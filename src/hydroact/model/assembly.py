@@ -200,6 +200,15 @@ def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.nda
             f"{r[worst]:.3g} in d{L.STATE_NAMES[free[worst]]}/dt"
         )
     y[free] = guess[free] + sol.x * scale[free]
+    # below the vapour pressure the fluid is all compliance and dp/dt ~ 0, so the root
+    # finder can land on an unphysical "equilibrium": refuse it
+    pv = p[L.K_PVAP]
+    for k, name in ((L.P1, "p1"), (L.P2, "p2")):
+        if y[k] < pv:
+            raise SteadyStateError(
+                f"no physical steady initial state: it would need {name} = {y[k] / 1e6:.3g} MPa, below the "
+                f"vapour pressure ({pv:.3g} Pa); the loads cannot be held at the initial position"
+            )
     return y.copy()
 
 
@@ -234,7 +243,9 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
         free = free[(free != L.X) & (free != L.V)]
     try:
         y0 = steady_state(p, tab, guess, free, scale)
-    except SteadyStateError:
+    except SteadyStateError as exc:
+        if "vapour pressure" in str(exc):
+            raise
         # let the actuator settle under its initial commands, then polish the result
         y0 = steady_state(p, tab, _settle(p, tab, guess, imp, scale), free, scale)
     times = exp.times()
