@@ -12,6 +12,7 @@ import math
 
 from numba import njit
 
+from ..model.jacobian import actuator_jacobian
 from ..model.rhs import rhs as actuator_rhs
 
 _JIT = {"cache": True, "nogil": True}
@@ -35,3 +36,12 @@ def problem_rhs(t, y, p, tab, t_seg, dy):
     else:
         for i in range(dy.size):
             dy[i] = math.nan
+
+
+@njit(**_JIT)
+def problem_jacobian(t, y, p, tab, t_seg, jac, work):
+    """Analytic Jacobian of problem ``int(p[0])`` into ``jac``; False if it has none."""
+    k = int(p[0])
+    if k == ACTUATOR:
+        return actuator_jacobian(t, y, p, tab, t_seg, jac, work)
+    return False

@@ -15,8 +15,9 @@ Stage equations (the non-autonomous form)::
 Only the "implicit" states (``imp``) enter the linear solve. Every other state
 (quadratures such as energy, and states a configuration leaves unused) has a zero
 column block in the Jacobian, so its stage value follows explicitly from the same
-equation. The Jacobian columns are one-sided finite differences of the compiled
-right-hand side; ``f_t`` likewise.
+equation. The Jacobian is the problem's analytic one where it has it
+(:mod:`hydroact.model.jacobian` for the actuator), else one-sided finite
+differences of the compiled right-hand side; ``f_t`` is a finite difference.
 
 Integration runs segment by segment between breakpoints (command switches, the
 start and end of a disturbance pulse), so no step straddles a discontinuity.
@@ -31,7 +32,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .problems import problem_rhs
+from .problems import problem_jacobian, problem_rhs
 
 _JIT = {"cache": True, "nogil": True}
 
@@ -133,7 +134,8 @@ def _hermite(theta, h, y0, f0, y1, f1, out):
 
 
 @njit(**_JIT)
-def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out):
+def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out,
+              use_analytic=True):
     """Integrate problem ``p[0]`` from ``bounds[0]`` to ``bounds[-1]``.
 
     Parameters
@@ -163,6 +165,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         Step budget.
     y_out : ndarray, shape (len(t_out), n_states)
         Filled with the states at ``t_out``.
+    use_analytic : bool
+        Use the problem's analytic Jacobian when it has one (else finite differences).
 
     Returns
     -------
@@ -195,6 +199,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     bi = np.empty(ni)
     stats = np.zeros(5, dtype=np.int64)
     n_err = max(nl, 1)
+    jfull = np.zeros((n, n))
+    work = np.zeros(max(32, 2 * n))
 
     n_out = t_out.size
     io = 0
@@ -222,23 +228,32 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
             h = min(h, h_max)
             if t + 1.05 * h >= tb:
                 h = tb - t
-            # Jacobian columns of the implicit states (rows of all live states), and f_t
-            for jj in range(ni):
-                j = imp[jj]
-                delta = _SQRT_EPS * max(abs(y[j]), scale[j])
-                ytmp[j] = y[j] + delta
-                problem_rhs(t, ytmp, p, tab, tseg, fs)
-                ytmp[j] = y[j]
-                inv_d = 1.0 / delta
-                for ll in range(nl):
-                    i = live[ll]
-                    jac[i, jj] = (fs[i] - f0[i]) * inv_d
+            # Jacobian columns of the implicit states (rows of all live states): analytic
+            # where the problem has it, else forward differences; f_t by differences
+            if use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work):
+                for jj in range(ni):
+                    j = imp[jj]
+                    for ll in range(nl):
+                        i = live[ll]
+                        jac[i, jj] = jfull[i, j]
+            else:
+                for jj in range(ni):
+                    j = imp[jj]
+                    delta = _SQRT_EPS * max(abs(y[j]), scale[j])
+                    ytmp[j] = y[j] + delta
+                    problem_rhs(t, ytmp, p, tab, tseg, fs)
+                    ytmp[j] = y[j]
+                    inv_d = 1.0 / delta
+                    for ll in range(nl):
+                        i = live[ll]
+                        jac[i, jj] = (fs[i] - f0[i]) * inv_d
+                stats[2] += ni
             dt = _SQRT_EPS * max(abs(t), 1e-3)
             problem_rhs(t + dt, y, p, tab, tseg, fs)
             for ll in range(nl):
                 i = live[ll]
                 fdt[i] = (fs[i] - f0[i]) / dt
-            stats[2] += ni + 1
+            stats[2] += 1
             stats[3] += 1
 
             accepted = False
