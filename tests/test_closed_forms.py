@@ -40,7 +40,8 @@ def call_integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_
     The solver's signature is being changed concurrently (e.g. an ``exl`` argument
     with the explicit, quadrature states); binding by name keeps this test valid.
     """
-    names = list(inspect.signature(rodas.integrate.py_func).parameters)
+    names = [n for n, prm in inspect.signature(rodas.integrate.py_func).parameters.items()
+             if prm.default is inspect.Parameter.empty]
     vals = dict(p=p, tab=tab, y0=y0, t_out=t_out, bounds=bounds, imp=imp, rtol=rtol, atol=atol, scale=scale,
                 h_init=h_init, h_max=h_max, max_steps=max_steps, y_out=y_out)
     if "exl" in names:
@@ -385,11 +386,6 @@ def test_fluid_volume_balance_paper_form() -> None:
 # ============================================================================ physical initial state
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: assembly.steady_state accepts a 'steady state' with negative absolute pressure "
-    "(p1 = -7.77 MPa here): below the vapour pressure the cavitation factor floors at 1e-9, so "
-    "dp/dt ~ 0 and the root finder converges onto an unphysical point instead of raising "
-    "SteadyStateError"))
 def test_initial_state_is_physical_or_refused() -> None:
     """Holding a 5e5 N/m load spring 45 mm off its rest point needs 22.5 kN, three times the
     stall force (Ps - Pr) A = 7.7 kN: no steady state exists with pressures between the

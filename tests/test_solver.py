@@ -23,7 +23,8 @@ TAB = np.zeros((3, 1))
 
 def call_integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_max, max_steps, y_out, exl=None):
     """Call the compiled ``rodas.integrate`` by parameter name (its signature is evolving)."""
-    names = list(inspect.signature(rodas.integrate.py_func).parameters)
+    names = [n for n, prm in inspect.signature(rodas.integrate.py_func).parameters.items()
+             if prm.default is inspect.Parameter.empty]
     vals = dict(p=p, tab=tab, y0=y0, t_out=t_out, bounds=bounds, imp=imp, rtol=rtol, atol=atol, scale=scale,
                 h_init=h_init, h_max=h_max, max_steps=max_steps, y_out=y_out)
     if "exl" in names:
