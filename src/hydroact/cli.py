@@ -237,9 +237,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except (UserError, ConfigError, ParameterError, UnitError) as exc:
         _fail(str(exc))
+    except BrokenPipeError:  # e.g. piped into head: stop quietly
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
-        _fail(f"cannot write or read{where}: {exc.strerror or exc}")
+        _fail(f"cannot write output{where}: {exc.strerror or exc}")
     except KeyboardInterrupt:
         sys.stderr.write("error: interrupted\n")
         return 130

@@ -356,11 +356,18 @@ def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] |
     """
     doc, origin = _read_doc(path_or_name)
     ov = tuple(f"{k}={v}" for k, v in overrides.items()) if isinstance(overrides, Mapping) else tuple(overrides)
-    doc = apply_overrides(doc, overrides)
+    try:
+        doc = apply_overrides(doc, overrides)
+    except ConfigError as exc:
+        raise ConfigError(f"--set {exc}" if not str(exc).startswith("--set") else str(exc)) from None
     where = "" if not origin else f"{Path(origin).name}: "
+    set_keys = {parse_override(s)[0] for s in ov}
     try:
         cfg = config_from_dict(doc, origin)
     except ConfigError as exc:
+        key = str(exc).split(":", 1)[0]
+        if key in set_keys or any(k.startswith(key + ".") for k in set_keys):
+            where = "--set "  # the offending value came from the command line
         raise ConfigError(f"{where}{exc}") from None
     return dataclasses.replace(cfg, overrides=ov)
 
@@ -408,7 +415,7 @@ def _field_lines(obj: Any, section: str) -> list[str]:
 
 
 def _doc_line(cls: type) -> str:
-    return (cls.__doc__ or "").strip().splitlines()[0]
+    return _plain((cls.__doc__ or "").strip().splitlines()[0])
 
 
 def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = None, source: str = "") -> str:
@@ -443,3 +450,74 @@ def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = N
         out.append("# " + _doc_line(type(exp)))
         out.extend(_field_lines(exp, f"experiment.{name}"))
     return "\n".join(out) + "\n"
+
+
+def _source_note(cls: type) -> str:
+    """Where the defaults of ``cls`` come from: the 'Default...' paragraph of its docstring."""
+    import inspect
+
+    doc = inspect.getdoc(cls) or ""
+    if "Default" not in doc and issubclass(cls, Controller):
+        doc = inspect.getdoc(Controller) or ""
+    paras = [" ".join(p.split()) for p in doc.split("\n\n")]
+    for p in paras:
+        i = p.find("Default")
+        if i >= 0:
+            note = p[i:].split(":", 1)[1].strip() if p[i:].split(" ")[0].endswith(":") else p[i:]
+            return _plain(note)
+    return _plain(paras[-1]) if len(paras) > 1 else "the defaults of hydroact.experiments"
+
+
+def _plain(text: str) -> str:
+    """Docstring text without reStructuredText markup."""
+    import re
+
+    text = re.sub(r":\w+:`~?(?:[\w.]+\.)?([^`]+)`", r"\1", text)
+    return text.replace("``", "")
+
+
+def _wrap_comment(text: str, width: int = 88) -> list[str]:
+    import textwrap
+
+    return ["# " + line for line in textwrap.wrap(text, width - 2, break_on_hyphens=False)]
+
+
+def default_preset_text() -> str:
+    """The text of the bundled ``default`` preset, generated from the dataclass defaults.
+
+    Each table carries a comment saying where its numbers come from (taken from the
+    component's docstring). Regenerate the file after changing a default::
+
+        python -c "from hydroact.config import default_preset_text as t; print(t(), end='')" \\
+            > src/hydroact/presets/default.toml
+    """
+    act = Actuator(name="default")
+    exps = {k: c() for k, c in CONFIG_EXPERIMENTS.items()}
+    text = to_toml(act, exps, DEFAULT_SOURCE)
+    lines = text.splitlines()
+    out = [
+        '# hydroact bundled preset "default": exactly the defaults of the Python dataclasses',
+        "# (hydroact.components, hydroact.controllers, hydroact.experiments). Strings carry",
+        '# units ("16 MPa", "5 cm^3"); plain numbers are SI. Leave a key out to take its default.',
+    ]
+    header = None
+    for line in lines[1:]:
+        out.append(line)
+        if line.startswith("[") and line.endswith("]"):
+            header = line
+            continue
+        if header is not None:  # the line after the header is the component's doc line
+            sec, header = header[1:-1], None
+            if sec.startswith("experiment."):
+                cls: type = type(exps[sec.split(".", 1)[1]])
+            else:
+                comp = getattr(act, sec)
+                cls = type(comp) if comp is not None else Accumulator
+            out.extend(_wrap_comment("Source of the values: " + _source_note(cls)))
+            if sec.startswith("accumulator_"):
+                out.append("# Write present = false (and nothing else) for a rigid chamber wall.")
+    return "\n".join(out) + "\n"
+
+
+DEFAULT_SOURCE = ("hydroact defaults: a generic robot/teleoperator actuator with typical catalogue values "
+                  "(Hopsan component defaults, common practice); see the comment of each table")

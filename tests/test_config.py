@@ -1,0 +1,188 @@
+"""TOML configuration: presets, round trips, overrides, validation (hydroact.config)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import hydroact as h
+from hydroact.config import (
+    CONFIG_EXPERIMENTS,
+    ConfigError,
+    config_from_dict,
+    load_config,
+    parse_override,
+    preset_names,
+    preset_path,
+    read_config,
+    to_toml,
+)
+from hydroact.controllers import IndependentAreaController, IndependentLaw
+
+
+def _roundtrip(act: h.Actuator, exps: dict) -> tuple[h.Actuator, dict]:
+    cfg = config_from_dict(tomllib.loads(to_toml(act, exps, "note")))
+    return cfg.actuator, cfg.experiments
+
+
+def test_presets_are_bundled() -> None:
+    assert {"default", "robot_joint"} <= set(preset_names())
+    for name in preset_names():
+        assert preset_path(name).is_file()
+        assert read_config(name).source.strip()
+
+
+def test_default_preset_is_exactly_the_dataclass_defaults() -> None:
+    act, exps = load_config("default")
+    assert act == dataclasses.replace(h.Actuator(), name=act.name)
+    for name, cls in CONFIG_EXPERIMENTS.items():
+        assert exps[name] == cls()
+
+
+def test_default_preset_lists_every_parameter() -> None:
+    doc = tomllib.loads(preset_path("default").read_text(encoding="utf-8"))
+    act = h.Actuator()
+    for sec in h.actuator.SECTIONS:
+        comp = getattr(act, sec)
+        for f in dataclasses.fields(comp):
+            if f.init and getattr(comp, f.name) is not None:
+                assert f.name in doc[sec], f"{sec}.{f.name} missing from default.toml"
+
+
+def test_robot_joint_preset() -> None:
+    act, _ = load_config("robot_joint")
+    assert act.spool.side2_gradient_ratio == pytest.approx(act.piston.area_2 / act.piston.area_1, rel=1e-6)
+    assert act.piston.area_1 == pytest.approx(math.pi / 4 * 0.016**2, rel=1e-6)
+    assert act.piston.area_2 == pytest.approx(math.pi / 4 * (0.016**2 - 0.010**2), rel=1e-6)
+    assert act.servovalve.order == 2
+    assert act.servovalve.natural_frequency == pytest.approx(2 * math.pi * 250)
+    assert act.accumulator_1 is None and act.accumulator_2 is None
+    assert "not a datasheet" in read_config("robot_joint").source
+
+
+@pytest.mark.parametrize("preset", ["default", "robot_joint"])
+@pytest.mark.parametrize("experiment", ["step", "disturbance"])
+def test_presets_simulate(preset: str, experiment: str) -> None:
+    act, exps = load_config(preset)
+    m = h.simulate(act, exps[experiment]).metrics()
+    assert all(math.isfinite(v) for v in m.values()), m
+    if experiment == "step":
+        assert 0.0 < m["rise_time"] < 0.05 and m["overshoot"] < 10.0
+    else:
+        assert m["max_disturbance_force"] > 0.0
+
+
+def _variants() -> list[h.Actuator]:
+    base = h.Actuator()
+    return [
+        base,
+        load_config("robot_joint")[0],
+        base.replace(accumulator_1=None, name='quotes "and" unicode µ'),
+        base.replace(controller=IndependentAreaController(kp=321.5, law=IndependentLaw.FLOW_MATCHED, ratio_limit=2.5)),
+        base.with_values(**{"chamber_1.capacitance": 3.3e-15, "accumulator_2.travel_min": -1.234e-3,
+                            "accumulator_2.travel_max": 0.0021, "independent_valves.max_area_supply_1": 2.2e-6,
+                            "fluid.ambient_pressure": 101325.0, "supply.supply_pressure_2": 20684271.879505083,
+                            "piston.area_1": 1 / 3 * 1e-3, "servovalve.natural_frequency": 1234.5678}),
+    ]
+
+
+@pytest.mark.parametrize("act", _variants(), ids=lambda a: a.name[:12])
+def test_round_trip_gives_the_same_actuator(act: h.Actuator) -> None:
+    exps = {k: c() for k, c in CONFIG_EXPERIMENTS.items()}
+    exps["step"] = h.Step(amplitude=-0.0031, duration=0.123, start_time=0.007)
+    act2, exps2 = _roundtrip(act, exps)
+    assert act2 == act
+    assert exps2 == exps
+    assert type(act2.controller) is type(act.controller)
+
+
+@pytest.mark.parametrize(("preset", "experiment"), [("default", "step"), ("robot_joint", "disturbance")])
+def test_round_trip_gives_the_same_metrics(preset: str, experiment: str, tmp_path: Path) -> None:
+    cfg = read_config(preset)
+    path = tmp_path / "resolved.toml"
+    path.write_text(cfg.to_toml(), encoding="utf-8")
+    act2, exps2 = load_config(path)
+    m1 = h.simulate(cfg.actuator, cfg.experiments[experiment]).metrics()
+    m2 = h.simulate(act2, exps2[experiment]).metrics()
+    assert m1.keys() == m2.keys()
+    for k in m1:
+        assert m1[k] == m2[k] or (math.isnan(m1[k]) and math.isnan(m2[k])), k
+
+
+def test_resolved_toml_is_readable() -> None:
+    text = read_config("default").to_toml()
+    assert 'supply_pressure_1 = "16 MPa"' in text
+    assert 'area_1 = "4.901 cm^2"' in text
+    assert 'time_constant = "3 ms"' in text
+    assert 'natural_frequency = "100 Hz"' in text
+    absent = read_config("robot_joint").to_toml()
+    assert "[accumulator_1]\n# " in absent and "present = false" in absent
+
+
+def test_overrides() -> None:
+    act, exps = load_config("default", ["accumulator_1.stiffness=2e5 N/m", "supply.supply_pressure_1=3000 psi",
+                                        "experiment.step.amplitude=2 mm", "accumulator_2.present=false",
+                                        "controller.type=independent_area", "controller.law=proportional",
+                                        "chamber_1.capacitance=1e-14", "name=tuned"])
+    assert act.accumulator_1 is not None and act.accumulator_1.stiffness == 2e5
+    assert act.supply.supply_pressure_1 == pytest.approx(3000 * 6894.757293168361)
+    assert exps["step"].amplitude == pytest.approx(2e-3)
+    assert act.accumulator_2 is None
+    assert isinstance(act.controller, IndependentAreaController)
+    assert act.controller.law is IndependentLaw.PROPORTIONAL
+    assert act.chamber_1.capacitance == 1e-14
+    assert act.name == "tuned"
+    act2, _ = load_config("robot_joint", {"accumulator_1.present": True, "chamber_1.capacitance": "none"})
+    assert act2.accumulator_1 == h.Accumulator()
+    assert act2.chamber_1.capacitance is None
+
+
+def test_parse_override() -> None:
+    assert parse_override("piston.mass=2") == ("piston.mass", 2)
+    assert parse_override("a.b = 2 kg") == ("a.b", "2 kg")
+    assert parse_override("accumulator_1.present=false") == ("accumulator_1.present", False)
+    assert parse_override('controller.type="fixed_area"') == ("controller.type", "fixed_area")
+    with pytest.raises(ConfigError, match="KEY=VALUE"):
+        parse_override("piston.mass")
+
+
+@pytest.mark.parametrize(
+    ("doc", "fragment"),
+    [
+        ({"piston": {"mas": 2}}, "piston.mas: unknown key; did you mean 'mass'?"),
+        ({"pistn": {}}, "pistn: unknown section or key; did you mean 'piston'?"),
+        ({"piston": {"area_1": "5 kg"}}, "piston.area_1: wrong dimension"),
+        ({"piston": 3}, "piston: must be a table"),
+        ({"chamber_2": {"dead_volume": 0}}, "chamber_2.dead_volume: must be > 0"),
+        ({"accumulator_2": {"mass": -1}}, "accumulator_2.mass: must be > 0"),
+        ({"accumulator_1": {"present": "no"}}, "accumulator_1.present: must be true or false"),
+        ({"controller": {"type": "pid"}}, "controller.type: unknown controller 'pid'"),
+        ({"controller": {"law": "flow_matched"}}, "controller.law: unknown key"),
+        ({"servovalve": {"order": 1.5}}, "servovalve.order: must be an integer"),
+        ({"servovalve": {"order": 3}}, "servovalve.order: must be 1 or 2"),
+        ({"experiment": {"step": {"sample_time": "1 s"}}}, "experiment.step.sample_time: must not exceed duration"),
+        ({"experiment": {"series": {}}}, "experiment.series: unknown experiment"),
+        ({"name": 3}, "name: must be a string"),
+        ({"piston": {"mass": "none"}}, "piston.mass: cannot be unset"),
+    ],
+)
+def test_config_errors_name_the_key(doc: dict, fragment: str) -> None:
+    with pytest.raises(ConfigError) as info:
+        config_from_dict(doc)
+    assert fragment in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_file_errors(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[piston]\nmass = 2\nmass = 3\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"bad.toml: malformed TOML: .*line 3"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_config(tmp_path / "missing.toml")
+    with pytest.raises(ConfigError, match="unknown preset 'robot_jiont'; did you mean 'robot_joint'"):
+        load_config("robot_jiont")
