@@ -54,7 +54,8 @@ def call_integrate(p, tab, y0, t_out, bounds, imp, rtol, atol, scale, h_init, h_
 # ============================================================================ no-load velocity
 
 
-def test_no_load_velocity() -> None:
+@pytest.mark.parametrize("ratio", [1.0, 0.5], ids=["double-rod", "single-rod A2=A1/2"])
+def test_no_load_velocity(ratio: float) -> None:
     """v = Cd a sqrt((Ps - Pr)/rho) / A for a symmetric cylinder, matched critical edges.
 
     In steady motion q_s1 = A v = q_r2 through two equal, fully open edges and, with no
@@ -65,23 +66,37 @@ def test_no_load_velocity() -> None:
       each edge's drop by ~0.5 kPa: a velocity deficit ~ 0.5 kPa / (2 x 7.85 MPa) ~ 3e-5;
     - valve leakage area and cross-piston leakage set to zero, no friction;
     - servovalve lag: the spool approaches x_max like exp(-t/3 ms); measured > 20 ms in.
+
+    Single-rod variant, A2 = r A1 with the side-2 edges matched (gradient ratio r): the
+    flows A1 v and A2 v through gradients w and r w make both drops equal, dP. The rod
+    end sits in ambient pa, so no-load force balance is (p1 - pa) A1 = (p2 - pa) A2 with
+    p1 = Ps - dP, p2 = Pr + dP:  dP = (Ps - pa - r (Pr - pa)) / (1 + r), and
+    v = Cd a sqrt(2 dP / rho) / A1 (which reduces to the symmetric formula for r = 1).
     """
+    a1 = 4.901e-4
     act = Actuator(
-        piston=Piston(viscous_friction=0.0, coulomb_friction=0.0, initial_position=-0.045, mass=0.5),
+        piston=Piston(area_1=a1, area_2=ratio * a1, viscous_friction=0.0, coulomb_friction=0.0,
+                      initial_position=-0.045, mass=0.5),
         load=Load(mass=0.0, damping=1.0, stiffness=0.0),
         accumulator_1=None,
         accumulator_2=None,
         valves=Valves(leakage_area=0.0),
-        spool=Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0),
+        spool=Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0,
+                    side2_gradient_ratio=ratio),
     )
     # a step far beyond the stroke: the controller saturates the spool fully open
     r = simulate(act, Step(amplitude=1.0, duration=0.17, sample_time=1e-4))
     x, v = r["x"], r["v"]
-    sel = np.abs(x) < 0.02  # mid-stroke, long after the start transient
+    sel = (np.abs(x) < 0.02) & (r.t > 0.02)  # mid-stroke, long after the start transient
     assert sel.sum() > 100
     s, f, sp = act.supply, act.fluid, act.spool
+    cd, rho, pa = act.valves.discharge_coefficient, f.density, f.ambient_pressure
     a_open = sp.area_gradient * sp.max_stroke
-    v_th = act.valves.discharge_coefficient * a_open * math.sqrt((s.supply_pressure_1 - s.return_pressure_2) / f.density) / act.piston.area_1
+    if ratio == 1.0:
+        v_th = cd * a_open * math.sqrt((s.supply_pressure_1 - s.return_pressure_2) / rho) / a1
+    else:
+        dp = (s.supply_pressure_1 - pa - ratio * (s.return_pressure_2 - pa)) / (1.0 + ratio)
+        v_th = cd * a_open * math.sqrt(2.0 * dp / rho) / a1
     rel = np.abs(v[sel] - v_th) / v_th
     assert rel.max() < 1e-3, f"no-load velocity {v[sel].mean():.6g} vs closed form {v_th:.6g}"
 
@@ -89,16 +104,19 @@ def test_no_load_velocity() -> None:
 # ============================================================================ stall force
 
 
-def test_stall_force() -> None:
+@pytest.mark.parametrize("ratio", [1.0, 0.5], ids=["double-rod", "single-rod A2=A1/2"])
+def test_stall_force(ratio: float) -> None:
     """Stall force (Ps - Pr) A of a double-rod cylinder pushing a very stiff spring.
 
-    Pressures are absolute and ambient acts on both piston faces' rod sides equally for
-    a double-rod cylinder, so F = (p1 - pa) A - (p2 - pa) A = (p1 - p2) A. At stall no
-    flow passes: chamber 1 sees only the open supply edge (critical lap, no leakage), so
-    p1 -> Ps; chamber 2 only the return edge, p2 -> Pr.
+    Pressures are absolute. Net force on piston and rod: p1 A1 - p2 A2 - pa (A1 - A2),
+    the rod cross-section A1 - A2 being in ambient. At stall no flow passes: chamber 1
+    sees only the open supply edge (critical lap, no leakage), so p1 -> Ps; chamber 2
+    only the return edge, p2 -> Pr. Double rod: F = (Ps - Pr) A; single rod:
+    F = (Ps - pa) A1 - (Pr - pa) A2.
     """
+    a1 = 4.901e-4
     act = Actuator(
-        piston=Piston(viscous_friction=0.0, coulomb_friction=0.0),
+        piston=Piston(area_1=a1, area_2=ratio * a1, viscous_friction=0.0, coulomb_friction=0.0),
         load=Load(mass=20.0, damping=5e3, stiffness=1e7),
         accumulator_1=None,
         accumulator_2=None,
@@ -106,8 +124,10 @@ def test_stall_force() -> None:
         spool=Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0),
     )
     r = simulate(act, Step(amplitude=0.5, duration=0.2, sample_time=1e-3))
-    s, a = act.supply, act.piston.area_1
-    f_th = (s.supply_pressure_1 - s.return_pressure_2) * a
+    s, pa = act.supply, act.fluid.ambient_pressure
+    f_th = s.supply_pressure_1 * a1 - s.return_pressure_2 * ratio * a1 - pa * (a1 - ratio * a1)
+    if ratio == 1.0:
+        assert f_th == pytest.approx((s.supply_pressure_1 - s.return_pressure_2) * a1, rel=1e-12)
     f = r["force_actuator"][-1]
     assert f == pytest.approx(f_th, rel=1e-2)
     assert f == pytest.approx(f_th, rel=1e-4)  # measured: far better than 1 %
