@@ -25,6 +25,7 @@ from hydroact import (
     Rodas4,
     Spool,
     Step,
+    Disturbance,
     Valves,
     simulate,
 )
@@ -421,3 +422,69 @@ def test_initial_state_is_physical_or_refused() -> None:
     s = act.supply
     for key in ("p1", "p2"):
         assert pv <= r[key][0] <= max(s.supply_pressure_1, s.supply_pressure_2) + 1.0
+
+
+# ============================================================================ energy, valve dynamics, imposed motion
+
+
+def test_energy_rates_in_no_load_motion() -> None:
+    """Steady no-load motion, double rod, p1 = p2 = (Ps + Pr)/2, flow q = A v:
+    supply power (gauge) = (Ps - pa) q, each metering edge throttles (Ps - Pr)/2 * q."""
+    act = Actuator(
+        piston=Piston(viscous_friction=0.0, coulomb_friction=0.0, initial_position=-0.045, mass=0.5),
+        load=Load(mass=0.0, damping=1.0, stiffness=0.0),
+        accumulator_1=None,
+        accumulator_2=None,
+        valves=Valves(leakage_area=0.0),
+        spool=Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0),
+    )
+    r = simulate(act, Step(amplitude=1.0, duration=0.17, sample_time=1e-4))
+    sel = np.nonzero((np.abs(r["x"]) < 0.02) & (r.t > 0.02))[0]
+    i0, i1 = sel[0], sel[-1]
+    dt = r.t[i1] - r.t[i0]
+    s, f, sp = act.supply, act.fluid, act.spool
+    ps, pr, pa = s.supply_pressure_1, s.return_pressure_2, f.ambient_pressure
+    q = act.valves.discharge_coefficient * sp.area_gradient * sp.max_stroke * math.sqrt((ps - pr) / f.density)
+    rate = {k: (r[k][i1] - r[k][i0]) / dt for k in ("energy_supply", "energy_throttle_s1", "energy_throttle_r2",
+                                                   "energy_throttle_r1", "energy_throttle_s2")}
+    assert rate["energy_supply"] == pytest.approx((ps - pa) * q, rel=1e-3)
+    assert rate["energy_throttle_s1"] == pytest.approx(0.5 * (ps - pr) * q, rel=1e-3)
+    assert rate["energy_throttle_r2"] == pytest.approx(0.5 * (ps - pr) * q, rel=1e-3)
+    assert abs(rate["energy_throttle_r1"]) < 1e-9 and abs(rate["energy_throttle_s2"]) < 1e-9
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_servovalve_step_response(order: int) -> None:
+    """Saturated command from t = 0 (u = 1): the spool follows the servovalve's unit-step
+    response towards x_max: 1st order 1 - exp(-t/T); 2nd order
+    1 - exp(-z wn t) (cos wd t + z/sqrt(1 - z^2) sin wd t)."""
+    from hydroact import Servovalve
+
+    sv = Servovalve(order=order, time_constant=3e-3, natural_frequency=2 * math.pi * 100.0, damping_ratio=0.5)
+    act = Actuator(servovalve=sv, load=Load(stiffness=0.0), accumulator_1=None, accumulator_2=None)
+    r = simulate(act, Step(amplitude=0.5, duration=0.025, sample_time=1e-4))
+    assert np.all(r["valve_command"] == 1.0)  # saturated throughout
+    t = r.t
+    if order == 1:
+        unit = 1.0 - np.exp(-t / sv.time_constant)
+    else:
+        z, wn = sv.damping_ratio, sv.natural_frequency
+        wd = wn * math.sqrt(1 - z * z)
+        unit = 1.0 - np.exp(-z * wn * t) * (np.cos(wd * t) + z / math.sqrt(1 - z * z) * np.sin(wd * t))
+    xs = act.spool.max_stroke
+    assert np.max(np.abs(r["valve_s1"] - xs * unit)) < 1e-5 * xs
+
+
+def test_disturbance_imposed_motion() -> None:
+    """The load follows v = V sin^2(pi (t - t0)/T): x = x0 + V ((t-t0)/2 - T/(4 pi) sin(2 pi (t-t0)/T)),
+    ending displaced by V T / 2."""
+    exp = Disturbance(peak_velocity=0.1, pulse_duration=0.05, start_time=0.02, duration=0.1, sample_time=1e-4)
+    r = simulate(Actuator(), exp)
+    tau = np.clip(r.t - exp.start_time, 0.0, exp.pulse_duration)
+    x_th = r["x"][0] + exp.peak_velocity * (tau / 2 - exp.pulse_duration / (4 * math.pi)
+                                             * np.sin(2 * math.pi * tau / exp.pulse_duration))
+    assert np.max(np.abs(r["x"] - x_th)) < 1e-6 * exp.peak_velocity * exp.pulse_duration
+    assert r["x"][-1] - r["x"][0] == pytest.approx(exp.peak_velocity * exp.pulse_duration / 2, rel=1e-6)
+    v_th = np.where((r.t > exp.start_time) & (r.t < exp.start_time + exp.pulse_duration),
+                    exp.peak_velocity * np.sin(math.pi * tau / exp.pulse_duration) ** 2, 0.0)
+    assert np.max(np.abs(r["v"] - v_th)) < 1e-6 * exp.peak_velocity
