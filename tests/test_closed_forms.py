@@ -488,3 +488,32 @@ def test_disturbance_imposed_motion() -> None:
     v_th = np.where((r.t > exp.start_time) & (r.t < exp.start_time + exp.pulse_duration),
                     exp.peak_velocity * np.sin(math.pi * tau / exp.pulse_duration) ** 2, 0.0)
     assert np.max(np.abs(r["v"] - v_th)) < 1e-6 * exp.peak_velocity
+
+
+# ============================================================================ initial steady state, cavitation floor
+
+
+@pytest.mark.parametrize("f_ext, x0", [(0.0, 0.0), (500.0, 0.01), (-800.0, -0.005)])
+def test_initial_steady_state_force_balance(f_ext: float, x0: float) -> None:
+    """At t = 0 the piston is at rest: (p1 - pa) A1 - (p2 - pa) A2 = K_L x - F_ext, and the
+    accumulators sit at their static deflections."""
+    act = Actuator(piston=Piston(external_force=f_ext, initial_position=x0))
+    r = simulate(act, Step(duration=0.002, sample_time=1e-3))
+    pi, pa = act.piston, act.fluid.ambient_pressure
+    f_hyd = (r["p1"][0] - pa) * pi.area_1 - (r["p2"][0] - pa) * pi.area_2
+    assert r["v"][0] == pytest.approx(0.0, abs=1e-12)
+    # the friction force at rest is zero (v = 0), so the hydraulic force holds spring and F_ext
+    assert f_hyd == pytest.approx(act.load.stiffness * r["x"][0] - f_ext, rel=1e-6, abs=1e-6)
+    assert r["force_actuator"][0] == pytest.approx(f_hyd, rel=1e-12, abs=1e-9)
+    # proportional control: the position stays within a valve-opening's worth of the command
+    assert abs(r["x"][0] - x0) < 1.0 / act.controller.kp
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "model limitation/bug: physics.cavitation_factor decays like exp((p - p_v)/w), so under a "
+    "sustained outflow dp/dt = f beta q / V still drives p below the floor logarithmically; a 0.5 m/s "
+    "disturbance on the default actuator pulls p1 to about -84 kPa absolute (p_v = 3 kPa, w = 10 kPa), "
+    "contrary to the docstring's 'cannot be pulled below the vapour pressure by a finite outflow'"))
+def test_absolute_pressure_never_negative_under_cavitation() -> None:
+    r = simulate(Actuator(), Disturbance(peak_velocity=0.5, pulse_duration=0.02))
+    assert min(r["p1"].min(), r["p2"].min()) >= 0.0
