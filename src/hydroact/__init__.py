@@ -20,6 +20,7 @@ from .controllers import FixedAreaController, IndependentAreaController, Indepen
 from .experiments import CommandSeries, Disturbance, SquareWave, Step
 from .result import Result, SimulationError, SolverStats
 from .simulate import BatchResult, Rodas4, ScipyReference, simulate, simulate_batch
+from .config import ConfigError, load_config
 
 __version__ = "0.1.0"
 
@@ -29,4 +30,5 @@ __all__ = [
     "IndependentValves", "Load", "ParameterError", "Piston", "Result", "Rodas4",
     "ScipyReference", "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave",
     "Step", "Supply", "Valves", "simulate", "simulate_batch", "__version__",
+    "ConfigError", "load_config",
 ]
