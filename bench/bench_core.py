@@ -28,8 +28,8 @@ module attributes, restored afterwards); nothing under src/ is modified.
 from __future__ import annotations
 
 import argparse
-import cProfile
 import contextlib
+import cProfile
 import io
 import math
 import os
@@ -43,17 +43,16 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 T_IMPORT0 = time.perf_counter()
-import numba  # noqa: E402
-import scipy  # noqa: E402
+import numba
+import reference_numpy as ref
+import scipy
 
-import hydroact as h  # noqa: E402
-import hydroact.model.assembly as hasm  # noqa: E402
-from hydroact import metrics  # noqa: E402
-
-import reference_numpy as ref  # noqa: E402
+import hydroact as h
+import hydroact.model.assembly as hasm
+from hydroact import metrics
 
 hsim = sys.modules["hydroact.simulate"]  # the module (hydroact.simulate the attribute is the function)
 
@@ -249,7 +248,7 @@ def _steps(results: list) -> np.ndarray:
     return np.array([(r.stats.accepted_steps + r.stats.rejected_steps) if r is not None else -1 for r in results])
 
 
-def sweep(points: int, exps: list) -> dict:
+def sweep(points: int, exps: list, reps: int = 2) -> dict:
     ks = np.logspace(4, 8, points)
     t0 = time.perf_counter()
     acts = [h.Actuator().with_values(**{"accumulator_1.stiffness": float(k), "accumulator_2.stiffness": float(k)})
@@ -257,13 +256,18 @@ def sweep(points: int, exps: list) -> dict:
     t_build = time.perf_counter() - t0
     out = {"build": t_build, "points": points, "exps": {}, "acts": acts}
     for exp in exps:
-        # plain run: the headline
-        t0 = time.perf_counter()
-        br = h.simulate_batch(acts, exp)
-        total = time.perf_counter() - t0
+        # plain runs: the headline (best of ``reps``: the machine may be shared)
+        totals = []
+        br = None
+        for _ in range(reps):
+            br = None  # drop the previous run's ~0.5 GB of arrays first
+            t0 = time.perf_counter()
+            br = h.simulate_batch(acts, exp)
+            totals.append(time.perf_counter() - t0)
+        total = min(totals)
         ok_res = [r for r in br.results if r is not None]
         e = {
-            "total": total, "batch_wall_time": br.wall_time, "failures": sum(x is not None for x in br.errors),
+            "total": total, "totals": totals, "batch_wall_time": br.wall_time, "failures": sum(x is not None for x in br.errors),
             "errors": [x for x in br.errors if x][:2],
             "accepted": sum(r.stats.accepted_steps for r in ok_res),
             "rejected": sum(r.stats.rejected_steps for r in ok_res),
@@ -331,10 +335,20 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=30, help="hydroact simulate() repetitions (>= 20)")
     ap.add_argument("--ref-runs", type=int, default=3, help="SciPy repetitions")
     ap.add_argument("--points", type=int, default=1000, help="sweep points")
+    ap.add_argument("--sweep-reps", type=int, default=2, help="plain sweep repetitions (best is reported)")
+    ap.add_argument("--max-load", type=float, default=0.5, help="wait for a load average below this")
+    ap.add_argument("--wait", type=float, default=30.0, help="seconds to wait for a quiet machine")
     args = ap.parse_args()
     if args.quick:
         args.runs, args.ref_runs, args.points = 20, 1, 100
     t_start = time.perf_counter()
+    # a shared machine skews every number below: wait (a little) for a quiet moment
+    t_wait = time.perf_counter()
+    while os.getloadavg()[0] > args.max_load and time.perf_counter() - t_wait < args.wait:
+        time.sleep(2.0)
+    if os.getloadavg()[0] > args.max_load:
+        print(f"WARNING: 1-min load average {os.getloadavg()[0]:.2f} > {args.max_load}: other processes are "
+              "competing for the cores; timings (and thread scaling) are pessimistic.\n")
 
     act = h.Actuator()
     experiments = [h.Step(), h.Disturbance()]
@@ -360,13 +374,14 @@ def main() -> None:
         }
 
     print("== one simulation, default Actuator(), rtol=1e-6, atol=1e-8*scale (wall, median) ==")
-    print(f"  {'experiment':12s} {'hydroact':>11s} {'(solver)':>11s} {'py-overhd':>9s} | "
+    print(f"  {'experiment':12s} {'hydroact':>11s} {'(min)':>11s} {'(solver)':>11s} {'py-overhd':>9s} | "
           f"{'ref LSODA':>11s} {'ratio':>7s} | {'LSODA+numba':>11s} {'ratio':>7s} | steps acc/rej, RHS evals, Jacobians")
     for name, r in rows.items():
         hy, rf, sc = r["hy"], r["ref"], r["sc"]
         st = hy["result"].stats
         over = (hy["wall"] - hy["solver"]) / hy["wall"]
-        print(f"  {name:12s} {fmt_t(hy['wall']):>11s} {fmt_t(hy['solver']):>11s} {over * 100:8.0f}% | "
+        print(f"  {name:12s} {fmt_t(hy['wall']):>11s} {fmt_t(hy['wall_min']):>11s} {fmt_t(hy['solver']):>11s} "
+              f"{over * 100:8.0f}% | "
               f"{fmt_t(rf['wall']):>11s} {rf['wall'] / hy['wall']:6.1f}x | {fmt_t(sc['wall']):>11s} "
               f"{sc['wall'] / hy['wall']:6.1f}x | {st.accepted_steps}/{st.rejected_steps}, {st.rhs_evaluations}, "
               f"{st.jacobians}")
@@ -422,13 +437,14 @@ def main() -> None:
     print()
 
     print(f"== {args.points}-point accumulator-stiffness sweep (1e4..1e8 N/m, both accumulators), simulate_batch ==")
-    sw = sweep(args.points, experiments)
+    sw = sweep(args.points, experiments, args.sweep_reps)
     tot = sum(e["total"] for e in sw["exps"].values())
     print(f"  building {args.points} Actuator objects (with_values): {fmt_t(sw['build'])} (not in the sweep time)")
     for name, e in sw["exps"].items():
         other = e["i_total"] - e["assemble"] - e["integrate"] - e["outputs"] - e["result_ctor"]
-        print(f"  {name:12s} total {fmt_t(e['total'])} ({args.points / e['total']:6.0f} points/s), "
-              f"BatchResult.wall_time {fmt_t(e['batch_wall_time'])}, failures {e['failures']}")
+        print(f"  {name:12s} total {fmt_t(e['total'])} ({args.points / e['total']:6.0f} points/s; best of "
+              f"{', '.join(fmt_t(x).strip() for x in e['totals'])}), "
+              f"BatchResult.wall_time {fmt_t(e['batch_wall_time'])} (= stacking + integrate_batch + outputs_of/Result loop), failures {e['failures']}")
         print(f"  {'':12s} split (instrumented run, total {fmt_t(e['i_total'])}): "
               f"assemble {fmt_t(e['assemble'])} ({fmt_t(e['assemble'] / args.points)}/pt; steady-state root "
               f"{fmt_t(e['steady'])}) | compiled integrate_batch {fmt_t(e['integrate'])} "
@@ -468,6 +484,10 @@ def main() -> None:
           f"{ok(speed >= TARGET_SPEEDUP)}")
     print(f"  1000-point sweep, both exps, <= 1 s   : {fmt_t(tot1000)}{scale_note} on "
           f"{numba.get_num_threads()} threads  {ok(tot1000 <= TARGET_SWEEP_S)}")
+    comp = sum(e["integrate"] for e in sw["exps"].values()) * 1000 / args.points
+    py = sum(e["assemble"] + e["outputs"] + e["result_ctor"] for e in sw["exps"].values()) * 1000 / args.points
+    print(f"    of which (instrumented runs): compiled integrate_batch {fmt_t(comp)}, Python-side assemble + "
+          f"outputs_of + Result {fmt_t(py)}")
     print(f"\n(benchmark wall time {time.perf_counter() - t_start:.1f} s; load average now "
           f"{' '.join(f'{x:.2f}' for x in os.getloadavg())})")
 

@@ -26,6 +26,7 @@ for ``f > 0`` (hydroact floors ``f`` at 1e-9, mirrored here as
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from dataclasses import dataclass
@@ -39,14 +40,14 @@ from hydroact.model.assembly import Assembled, assemble
 __all__ = [
     "ReferenceModel",
     "ReferenceRun",
-    "reference_rhs",
-    "integrate_reference",
-    "simulate_reference",
-    "orifice",
-    "spool_areas",
     "cavitation",
-    "friction",
     "end_stop",
+    "friction",
+    "integrate_reference",
+    "orifice",
+    "reference_rhs",
+    "simulate_reference",
+    "spool_areas",
 ]
 
 RTOL = 1e-6
@@ -110,12 +111,12 @@ def end_stop(x: float, v: float, lo: float, hi: float, k: float, b: float) -> fl
         return -f if f > 0.0 else 0.0
     if x < lo:
         f = k * (lo - x) - b * v
-        return f if f > 0.0 else 0.0
+        return max(0.0, f)
     return 0.0
 
 
 def _sat(u: float, lo: float, hi: float) -> float:
-    return lo if u < lo else (hi if u > hi else u)
+    return lo if u < lo else (min(u, hi))
 
 
 def _modulation(num: float, den: float, limit: float) -> float:
@@ -142,7 +143,7 @@ class ReferenceModel:
         p = [float(v) for v in asm.params]
         self.asm = asm
         self.p = p
-        g = lambda k: p[k]  # noqa: E731
+        g = lambda k: p[k]
         self.rho, self.beta, self.pamb = g(L.K_RHO), g(L.K_BETA), g(L.K_PAMB)
         self.pvap, self.pcw = g(L.K_PVAP), g(L.K_PCAVW)
         self.ps1, self.ps2, self.pr1, self.pr2 = g(L.K_PS1), g(L.K_PS2), g(L.K_PR1), g(L.K_PR2)
@@ -380,7 +381,7 @@ def integrate_reference(asm: Assembled, rtol: float = RTOL, atol_factor: float =
     nfev = njev = 0
     t0 = time.perf_counter()
     last = bounds[-1]
-    for a, b in zip(bounds[:-1], bounds[1:]):
+    for a, b in itertools.pairwise(bounds):
         if b <= a:
             continue
         sel = np.nonzero((times >= a) & ((times < b) | (b == last)))[0]

@@ -17,11 +17,11 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
 
-import reference_numpy as ref  # noqa: E402
+import reference_numpy as ref
 
-import hydroact as h  # noqa: E402
-from hydroact import metrics  # noqa: E402
-from hydroact.model import layout as L  # noqa: E402
+import hydroact as h
+from hydroact import metrics
+from hydroact.model import layout as L
 
 REL = 1e-3  # 0.1 %
 
