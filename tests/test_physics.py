@@ -84,7 +84,11 @@ def test_orifice_odd_symmetry_and_sign(dp: float) -> None:
 def test_orifice_flow_has_sign_of_dp(area: float, dp: float, cd: float, rho: float, p_lam: float) -> None:
     q = orifice_flow(area, dp, cd, rho, p_lam)
     assert math.isfinite(q)
-    assert np.sign(q) == np.sign(dp)
+    # never the wrong sign; for |dp| near the subnormal range the (laminar, ~1e-14 dp) flow
+    # may underflow to exactly zero, which is a floating-point limit, not physics
+    assert np.sign(q) in (np.sign(dp), 0.0)
+    if abs(dp) > 1e-250:
+        assert np.sign(q) == np.sign(dp)
 
 
 @settings(max_examples=200, deadline=None)
