@@ -154,7 +154,8 @@ def metrics_table(metrics: dict[str, float]) -> str:
         label, unit, factor = _METRIC_DISPLAY.get(key, (key, METRIC_UNITS.get(key, ""), 1.0))
         if unit == "N" and isinstance(value, float) and abs(value) >= 1e3:
             unit, factor = "kN", 1e-3
-        rows.append((label, _fmt(value, factor), unit))
+        shown = _fmt(value, factor)
+        rows.append((label, shown, "" if shown == "n/a" else unit))
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     return "\n".join(f"{a:<{w0}}  {b:>{w1}} {c}".rstrip() for a, b, c in rows)

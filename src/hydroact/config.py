@@ -129,7 +129,7 @@ def preset_source(name: str) -> str:
     return str(doc.get("source", ""))
 
 
-# --------------------------------------------------------------------------- helpers
+# --------------------------------------------------------------------------- internals
 
 def _suggest(word: str, options: Iterable[str]) -> str:
     close = difflib.get_close_matches(word, list(options), n=1, cutoff=0.6)
