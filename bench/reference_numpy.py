@@ -85,15 +85,13 @@ def spool_areas(xs: float, xmax: float, w1: float, w2: float,
 
 
 def cavitation(p: float, p_vap: float, width: float, floor: float = CAVITATION_FLOOR) -> float:
-    """Remaining bulk-modulus fraction f(p) = max(1 - exp(-softplus((p - p_vap)/width)), floor)."""
+    """Remaining bulk-modulus fraction f(p) = 1 - exp(-z^2), z = (p - p_vap)/width > 0, floored."""
     z = (p - p_vap) / width
-    if z > 40.0:
+    if z > 6.5:
         return 1.0
-    if z > 0.0:
-        softplus = z + math.log1p(math.exp(-z))
-    else:
-        softplus = math.log1p(math.exp(z))
-    return max(-math.expm1(-softplus), floor)
+    if z <= 0.0:
+        return floor
+    return max(-math.expm1(-z * z), floor)
 
 
 def friction(v: float, b: float, fc: float, fs: float, vs: float, vreg: float) -> float:

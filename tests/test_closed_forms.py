@@ -509,11 +509,11 @@ def test_initial_steady_state_force_balance(f_ext: float, x0: float) -> None:
     assert abs(r["x"][0] - x0) < 1.0 / act.controller.kp
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "model limitation/bug: physics.cavitation_factor decays like exp((p - p_v)/w), so under a "
-    "sustained outflow dp/dt = f beta q / V still drives p below the floor logarithmically; a 0.5 m/s "
-    "disturbance on the default actuator pulls p1 to about -84 kPa absolute (p_v = 3 kPa, w = 10 kPa), "
-    "contrary to the docstring's 'cannot be pulled below the vapour pressure by a finite outflow'"))
 def test_absolute_pressure_never_negative_under_cavitation() -> None:
-    r = simulate(Actuator(), Disturbance(peak_velocity=0.5, pulse_duration=0.02))
-    assert min(r["p1"].min(), r["p2"].min()) >= 0.0
+    act = Actuator()
+    for v in (0.5, 1.0):
+        r = simulate(act, Disturbance(peak_velocity=v, pulse_duration=0.02))
+        # the pressure reaches the cavitation floor (the pulse draws more than the valves supply)
+        assert min(r["p1"].min(), r["p2"].min()) < act.fluid.vapour_pressure + act.fluid.cavitation_width
+        # ... but never goes below it (a hair of integration error allowed)
+        assert min(r["p1"].min(), r["p2"].min()) >= act.fluid.vapour_pressure - 1.0

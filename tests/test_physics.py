@@ -239,14 +239,15 @@ def test_merritt_critically_lapped_no_pressure_sensitivity_at_null() -> None:
 def test_cavitation_factor_limits() -> None:
     pv, w = 3e3, 1e4
     assert cavitation_factor(1e6, pv, w) == 1.0
-    assert cavitation_factor(pv + 5 * w, pv, w) == pytest.approx(1.0, abs=1e-2)
+    assert cavitation_factor(pv + 3 * w, pv, w) == pytest.approx(1.0, abs=2e-4)  # 1 - exp(-9)
     assert cavitation_factor(pv + 40 * w, pv, w) == pytest.approx(1.0, abs=1e-15)
-    assert cavitation_factor(pv, pv, w) == pytest.approx(0.5, rel=1e-12)
-    below = [cavitation_factor(pv - k * w, pv, w) for k in (0.5, 1, 2, 5, 10)]
-    assert all(f > 0.0 for f in below)
-    assert all(b < a for a, b in zip(below, below[1:]))  # decreasing further below
-    # decay like exp((p - pv)/w) well below: f(pv - 10w) ~ exp(-10)
-    assert below[-1] == pytest.approx(math.exp(-10.0), rel=1e-3)
+    # quadratic approach to zero at the vapour pressure: f ~ z^2 for small z
+    z = 1e-3
+    assert cavitation_factor(pv + z * w, pv, w) == pytest.approx(z * z, rel=1e-3)
+    assert cavitation_factor(pv + w, pv, w) == pytest.approx(1.0 - math.exp(-1.0), rel=1e-12)
+    # at and below the floor (only trial stages go there) a tiny positive floor
+    below = [cavitation_factor(pv - k * w, pv, w) for k in (0.0, 0.5, 1, 10)]
+    assert all(f == 1e-9 for f in below)
 
 
 @settings(max_examples=200, deadline=None)

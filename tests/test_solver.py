@@ -178,11 +178,6 @@ def test_successful_run_has_no_nan() -> None:
     assert all(math.isfinite(v) for v in r.metrics().values() if not isinstance(v, str))
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "bug: Experiment.times() (experiments.py) builds the grid as arange(n+1)*sample_time with "
-    "n = floor(duration/sample_time + 1e-9); for duration 0.03 s, sample 1e-4 s the last time is "
-    "0.030000000000000002 > duration, the integrator stops at bounds[-1] = 0.03 and never writes "
-    "that row, and simulate() returns status 'reached the end time' with an all-NaN last row"))
 @pytest.mark.parametrize("duration, sample_time", [(0.03, 1e-4), (0.7, 1e-3)])
 def test_output_grid_ends_at_duration_without_nan(duration: float, sample_time: float) -> None:
     exp = Step(duration=duration, sample_time=sample_time)

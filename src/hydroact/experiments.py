@@ -44,9 +44,9 @@ class Experiment(_Checked):
         """The output grid [s]."""
         n = int(math.floor(self.duration / self.sample_time + 1e-9))
         t = np.arange(n + 1) * self.sample_time
-        if t[-1] < self.duration - 1e-12:
-            t = np.append(t, self.duration)
-        return t
+        # rounding can put the last sample a hair past the end; it must be the end
+        t = t[t < self.duration * (1.0 - 1e-12)]
+        return np.append(t, self.duration)
 
     def command_table(self, x0: float) -> tuple[np.ndarray, bool]:
         """Rows (time, position command, force command) and whether to interpolate linearly."""

@@ -100,12 +100,15 @@ def rise_time(result: Result) -> float:
     return step_info(result).rise_time
 
 
-def max_disturbance_force(result: Result, signal: str = "force_actuator") -> float:
+def max_disturbance_force(result: Result, signal: str = "force_actuator", window: str = "pulse") -> float:
     """Largest change of the actuator force caused by the disturbance [N].
 
     Wells et al. (1990), passive performance: the maximum force generated at the
-    actuator by the sin^2 velocity disturbance, measured here as
-    ``max |F(t) - F(t_start)|`` over ``t >= t_start``.
+    actuator by the sin^2 velocity disturbance, measured as ``max |F(t) - F(t_0)|``
+    with ``t_0`` the start of the pulse. Over ``window="pulse"`` (default) the
+    maximum is taken while the pulse acts, which is the passive response; with
+    ``"all"`` it runs to the end, which also counts the controller pushing back
+    against the load's new position (up to the stall force).
 
     Parameters
     ----------
@@ -114,6 +117,8 @@ def max_disturbance_force(result: Result, signal: str = "force_actuator") -> flo
     signal : str
         ``"force_actuator"`` (hydraulic force on the piston) or ``"force_load"``
         (rod force on the load).
+    window : {"pulse", "all"}
+        Where to look for the maximum.
 
     Returns
     -------
@@ -125,8 +130,12 @@ def max_disturbance_force(result: Result, signal: str = "force_actuator") -> flo
         raise ValueError("max_disturbance_force needs a Disturbance result")
     t = result.t
     f = result[signal]
+    if window not in ("pulse", "all"):
+        raise ValueError(f"window must be 'pulse' or 'all', got {window!r}")
     f0 = float(np.interp(exp.start_time, t, f))
     sel = t >= exp.start_time
+    if window == "pulse":
+        sel &= t <= exp.start_time + exp.pulse_duration
     return float(np.max(np.abs(f[sel] - f0)))
 
 
@@ -155,6 +164,7 @@ def summary(result: Result) -> dict[str, float]:
     if isinstance(result.experiment, Disturbance):
         out["max_disturbance_force"] = max_disturbance_force(result)
         out["max_disturbance_force_load"] = max_disturbance_force(result, "force_load")
+        out["max_force_change_after_start"] = max_disturbance_force(result, window="all")
     else:
         out.update(asdict(step_info(result)))
     p1, p2 = peak_pressures(result)

@@ -130,16 +130,17 @@ def cavitation_factor(p: float, p_vapour: float, p_width: float) -> float:
     """Fraction of the fluid's bulk modulus that remains at absolute pressure ``p``.
 
     Near the vapour (gas release) pressure the fluid stops being a stiff liquid:
-    released gas and vapour make it very compliant, so the pressure cannot be
-    pulled below the vapour pressure by a finite outflow. We model this with a
-    smooth, positive effective-bulk-modulus factor::
+    released gas and vapour make it very compliant. We model this with a smooth
+    effective-bulk-modulus factor that vanishes quadratically at the vapour pressure::
 
-        f(p) = 1 - exp(-softplus((p - p_vapour) / p_width))
+        f(p) = 1 - exp(-z^2),   z = (p - p_vapour) / p_width,   p > p_vapour
 
-    ``f`` is 1 to machine precision a few ``p_width`` above the vapour pressure,
-    0.5 at the vapour pressure and decays like ``exp((p - p_vapour)/p_width)`` below
-    it, so ``dp/dt = f beta q / V`` drives the pressure asymptotically onto the
-    floor instead of through it.
+    ``f`` is 1 to machine precision six widths above the vapour pressure. Near the
+    floor ``dp/dt = f beta q / V ~ z^2``, so a finite outflow drives the pressure
+    onto the vapour pressure only asymptotically: it never crosses it (the flow
+    drawn out is taken from a growing vapour cavity, which must be refilled before
+    the pressure rises again). Below the floor, which only trial stages of an
+    integrator visit, the factor is held at 1e-9 so the capacitance stays finite.
 
     Parameters
     ----------
@@ -153,14 +154,14 @@ def cavitation_factor(p: float, p_vapour: float, p_width: float) -> float:
     Returns
     -------
     float
-        Factor in [1e-9, 1] [-] (floored so the capacitance stays finite).
+        Factor in [1e-9, 1] [-].
     """
     z = (p - p_vapour) / p_width
-    if z > 40.0:
+    if z > 6.5:
         return 1.0
-    sp = z + math.log1p(math.exp(-z)) if z > 0.0 else math.log1p(math.exp(z))
-    # floor: trial stages of the integrator may probe absurd pressures; keep C finite
-    return max(-math.expm1(-sp), 1e-9)
+    if z <= 0.0:
+        return 1e-9
+    return max(-math.expm1(-z * z), 1e-9)
 
 
 @njit(**_JIT)

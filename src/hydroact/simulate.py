@@ -107,6 +107,9 @@ def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
     wall = time.perf_counter() - t0
     if status != rodas.SUCCESS:
         raise SimulationError(rodas.STATUS_TEXT[status], float(t_last), _named(y_last))
+    if int(st[4]) != asm.times.size:
+        raise SimulationError(f"only {int(st[4])} of {asm.times.size} output times were reached",
+                              float(t_last), _named(y_last))
     stats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[status], wall)
     return y_out, stats
 

@@ -45,11 +45,9 @@ def _cavitation_partials(pres, pv, w):
     """(f, df/dp) of :func:`hydroact.physics.cavitation_factor`."""
     f = cavitation_factor(pres, pv, w)
     z = (pres - pv) / w
-    if z > 40.0 or f <= 1e-9:
+    if z > 6.5 or z <= 0.0 or f <= 1e-9:
         return f, 0.0
-    sp = z + math.log1p(math.exp(-z)) if z > 0.0 else math.log1p(math.exp(z))
-    sig = 1.0 / (1.0 + math.exp(-z))
-    return f, math.exp(-sp) * sig / w
+    return f, 2.0 * z * math.exp(-z * z) / w
 
 
 @njit(**_JIT)
