@@ -11,6 +11,7 @@ import math
 import time
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .actuator import Actuator
@@ -196,7 +197,8 @@ class BatchResult:
     """Results of :func:`simulate_batch`: one entry per actuator, failures kept.
 
     ``results[i]`` is a :class:`Result` or ``None`` when run ``i`` failed, in which
-    case ``errors[i]`` says why (time and state included).
+    case ``errors[i]`` says why (time and state included). ``wall_time`` is the time
+    of the compiled parallel integration alone [s].
     """
 
     results: list[Result | None]
@@ -241,7 +243,7 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
             asms.append(None)
             errors.append(f"{type(exc).__name__}: {exc}")
     ok = [i for i, a in enumerate(asms) if a is not None]
-    t_wall = time.perf_counter()
+    t_wall = 0.0
     results: list[Result | None] = [None] * nb
     if ok:
         ref = asms[ok[0]]
@@ -268,9 +270,15 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
         y_lasts = np.zeros((m, L.N_STATES))
         stats = np.zeros((m, 5), dtype=np.int64)
         order = np.random.default_rng(seed).permutation(m).astype(np.int64)
+        # small chunks: run costs differ several-fold (stiff accumulators take more steps)
+        old_chunk = numba.get_parallel_chunksize()
+        numba.set_parallel_chunksize(max(1, m // (8 * numba.get_num_threads())))
+        t_wall = time.perf_counter()
         rodas.integrate_batch(ps, ref.table, y0s, ref.times, ref.bounds, imps, n_imp, exls, n_exl, solver.rtol, atols,
                               scales, solver.first_step, solver.max_step, solver.max_steps, order,
                               y_outs, statuses, t_lasts, y_lasts, stats)
+        t_wall = time.perf_counter() - t_wall
+        numba.set_parallel_chunksize(old_chunk)
         for r, i in enumerate(ok):
             asm = asms[i]
             assert asm is not None
@@ -282,4 +290,4 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
             sstats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[0], math.nan)
             results[i] = Result(t=asm.times.copy(), states=y_outs[r], outputs=outputs_of(asm, y_outs[r]),
                                 stats=sstats, actuator=actuators[i], experiment=experiment)
-    return BatchResult(results=results, errors=errors, wall_time=time.perf_counter() - t_wall)
+    return BatchResult(results=results, errors=errors, wall_time=t_wall if ok else 0.0)
