@@ -186,3 +186,15 @@ def test_file_errors(tmp_path: Path) -> None:
         load_config(tmp_path / "missing.toml")
     with pytest.raises(ConfigError, match="unknown preset 'robot_jiont'; did you mean 'robot_joint'"):
         load_config("robot_jiont")
+
+
+def test_robot_joint_step_is_well_damped() -> None:
+    # the claims of the preset's [controller] comment
+    act, exps = load_config("robot_joint")
+    r = h.simulate(act, exps["step"])
+    m = r.metrics()
+    assert m["rise_time"] < 0.015
+    assert m["overshoot"] < 1.0
+    assert m["settling_time"] < 0.025
+    tail = r.t > 0.07
+    assert float(r["p1"][tail].max() - r["p1"][tail].min()) < 0.01e6  # the hydraulic ripple has died out
