@@ -25,6 +25,7 @@ _METRIC_DISPLAY: dict[str, tuple[str, str, float]] = {
     "peak_time": ("peak time", "ms", 1e3),
     "max_disturbance_force": ("max disturbance force (actuator)", "N", 1.0),
     "max_disturbance_force_load": ("max disturbance force (load)", "N", 1.0),
+    "max_force_change_after_start": ("max force change after the start", "N", 1.0),
     "peak_pressure_1": ("peak pressure, chamber 1", "MPa", 1e-6),
     "peak_pressure_2": ("peak pressure, chamber 2", "MPa", 1e-6),
     "energy_supply": ("energy from the supply", "J", 1.0),
@@ -38,7 +39,8 @@ _METRIC_DISPLAY: dict[str, tuple[str, str, float]] = {
 #: SI unit of each metric, written with the JSON output.
 METRIC_UNITS = {
     "rise_time": "s", "overshoot": "%", "settling_time": "s", "steady_state_error": "m", "peak_time": "s",
-    "max_disturbance_force": "N", "max_disturbance_force_load": "N", "peak_pressure_1": "Pa",
+    "max_disturbance_force": "N", "max_disturbance_force_load": "N", "max_force_change_after_start": "N",
+    "peak_pressure_1": "Pa",
     "peak_pressure_2": "Pa", "energy_supply": "J", "energy_throttle_s1": "J", "energy_throttle_r1": "J",
     "energy_throttle_s2": "J", "energy_throttle_r2": "J", "energy_throttle_total": "J",
 }
@@ -151,7 +153,7 @@ def metrics_table(metrics: dict[str, float]) -> str:
     """The metrics as an aligned text table with readable units."""
     rows = []
     for key, value in metrics.items():
-        label, unit, factor = _METRIC_DISPLAY.get(key, (key, METRIC_UNITS.get(key, ""), 1.0))
+        label, unit, factor = _METRIC_DISPLAY.get(key) or _guess_display(key)
         if unit == "N" and isinstance(value, float) and abs(value) >= 1e3:
             unit, factor = "kN", 1e-3
         shown = _fmt(value, factor)
@@ -159,6 +161,22 @@ def metrics_table(metrics: dict[str, float]) -> str:
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     return "\n".join(f"{a:<{w0}}  {b:>{w1}} {c}".rstrip() for a, b, c in rows)
+
+
+def _guess_display(key: str) -> tuple[str, str, float]:
+    """Display of a metric this table does not know yet, from its name."""
+    for word, unit, factor in (("pressure", "MPa", 1e-6), ("force", "N", 1.0), ("energy", "J", 1.0),
+                               ("time", "ms", 1e3)):
+        if word in key:
+            return key.replace("_", " "), unit, factor
+    return key.replace("_", " "), "", 1.0
+
+
+def _si_unit(key: str) -> str:
+    if key in METRIC_UNITS:
+        return METRIC_UNITS[key]
+    unit = _guess_display(key)[1]
+    return {"MPa": "Pa", "ms": "s"}.get(unit, unit)
 
 
 def _jsonable(metrics: dict[str, float]) -> dict[str, float | None]:
@@ -202,7 +220,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "experiment": args.experiment,
         "overrides": list(args.overrides),
         "metrics": _jsonable(metrics),
-        "units": {k: METRIC_UNITS.get(k, "") for k in metrics},
+        "units": {k: _si_unit(k) for k in metrics},
     }
     written: list[Path] = []
     if args.out is not None:
