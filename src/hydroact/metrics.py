@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .experiments import Disturbance, Step
+from .experiments import Disturbance, SquareWave, Step
 from .result import Result
 
 __all__ = [
@@ -56,7 +56,8 @@ def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float =
     ----------
     result : Result
         A step (or any) response; the commanded change is the final position
-        command minus the initial position.
+        command minus the initial position. For a square wave, the first half
+        period is used.
     low, high : float
         Fractions of the commanded change that bound the rise (default 10 %-90 %).
     band : float
@@ -70,6 +71,10 @@ def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float =
     t = result.t
     x = result["x"]
     xd = result["x_command"]
+    if isinstance(result.experiment, SquareWave):
+        # the first half period is the step the paper's validation looked at
+        keep = t < 0.5 / result.experiment.frequency
+        t, x, xd = t[keep], x[keep], xd[keep]
     x0 = x[0]
     # the change asked for, from where the actuator started (the command at t = 0 may
     # already be the stepped value when the step is at t = 0)
