@@ -15,6 +15,7 @@ from ..experiments import Experiment
 from . import layout as L
 from .control_laws import KIND_FIXED_AREA
 from .rhs import evaluate
+from .steady import newton_steady
 
 __all__ = ["Assembled", "assemble", "pack", "SteadyStateError"]
 
@@ -178,13 +179,18 @@ def _guess(act: Actuator, x0: float) -> np.ndarray:
 def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.ndarray, scale: np.ndarray) -> np.ndarray:
     """Solve ``f(y) = 0`` for the states ``free`` at the initial commands.
 
-    Uses MINPACK's hybrid Powell method on states scaled by their typical size.
-    Raises :class:`SteadyStateError` if it does not converge.
+    A compiled damped Newton iteration with the analytic Jacobian comes first;
+    MINPACK's hybrid Powell method (SciPy) is the fallback. States are scaled by
+    their typical size. Raises :class:`SteadyStateError` if neither converges or
+    the result is unphysical.
     """
     dy = np.empty(L.N_STATES)
     out = np.empty(L.N_OUTPUTS)
     y = guess.copy()
     rate_scale = scale[free] / 1e-3
+    ok, y_newton, _ = newton_steady(p, tab, guess, free, scale, rate_scale, 1e-9, 60)
+    if ok:
+        return _physical(p, np.asarray(y_newton))
 
     def resid(z: np.ndarray) -> np.ndarray:
         y[free] = guess[free] + z * scale[free]
@@ -200,6 +206,11 @@ def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.nda
             f"{r[worst]:.3g} in d{L.STATE_NAMES[free[worst]]}/dt"
         )
     y[free] = guess[free] + sol.x * scale[free]
+    return _physical(p, y.copy())
+
+
+def _physical(p: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``y`` if its pressures are physical, else :class:`SteadyStateError`."""
     # below the vapour pressure the fluid is all compliance and dp/dt ~ 0, so the root
     # finder can land on an unphysical "equilibrium": refuse it
     pv = p[L.K_PVAP]
@@ -209,7 +220,7 @@ def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.nda
                 f"no physical steady initial state: it would need {name} = {y[k] / 1e6:.3g} MPa, below the "
                 f"vapour pressure ({pv:.3g} Pa); the loads cannot be held at the initial position"
             )
-    return y.copy()
+    return y
 
 
 def _settle(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, imp: np.ndarray, scale: np.ndarray,
@@ -238,16 +249,18 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
     imp = implicit_states(act)
     scale = state_scales(act)
     guess = _guess(act, x0)
+    # the actuator starts at rest holding its load; under a prescribed motion the
+    # environment takes over the load's motion only from t = 0 on
+    p_rest = p.copy()
+    p_rest[L.K_PRESCRIBED] = 0.0
     free = imp.copy()
-    if exp.prescribed_motion:
-        free = free[(free != L.X) & (free != L.V)]
     try:
-        y0 = steady_state(p, tab, guess, free, scale)
+        y0 = steady_state(p_rest, tab, guess, free, scale)
     except SteadyStateError as exc:
         if "vapour pressure" in str(exc):
             raise
         # let the actuator settle under its initial commands, then polish the result
-        y0 = steady_state(p, tab, _settle(p, tab, guess, imp, scale), free, scale)
+        y0 = steady_state(p_rest, tab, _settle(p_rest, tab, guess, imp, scale), free, scale)
     times = exp.times()
     bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
     return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp,

@@ -1,0 +1,74 @@
+"""Compiled Newton solve of the steady state ``f(y) = 0`` with the analytic Jacobian.
+
+The first choice of :func:`hydroact.model.assembly.steady_state`; MINPACK's hybrid
+method through SciPy is the fallback when Newton does not converge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .jacobian import actuator_jacobian
+from .rhs import rhs
+
+_JIT = {"cache": True, "nogil": True}
+
+
+@njit(**_JIT)
+def _residual(y, p, tab, free, rate_scale, dy, r):
+    rhs(-1.0, y, p, tab, -1.0, dy)
+    worst = 0.0
+    for a in range(free.size):
+        r[a] = dy[free[a]] / rate_scale[a]
+        if not np.isfinite(r[a]):
+            return np.inf
+        worst = max(worst, abs(r[a]))
+    return worst
+
+
+@njit(**_JIT)
+def newton_steady(p, tab, guess, free, scale, rate_scale, tol, max_iter):
+    """Damped Newton on the scaled free states; returns ``(converged, y, max scaled residual)``."""
+    n = guess.size
+    m = free.size
+    y = guess.copy()
+    dy = np.empty(n)
+    r = np.empty(m)
+    r_try = np.empty(m)
+    jac = np.zeros((n, n))
+    work = np.zeros(max(32, 2 * n))
+    js = np.empty((m, m))
+    y_try = y.copy()
+    res = _residual(y, p, tab, free, rate_scale, dy, r)
+    for _ in range(max_iter):
+        if res <= tol:
+            return True, y, res
+        actuator_jacobian(-1.0, y, p, tab, -1.0, jac, work)
+        for a in range(m):
+            for b in range(m):
+                js[a, b] = jac[free[a], free[b]] * scale[free[b]] / rate_scale[a]
+        try:
+            dz = np.linalg.solve(js, -r)
+        except Exception:  # singular: give up, let the fallback try
+            return False, y, res
+        lam = 1.0
+        improved = False
+        for _ls in range(30):
+            for i in range(n):
+                y_try[i] = y[i]
+            for a in range(m):
+                y_try[free[a]] = y[free[a]] + lam * dz[a] * scale[free[a]]
+            res_try = _residual(y_try, p, tab, free, rate_scale, dy, r_try)
+            if res_try < res:
+                improved = True
+                break
+            lam *= 0.5
+        if not improved:
+            return False, y, res
+        for i in range(n):
+            y[i] = y_try[i]
+        for a in range(m):
+            r[a] = r_try[a]
+        res = res_try
+    return res <= tol, y, res
