@@ -92,8 +92,13 @@ def pack(act: Actuator, exp: Experiment | None = None) -> np.ndarray:
 
 
 def implicit_states(act: Actuator) -> np.ndarray:
-    """Indices of the states that need the implicit solve for this configuration."""
-    idx = [L.X, L.V, L.P1, L.P2]
+    """Indices of the states that need the implicit solve for this configuration.
+
+    Ordered from the most weakly coupled (accumulators, valves: each touches one or
+    two others) to the densely coupled piston states, so that the LU factorisation
+    of the iteration matrix meets mostly zero multipliers, which it skips.
+    """
+    idx: list[int] = []
     if act.accumulator_1 is not None:
         idx += [L.XA1, L.VA1]
     if act.accumulator_2 is not None:
@@ -104,6 +109,7 @@ def implicit_states(act: Actuator) -> np.ndarray:
         idx += [L.UD0 + i for i in range(nch)]
     if act.controller.ki > 0.0:
         idx.append(L.Z)
+    idx += [L.X, L.V, L.P1, L.P2]
     return np.array(idx, dtype=np.int64)
 
 

@@ -209,6 +209,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         y_out[io, :] = y
         io += 1
     h = min(h_init, h_max)
+    h_prev = 0.0  # last accepted step and its error, for the predictive controller
+    err_prev = 1.0
     status = SUCCESS
     nseg = bounds.size - 1
     for s in range(nseg):
@@ -332,8 +334,16 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         ytmp[i] = ynew[i]
                         f0[i] = fs[i]
                     stats[0] += 1
-                    fac = _SAFETY * err ** -0.25 if err > 0.0 else _FAC_MAX
-                    fac = min(_FAC_MAX, max(_FAC_MIN, fac))
+                    # step control with Gustafsson's predictive correction, as in Hairer's RODAS
+                    e_c = max(err, 1e-10)
+                    q = min(1.0 / _FAC_MIN, max(1.0 / _FAC_MAX, e_c ** 0.25 / _SAFETY))
+                    if h_prev > 0.0:
+                        qg = (h_prev / h) * (e_c * e_c / err_prev) ** 0.25 / _SAFETY
+                        qg = min(1.0 / _FAC_MIN, max(1.0 / _FAC_MAX, qg))
+                        q = max(q, qg)
+                    h_prev = h
+                    err_prev = max(e_c, 1e-2)
+                    fac = 1.0 / q
                     if last_rejected:
                         fac = min(fac, 1.0)
                     h *= fac
