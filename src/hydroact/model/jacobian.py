@@ -15,7 +15,7 @@ import math
 from numba import njit
 
 from ..physics import cavitation_factor, end_stop_force, friction_force, spool_edge_areas
-from .control_laws import KIND_FIXED_AREA, feedback, independent_areas
+from .control_laws import KIND_FIXED_AREA, independent_areas
 from .layout import (
     A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRESENT, A_STIFF,
     E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
@@ -238,7 +238,9 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
         acc = (f_hyd - f_fric + f_stop - p[K_BL] * v - p[K_KL] * x + p[K_FEXT]) / mtot
     f_load = f_hyd - f_fric + f_stop - p[K_MP] * acc
     u_raw = kp * e + ki * y[Z] - kd * v + kf * (f_d - f_load) - kpp * f_hyd / a1
-    _, dz = feedback(c, e, y[Z], v, f_d - f_load, f_hyd / a1)
+    zz = y[Z]
+    held = ((u_raw >= 1.0 and e > 0.0) or (u_raw <= -1.0 and e < 0.0)
+            or (zz >= c[5] and e > 0.0) or (zz <= -c[5] and e < 0.0))  # as in control_laws.feedback
     du = work[8:13]  # du/d(x, v, p1, p2, z)
     du[0] = -kp - kf * dfl_dx
     du[1] = -kd - kf * dfl_dv
@@ -248,7 +250,7 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     if u_raw >= 1.0 or u_raw <= -1.0:
         for i in range(5):
             du[i] = 0.0
-    if dz != 0.0:
+    if not held:
         jac[Z, X] = -1.0
     cols = (X, V, P1, P2, Z)
     order2 = p[K_SVORDER] > 1.5
