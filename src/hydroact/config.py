@@ -377,6 +377,25 @@ def load_config(
 ) -> tuple[Actuator, dict[str, Experiment]]:
     """The actuator and experiments ({"step", "disturbance", "square"}) of a file or preset.
 
+    Parameters
+    ----------
+    path_or_name : str or Path
+        A TOML file, or the name of a bundled preset (``hydroact presets``).
+    overrides : iterable of str or mapping
+        Dotted-key overrides such as ``"accumulator_1.stiffness=1e5 N/m"``.
+
+    Returns
+    -------
+    tuple
+        ``(Actuator, {name: Experiment})``.
+
+    Raises
+    ------
+    ConfigError
+        On any bad input; the message is one line naming the key or line.
+
+    Examples
+    --------
     >>> act, experiments = load_config("default", ["accumulator_1.stiffness=1e5 N/m"])
     >>> act.accumulator_1.stiffness
     100000.0

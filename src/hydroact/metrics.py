@@ -101,7 +101,18 @@ def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float =
 
 
 def rise_time(result: Result) -> float:
-    """10-90 % rise time of the position response [s] (Wells et al. 1990: active performance)."""
+    """10-90 % rise time of the position response [s] (Wells et al. 1990: active performance).
+
+    Parameters
+    ----------
+    result : Result
+        A step (or square-wave) response.
+
+    Returns
+    -------
+    float
+        Rise time [s]; ``nan`` if the response never reaches 90 %.
+    """
     return step_info(result).rise_time
 
 
@@ -145,7 +156,18 @@ def max_disturbance_force(result: Result, signal: str = "force_actuator", window
 
 
 def peak_pressures(result: Result) -> tuple[float, float]:
-    """Highest absolute pressure in chamber 1 and chamber 2 [Pa]."""
+    """Highest absolute pressure in chamber 1 and chamber 2 [Pa].
+
+    Parameters
+    ----------
+    result : Result
+        Any result.
+
+    Returns
+    -------
+    tuple of float
+        ``(max p1, max p2)`` [Pa].
+    """
     return float(np.max(result["p1"])), float(np.max(result["p2"]))
 
 
@@ -154,6 +176,16 @@ def energy(result: Result) -> dict[str, float]:
 
     Supply energy is the gauge supply pressure times supply flow, integrated; the
     throttled energy of a valve is its pressure drop times its flow, integrated.
+
+    Parameters
+    ----------
+    result : Result
+        Any result.
+
+    Returns
+    -------
+    dict
+        ``energy_supply``, ``energy_throttle_s1`` .. ``_r2`` and ``energy_throttle_total`` [J].
     """
     out = {"energy_supply": float(result["energy_supply"][-1] - result["energy_supply"][0])}
     for v in ("s1", "r1", "s2", "r2"):
@@ -164,7 +196,19 @@ def energy(result: Result) -> dict[str, float]:
 
 
 def summary(result: Result) -> dict[str, float]:
-    """All metrics that apply to the result's experiment, as one flat dict (SI units)."""
+    """All metrics that apply to the result's experiment, as one flat dict (SI units).
+
+    Parameters
+    ----------
+    result : Result
+        Any result.
+
+    Returns
+    -------
+    dict
+        Step metrics (:class:`StepInfo` fields) or disturbance forces, plus peak
+        pressures and energies.
+    """
     out: dict[str, float] = {}
     if isinstance(result.experiment, Disturbance):
         out["max_disturbance_force"] = max_disturbance_force(result)
