@@ -22,7 +22,6 @@ from hydroact import (
     FixedAreaController,
     Load,
     Piston,
-    Rodas4,
     Spool,
     Step,
     Disturbance,

@@ -1,4 +1,5 @@
-"""TOML configuration files: read them into an :class:`~hydroact.actuator.Actuator` and experiments, and write them back.
+"""TOML configuration files: read them into an :class:`~hydroact.actuator.Actuator` and
+experiments, and write them back.
 
 A configuration has one table per component, named exactly like the
 :class:`~hydroact.actuator.Actuator` fields, plus optional experiment tables::

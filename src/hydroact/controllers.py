@@ -139,7 +139,8 @@ class IndependentAreaController(Controller):
     limited to its valve's maximum, so no law can exceed the hardware.
     """
 
-    law: IndependentLaw = field(default=IndependentLaw.PRESSURE_COMPENSATED, metadata={"unit": None, "doc": "law variant"})
+    law: IndependentLaw = field(default=IndependentLaw.PRESSURE_COMPENSATED,
+                                metadata={"unit": None, "doc": "law variant"})
     ratio_limit: float = _g(4.0, "", "upper bound of the gain modulation factor")
     nominal_drop_fraction: float = _g(0.5, "", "fraction of (Ps - Pr) taken as the nominal valve drop")
 

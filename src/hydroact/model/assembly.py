@@ -79,7 +79,8 @@ def pack(act: Actuator, exp: Experiment | None = None) -> np.ndarray:
     p[L.K_LAP0:L.K_LAP0 + 4] = [sp.lap_supply_1, sp.lap_return_1, sp.lap_supply_2, sp.lap_return_2]
     p[L.K_AMAX0:L.K_AMAX0 + 4] = act.independent_valves.resolved(sp)
     sv = act.servovalve
-    p[L.K_SVORDER], p[L.K_SVTAU], p[L.K_SVWN], p[L.K_SVZETA] = sv.order, sv.time_constant, sv.natural_frequency, sv.damping_ratio
+    p[L.K_SVORDER], p[L.K_SVTAU] = sv.order, sv.time_constant
+    p[L.K_SVWN], p[L.K_SVZETA] = sv.natural_frequency, sv.damping_ratio
     p[L.K_ML], p[L.K_BL], p[L.K_KL] = act.load.mass, act.load.damping, act.load.stiffness
     p[L.K_CTRL_KIND] = act.controller.kind
     p[L.K_CTRL:L.K_CTRL + 16] = act.controller.pack()
@@ -140,7 +141,10 @@ def state_scales(act: Actuator) -> np.ndarray:
         xs = ps * acc.area / acc.stiffness
         sc[ix] = xs
         sc[iv] = xs * np.sqrt(acc.stiffness / acc.mass)
-    u = act.spool.max_stroke if act.controller.kind == KIND_FIXED_AREA else max(act.independent_valves.resolved(act.spool))
+    if act.controller.kind == KIND_FIXED_AREA:
+        u = act.spool.max_stroke
+    else:
+        u = max(act.independent_valves.resolved(act.spool))
     sc[L.U0:L.U0 + 4] = u
     sc[L.UD0:L.UD0 + 4] = u * 1e3
     sc[L.Z] = 1e-3
