@@ -51,7 +51,7 @@ __all__ = [
 ]
 
 RTOL = 1e-6
-ATOL_FACTOR = 1e-2
+ATOL_FACTOR = 1.0  # same as hydroact.Rodas4's default
 #: lower bound of the cavitation factor, as documented by hydroact.physics.cavitation_factor
 #: since bee3160 ("Factor in [1e-9, 1]"); it acts only below p_vap - 20.7 * width (about
 #: -0.2 MPa absolute with the default fluid), a region only trial stages visit.
