@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -41,21 +42,70 @@ class SimulationError(RuntimeError):
         self.state = state
 
 
-@dataclass(frozen=True)
 class Result:
     """Time series of one simulation: states and outputs by name, plus solver stats.
 
     Access a signal as ``result["p1"]`` or ``result["force_actuator"]``; see
-    :attr:`names`. Units are SI (:attr:`units`).
+    :attr:`names`. Units are SI (:attr:`units`). The outputs (flows, areas,
+    forces) are computed from the states when first asked for, so runs whose
+    metrics need only a few signals (sweeps) do not pay for all of them.
+
+    Parameters
+    ----------
+    t : ndarray
+        Output times [s].
+    states : ndarray, shape (len(t), n_states)
+        States at those times.
+    outputs : ndarray or callable
+        Outputs, shape (len(t), n_outputs), or a function of no arguments that
+        computes them.
+    stats : SolverStats
+        What the integrator did.
+    actuator : Actuator
+        The simulated actuator.
+    experiment : Experiment
+        The experiment.
+    light : callable, optional
+        Returns ``{name: array}`` for a few outputs that are cheap to compute
+        (commands, actuator force), used before the full outputs are needed.
+    meta : dict, optional
+        Free-form information.
     """
 
-    t: np.ndarray
-    states: np.ndarray
-    outputs: np.ndarray
-    stats: SolverStats
-    actuator: "Actuator"
-    experiment: "Experiment"
-    meta: dict[str, Any] = field(default_factory=dict)
+    def __init__(self, t: np.ndarray, states: np.ndarray, outputs: "np.ndarray | Callable[[], np.ndarray]",
+                 stats: SolverStats, actuator: "Actuator", experiment: "Experiment",
+                 light: "Callable[[], dict[str, np.ndarray]] | None" = None,
+                 meta: dict[str, Any] | None = None) -> None:
+        self._t = t
+        self._states = states
+        self._outputs = None if callable(outputs) else outputs
+        self._output_fn = outputs if callable(outputs) else None
+        self._light_fn = light
+        self._light: dict[str, np.ndarray] | None = None
+        self._stats = stats
+        self._actuator = actuator
+        self._experiment = experiment
+        self._meta = dict(meta or {})
+
+    t = property(lambda self: self._t, doc="Output times [s].")
+    states = property(lambda self: self._states, doc="States, one row per output time.")
+    stats = property(lambda self: self._stats, doc="Solver statistics.")
+    actuator = property(lambda self: self._actuator, doc="The simulated actuator.")
+    experiment = property(lambda self: self._experiment, doc="The experiment.")
+    meta = property(lambda self: self._meta, doc="Free-form information.")
+
+    @property
+    def outputs(self) -> np.ndarray:
+        """All outputs, one row per output time (computed on first access)."""
+        if self._outputs is None:
+            assert self._output_fn is not None
+            self._outputs = self._output_fn()
+            self._output_fn = None
+        return self._outputs
+
+    def __repr__(self) -> str:
+        return (f"Result({self._experiment.name}, {self._t.size} samples, "
+                f"{self._stats.accepted_steps} steps, {self._stats.termination!r})")
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -71,6 +121,11 @@ class Result:
         if name in L.STATE_NAMES:
             return self.states[:, L.STATE_NAMES.index(name)]
         if name in L.OUTPUT_NAMES:
+            if self._outputs is None and self._light_fn is not None:
+                if self._light is None:
+                    self._light = self._light_fn()
+                if name in self._light:
+                    return self._light[name]
             return self.outputs[:, L.OUTPUT_NAMES.index(name)]
         raise KeyError(f"unknown signal {name!r}; known: {', '.join(self.names)}")
 

@@ -18,7 +18,7 @@ from .actuator import Actuator
 from .experiments import Experiment
 from .model import layout as L
 from .model.assembly import Assembled, assemble
-from .model.rhs import evaluate_outputs, rhs
+from .model.rhs import evaluate_light, evaluate_outputs, rhs
 from .result import Result, SimulationError, SolverStats
 from .solver import rodas
 
@@ -95,6 +95,19 @@ def outputs_of(asm: Assembled, states: np.ndarray) -> np.ndarray:
     times = asm.times[: states.shape[0]]
     evaluate_outputs(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds), out)
     return out
+
+
+def light_outputs_of(asm: Assembled, states: np.ndarray) -> dict[str, np.ndarray]:
+    """The cheap outputs (commands, actuator force) used by the metrics."""
+    times = asm.times[: states.shape[0]]
+    out = np.empty((states.shape[0], 4))
+    evaluate_light(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds), out)
+    return {"x_command": out[:, 0], "force_command": out[:, 1], "force_actuator": out[:, 2], "force_load": out[:, 3]}
+
+
+def _result(asm: Assembled, states: np.ndarray, stats: SolverStats, act: Actuator, exp: Experiment) -> Result:
+    return Result(t=asm.times.copy(), states=states, outputs=lambda: outputs_of(asm, states), stats=stats,
+                  actuator=act, experiment=exp, light=lambda: light_outputs_of(asm, states))
 
 
 def _named(y: np.ndarray) -> dict[str, float]:
@@ -191,9 +204,7 @@ def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyR
         states, stats = _run_scipy(asm, solver)
     else:
         raise TypeError(f"solver must be Rodas4 or ScipyReference, got {type(solver).__name__}")
-    outs = outputs_of(asm, states)
-    return Result(t=asm.times.copy(), states=states, outputs=outs, stats=stats,
-                  actuator=actuator, experiment=experiment)
+    return _result(asm, states, stats, actuator, experiment)
 
 
 @dataclass(frozen=True)
@@ -292,6 +303,5 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
                 continue
             st = stats[r]
             sstats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[0], math.nan)
-            results[i] = Result(t=asm.times.copy(), states=y_outs[r], outputs=outputs_of(asm, y_outs[r]),
-                                stats=sstats, actuator=actuators[i], experiment=experiment)
+            results[i] = _result(asm, y_outs[r], sstats, actuators[i], experiment)
     return BatchResult(results=results, errors=errors, wall_time=t_wall if ok else 0.0)

@@ -252,3 +252,31 @@ def evaluate_outputs(times, states, p, tab, mids, out):
     dy = np.empty(states.shape[1])
     for i in range(states.shape[0]):
         evaluate(times[i], states[i], p, tab, mids[i], dy, out[i], True)
+
+
+@njit(**_JIT)
+def evaluate_light(times, states, p, tab, mids, out):
+    """Columns x_command, force_command, force_actuator, force_load at every row.
+
+    The same expressions as :func:`evaluate`, so the values are identical; used by
+    the metrics so that the full outputs are computed only when asked for.
+    """
+    pamb = p[K_PAMB]
+    half = 0.5 * p[K_STROKE]
+    for i in range(states.shape[0]):
+        t = times[i]
+        x = states[i, X]
+        v = states[i, V]
+        x_d, f_d = commands(t, mids[i], p, tab)
+        f_hyd = (states[i, P1] - pamb) * p[K_A1] - (states[i, P2] - pamb) * p[K_A2]
+        f_fric = friction_force(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
+        f_stop = end_stop_force(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
+        if p[K_PRESCRIBED] > 0.5:
+            acc = prescribed_acceleration(t, p)
+        else:
+            f_net = f_hyd - f_fric + f_stop - p[K_BL] * v - p[K_KL] * x + p[K_FEXT]
+            acc = f_net / (p[K_MP] + p[K_ML])
+        out[i, 0] = x_d
+        out[i, 1] = f_d
+        out[i, 2] = f_hyd
+        out[i, 3] = f_hyd - f_fric + f_stop - p[K_MP] * acc
