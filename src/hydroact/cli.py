@@ -119,6 +119,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true",
                    help="print the metrics (SI units) as one JSON object on stdout, and nothing else")
     p.set_defaults(func=_cmd_simulate)
+
+    from .studies.sweep_cli import add_sweep_parser  # the sweep engine registers its own options
+
+    add_sweep_parser(sub, set_help)
     return parser
 
 

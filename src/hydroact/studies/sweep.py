@@ -1,0 +1,329 @@
+"""Parameter sweeps: grids and samples of configuration keys, run in chunks, stored as they finish.
+
+A sweep runs every point (a set of parameter values applied to a base
+configuration) through the chosen experiments and records all metrics, named
+``EXPERIMENT.METRIC`` (``step.rise_time``, ``disturbance.max_disturbance_force``),
+the point's parameter values (SI), a ``status`` ("ok" or "failed") and the
+failure ``reason``. A failing point never stops the sweep.
+
+Points are shuffled (seeded) into chunks so that expensive points spread out; each
+chunk is simulated with :func:`hydroact.simulate_batch` and reduced to a metrics
+table at once, written to ``DIR/parts/`` as soon as it is done. When all chunks
+are done, ``DIR/results.parquet`` and ``DIR/results.csv`` hold every point, sorted
+by point number. An interrupted sweep continues with ``resume=True``: only chunks
+without a part file are computed, and the final table equals that of an
+uninterrupted run exactly.
+
+Example::
+
+    from hydroact.studies import plan_sweep, run_sweep
+    plan = plan_sweep("default", params=["accumulators.stiffness=log:1e4 N/m:1e8 N/m:50"])
+    summary = run_sweep(plan, "out/stiffness")
+    summary.table  # a pandas DataFrame
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pandas as pd
+
+from ..config import Config
+from . import store
+from .executors import DaskExecutor, LocalExecutor, make_task
+from .grid import SAMPLING_METHODS, ParamSpec, SweepError, generate_points, resolve_params
+
+__all__ = ["SweepPlan", "SweepSummary", "plan_sweep", "run_sweep", "sweep", "EXPERIMENT_CHOICES",
+           "DEFAULT_CHUNK_SIZE", "stored_chunk_size"]
+
+#: Experiments a sweep can run ("both" = step and disturbance).
+from .sweep_cli import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES  # shared with the CLI
+META_FORMAT = 1
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """Everything that defines a sweep's results: configuration, specs, points, experiments, chunks."""
+
+    config: Config
+    source: str
+    overrides: tuple[str, ...]
+    specs: tuple[ParamSpec, ...]
+    points: np.ndarray
+    experiments: tuple[str, ...]
+    samples: int | None
+    sampling: str
+    seed: int
+    chunk_size: int
+    chunks: tuple[tuple[int, ...], ...]
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(s.key for s in self.specs)
+
+    @property
+    def n_points(self) -> int:
+        return int(self.points.shape[0])
+
+    def meta(self) -> dict[str, Any]:
+        """The content of ``meta.json``."""
+        from .. import __version__
+
+        return {
+            "format": META_FORMAT,
+            "hydroact_version": __version__,
+            "source": self.source,
+            "overrides": list(self.overrides),
+            "config_toml": self.config.to_toml(),
+            "params": [s.to_json() for s in self.specs],
+            "samples": self.samples,
+            "sampling": self.sampling,
+            "seed": self.seed,
+            "experiments": list(self.experiments),
+            "n_points": self.n_points,
+            "point_columns": list(self.keys),
+            "points": self.points.tolist(),
+            "chunk_size": self.chunk_size,
+            "chunks": [list(c) for c in self.chunks],
+        }
+
+
+@dataclass
+class SweepSummary:
+    """What a finished sweep did."""
+
+    out: Path
+    n_points: int
+    n_ok: int
+    n_failed: int
+    n_computed: int
+    wall_time: float
+    executor: str
+    table: pd.DataFrame = field(repr=False)
+    startup_time: float = 0.0
+
+    @property
+    def points_per_second(self) -> float:
+        return self.n_computed / self.wall_time if self.wall_time > 0 else math.nan
+
+    def text(self) -> str:
+        start = f" (+ {self.startup_time:.1f} s cluster start-up)" if self.startup_time >= 0.05 else ""
+        resumed = "" if self.n_computed == self.n_points else f" ({self.n_computed} computed now, the rest resumed)"
+        return (f"{self.n_points} points: {self.n_ok} ok, {self.n_failed} failed{resumed}\n"
+                f"wall time {self.wall_time:.1f} s, {self.points_per_second:.1f} points/s on {self.executor}"
+                f"{start}\n"
+                f"results in {self.out}/ (results.parquet, results.csv, meta.json)")
+
+
+def _experiments(which: str | Sequence[str]) -> tuple[str, ...]:
+    if isinstance(which, str):
+        if which not in EXPERIMENT_CHOICES:
+            raise SweepError(f"--experiment must be one of {', '.join(EXPERIMENT_CHOICES)}, got {which!r}")
+        return ("step", "disturbance") if which == "both" else (which,)
+    out = tuple(which)
+    bad = [e for e in out if e not in ("step", "disturbance", "square")]
+    if bad or not out:
+        raise SweepError(f"unknown experiment {bad[0] if bad else ''!r}; use step, disturbance (or square)")
+    return out
+
+
+def _chunks(n: int, chunk_size: int, seed: int) -> tuple[tuple[int, ...], ...]:
+    """Points shuffled (seeded) into chunks of at most ``chunk_size``; each chunk sorted."""
+    n_chunks = max(1, math.ceil(n / chunk_size))
+    order = np.random.default_rng([seed, 0x5EED]).permutation(n)
+    return tuple(tuple(int(i) for i in np.sort(c)) for c in np.array_split(order, n_chunks))
+
+
+def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec] = (),
+               overrides: Sequence[str] = (), experiments: str | Sequence[str] = "both",
+               samples: int | None = None, sampling: str = "lhs", seed: int = 0,
+               chunk_size: int = DEFAULT_CHUNK_SIZE) -> SweepPlan:
+    """Validate a sweep and generate its points and chunks.
+
+    Parameters
+    ----------
+    config : str or Path
+        A preset name or a TOML file.
+    params : list of str
+        ``KEY=SPEC`` strings (see :mod:`hydroact.studies.grid`).
+    overrides : list of str
+        ``KEY=VALUE`` changes of the base configuration (like ``--set``).
+    experiments : "step", "disturbance", "both" or a list of names
+    samples, sampling, seed
+        Sampling of distributions (``lhs`` or ``random``); the seed also sets the
+        shuffle of points into chunks.
+    chunk_size : int
+        Points per chunk.
+
+    Raises
+    ------
+    SweepError, ConfigError
+        Invalid specs, keys, values or options (one-line messages).
+    """
+    if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
+        raise SweepError(f"--chunk-size must be an integer >= 1, got {chunk_size!r}")
+    if sampling not in SAMPLING_METHODS:
+        raise SweepError(f"--sampling must be one of {', '.join(SAMPLING_METHODS)}, got {sampling!r}")
+    exps = _experiments(experiments)
+    source = str(config)
+    cfg, specs = resolve_params(source, list(overrides), params)
+    points = generate_points(specs, samples, sampling, seed)
+    return SweepPlan(config=cfg, source=source, overrides=tuple(overrides), specs=tuple(specs), points=points,
+                     experiments=exps, samples=samples, sampling=sampling, seed=int(seed),
+                     chunk_size=int(chunk_size), chunks=_chunks(points.shape[0], int(chunk_size), int(seed)))
+
+
+# --------------------------------------------------------------------------- resume
+
+_MATCH_FIELDS = ("format", "hydroact_version", "config_toml", "params", "samples", "sampling", "seed",
+                 "experiments", "n_points", "point_columns", "points", "chunk_size", "chunks")
+_LABELS = {"config_toml": "resolved configuration", "params": "--param specs", "points": "points",
+           "hydroact_version": "hydroact version", "chunk_size": "--chunk-size", "chunks": "chunks",
+           "point_columns": "--param keys", "n_points": "number of points", "format": "meta.json format"}
+
+
+def _check_resume(out: Path, plan: SweepPlan) -> None:
+    try:
+        old = store.read_meta(out)
+    except FileNotFoundError:
+        raise SweepError(f"{out}: no {store.META}; nothing to resume (remove the folder or choose "
+                         f"another --out)") from None
+    except (OSError, ValueError) as exc:
+        raise SweepError(f"{out}/{store.META}: unreadable ({exc})") from None
+    new = json.loads(json.dumps(plan.meta()))  # same float round trip as the stored file
+    for k in _MATCH_FIELDS:
+        if old.get(k) != new.get(k):
+            what = _LABELS.get(k, f"--{k}")
+            detail = ""
+            if k in ("samples", "sampling", "seed", "experiments", "chunk_size", "hydroact_version"):
+                detail = f" (stored {old.get(k)!r}, requested {new.get(k)!r})"
+            raise SweepError(f"--resume: {out} holds a different sweep: its {what} differs{detail}; "
+                             f"run the same command as before, or choose another --out")
+
+
+def stored_chunk_size(out: Path) -> int | None:
+    try:
+        v = store.read_meta(out).get("chunk_size")
+    except (OSError, ValueError):
+        return None
+    return int(v) if isinstance(v, int) else None
+
+
+# --------------------------------------------------------------------------- running
+
+def _executor(scheduler: str | None, workers: int | None) -> Any:
+    if scheduler is not None and workers is not None:
+        raise SweepError("give either --scheduler ADDRESS or --workers N, not both")
+    if workers is not None:
+        if workers < 1:
+            raise SweepError(f"--workers must be >= 1, got {workers}")
+        return DaskExecutor(n_workers=workers)
+    if scheduler is not None:
+        return DaskExecutor(address=scheduler)
+    return LocalExecutor()
+
+
+def _progress(total: int, initial: int, quiet: bool) -> Any:
+    from tqdm import tqdm
+
+    disable = quiet or not sys.stderr.isatty()
+    return tqdm(total=total, initial=initial, unit="pt", desc="sweep", file=sys.stderr, disable=disable,
+                smoothing=0.1, dynamic_ncols=True)
+
+
+def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler: str | None = None,
+              workers: int | None = None, quiet: bool = True) -> SweepSummary:
+    """Run (or continue) a sweep into the folder ``out``.
+
+    Parameters
+    ----------
+    plan : SweepPlan
+        From :func:`plan_sweep`.
+    out : path
+        Output folder; must be missing or empty unless ``resume``.
+    resume : bool
+        Continue the sweep stored in ``out`` (it must be the same sweep).
+    scheduler : str, optional
+        Address of a Dask scheduler (``tcp://HOST:8786``) to run the chunks on.
+    workers : int, optional
+        Start a local Dask cluster with this many single-threaded workers.
+    quiet : bool
+        No progress bar (it is shown on a terminal only anyway).
+
+    Returns
+    -------
+    SweepSummary
+        Counts, timing and the final table (sorted by point).
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise SweepError(f"--out {str(out)!r} is a file, not a folder")
+    nonempty = out.is_dir() and any(out.iterdir())
+    if nonempty and not resume:
+        raise SweepError(f"--out {str(out)!r} exists and is not empty; add --resume to continue the sweep "
+                         f"stored there, or choose another folder")
+    executor = _executor(scheduler, workers)
+    if resume and nonempty:
+        _check_resume(out, plan)
+        store.clean_temporaries(out)
+    else:
+        (out / store.PARTS).mkdir(parents=True, exist_ok=True)
+        store.write_meta(out, plan.meta())
+    (out / store.PARTS).mkdir(parents=True, exist_ok=True)
+    chunks = [list(c) for c in plan.chunks]
+    done = store.completed_chunks(out, chunks)
+    todo = [cid for cid in range(len(chunks)) if cid not in done]
+    n_done = sum(len(chunks[c]) for c in done)
+    task = make_task(plan.config, plan.keys, [s.key for s in plan.specs if s.integer], plan.experiments, plan.seed)
+    computed = 0
+    t_start = time.perf_counter()
+    bar = _progress(plan.n_points, n_done, quiet)
+    try:
+        with executor:
+            t0 = time.perf_counter()  # after the cluster start-up
+            work = [(cid, np.asarray(chunks[cid], dtype=np.int64), plan.points[chunks[cid]]) for cid in todo]
+            for cid, df in executor.run(task, work):
+                store.write_part(out, cid, df)
+                computed += len(df)
+                bar.update(len(df))
+                del df
+    finally:
+        bar.close()
+    wall = time.perf_counter() - t0
+    startup = t0 - t_start
+    table = store.assemble_results(out, len(chunks), plan.keys, plan.n_points, plan.experiments)
+    n_ok = int((table["status"] == "ok").sum())
+    return SweepSummary(out=out, n_points=plan.n_points, n_ok=n_ok, n_failed=plan.n_points - n_ok,
+                        n_computed=computed, wall_time=wall, executor=executor.description, table=table,
+                        startup_time=startup)
+
+
+def sweep(config: str | Path, params: Sequence[str | ParamSpec], out: str | Path, overrides: Sequence[str] = (),
+          experiments: str | Sequence[str] = "both", samples: int | None = None, sampling: str = "lhs",
+          seed: int = 0, chunk_size: int = DEFAULT_CHUNK_SIZE, resume: bool = False, scheduler: str | None = None,
+          workers: int | None = None, quiet: bool = True) -> SweepSummary:
+    """Plan and run a sweep in one call: ``sweep("default", ["piston.mass=lin:0.1:1:10"], "out/mass")``.
+
+    Parameters
+    ----------
+    config, params, overrides, experiments, samples, sampling, seed, chunk_size
+        As for :func:`plan_sweep`.
+    out, resume, scheduler, workers, quiet
+        As for :func:`run_sweep`.
+
+    Returns
+    -------
+    SweepSummary
+    """
+    plan = plan_sweep(config, params, overrides=overrides, experiments=experiments, samples=samples,
+                      sampling=sampling, seed=seed, chunk_size=chunk_size)
+    return run_sweep(plan, out, resume=resume, scheduler=scheduler, workers=workers, quiet=quiet)
