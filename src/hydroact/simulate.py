@@ -279,7 +279,9 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
             if not np.array_equal(asms[i].table, ref.table):  # type: ignore[union-attr]
                 raise ValueError("simulate_batch: all actuators must share the command table "
                                  "(same initial position); run differing ones separately")
-        y_outs = np.full((m, ref.times.size, L.N_STATES), np.nan)
+        # uninitialised on purpose: every row of a successful run is written, and a failed
+        # run's rows are never exposed (its result is None); filling 1000 x 1500 x 25 costs 0.4 s
+        y_outs = np.empty((m, ref.times.size, L.N_STATES))
         statuses = np.zeros(m, dtype=np.int64)
         t_lasts = np.zeros(m)
         y_lasts = np.zeros((m, L.N_STATES))
