@@ -1,0 +1,197 @@
+"""Compliance study (Wells et al. 1990, Figs. 4 and 5).
+
+Rise time of a position step (active performance) and maximum disturbance force of a
+sin^2 velocity pulse (passive performance) against the stiffness of both accumulators,
+on a logarithmic grid, plus the no-accumulator (rigid chamber) limit. All runs of one
+experiment go through :func:`hydroact.simulate_batch` in one parallel call.
+
+>>> from hydroact import Actuator
+>>> df = compliance_study(Actuator(), stiffness_grid(1e5, 1e7, 3))   # doctest: +SKIP
+>>> list(df.columns)[:3]                                             # doctest: +SKIP
+['stiffness', 'rise_time', 'overshoot']
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ..actuator import Actuator
+from ..experiments import Disturbance, Step
+from ..metrics import energy, max_disturbance_force, step_info
+from ..simulate import simulate_batch
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "stiffness_grid",
+    "with_stiffness",
+    "evaluate_stiffnesses",
+    "compliance_study",
+    "plot_compliance",
+    "RIGID",
+]
+
+#: Stiffness value standing for "no accumulator" (rigid chamber walls).
+RIGID = math.inf
+
+
+def stiffness_grid(k_min: float = 1e4, k_max: float = 1e8, points: int = 30) -> np.ndarray:
+    """Logarithmically spaced accumulator stiffnesses [N/m], ``k_min`` to ``k_max`` inclusive."""
+    if not (k_min > 0 and k_max > k_min and math.isfinite(k_max)):
+        raise ValueError(f"need 0 < k_min < k_max < inf, got {k_min!r}, {k_max!r}")
+    if int(points) < 2:
+        raise ValueError(f"need at least 2 grid points, got {points!r}")
+    return np.logspace(math.log10(k_min), math.log10(k_max), int(points))
+
+
+def with_stiffness(actuator: Actuator, k: float) -> Actuator:
+    """``actuator`` with both accumulators at stiffness ``k``; ``k = inf`` removes both.
+
+    An actuator without accumulators gets default :class:`~hydroact.components.Accumulator`
+    objects first (so that a rigid preset can be studied too).
+    """
+    if math.isinf(k):
+        return actuator.replace(accumulator_1=None, accumulator_2=None)
+    from ..components import Accumulator
+
+    act = actuator
+    if act.accumulator_1 is None or act.accumulator_2 is None:
+        act = act.replace(accumulator_1=act.accumulator_1 or Accumulator(),
+                          accumulator_2=act.accumulator_2 or Accumulator())
+    return act.with_values(**{"accumulators.stiffness": float(k)})
+
+
+def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]]:
+    rows = []
+    for res, err in zip(results, errors):
+        if res is None:
+            rows.append({"error": err or "failed"})
+            continue
+        if kind == "step":
+            si = step_info(res)
+            rows.append({"rise_time": si.rise_time, "overshoot": si.overshoot, "settling_time": si.settling_time,
+                         "steady_state_error": si.steady_state_error,
+                         "energy_supply_step": energy(res)["energy_supply"]})
+        else:
+            rows.append({"max_disturbance_force": max_disturbance_force(res),
+                         "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
+    return rows
+
+
+def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step: Step | None = None,
+                         disturbance: Disturbance | None = None, keep_results: bool = False
+                         ) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Rise time [s] and maximum disturbance force [N] at each stiffness (``inf`` = rigid).
+
+    Two :func:`~hydroact.simulate_batch` calls (one per experiment). Failed runs give NaN.
+
+    Returns
+    -------
+    rise, force : ndarray
+    extra : dict
+        ``"step_rows"``, ``"dist_rows"`` (per-point metric dicts) and, with
+        ``keep_results``, ``"step_results"`` and ``"dist_results"``.
+    """
+    step = Step() if step is None else step
+    disturbance = Disturbance() if disturbance is None else disturbance
+    acts = [with_stiffness(actuator, float(k)) for k in stiffnesses]
+    bs = simulate_batch(acts, step)
+    bd = simulate_batch(acts, disturbance)
+    srows = _metrics_of(bs.results, bs.errors, "step")
+    drows = _metrics_of(bd.results, bd.errors, "disturbance")
+    rise = np.array([r.get("rise_time", math.nan) for r in srows], dtype=float)
+    force = np.array([r.get("max_disturbance_force", math.nan) for r in drows], dtype=float)
+    extra: dict = {"step_rows": srows, "dist_rows": drows}
+    if keep_results:
+        extra["step_results"] = bs.results
+        extra["dist_results"] = bd.results
+    return rise, force, extra
+
+
+def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = None, step: Step | None = None,
+                     disturbance: Disturbance | None = None, include_rigid: bool = True) -> "pd.DataFrame":
+    """The compliance curves as a table, one row per stiffness (the rigid limit last).
+
+    Columns: ``stiffness`` [N/m] (``inf`` for no accumulator), ``rigid`` (bool),
+    ``rise_time`` [s], ``overshoot`` [%], ``settling_time`` [s], ``steady_state_error`` [m],
+    ``energy_supply_step`` [J], ``max_disturbance_force`` [N],
+    ``peak_pressure_disturbance`` [Pa], ``error`` (empty unless a run failed).
+    """
+    import pandas as pd
+
+    ks = list(stiffness_grid() if stiffnesses is None else np.asarray(stiffnesses, dtype=float))
+    if include_rigid:
+        ks.append(RIGID)
+    _, _, extra = evaluate_stiffnesses(actuator, ks, step, disturbance)
+    rows = []
+    for k, s, d in zip(ks, extra["step_rows"], extra["dist_rows"]):
+        row = {"stiffness": float(k), "rigid": math.isinf(k)}
+        row.update({c: s.get(c, math.nan) for c in ("rise_time", "overshoot", "settling_time",
+                                                   "steady_state_error", "energy_supply_step")})
+        row.update({c: d.get(c, math.nan) for c in ("max_disturbance_force", "peak_pressure_disturbance")})
+        row["error"] = "; ".join(e for e in (s.get("error"), d.get("error")) if e) or ""
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _rigid_x(kmax: float) -> float:
+    """Where the no-accumulator marker sits: one third of a decade right of the grid."""
+    return kmax * 10 ** 0.45
+
+
+def plot_compliance(df: "pd.DataFrame", path: str | Path | None = None, title: str = "",
+                    rise_limit: float | None = None, force_limit: float | None = None,
+                    feasible: tuple[float, float] | None = None, dpi: int = 110) -> "Figure":
+    """Figs. 4 and 5 side by side: rise time and maximum disturbance force vs stiffness.
+
+    The no-accumulator limit is drawn as a separate marker (with a dotted level line)
+    right of the grid, labelled "no accumulator". Optional design limits and a feasible
+    stiffness range are shaded.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    grid = df[~df["rigid"]]
+    rigid = df[df["rigid"]]
+    fig = Figure(figsize=(11.0, 4.4))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, 2)
+    k = grid["stiffness"].to_numpy()
+    xr = _rigid_x(float(k.max()))
+    panels = (
+        (axes[0], "rise_time", 1e3, "rise time 10-90 % [ms]", "Fig. 4 analogue: active performance (step)",
+         rise_limit, "C0"),
+        (axes[1], "max_disturbance_force", 1e-3, "max disturbance force [kN]",
+         "Fig. 5 analogue: passive performance (disturbance)", force_limit, "C3"),
+    )
+    for ax, col, fac, ylab, ttl, limit, color in panels:
+        y = grid[col].to_numpy() * fac
+        ax.semilogx(k, y, "o-", color=color, ms=3.5, lw=1.5, label="both accumulators at stiffness k")
+        if len(rigid):
+            yr = float(rigid[col].iloc[0]) * fac
+            ax.axhline(yr, color="0.35", ls=":", lw=1.0)
+            ax.plot([xr], [yr], "D", color="k", ms=7, label=f"no accumulator: {yr:.3g}")
+            ax.annotate("no\naccumulator", (xr, yr), xytext=(0, 12 if col == "rise_time" else -30),
+                        textcoords="offset points", ha="center", fontsize=8)
+        if limit is not None:
+            ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g}")
+        if feasible is not None and all(np.isfinite(feasible)):
+            ax.axvspan(feasible[0], feasible[1], color="C2", alpha=0.12, label="meets both limits")
+        ax.set_xlim(float(k.min()) / 1.6, xr * 1.8)
+        ax.set_xlabel("accumulator stiffness k [N/m]")
+        ax.set_ylabel(ylab)
+        ax.set_title(ttl, fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8, loc="best", framealpha=0.85)
+    if title:
+        fig.suptitle(title, fontsize=11, fontweight="bold")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(str(path), dpi=dpi, format="png")
+    return fig
