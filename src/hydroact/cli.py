@@ -123,6 +123,10 @@ def build_parser() -> argparse.ArgumentParser:
     from .studies.sweep_cli import add_sweep_parser  # the sweep engine registers its own options
 
     add_sweep_parser(sub, set_help)
+
+    from .studies.design_cli import add_design_parsers  # design and paper register their own options
+
+    add_design_parsers(sub, set_help)
     return parser
 
 
