@@ -493,8 +493,8 @@ limit (stiff end) and the speed limit (soft end).</div>
     pdf.to_csv(p, index=False)
     files.append(p)
     p_par = out / "pareto_front.png"
-    plot_pareto(pdf, "stiffness", "accumulators.area", p_par,
-                labels={"accumulators.area": "accumulator area [m²]", "stiffness": "stiffness"},
+    plot_pareto(pdf.assign(area_cm2=pdf["accumulators.area"] * 1e4), "stiffness", "area_cm2", p_par,
+                labels={"area_cm2": "accumulator area [cm²]", "stiffness": "stiffness"},
                 title="Rise time vs disturbance force over accumulator stiffness x accumulator area")
     files.append(p_par)
     front = pdf[pdf.pareto].sort_values("rise_time")

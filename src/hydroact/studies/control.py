@@ -295,7 +295,7 @@ def plot_improvements(comp: ControlComparison, path: str | Path | None = None, d
     imp = comp.improvements
     conds = [c.label for c in comp.conditions]
     laws = list(dict.fromkeys(imp["law"]))
-    fig = Figure(figsize=(11.5, 4.6))
+    fig = Figure(figsize=(11.5, 4.4))
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 3, sharey=False)
     w = 0.8 / max(1, len(laws))
@@ -316,10 +316,11 @@ def plot_improvements(comp: ControlComparison, path: str | Path | None = None, d
         ax.set_title(f"{ttl}: improvement [%]", fontsize=10)
         ax.set_xlabel("better than fixed area →")
         ax.grid(True, axis="x", alpha=0.3)
-    axes[0].legend(fontsize=7.5, loc="lower left", bbox_to_anchor=(0.0, -0.42), ncol=1, framealpha=0.9)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8.5, framealpha=0.9)
     fig.suptitle("Independent area control vs the fixed-area valve with the same maximum areas", fontsize=11,
                  fontweight="bold")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
     return fig

@@ -115,9 +115,9 @@ class DesignResult:
                 parts.append(f"force {c.max_disturbance_force / 1e3:.4g} kN exceeds "
                              f"{self.max_disturbance_force / 1e3:.4g} kN by "
                              f"{100 * (c.max_disturbance_force / self.max_disturbance_force - 1):.1f} %")
-            lines = [f"no design meets both constraints ({lim}); closest: k = {c.stiffness:.4g} N/m with "
+            lines = [f"no design meets both constraints; closest: k = {c.stiffness:.4g} N/m with "
                      f"rise time {_ms(c.rise_time)} and force {c.max_disturbance_force / 1e3:.4g} kN "
-                     f"(normalised violation {c.violation:.3g}: {'; '.join(parts)})"]
+                     f"(normalised violation {c.violation:.3g}: {'; '.join(parts)}; limits: {lim})"]
         else:
             lines = [f"feasible ({lim}):"]
             for (a, b), (oa, ob) in zip(self.intervals, self.open_ends):
@@ -491,7 +491,16 @@ def plot_pareto(df: "pd.DataFrame", x_key: str, color_key: str, path: str | Path
             label=f"Pareto front ({len(front)} non-dominated designs)")
     ax.plot(front["rise_time"] * 1e3, front["max_disturbance_force"] * 1e-3, "o", mfc="none", mec="k", ms=8,
             zorder=4)
-    ax.set_xlabel("rise time 10-90 % [ms]  (faster ←)")
+    ax.set_xscale("log")
+    from matplotlib.ticker import FuncFormatter
+
+    def _tick(v: float, _pos: int) -> str:
+        lead = v / 10 ** math.floor(math.log10(v) + 1e-9)
+        return f"{v:g}" if round(lead) in (1, 2, 3, 5) and abs(lead - round(lead)) < 1e-6 else ""
+
+    ax.xaxis.set_major_formatter(FuncFormatter(_tick))
+    ax.xaxis.set_minor_formatter(FuncFormatter(_tick))
+    ax.set_xlabel("rise time 10-90 % [ms], log scale  (faster ←)")
     ax.set_ylabel("max disturbance force [kN]  (gentler ↓)")
     ax.set_title(title or f"Trade-off over {labels.get(x_key, x_key)} x {labels.get(color_key, color_key)}",
                  fontsize=10)

@@ -1,0 +1,269 @@
+"""Studies: compliance curves, control comparison, behaviour-based design, Pareto fronts, the paper report.
+
+The design selection is checked against answers known independently of it: analytic
+boundaries of synthetic monotone metrics, and a brute-force fine grid of real
+simulations. The Pareto front is checked against the definition of dominance.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from hydroact import Actuator, Disturbance, Step
+from hydroact.cli import main
+from hydroact.metrics import max_disturbance_force, step_info
+from hydroact.studies import (compliance_study, control_comparison, design_compliance, evaluate_stiffnesses,
+                              pareto_front, pareto_study, stiffness_grid)
+
+# ----------------------------------------------------------------------------- synthetic design
+
+# rise(k) = A / k + B falls with stiffness, force(k) = C sqrt(k) rises: closed-form boundaries
+A, B, C = 30.0, 0.02, 10.0
+
+
+def rise_fn(k: float) -> float:
+    return A / k + B
+
+
+def force_fn(k: float) -> float:
+    return C * math.sqrt(k)
+
+
+def test_synthetic_boundaries_match_the_closed_form() -> None:
+    rmax, fmax = 0.025, 4000.0
+    lo, hi = A / (rmax - B), (fmax / C) ** 2          # 6000 .. 160000 N/m
+    grid = stiffness_grid(1e3, 1e7, 20)
+    for prio in ("speed", "compliance"):
+        d = design_compliance((rise_fn, force_fn), rmax, fmax, prio, grid)
+        assert d.feasible
+        assert len(d.intervals) == 1 and d.open_ends == [(False, False)]
+        k_lo, k_hi = d.intervals[0]
+        assert k_lo == pytest.approx(lo, rel=2e-3)
+        assert k_hi == pytest.approx(hi, rel=2e-3)
+        o = d.optimum
+        assert o is not None and o.violation <= 0          # the chosen point is verified feasible
+        if prio == "speed":                                # the stiffest feasible
+            assert o.stiffness <= hi and o.stiffness == pytest.approx(hi, rel=1e-2)
+        else:                                              # the softest feasible
+            assert o.stiffness >= lo and o.stiffness == pytest.approx(lo, rel=1e-2)
+
+
+def test_synthetic_forms_agree_callable_pair_and_curves() -> None:
+    rmax, fmax = 0.025, 4000.0
+    grid = stiffness_grid(1e3, 1e7, 20)
+    a = design_compliance((rise_fn, force_fn), rmax, fmax, "speed", grid)
+    b = design_compliance(lambda k: (rise_fn(k), force_fn(k)), rmax, fmax, "speed", grid)
+    fine = np.logspace(3, 7, 4001)
+    c = design_compliance((fine, [rise_fn(k) for k in fine], [force_fn(k) for k in fine]), rmax, fmax, "speed", grid)
+    assert a.intervals == b.intervals
+    np.testing.assert_allclose(np.array(c.intervals), np.array(a.intervals), rtol=2e-3)
+
+
+def test_synthetic_range_open_at_the_grid_edge() -> None:
+    d = design_compliance((rise_fn, force_fn), 0.05, 4000.0, "compliance", stiffness_grid(1e4, 1e7, 20))
+    # rise(1e4) = 23 ms < 50 ms: the speed limit is met on the whole soft end of the grid
+    assert d.feasible and d.open_ends[0] == (True, False)
+    assert d.optimum is not None and d.optimum.stiffness == pytest.approx(1e4)
+
+
+def test_synthetic_infeasible_reports_the_closest_design() -> None:
+    rmax, fmax = 0.021, 1000.0               # needs k >= 30000 and k <= 10000: impossible
+    d = design_compliance((rise_fn, force_fn), rmax, fmax, "speed", stiffness_grid(1e3, 1e7, 25))
+    assert not d.feasible and d.optimum is None and d.intervals == []
+    # the smallest max(rise/rmax - 1, force/fmax - 1) is where both normalised curves are equal
+    k_star = math.exp(brentq(lambda lk: rise_fn(math.exp(lk)) / rmax - force_fn(math.exp(lk)) / fmax,
+                             math.log(1e3), math.log(1e7)))
+    v_star = force_fn(k_star) / fmax - 1
+    assert d.closest.stiffness == pytest.approx(k_star, rel=1e-2)
+    assert d.closest.violation == pytest.approx(v_star, rel=1e-2)
+    assert d.message().startswith("no design meets both constraints; closest:")
+    assert d.to_dict()["feasible"] is False
+
+
+def test_design_rejects_bad_arguments() -> None:
+    with pytest.raises(ValueError):
+        design_compliance((rise_fn, force_fn), -1.0, 100.0)
+    with pytest.raises(ValueError):
+        design_compliance((rise_fn, force_fn), 0.03, 100.0, priority="fast")
+    with pytest.raises(TypeError):
+        design_compliance("not a source", 0.03, 100.0)
+
+
+# ----------------------------------------------------------------------------- real design vs brute force
+
+def test_refined_boundaries_match_a_fine_grid_of_simulations() -> None:
+    act = Actuator()
+    rmax, fmax = 0.030, 9000.0
+    fine = stiffness_grid(1e4, 1e7, 241)                       # 0.0125 decade spacing
+    r, f, _ = evaluate_stiffnesses(act, fine)
+    ok = (r <= rmax) & (f <= fmax)
+    assert ok.any() and not ok[0] and not ok[-1]
+    idx = np.nonzero(ok)[0]
+    assert np.all(np.diff(idx) == 1)                           # one feasible interval
+    step = math.log10(fine[1] / fine[0])
+    # true boundaries lie between the last infeasible and first feasible fine points
+    fine_lo = math.sqrt(fine[idx[0] - 1] * fine[idx[0]])
+    fine_hi = math.sqrt(fine[idx[-1]] * fine[idx[-1] + 1])
+    d = design_compliance(act, rmax, fmax, "speed", stiffness_grid(1e4, 1e7, 12))
+    assert d.feasible and len(d.intervals) == 1
+    lo, hi = d.intervals[0]
+    assert abs(math.log10(lo / fine_lo)) <= step
+    assert abs(math.log10(hi / fine_hi)) <= step
+    assert d.optimum is not None and d.optimum.max_disturbance_force <= fmax and d.optimum.rise_time <= rmax
+
+
+# ----------------------------------------------------------------------------- Pareto
+
+def _dominated_brute(p: np.ndarray) -> np.ndarray:
+    n = len(p)
+    dom = np.zeros(n, dtype=bool)
+    for i in range(n):
+        for j in range(n):
+            if i != j and all(p[j] <= p[i]) and any(p[j] < p[i]):
+                dom[i] = True
+                break
+    return ~dom
+
+
+def test_pareto_front_matches_brute_force_dominance() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        p = rng.integers(0, 8, size=(40, 2)).astype(float)     # many ties and duplicates
+        np.testing.assert_array_equal(pareto_front(p), _dominated_brute(p))
+    p3 = rng.random((60, 3))
+    np.testing.assert_array_equal(pareto_front(p3), _dominated_brute(p3))
+    assert not pareto_front(np.array([[np.nan, 1.0], [2.0, 2.0]]))[0]
+
+
+def test_pareto_study_front_is_non_dominated() -> None:
+    df = pareto_study(Actuator(), {"stiffness": stiffness_grid(1e4, 1e7, 5), "accumulators.area": [1e-4, 2e-4]})
+    assert len(df) == 10 and (df.error == "").all()
+    pts = df[["rise_time", "max_disturbance_force"]].to_numpy()
+    np.testing.assert_array_equal(df.pareto.to_numpy(), _dominated_brute(pts))
+
+
+# ----------------------------------------------------------------------------- Figs. 4-5 trend
+
+def test_compliance_trade_off_direction_on_the_default_preset() -> None:
+    ks = stiffness_grid(3e4, 1e8, 16)
+    df = compliance_study(Actuator(), ks)
+    assert (df.error == "").all()
+    g = df[~df.rigid]
+    rise, force = g.rise_time.to_numpy(), g.max_disturbance_force.to_numpy()
+    assert np.all(np.diff(rise) < 0), rise                  # stiffer -> faster
+    assert np.all(np.diff(force) > 0), force                # stiffer -> larger disturbance force
+    rigid = df[df.rigid].iloc[0]                            # no accumulator: the stiff limit
+    assert rigid.rise_time <= rise[-1] and rigid.max_disturbance_force >= force[-1]
+
+
+# ----------------------------------------------------------------------------- control comparison
+
+@pytest.fixture(scope="module")
+def comparison():  # type: ignore[no-untyped-def]
+    return control_comparison(Actuator())
+
+
+def test_control_table_columns(comparison) -> None:  # type: ignore[no-untyped-def]
+    t, imp = comparison.table, comparison.improvements
+    for col in ("condition", "controller", "rise_time", "max_disturbance_force", "energy_supply", "error"):
+        assert col in t.columns
+    for col in ("condition", "law", "rise_time_improvement_pct", "force_improvement_pct", "energy_improvement_pct",
+                "rise_time_fixed", "rise_time_independent", "force_fixed", "force_independent"):
+        assert col in imp.columns
+    assert set(imp.law) == {"pressure_compensated", "flow_matched", "proportional"}
+    assert len(imp) == 3 * len(comparison.conditions)
+    assert (t.error == "").all()
+
+
+def test_improvement_signs_follow_the_responses(comparison) -> None:  # type: ignore[no-untyped-def]
+    res = comparison.results
+    for _, row in comparison.improvements.iterrows():
+        fs, fd = res[(row.condition, "fixed_area")]
+        is_, id_ = res[(row.condition, row.law)]
+        rf, ri = step_info(fs).rise_time, step_info(is_).rise_time
+        if math.isfinite(rf) and math.isfinite(ri):
+            assert np.sign(row.rise_time_improvement_pct) == np.sign(rf - ri)
+        ff, fi = max_disturbance_force(fd), max_disturbance_force(id_)
+        assert np.sign(row.force_improvement_pct) == np.sign(ff - fi)
+        assert row.rise_time_improvement_pct == pytest.approx(100 * (rf - ri) / rf, nan_ok=True)
+
+
+def test_pressure_compensation_gains_more_the_larger_the_opposing_load(comparison) -> None:  # type: ignore[no-untyped-def]
+    imp = comparison.improvements
+    pc = imp[imp.law == "pressure_compensated"]
+    order = ["F = 0", "F = -0.15 F_stall", "F = -0.30 F_stall"]
+    gains = [float(pc[pc.condition == c].rise_time_improvement_pct.iloc[0]) for c in order]
+    assert gains[0] > 0 and np.all(np.diff(gains) > 0), gains
+
+
+# ----------------------------------------------------------------------------- command line
+
+def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "hydroact", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_paper_quick_writes_a_self_contained_report(tmp_path: Path) -> None:
+    proc = _run(["paper", "--out", "tmp", "--quick"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    report = tmp_path / "tmp" / "report.html"
+    assert f"report: {Path('tmp') / 'report.html'}" in proc.stdout
+    text = report.read_text(encoding="utf-8")
+    assert text.count('<img src="data:image/png;base64,') >= 6
+    assert text.count("<table") >= 6
+    assert re.search(r"hydroact version</td><td>\d", text)
+    for name in ("compliance.csv", "control_improvements.csv", "control_responses_table.csv", "design_example.csv",
+                 "pareto.csv", "fig4_5_compliance.png", "fig6_9_control_responses.png"):
+        assert (tmp_path / "tmp" / name).is_file(), name
+    assert 'src="fig' not in text                      # no links to outside files
+
+
+def test_design_infeasible_says_so_and_exits_0(capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["design", "--max-rise-time", "25 ms", "--max-force", "5 kN", "--points", "8"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "no design meets both constraints; closest:" in out
+    assert main(args + ["--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["feasible"] is False and doc["closest"]["stiffness"] > 0 and doc["optimum"] is None
+
+
+def test_design_feasible_json_and_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["design", "--max-rise-time", "0.03 s", "--max-force", "9000 N", "--priority", "compliance",
+                 "--points", "12", "--out", str(tmp_path), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    lo, hi = doc["feasible_range"]
+    assert doc["feasible"] is True and lo < hi
+    assert doc["optimum"]["stiffness"] == pytest.approx(lo, rel=0.02)
+    for name in ("design.json", "design_curves.csv", "design.png"):
+        assert (tmp_path / name).is_file()
+
+
+@pytest.mark.parametrize("args", [
+    ["design", "--max-rise-time", "30 kg", "--max-force", "9 kN"],
+    ["design", "--max-rise-time=-30 ms", "--max-force", "9 kN"],
+    ["design", "--max-force", "9 kN"],
+    ["design", "--max-rise-time", "30 ms", "--max-force", "9 kN", "--points", "1"],
+    ["design", "--max-rise-time", "30 ms", "--max-force", "9 kN", "--k-min", "1e8 N/m", "--k-max", "1e4 N/m"],
+    ["design", "--max-rise-time", "30 ms", "--max-force", "9 kN", "--preset", "nope"],
+    ["design", "--max-rise-time", "30 ms", "--max-force", "nan kN"],
+    ["design", "--max-rise-time", "30 ms", "--max-force", "9 kN", "--set", "piston.mas=3"],
+    ["design", "missing.toml", "--max-rise-time", "30 ms", "--max-force", "9 kN"],
+    ["paper", "--preset", "nope"],
+    ["paper", "--bogus"],
+])
+def test_bad_input_exits_2_with_one_line(args: list[str], tmp_path: Path) -> None:
+    proc = _run(args, tmp_path)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    assert "Traceback" not in proc.stderr
