@@ -252,13 +252,20 @@ and change its shape.</p>
     force_mono_all = _monotone(force[fin], increasing=True)
     rigid_fastest = bool(np.isfinite(rg.rise_time) and rg.rise_time <= np.nanmin(rise) * (1 + 1e-4))
     rigid_stiffest = bool(np.isfinite(rg.max_disturbance_force) and rg.max_disturbance_force >= np.nanmax(force) * (1 - 1e-4))
-    # where most of the change happens: the stiffness at which half the rise-time change is done
-    def half_change(y: np.ndarray) -> float:
-        yy = y[fin]
-        kk = k[fin]
-        target = 0.5 * (yy[0] + yy[-1])
-        j = int(np.argmin(np.abs(yy - target)))
-        return float(kk[j])
+    # the stiffness above which less than 10 % of the rise-time change is left
+    def change90(y: np.ndarray) -> float:
+        yy, kk = y[fin], k[fin]
+        left = np.abs(yy - yy[-1]) <= 0.1 * abs(yy[0] - yy[-1])
+        return float(kk[int(np.argmax(left))])
+
+    # the physics scales behind the two knees
+    acc = with_acc.accumulator_1
+    a_acc = acc.area if acc is not None else 1e-4
+    dp_load = (act.load.stiffness * abs(step.amplitude) + abs(act.piston.external_force)) / act.piston.area_1
+    v_swept = act.piston.area_1 * abs(step.amplitude)
+    k_charge = a_acc ** 2 * dp_load / (0.1 * v_swept)       # accumulator charge volume = 10 % of the swept volume
+    v_mid = act.chamber_1.dead_volume + act.piston.area_1 * act.piston.stroke / 2
+    k_eq = a_acc ** 2 * act.fluid.bulk_modulus / v_mid        # accumulator compliance A^2/k = oil compliance V/beta
     numbers["compliance"] = {
         "rise_time_softest": float(rise[fin][0]), "rise_time_stiffest": float(rise[fin][-1]),
         "rise_time_rigid": float(rg.rise_time), "force_softest": float(force[fin][0]),
@@ -283,11 +290,15 @@ no-accumulator limit (the diamond at the right edge). Left: 10-90 % rise time of
 position step; right: maximum change of the actuator force during a sin² velocity pulse of
 {dist.peak_velocity:g} m/s peak over {dist.pulse_duration * 1e3:g} ms.</p>
 <p>The rise time falls from {rise[fin][0] * 1e3:.3g} ms at {k[fin][0]:.3g} N/m to {rise[fin][-1] * 1e3:.4g} ms at
-{k[fin][-1]:.3g} N/m ({rg.rise_time * 1e3:.4g} ms without accumulators); most of the change happens below about
-{half_change(rise):.2g} N/m, above which the curve is flat: there the accumulators take up little fluid
-(their compliance A²/k is small next to the oil's V/β) and the valve flow limits the speed. The disturbance
-force rises from {force[fin][0] / 1e3:.3g} kN to {force[fin][-1] / 1e3:.4g} kN
-({rg.max_disturbance_force / 1e3:.4g} kN without accumulators). Monotone from 3e4 N/m up: rise time
+{k[fin][-1]:.3g} N/m ({rg.rise_time * 1e3:.4g} ms without accumulators); less than 10 % of that change is
+left above {change90(rise):.2g} N/m. That knee is where the volume an accumulator takes up when the load
+pressure builds, about A²Δp/k, becomes small next to the volume the piston sweeps: with A = {a_acc * 1e4:.3g} cm²,
+Δp ≈ {dp_load / 1e6:.3g} MPa (load spring at the end of the step{' plus the external force' if act.piston.external_force else ''}) and
+{v_swept * 1e6:.3g} cm³ swept, it is 10 % of the swept volume at k ≈ {k_charge:.2g} N/m. Above it the valve flow
+alone sets the speed. The disturbance force rises from {force[fin][0] / 1e3:.3g} kN to {force[fin][-1] / 1e3:.4g} kN
+({rg.max_disturbance_force / 1e3:.4g} kN without accumulators) and keeps rising to higher stiffnesses, because
+it depends on the total compliance the trapped oil sees: the accumulator's A²/k equals the oil's own V/β
+(mid-stroke chamber) at k ≈ {k_eq:.2g} N/m, and only well above that does the accumulator stop mattering. Monotone from 3e4 N/m up: rise time
 {'yes' if rise_mono else 'no'}, force {'yes' if force_mono else 'no'}{('; ' + '; '.join(mono_note)) if mono_note else ''}.</p>
 <div class="verdict {cls}">{_esc(verdict)} The mechanism is the one the paper gives: a soft accumulator is
 another place for the fluid to go, so a disturbance does not compress trapped oil (smaller force), but the
@@ -358,7 +369,12 @@ the rise time needs that load pressure: with a purely inertial load our model ca
     bf_pc, _, wf_pc, lof, hif = count("pressure_compensated", "force_improvement_pct")
     _, s_fm, _, lo_fm, hi_fm = count("flow_matched", "rise_time_improvement_pct")
     fm_worse = {c: float(v) for c, v in fm["rise_time_improvement_pct"].items() if math.isfinite(v) and v < -1.0}
-    be, se, we, loe, hie = count("pressure_compensated", "energy_improvement_pct")
+    ev_all = imp["energy_improvement_pct"].to_numpy(float)
+    ev_all = ev_all[np.isfinite(ev_all)]
+    loe, hie = (float(ev_all.min()), float(ev_all.max())) if ev_all.size else (math.nan, math.nan)
+    # spread among the laws at each condition (the same flow passes the same supply pressure)
+    spread = imp.groupby("condition")["energy_independent"].agg(lambda v: (v.max() - v.min()) / v.mean() * 100)
+    e_spread = float(spread.max())
     ctl_verdict = (
         f"<b>Rise time.</b> Pressure-compensated independent control is faster in {b_pc} of the conditions "
         f"(up to {hi_pc:.0f} %), the more so the larger the opposing load: the fixed spool's flow falls with the "
@@ -383,21 +399,33 @@ the rise time needs that load pressure: with a purely inertial load our model ca
         f"pressure passes it; the fixed spool's smaller opening traps more oil and the pressure overshoots "
         f"further above the supply. Flow matching and proportional control leave the force unchanged (within "
         f"a few %)."
-        f"<br><b>Supply energy.</b> All independent laws draw {loe:.1f} .. {hie:.1f} % less supply energy in the "
-        f"step test, and almost the same among themselves, because the same displaced volume passes the same "
+        f"<br><b>Supply energy.</b> The independent laws draw {loe:+.1f} .. {hie:+.1f} % less supply energy in the "
+        f"step test, and within {e_spread:.1f} % of each other, because the same displaced volume passes the same "
         f"supply pressure. The difference to the spool is its null leakage: its edges are underlapped "
         f"(laps {', '.join(f'{v * 1e6:+.1g}' for v in laps)} µm) and leak from supply to return whenever it is "
         f"near centre, while a closed independent valve only leaks through its tiny leakage area. With a "
         f"critically lapped spool the fixed-area step takes {ez[0]:.2f} J against {ez[1]:.2f} J underlapped and "
         f"{ez[2]:.2f} J with pressure compensation. So this is a hardware (lap) effect, not a control effect."
     )
-    paper_ctrl = ("<b>Against the paper.</b> The paper finds independent control better in both active and passive "
-                  "performance, with benefits that shrink near the load state the fixed valve suits best. In our "
-                  "model that holds for the pressure-compensated reading under opposing and moderate loads, "
-                  "including the shrinking benefit near the best-suited state; it does not hold for the "
-                  "flow-matched reading (the paper's wording), which in steady motion reduces to the fixed valve, "
-                  "and the compensated law loses speed under strongly assisting loads because it regulates flow "
-                  "to the command instead of passing whatever the load drives through.")
+    # the paper: benefits shrink as the load approaches the state the fixed valve suits best
+    by_force = sorted(forced + [c for c in cc.conditions if not c.overrides], key=lambda c: c.overrides.get(
+        "piston.external_force", 0.0))
+    pc_gain = [float(pc.loc[c.label, "rise_time_improvement_pct"]) for c in by_force]
+    f_ext = [c.overrides.get("piston.external_force", 0.0) for c in by_force]
+    shrinking = len(pc_gain) >= 2 and bool(np.all(np.diff(pc_gain) < 0))
+    n_cond = len(cc.conditions)
+    paper_ctrl = (
+        "<b>Against the paper.</b> The paper finds independent control better in both active and passive "
+        "performance, with benefits that shrink near the load state the fixed valve suits best. In our model: "
+        f"the pressure-compensated reading is faster in {b_pc} and gentler in {bf_pc} of {n_cond} conditions"
+        + (f"; its rise-time gain falls steadily from opposing to assisting loads "
+           f"({', '.join(f'{g:+.0f}' for g in pc_gain)} % for external forces "
+           f"{', '.join(f'{fx / 1e3:+.2g}' for fx in f_ext)} kN), "
+           f"which is the paper's shrinking benefit" if shrinking else "")
+        + (", and it turns into a loss beyond that state, which the paper does not report" if pc_assist_worse else "")
+        + f". The flow-matched reading, closest to the paper's wording, is within ±1 % of the fixed valve in "
+        f"{s_fm} of {n_cond} conditions for rise time and does not reduce the disturbance force: in our model "
+        "the paper's finding holds only for the pressure-compensated reading.")
     show = imp.copy()
     sections.append(f"""
 <h2>3. Fixed vs independent area control (Figs. 6-9 analogue)</h2>
@@ -498,18 +526,83 @@ limit (stiff end) and the speed limit (soft end).</div>
                 title="Rise time vs disturbance force over accumulator stiffness x accumulator area")
     files.append(p_par)
     front = pdf[pdf.pareto].sort_values("rise_time")
-    numbers["pareto"] = {"designs": int(len(pdf)), "non_dominated": int(len(front))}
+    # does the second parameter buy anything? compare with the base-area curve alone
+    okp = pdf[np.isfinite(pdf.rise_time) & np.isfinite(pdf.max_disturbance_force)]
+    # reference: the finer compliance curve of section 2 (same actuator, same base area)
+    basec = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force)].sort_values("rise_time")
+    gain = math.nan
+    dev_r = dev_f = math.nan
+    eq_check: dict[str, tuple[float, float]] = {}
+    eq_info = (math.nan,) * 5
+    if len(basec) >= 2:
+        rb, fb = basec.rise_time.to_numpy(), basec.max_disturbance_force.to_numpy()
+        inside = front[(front.rise_time >= rb[0]) & (front.rise_time <= rb[-1])]
+        if len(inside):
+            fref = np.interp(inside.rise_time.to_numpy(), rb, fb)
+            gain = float(np.max((fref - inside.max_disturbance_force.to_numpy()) / fref) * 100)
+        # collapse on the hydraulic compliance A^2/k
+        cb = np.log(base_area ** 2 / basec.stiffness.to_numpy())
+        o = np.argsort(cb)
+        others = okp[~np.isclose(okp["accumulators.area"], base_area)]
+        co = np.log(others["accumulators.area"].to_numpy() ** 2 / others.stiffness.to_numpy())
+        m = (co >= cb.min()) & (co <= cb.max())
+        if m.any():
+            r_at = np.interp(co[m], cb[o], basec.rise_time.to_numpy()[o])
+            f_at = np.interp(co[m], cb[o], basec.max_disturbance_force.to_numpy()[o])
+            dev_r = float(np.max(np.abs(others.rise_time.to_numpy()[m] / r_at - 1)) * 100)
+            dev_f = float(np.max(np.abs(others.max_disturbance_force.to_numpy()[m] / f_at - 1)) * 100)
+            # what separates designs of equal A^2/k? rerun the most different one with the base area and
+            # the accumulator damping (or mass) scaled with A^2 (equal hydraulic resistance B/A^2, inertance m/A^2)
+            jm = int(np.argmax(np.abs(others.rise_time.to_numpy()[m] / r_at - 1)))
+            worst = others[m].iloc[jm]
+            a_w, k_w = float(worst["accumulators.area"]), float(worst.stiffness)
+            sq = (a_w / base_area) ** 2
+            acc0 = with_stiffness(act, 2e5).accumulator_1
+            variants = {
+                "equivalent": {"accumulators.area": base_area, "accumulators.stiffness": k_w / sq},
+                "damping": {"accumulators.area": a_w, "accumulators.stiffness": k_w,
+                            "accumulators.damping": acc0.damping * sq},
+                "mass": {"accumulators.area": a_w, "accumulators.stiffness": k_w, "accumulators.mass": acc0.mass * sq},
+            }
+            vacts = [with_stiffness(act, 2e5).with_values(**v) for v in variants.values()]
+            vs_, vd_ = simulate_batch(vacts, step), simulate_batch(vacts, dist)
+            from .metrics import max_disturbance_force as _mdf
+            eq_check = {n: ((step_info(a).rise_time if a is not None else math.nan),
+                            (_mdf(b) if b is not None else math.nan))
+                        for n, a, b in zip(variants, vs_.results, vd_.results)}
+            eq_check["design"] = (float(worst.rise_time), float(worst.max_disturbance_force))
+            eq_info = (a_w, k_w, k_w / sq, acc0.damping, acc0.mass)
+    eq_text = ""
+    if eq_check:
+        (rd_, fd_), (re_, fe_) = eq_check["design"], eq_check["equivalent"]
+        (rb_, fb_), (rm_, fm_) = eq_check["damping"], eq_check["mass"]
+        a_w, k_w, k_e, b0, m0 = eq_info
+        eq_text = (f"Why: take the design furthest from the curve, {a_w * 1e4:.3g} cm² at {k_w:.3g} N/m "
+                   f"({rd_ * 1e3:.1f} ms, {fd_ / 1e3:.2f} kN), and its equal-A²/k twin, {base_area * 1e4:.3g} cm² at "
+                   f"{k_e:.3g} N/m ({re_ * 1e3:.1f} ms, {fe_ / 1e3:.2f} kN). Giving the larger accumulator a damper scaled "
+                   f"with A² ({b0:g} → {b0 * (a_w / base_area) ** 2:g} N·s/m, the same hydraulic resistance B/A²) gives "
+                   f"{rb_ * 1e3:.1f} ms and {fb_ / 1e3:.2f} kN; scaling its mass instead gives {rm_ * 1e3:.1f} ms and "
+                   f"{fm_ / 1e3:.2f} kN. So at equal A²/k the designs differ through the accumulator damper: the same "
+                   f"damper on a larger piston is a much smaller hydraulic resistance B/A², and here that makes the "
+                   f"larger accumulator {'faster' if rd_ < re_ else 'slower'} and "
+                   f"{'gentler' if fd_ < fe_ else 'harsher'} than its small, more heavily damped twin. A designer "
+                   f"choosing the compliance should state the damper with it.")
+    numbers["pareto"] = {"designs": int(len(pdf)), "non_dominated": int(len(front)), "max_force_gain_pct": gain,
+                         "collapse_dev_rise_pct": dev_r, "collapse_dev_force_pct": dev_f}
     sections.append(f"""
 <h2>5. Pareto front over accumulator stiffness x accumulator area</h2>
 {fig_html(p_par, "Pareto front")}
 <p>{len(pdf)} designs: {len(pk)} stiffnesses ({pk[0]:.3g} .. {pk[-1]:.3g} N/m) times {len(areas)} accumulator
 piston areas ({', '.join(f'{a * 1e4:.3g}' for a in areas)} cm²), each simulated in both experiments. Each coloured
 line is one area swept over stiffness; the black line joins the {len(front)} non-dominated designs (no other
-design is both faster and gentler). The curves of different areas lie almost on one trade-off curve, because
-what the fluid sees is the accumulator's hydraulic compliance A²/k: a larger area at a proportionally
-(squared) larger stiffness is nearly the same design; the small differences come from the accumulator
-masses and the volume they add. So accumulator area and stiffness are one design freedom here, not two:
-no combination beats the single-parameter compliance curve by much.</p>
+design is both faster and gentler).</p>
+<div class="verdict {'holds' if gain < 5 else 'partly'}">If area and stiffness acted only through the accumulator's
+hydraulic compliance A²/k, all coloured curves would coincide. Against the {len(g)}-point compliance curve of
+section 2 ({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the other areas differ by up to {dev_r:.1f} % in rise
+time and {dev_f:.1f} % in force, and at equal rise time the best combination lowers the disturbance force by up to
+{gain:.1f} % below that curve. {"So the second parameter buys little here: one compliance number is the design freedom." if gain < 5 else
+"So the second parameter does matter in our model: the trade-off is not set by A²/k alone."} {eq_text}
+The paper varied only the stiffness, so it has no counterpart to compare with.</div>
 {_table(front[["stiffness", "accumulators.area", "rise_time", "max_disturbance_force"]],
         {"stiffness": _f(1, 4), "accumulators.area": _f(1e4, 3), "rise_time": _f(1e3), "max_disturbance_force": _f(1e-3)},
         {"stiffness": "stiffness [N/m]", "accumulators.area": "area [cm²]", "rise_time": "rise time [ms]",
