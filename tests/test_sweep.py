@@ -306,3 +306,25 @@ def test_cli_sweep_prints_a_summary(tmp_path: Path, capsys: pytest.CaptureFixtur
     df = pd.read_parquet(out / "results.parquet")
     assert not any(c.startswith("disturbance.") for c in df.columns)
     assert "step.rise_time" in df.columns
+
+
+def test_a_chunk_that_cannot_run_is_reported_and_retried_on_resume(tmp_path: Path,
+                                                                   monkeypatch: pytest.MonkeyPatch) -> None:
+    from hydroact.studies import executors
+
+    plan = _plan(n=6, chunk_size=2)
+    real = executors.run_chunk
+
+    def flaky(task, chunk_id, indices, values):  # type: ignore[no-untyped-def]
+        if chunk_id == 1:
+            raise MemoryError("no memory for this chunk")
+        return real(task, chunk_id, indices, values)
+
+    monkeypatch.setattr(executors, "run_chunk", flaky)
+    with pytest.raises(SweepError, match=r"1 chunk\(s\) \(2 points\).*--resume"):
+        run_sweep(plan, tmp_path / "o")
+    assert len(list((tmp_path / "o" / "parts").glob("chunk-*.parquet"))) == 2
+    monkeypatch.setattr(executors, "run_chunk", real)
+    resumed = run_sweep(plan, tmp_path / "o", resume=True)
+    assert resumed.n_computed == 2
+    pd.testing.assert_frame_equal(resumed.table, run_sweep(plan, tmp_path / "straight").table, check_exact=True)

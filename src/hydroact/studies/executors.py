@@ -5,7 +5,8 @@ with :func:`hydroact.simulate_batch` (one call per experiment, parallel over the
 cores with numba threads) and reduces the results to a metrics table at once, so
 no time series outlives its chunk.
 
-Executors yield ``(chunk_id, table)`` as chunks finish:
+Executors yield ``(chunk_id, table)`` as chunks finish (a :class:`ChunkFailure` instead of
+the table if the chunk's task itself failed, e.g. its workers kept dying):
 
 - :class:`LocalExecutor` runs the chunks one after another in this process, each
   parallel over all cores;
@@ -33,10 +34,21 @@ import pandas as pd
 from ..config import Config
 from .grid import apply_point
 
-__all__ = ["ChunkTask", "run_chunk", "LocalExecutor", "DaskExecutor"]
+__all__ = ["ChunkTask", "ChunkFailure", "WorkerProblem", "run_chunk", "warm_up", "LocalExecutor", "DaskExecutor"]
 
 #: Guards concurrent chunk runs in one process when numba's threading layer is not thread safe.
 _LAUNCH_LOCK = threading.Lock()
+
+
+class WorkerProblem(RuntimeError):
+    """The cluster cannot run the sweep (no workers, hydroact missing or another version)."""
+
+
+class ChunkFailure:
+    """A chunk whose task raised (e.g. its workers kept dying); its points are not stored."""
+
+    def __init__(self, exc: BaseException) -> None:
+        self.message = _message(exc)
 
 
 class ChunkTask(dict):  # a plain mapping: pickles small and stable
@@ -180,8 +192,12 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
 
 # --------------------------------------------------------------------------- executors
 
-def warm_up() -> bool:
-    """Load (or compile) the solver in this process with a tiny run, so chunk timings are fair."""
+def warm_up() -> str:
+    """Load (or compile) the solver in this process with a tiny run, so chunk timings are fair.
+
+    Returns the hydroact version of this process.
+    """
+    from .. import __version__
     from ..actuator import Actuator
     from ..experiments import Step
     from ..simulate import simulate_batch
@@ -193,7 +209,7 @@ def warm_up() -> bool:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     with _launch_guard():
         simulate_batch([Actuator()], Step(duration=2e-3, sample_time=1e-3))
-    return True
+    return __version__
 
 
 Work = Sequence[tuple[int, np.ndarray, np.ndarray]]  # (chunk id, point indices, values)
@@ -214,9 +230,13 @@ class LocalExecutor:
     def __exit__(self, *exc: object) -> None:
         return None
 
-    def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, pd.DataFrame]]:
+    def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, "pd.DataFrame | ChunkFailure"]]:
         for cid, idx, vals in work:
-            yield cid, run_chunk(task, cid, idx, vals)
+            try:
+                out: pd.DataFrame | ChunkFailure = run_chunk(task, cid, idx, vals)
+            except (MemoryError, RecursionError) as exc:  # anything else fails single points, not chunks
+                out = ChunkFailure(exc)
+            yield cid, out
 
 
 class DaskExecutor:
@@ -259,9 +279,27 @@ class DaskExecutor:
                                         host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
                                         env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
             self.client = Client(self.cluster)
-        self.client.run(warm_up)  # every worker loads the compiled solver before the clock starts
         info = self.client.scheduler_info()
         workers = info.get("workers", {})
+        if not workers:
+            with contextlib.suppress(Exception):
+                self.client.wait_for_workers(1, timeout=self.connect_timeout)
+            info = self.client.scheduler_info()
+            workers = info.get("workers", {})
+        if not workers:
+            raise WorkerProblem(f"the Dask scheduler {self.address} has no workers (start some with "
+                                f"'dask worker {self.address}')")
+        from .. import __version__
+
+        try:  # every worker loads the compiled solver before the clock starts
+            versions = self.client.run(warm_up)
+        except Exception as exc:
+            raise WorkerProblem(f"the Dask workers cannot run hydroact: {type(exc).__name__}: {exc} "
+                                f"(install hydroact {__version__} on every worker)") from None
+        other = sorted({v for v in versions.values() if v != __version__})
+        if other:
+            raise WorkerProblem(f"the Dask workers run hydroact {', '.join(other)}, this is {__version__}; "
+                                f"install the same version everywhere")
         threads = sum(int(w.get("nthreads", 1)) for w in workers.values())
         where = self.address or f"local cluster {self.client.scheduler.address}"
         self.description = f"dask, {where} ({len(workers)} workers, {threads} threads)"
@@ -276,7 +314,7 @@ class DaskExecutor:
                 self.cluster.close()
         self.client = self.cluster = None
 
-    def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, pd.DataFrame]]:
+    def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, "pd.DataFrame | ChunkFailure"]]:
         from distributed import as_completed
 
         client = self.client
@@ -290,10 +328,13 @@ class DaskExecutor:
             futures.append(fut)
         try:
             for fut in as_completed(futures):
-                df = fut.result()
                 cid = ids[fut.key]
+                try:
+                    out: pd.DataFrame | ChunkFailure = fut.result()
+                except Exception as exc:  # e.g. KilledWorker: retried, still failing; the others go on
+                    out = ChunkFailure(exc)
                 fut.release()
-                yield cid, df
+                yield cid, out
         finally:
             for fut in futures:
                 with contextlib.suppress(Exception):

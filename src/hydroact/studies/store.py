@@ -117,5 +117,5 @@ def assemble_results(out: Path, n_chunks: int, keys: Iterable[str], n_points: in
     df = df[head + metric_cols].sort_values("point", kind="stable").reset_index(drop=True)
     df["point"] = df["point"].astype(np.int64)
     write_atomic(out / f"{RESULTS}.parquet", lambda p: df.to_parquet(p, index=False))
-    write_atomic(out / f"{RESULTS}.csv", lambda p: df.to_csv(p, index=False, float_format="%.17g"))
+    write_atomic(out / f"{RESULTS}.csv", lambda p: df.to_csv(p, index=False))
     return df

@@ -39,7 +39,7 @@ import pandas as pd
 
 from ..config import Config
 from . import store
-from .executors import DaskExecutor, LocalExecutor, make_task
+from .executors import ChunkFailure, DaskExecutor, LocalExecutor, WorkerProblem, make_task
 from .grid import SAMPLING_METHODS, ParamSpec, SweepError, generate_points, resolve_params
 
 __all__ = ["SweepPlan", "SweepSummary", "plan_sweep", "run_sweep", "sweep", "EXPERIMENT_CHOICES",
@@ -116,7 +116,7 @@ class SweepSummary:
         return self.n_computed / self.wall_time if self.wall_time > 0 else math.nan
 
     def text(self) -> str:
-        start = f" (+ {self.startup_time:.1f} s cluster start-up)" if self.startup_time >= 0.05 else ""
+        start = f" (+ {self.startup_time:.1f} s start-up)" if self.startup_time >= 0.05 else ""
         resumed = "" if self.n_computed == self.n_points else f" ({self.n_computed} computed now, the rest resumed)"
         return (f"{self.n_points} points: {self.n_ok} ok, {self.n_failed} failed{resumed}\n"
                 f"wall time {self.wall_time:.1f} s, {self.points_per_second:.1f} points/s on {self.executor}"
@@ -285,6 +285,7 @@ def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler:
     n_done = sum(len(chunks[c]) for c in done)
     task = make_task(plan.config, plan.keys, [s.key for s in plan.specs if s.integer], plan.experiments, plan.seed)
     computed = 0
+    failures: list[tuple[int, str]] = []
     t_start = time.perf_counter()
     bar = _progress(plan.n_points, n_done, quiet)
     try:
@@ -292,12 +293,23 @@ def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler:
             t0 = time.perf_counter()  # after the cluster start-up
             work = [(cid, np.asarray(chunks[cid], dtype=np.int64), plan.points[chunks[cid]]) for cid in todo]
             for cid, df in executor.run(task, work):
+                if isinstance(df, ChunkFailure):
+                    failures.append((cid, df.message))
+                    continue
                 store.write_part(out, cid, df)
                 computed += len(df)
                 bar.update(len(df))
                 del df
+    except WorkerProblem as exc:
+        raise SweepError(str(exc)) from None
     finally:
         bar.close()
+    if failures:
+        cid, msg = failures[0]
+        n_lost = sum(len(chunks[c]) for c, _ in failures)
+        raise SweepError(f"{len(failures)} chunk(s) ({n_lost} points) could not be computed, first chunk {cid}: "
+                         f"{msg}; the other chunks are stored in {out}/parts; run the same command with "
+                         f"--resume to retry")
     wall = time.perf_counter() - t0
     startup = t0 - t_start
     table = store.assemble_results(out, len(chunks), plan.keys, plan.n_points, plan.experiments)
