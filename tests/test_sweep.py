@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -9,6 +10,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -181,7 +183,9 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def test_sweep_on_a_dask_cluster_started_like_users_do(tmp_path: Path) -> None:
+@contextlib.contextmanager
+def _dask_cluster(tmp_path: Path, n_workers: int = 2):  # type: ignore[no-untyped-def]
+    """``dask scheduler`` and ``dask worker`` processes on 127.0.0.1, as users start them."""
     dask_exe = str(Path(sys.executable).with_name("dask"))
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -190,28 +194,69 @@ def test_sweep_on_a_dask_cluster_started_like_users_do(tmp_path: Path) -> None:
     log = open(tmp_path / "cluster.log", "wb")
     try:
         procs.append(subprocess.Popen([dask_exe, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                       "--no-dashboard"], stdout=log, stderr=log, env=env, cwd=tmp_path))
-        for _ in range(2):
+                                       "--no-dashboard"], stdout=log, stderr=log, env=env, cwd=tmp_path,
+                                      start_new_session=True))
+        for _ in range(n_workers):
             procs.append(subprocess.Popen([dask_exe, "worker", address, "--nthreads", "1", "--no-dashboard"],
-                                          stdout=log, stderr=log, env=env, cwd=tmp_path))
+                                          stdout=log, stderr=log, env=env, cwd=tmp_path, start_new_session=True))
         from distributed import Client
 
         with Client(address, timeout="60s") as client:
-            client.wait_for_workers(2, timeout=60)
-        plan = _plan(n=8, chunk_size=2)
-        got = run_sweep(plan, tmp_path / "remote", scheduler=address)
-        assert address in got.executor and "2 workers" in got.executor
-        pd.testing.assert_frame_equal(run_sweep(plan, tmp_path / "local").table, got.table, check_exact=True)
+            client.wait_for_workers(n_workers, timeout=60)
+        yield address, procs
     finally:
         for p in reversed(procs):
-            p.terminate()
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGTERM)
         for p in reversed(procs):
             try:
                 p.wait(timeout=20)
             except subprocess.TimeoutExpired:
-                p.kill()
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(p.pid, signal.SIGKILL)
                 p.wait()
         log.close()
+
+
+def test_sweep_on_a_dask_cluster_started_like_users_do(tmp_path: Path) -> None:
+    with _dask_cluster(tmp_path) as (address, _):
+        plan = _plan(n=8, chunk_size=2)
+        got = run_sweep(plan, tmp_path / "remote", scheduler=address)
+        assert address in got.executor and "2 workers" in got.executor
+        pd.testing.assert_frame_equal(run_sweep(plan, tmp_path / "local").table, got.table, check_exact=True)
+
+
+def test_a_lost_worker_loses_no_points(tmp_path: Path) -> None:
+    plan = plan_sweep("default", [STIFF.format(n=600)], chunk_size=3)  # full-length experiments, 200 chunks
+    parts = tmp_path / "remote" / "parts"
+    with _dask_cluster(tmp_path) as (address, procs):
+        box: dict[str, object] = {}
+
+        def go() -> None:
+            try:
+                box["summary"] = run_sweep(plan, tmp_path / "remote", scheduler=address)
+            except BaseException as exc:  # reported by the main thread
+                box["error"] = exc
+
+        th = threading.Thread(target=go)
+        th.start()
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and th.is_alive():
+            if parts.is_dir() and sum(1 for _ in parts.glob("chunk-*.parquet")) >= 2:
+                break
+            time.sleep(0.002)
+        n_at_kill = sum(1 for _ in parts.glob("chunk-*.parquet"))
+        os.killpg(procs[-1].pid, signal.SIGKILL)  # the worker and its nanny, abruptly
+        th.join(timeout=300)
+        assert not th.is_alive()
+        from distributed import Client
+
+        with Client(address, timeout="30s") as client:
+            assert len(client.scheduler_info()["workers"]) == 1  # the killed worker is gone
+    assert "error" not in box, box.get("error")
+    assert n_at_kill < len(plan.chunks)
+    got = box["summary"].table  # type: ignore[attr-defined]
+    pd.testing.assert_frame_equal(run_sweep(plan, tmp_path / "local").table, got, check_exact=True)
 
 
 # --------------------------------------------------------------------------- resume
