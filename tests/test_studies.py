@@ -18,11 +18,18 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from hydroact import Actuator, Disturbance, Step
+from hydroact import Actuator
 from hydroact.cli import main
 from hydroact.metrics import max_disturbance_force, step_info
-from hydroact.studies import (compliance_study, control_comparison, design_compliance, evaluate_stiffnesses,
-                              pareto_front, pareto_study, stiffness_grid)
+from hydroact.studies import (
+    compliance_study,
+    control_comparison,
+    design_compliance,
+    evaluate_stiffnesses,
+    pareto_front,
+    pareto_study,
+    stiffness_grid,
+)
 
 # ----------------------------------------------------------------------------- synthetic design
 
@@ -209,7 +216,7 @@ def test_pressure_compensation_gains_more_the_larger_the_opposing_load(compariso
 
 def _run(args: list[str], cwd: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "hydroact", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=300)
+                          timeout=300, check=False)
 
 
 def test_paper_quick_writes_a_self_contained_report(tmp_path: Path) -> None:

@@ -14,9 +14,10 @@ import datetime as _dt
 import html
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -83,6 +84,10 @@ def _pctf(v: Any) -> str:
     return "n/a" if not math.isfinite(x) else f"{x:+.1f}"
 
 
+def _ms_txt(t: float) -> str:
+    return f"{t * 1e3:.3g} ms" if math.isfinite(t) else "n/a"
+
+
 def _monotone(y: np.ndarray, increasing: bool, rtol: float = 1e-4) -> bool:
     d = np.diff(y)
     tol = rtol * np.abs(y[:-1])
@@ -128,12 +133,17 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
 
     from . import __version__
     from .config import preset_names, read_config
-    from .experiments import SquareWave
     from .metrics import step_info
     from .simulate import simulate_batch
     from .studies.compliance import compliance_study, plot_compliance, stiffness_grid, with_stiffness
-    from .studies.control import (FIXED, LAWS, control_comparison, controllers_for, plot_control_responses,
-                                  plot_improvements)
+    from .studies.control import (
+        FIXED,
+        LAWS,
+        control_comparison,
+        controllers_for,
+        plot_control_responses,
+        plot_improvements,
+    )
     from .studies.design import design_compliance, pareto_study, plot_pareto
 
     say = log or (lambda s: None)
@@ -155,7 +165,7 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
     say("validation-style square-wave responses ...")
     if act.accumulator_1 is None and act.accumulator_2 is None:
         with_acc = with_stiffness(act, 2e5)
-        acc_note = "the preset has no accumulators; the 'with accumulators' run adds default ones (2e5 N/m)"
+        acc_note = "default accumulators (the preset has none; 2e5 N/m springs)"
     else:
         with_acc = act
         acc_note = "the preset's own accumulators"
@@ -214,6 +224,12 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
     files.append(p)
     r_rig = val_rows[0].get("rise_time", math.nan)
     r_acc = val_rows[1].get("rise_time", math.nan)
+    fail_txt = "".join(f" The run {_esc(r['case'])} failed: {_esc(r['error'])}." for r in val_rows if r.get("error"))
+    if math.isfinite(r_rig) and math.isfinite(r_acc):
+        val_note = (f"with accumulators the response is {abs(r_acc / r_rig - 1) * 100:.1f} % "
+                    f"{'slower' if r_acc > r_rig else 'faster'} (10-90 %) and changes its shape")
+    else:
+        val_note = "one of the two runs failed or never reached 90 % of the command, so there is nothing to compare"
     sections.append(f"""
 <h2>1. Validation-style responses (Figs. 2-3 analogue)</h2>
 {fig_html(p_val, "square-wave responses")}
@@ -221,10 +237,9 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
 {square.frequency:g} Hz square wave ("effectively a step input"). We have no measurements, so this figure is
 only the model's side of that two-point validation: the position response to the preset's square wave
 ({square.amplitude * 1e3:g} mm) of the actuator without accumulators (rigid chamber walls) and with
-{_esc(acc_note)}. The 10-90 % rise time of the first edge is {r_rig * 1e3:.3g} ms without and
-{r_acc * 1e3:.3g} ms with accumulators. This figure cannot confirm or refute the paper's validation (that
-needs test data); it shows the qualitative point of Figs. 2-3: the accumulators slow the response a little
-and change its shape.</p>
+{_esc(acc_note)}. The 10-90 % rise time of the first edge is {_ms_txt(r_rig)} without and
+{_ms_txt(r_acc)} with accumulators.{fail_txt} This figure cannot confirm or refute the paper's validation (that
+needs test data); it shows the qualitative point of Figs. 2-3: {val_note}.</p>
 {_table(val_df.drop(columns=["error"]), {"rise_time": _f(1e3), "settling_time": _f(1e3), "overshoot": _f(1, 3)},
         {"rise_time": "rise time [ms]", "settling_time": "settling time (2 %) [ms]", "overshoot": "overshoot [%]"})}
 """)
@@ -266,6 +281,17 @@ and change its shape.</p>
     k_charge = a_acc ** 2 * dp_load / (0.1 * v_swept)       # accumulator charge volume = 10 % of the swept volume
     v_mid = act.chamber_1.dead_volume + act.piston.area_1 * act.piston.stroke / 2
     k_eq = a_acc ** 2 * act.fluid.bulk_modulus / v_mid        # accumulator compliance A^2/k = oil compliance V/beta
+    if dp_load > 0.05 * (act.supply.supply_pressure_1 - act.supply.return_pressure_1):
+        knee_text = (f"That knee is where the volume an accumulator takes up when the load pressure builds, about "
+                     f"A²Δp/k, becomes small next to the volume the piston sweeps: with A = {a_acc * 1e4:.3g} cm², "
+                     f"Δp ≈ {dp_load / 1e6:.3g} MPa (load spring at the end of the step"
+                     f"{' plus the external force' if act.piston.external_force else ''}) and {v_swept * 1e6:.3g} cm³ "
+                     f"swept, it is 10 % of the swept volume at k ≈ {k_charge:.2g} N/m. Above it the valve flow alone "
+                     f"sets the speed.")
+    else:
+        knee_text = ("This load needs little pressure change at the end of the step (no spring or external force), "
+                     "so the accumulators hardly need charging and the rise time barely depends on them; its trend "
+                     "then follows the dynamics, not the paper's explanation.")
     numbers["compliance"] = {
         "rise_time_softest": float(rise[fin][0]), "rise_time_stiffest": float(rise[fin][-1]),
         "rise_time_rigid": float(rg.rise_time), "force_softest": float(force[fin][0]),
@@ -289,13 +315,9 @@ and change its shape.</p>
 no-accumulator limit (the diamond at the right edge). Left: 10-90 % rise time of a {step.amplitude * 1e3:g} mm
 position step; right: maximum change of the actuator force during a sin² velocity pulse of
 {dist.peak_velocity:g} m/s peak over {dist.pulse_duration * 1e3:g} ms.</p>
-<p>The rise time falls from {rise[fin][0] * 1e3:.3g} ms at {k[fin][0]:.3g} N/m to {rise[fin][-1] * 1e3:.4g} ms at
+<p>The rise time {'falls' if rise[fin][0] > rise[fin][-1] else 'changes'} from {rise[fin][0] * 1e3:.3g} ms at {k[fin][0]:.3g} N/m to {rise[fin][-1] * 1e3:.4g} ms at
 {k[fin][-1]:.3g} N/m ({rg.rise_time * 1e3:.4g} ms without accumulators); less than 10 % of that change is
-left above {change90(rise):.2g} N/m. That knee is where the volume an accumulator takes up when the load
-pressure builds, about A²Δp/k, becomes small next to the volume the piston sweeps: with A = {a_acc * 1e4:.3g} cm²,
-Δp ≈ {dp_load / 1e6:.3g} MPa (load spring at the end of the step{' plus the external force' if act.piston.external_force else ''}) and
-{v_swept * 1e6:.3g} cm³ swept, it is 10 % of the swept volume at k ≈ {k_charge:.2g} N/m. Above it the valve flow
-alone sets the speed. The disturbance force rises from {force[fin][0] / 1e3:.3g} kN to {force[fin][-1] / 1e3:.4g} kN
+left above {change90(rise):.2g} N/m. {knee_text} The disturbance force rises from {force[fin][0] / 1e3:.3g} kN to {force[fin][-1] / 1e3:.4g} kN
 ({rg.max_disturbance_force / 1e3:.4g} kN without accumulators) and keeps rising to higher stiffnesses, because
 it depends on the total compliance the trapped oil sees: the accumulator's A²/k equals the oil's own V/β
 (mid-stroke chamber) at k ≈ {k_eq:.2g} N/m, and only well above that does the accumulator stop mattering. Monotone from 3e4 N/m up: rise time
@@ -332,6 +354,12 @@ the rise time needs that load pressure: with a purely inertial load our model ca
     plot_improvements(cc, p_imp)
     files.append(p_imp)
     imp = cc.improvements
+    max_opp = (act.stall_force - act.load.stiffness * abs(step.amplitude)) / act.stall_force
+    opp_text = (f"An opposing force above (F_stall − K_L·step)/F_stall = {max_opp:.2f} x stall force would exceed the "
+                f"stall force at the end of the {step.amplitude * 1e3:g} mm step against the load spring, so none "
+                f"larger is used; the negative step with the weaker side-2 supply is half as large for the same "
+                f"reason." if max_opp < 0.6 else "The negative step with the weaker side-2 supply is half as large, "
+                "so that the lower side-2 stall force can reach it.")
 
     def count(law: str, col: str) -> tuple[int, int, int, float, float]:
         v = imp[imp.law == law][col].to_numpy(float)
@@ -365,9 +393,9 @@ the rise time needs that load pressure: with a purely inertial load our model ca
     fm = imp[imp.law == "flow_matched"].set_index("condition")
     assist = [c.label for c in cc.conditions if c.overrides.get("piston.external_force", 0.0) > 0]
     pc_assist_worse = [c for c in assist if pc.loc[c, "rise_time_improvement_pct"] < -1.0]
-    b_pc, _, w_pc, lo_pc, hi_pc = count("pressure_compensated", "rise_time_improvement_pct")
-    bf_pc, _, wf_pc, lof, hif = count("pressure_compensated", "force_improvement_pct")
-    _, s_fm, _, lo_fm, hi_fm = count("flow_matched", "rise_time_improvement_pct")
+    b_pc, _, _, lo_pc, hi_pc = count("pressure_compensated", "rise_time_improvement_pct")
+    bf_pc, _, _, lof, hif = count("pressure_compensated", "force_improvement_pct")
+    _, s_fm, _, _, _ = count("flow_matched", "rise_time_improvement_pct")
     fm_worse = {c: float(v) for c, v in fm["rise_time_improvement_pct"].items() if math.isfinite(v) and v < -1.0}
     ev_all = imp["energy_improvement_pct"].to_numpy(float)
     ev_all = ev_all[np.isfinite(ev_all)]
@@ -375,10 +403,16 @@ the rise time needs that load pressure: with a purely inertial load our model ca
     # spread among the laws at each condition (the same flow passes the same supply pressure)
     spread = imp.groupby("condition")["energy_independent"].agg(lambda v: (v.max() - v.min()) / v.mean() * 100)
     e_spread = float(spread.max())
+    # the paper: benefits shrink as the load approaches the state the fixed valve suits best
+    by_force = sorted(forced + [c for c in cc.conditions if not c.overrides], key=lambda c: c.overrides.get(
+        "piston.external_force", 0.0))
+    pc_gain = [float(pc.loc[c.label, "rise_time_improvement_pct"]) for c in by_force]
+    f_ext = [c.overrides.get("piston.external_force", 0.0) for c in by_force]
+    shrinking = len(pc_gain) >= 2 and bool(np.all(np.diff(pc_gain) < 0))
     ctl_verdict = (
         f"<b>Rise time.</b> Pressure-compensated independent control is faster in {b_pc} of the conditions "
-        f"(up to {hi_pc:.0f} %), the more so the larger the opposing load: the fixed spool's flow falls with the "
-        f"square root of the drop left across its edges as the load pressure rises, while the compensated law "
+        f"(up to {hi_pc:.0f} %){', the more so the larger the opposing load' if shrinking else ''}: under an "
+        f"opposing load the fixed spool's flow falls with the square root of the drop left across its edges as the load pressure rises, while the compensated law "
         f"opens the valves wider (up to the same full-open areas) to keep the commanded flow. "
         + (f"It is <em>slower</em> under assisting loads ({', '.join(_esc(c) for c in pc_assist_worse)}, "
            f"down to {lo_pc:.0f} %): there the drops exceed the nominal drop and the law throttles the flow back "
@@ -407,12 +441,6 @@ the rise time needs that load pressure: with a purely inertial load our model ca
         f"critically lapped spool the fixed-area step takes {ez[0]:.2f} J against {ez[1]:.2f} J underlapped and "
         f"{ez[2]:.2f} J with pressure compensation. So this is a hardware (lap) effect, not a control effect."
     )
-    # the paper: benefits shrink as the load approaches the state the fixed valve suits best
-    by_force = sorted(forced + [c for c in cc.conditions if not c.overrides], key=lambda c: c.overrides.get(
-        "piston.external_force", 0.0))
-    pc_gain = [float(pc.loc[c.label, "rise_time_improvement_pct"]) for c in by_force]
-    f_ext = [c.overrides.get("piston.external_force", 0.0) for c in by_force]
-    shrinking = len(pc_gain) >= 2 and bool(np.all(np.diff(pc_gain) < 0))
     n_cond = len(cc.conditions)
     paper_ctrl = (
         "<b>Against the paper.</b> The paper finds independent control better in both active and passive "
@@ -421,11 +449,14 @@ the rise time needs that load pressure: with a purely inertial load our model ca
         + (f"; its rise-time gain falls steadily from opposing to assisting loads "
            f"({', '.join(f'{g:+.0f}' for g in pc_gain)} % for external forces "
            f"{', '.join(f'{fx / 1e3:+.2g}' for fx in f_ext)} kN), "
-           f"which is the paper's shrinking benefit" if shrinking else "")
+           + ("which is the paper's shrinking benefit" if pc_gain and float(np.median(pc_gain)) > 1.0 else
+              "so where the paper sees a benefit our model mostly sees a loss") if shrinking else "")
         + (", and it turns into a loss beyond that state, which the paper does not report" if pc_assist_worse else "")
         + f". The flow-matched reading, closest to the paper's wording, is within ±1 % of the fixed valve in "
-        f"{s_fm} of {n_cond} conditions for rise time and does not reduce the disturbance force: in our model "
-        "the paper's finding holds only for the pressure-compensated reading.")
+        f"{s_fm} of {n_cond} conditions for rise time"
+        + (" and does not reduce the disturbance force" if count("flow_matched", "force_improvement_pct")[0] == 0 else "")
+        + (": in our model the paper's finding holds only for the pressure-compensated reading, and only where the "
+           "load opposes the motion or is small." if b_pc > 0 else ": in our model the paper's finding does not hold."))
     show = imp.copy()
     sections.append(f"""
 <h2>3. Fixed vs independent area control (Figs. 6-9 analogue)</h2>
@@ -438,9 +469,7 @@ limits). The lower panels show the chamber pressures of the same runs.</p>
 {fig_html(p_imp, "improvements")}
 <p>Relative improvement over the fixed-area valve (positive = independent control better: shorter rise time,
 smaller maximum disturbance force, less supply energy in the step test) at every load condition.
-Conditions: {'; '.join(_esc(c.label + ': ' + c.description) for c in cc.conditions)}. An opposing force larger
-than about 0.3 x stall force would leave the {step.amplitude * 1e3:g} mm step unreachable against the load
-spring, so none is used; the negative step with the weaker side-2 supply is half as large for the same reason.
+Conditions: {'; '.join(_esc(c.label + ': ' + c.description) for c in cc.conditions)}. {opp_text}
 "n/a" = the step never reaches 90 % of the command.</p>
 <div class="verdict partly">{ctl_verdict}</div>
 <div class="verdict partly">{paper_ctrl}</div>
@@ -487,6 +516,12 @@ spring, so none is used; the negative step with the weaker side-2 supply is half
         plot_compliance(cdf, p_design, title="Design example: " + examples[0][0],
                         rise_limit=examples[0][1], force_limit=examples[0][2], feasible=first.feasible_range)
         files.append(p_design)
+    design_ok = first is not None and first.monotone and len(first.intervals) == 1
+    design_verdict = ("The paper's procedure works as described in our model: because the rise time falls and "
+                      "the force rises with stiffness, the feasible set is one interval whose ends are set by the "
+                      "speed limit (soft end) and the force limit (stiff end)." if design_ok else
+                      "The curves are not monotone (or the feasible set is not one interval) on this preset, so "
+                      "the paper's two-ended procedure needs care: the result lists every feasible interval.")
     ddf = pd.DataFrame(design_rows)
     p = out / "design_example.csv"
     ddf.to_csv(p, index=False)
@@ -506,9 +541,7 @@ requirement.</p>
 <ul>{''.join(design_text)}</ul>
 {_table(ddf, {"max rise [ms]": _f(1, 4), "max force [kN]": _f(1, 4), "chosen / closest k [N/m]": _f(1, 4),
               "rise [ms]": _f(1, 4), "force [kN]": _f(1, 4), "violation": _f(1, 3)})}
-<div class="verdict holds">The paper's procedure works as described in our model: because the rise time
-falls and the force rises with stiffness, the feasible set is one interval whose ends are set by the force
-limit (stiff end) and the speed limit (soft end).</div>
+<div class="verdict {'holds' if design_ok else 'partly'}">{design_verdict}</div>
 """)
 
     # ------------------------------------------------------------------ 5. Pareto front
@@ -537,7 +570,7 @@ limit (stiff end) and the speed limit (soft end).</div>
     if len(basec) >= 2:
         rb, fb = basec.rise_time.to_numpy(), basec.max_disturbance_force.to_numpy()
         inside = front[(front.rise_time >= rb[0]) & (front.rise_time <= rb[-1])]
-        if len(inside):
+        if len(inside) and rise_mono_all and force_mono_all:
             fref = np.interp(inside.rise_time.to_numpy(), rb, fb)
             gain = float(np.max((fref - inside.max_disturbance_force.to_numpy()) / fref) * 100)
         # collapse on the hydraulic compliance A^2/k
@@ -576,18 +609,20 @@ limit (stiff end) and the speed limit (soft end).</div>
     if eq_check:
         (rd_, fd_), (re_, fe_) = eq_check["design"], eq_check["equivalent"]
         (rb_, fb_), (rm_, fm_) = eq_check["damping"], eq_check["mass"]
-        a_w, k_w, k_e, b0, m0 = eq_info
+        a_w, k_w, k_e, b0, _ = eq_info
         eq_text = (f"Why: take the design furthest from the curve, {a_w * 1e4:.3g} cm² at {k_w:.3g} N/m "
                    f"({rd_ * 1e3:.1f} ms, {fd_ / 1e3:.2f} kN), and its equal-A²/k twin, {base_area * 1e4:.3g} cm² at "
-                   f"{k_e:.3g} N/m ({re_ * 1e3:.1f} ms, {fe_ / 1e3:.2f} kN). Giving the larger accumulator a damper scaled "
+                   f"{k_e:.3g} N/m ({re_ * 1e3:.1f} ms, {fe_ / 1e3:.2f} kN). Giving the {a_w * 1e4:.3g} cm² accumulator a damper scaled "
                    f"with A² ({b0:g} → {b0 * (a_w / base_area) ** 2:g} N·s/m, the same hydraulic resistance B/A²) gives "
                    f"{rb_ * 1e3:.1f} ms and {fb_ / 1e3:.2f} kN; scaling its mass instead gives {rm_ * 1e3:.1f} ms and "
                    f"{fm_ / 1e3:.2f} kN. So at equal A²/k the designs differ through the accumulator damper: the same "
-                   f"damper on a larger piston is a much smaller hydraulic resistance B/A², and here that makes the "
-                   f"larger accumulator {'faster' if rd_ < re_ else 'slower'} and "
-                   f"{'gentler' if fd_ < fe_ else 'harsher'} than its small, more heavily damped twin. A designer "
-                   f"choosing the compliance should state the damper with it.")
-    numbers["pareto"] = {"designs": int(len(pdf)), "non_dominated": int(len(front)), "max_force_gain_pct": gain,
+                   f"damper on a piston of another area is another hydraulic resistance B/A², and here that makes the "
+                   f"{a_w * 1e4:.3g} cm² design {'faster' if rd_ < re_ else 'slower'} and "
+                   f"{'gentler' if fd_ < fe_ else 'harsher'} than its twin. A designer choosing the compliance "
+                   f"should state the damper with it.")
+    gain_note = ("" if math.isfinite(gain) else "(The compliance curves are not monotone here, so designs cannot "
+                 "be compared with them at equal rise time; the numbers below that need it are n/a.) ")
+    numbers["pareto"] = {"designs": len(pdf), "non_dominated": len(front), "max_force_gain_pct": gain,
                          "collapse_dev_rise_pct": dev_r, "collapse_dev_force_pct": dev_f}
     sections.append(f"""
 <h2>5. Pareto front over accumulator stiffness x accumulator area</h2>
@@ -596,7 +631,7 @@ limit (stiff end) and the speed limit (soft end).</div>
 piston areas ({', '.join(f'{a * 1e4:.3g}' for a in areas)} cm²), each simulated in both experiments. Each coloured
 line is one area swept over stiffness; the black line joins the {len(front)} non-dominated designs (no other
 design is both faster and gentler).</p>
-<div class="verdict {'holds' if gain < 5 else 'partly'}">If area and stiffness acted only through the accumulator's
+<div class="verdict {'holds' if gain < 5 else 'partly'}">{gain_note}If area and stiffness acted only through the accumulator's
 hydraulic compliance A²/k, all coloured curves would coincide. Against the {len(g)}-point compliance curve of
 section 2 ({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the other areas differ by up to {dev_r:.1f} % in rise
 time and {dev_f:.1f} % in force, and at equal rise time the best combination lowers the disturbance force by up to
@@ -611,7 +646,7 @@ The paper varied only the stiffness, so it has no counterpart to compare with.</
 
     # ------------------------------------------------------------------ write
     runtime = time.perf_counter() - t_start
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     src = cfg.source or "(no source note)"
     origin = f"bundled preset <code>{_esc(preset)}</code>" if is_preset else f"file <code>{_esc(preset)}</code>"
     head = f"""<!DOCTYPE html>

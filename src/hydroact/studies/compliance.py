@@ -14,8 +14,9 @@ experiment go through :func:`hydroact.simulate_batch` in one parallel call.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,12 +30,12 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
+    "RIGID",
+    "compliance_study",
+    "evaluate_stiffnesses",
+    "plot_compliance",
     "stiffness_grid",
     "with_stiffness",
-    "evaluate_stiffnesses",
-    "compliance_study",
-    "plot_compliance",
-    "RIGID",
 ]
 
 #: Stiffness value standing for "no accumulator" (rigid chamber walls).
@@ -115,7 +116,7 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
 
 
 def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = None, step: Step | None = None,
-                     disturbance: Disturbance | None = None, include_rigid: bool = True) -> "pd.DataFrame":
+                     disturbance: Disturbance | None = None, include_rigid: bool = True) -> pd.DataFrame:
     """The compliance curves as a table, one row per stiffness (the rigid limit last).
 
     Columns: ``stiffness`` [N/m] (``inf`` for no accumulator), ``rigid`` (bool),
@@ -145,9 +146,9 @@ def _rigid_x(kmax: float) -> float:
     return kmax * 10 ** 0.45
 
 
-def plot_compliance(df: "pd.DataFrame", path: str | Path | None = None, title: str = "",
+def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str = "",
                     rise_limit: float | None = None, force_limit: float | None = None,
-                    feasible: tuple[float, float] | None = None, dpi: int = 110) -> "Figure":
+                    feasible: tuple[float, float] | None = None, dpi: int = 110) -> Figure:
     """Figs. 4 and 5 side by side: rise time and maximum disturbance force vs stiffness.
 
     The no-accumulator limit is drawn as a separate marker (with a dotted level line)

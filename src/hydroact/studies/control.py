@@ -19,9 +19,10 @@ force (negative = opposing the positive step) and a lower supply pressure on sid
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -38,14 +39,14 @@ if TYPE_CHECKING:
     from ..result import Result
 
 __all__ = [
-    "LoadCondition",
-    "default_conditions",
-    "controllers_for",
+    "LAWS",
     "ControlComparison",
+    "LoadCondition",
     "control_comparison",
+    "controllers_for",
+    "default_conditions",
     "plot_control_responses",
     "plot_improvements",
-    "LAWS",
 ]
 
 #: Law variants compared, in display order.
@@ -88,7 +89,7 @@ def default_conditions(actuator: Actuator, step_amplitude: float = 0.01) -> list
     out = []
     for frac in (0.5, 0.25, 0.0, -0.15, -0.3):
         if frac == 0.0:
-            out.append(LoadCondition("F = 0", {}, step_amplitude, "no external force (load spring only)"))
+            out.append(LoadCondition("F = 0", {}, step_amplitude, "no external force"))
             continue
         kind = "assisting" if frac > 0 else "opposing"
         out.append(LoadCondition(f"F = {frac:+.2f} F_stall", {"piston.external_force": frac * fs}, step_amplitude,
@@ -131,9 +132,9 @@ class ControlComparison:
     """
 
     conditions: list[LoadCondition]
-    table: "pd.DataFrame"
-    improvements: "pd.DataFrame"
-    results: dict[tuple[str, str], tuple["Result | None", "Result | None"]]
+    table: pd.DataFrame
+    improvements: pd.DataFrame
+    results: dict[tuple[str, str], tuple[Result | None, Result | None]]
     step: Step
     disturbance: Disturbance
 
@@ -216,7 +217,7 @@ def control_comparison(actuator: Actuator, conditions: Sequence[LoadCondition] |
 
 
 def plot_control_responses(comp: ControlComparison, condition: str, path: str | Path | None = None,
-                           dpi: int = 110) -> "Figure":
+                           dpi: int = 110) -> Figure:
     """Figs. 6-9 analogue at one condition: step and disturbance responses of every controller overlaid.
 
     Top: step position (Figs. 6-7) and disturbance force change (Figs. 8-9). Bottom: the
@@ -287,7 +288,7 @@ def plot_control_responses(comp: ControlComparison, condition: str, path: str | 
     return fig
 
 
-def plot_improvements(comp: ControlComparison, path: str | Path | None = None, dpi: int = 110) -> "Figure":
+def plot_improvements(comp: ControlComparison, path: str | Path | None = None, dpi: int = 110) -> Figure:
     """Grouped bars: relative improvement over the fixed-area valve, per condition and law."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -26,9 +26,10 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -45,8 +46,8 @@ if TYPE_CHECKING:
 __all__ = [
     "DesignPoint",
     "DesignResult",
-    "design_compliance",
     "curve_evaluator",
+    "design_compliance",
     "pareto_front",
     "pareto_study",
     "plot_pareto",
@@ -115,9 +116,9 @@ class DesignResult:
                 parts.append(f"force {c.max_disturbance_force / 1e3:.4g} kN exceeds "
                              f"{self.max_disturbance_force / 1e3:.4g} kN by "
                              f"{100 * (c.max_disturbance_force / self.max_disturbance_force - 1):.1f} %")
-            lines = [f"no design meets both constraints; closest: k = {c.stiffness:.4g} N/m with "
-                     f"rise time {_ms(c.rise_time)} and force {c.max_disturbance_force / 1e3:.4g} kN "
-                     f"(normalised violation {c.violation:.3g}: {'; '.join(parts)}; limits: {lim})"]
+            lines = [(f"no design meets both constraints; closest: k = {c.stiffness:.4g} N/m with "
+                      f"rise time {_ms(c.rise_time)} and force {c.max_disturbance_force / 1e3:.4g} kN "
+                      f"(normalised violation {c.violation:.3g}: {'; '.join(parts)}; limits: {lim})")]
         else:
             lines = [f"feasible ({lim}):"]
             for (a, b), (oa, ob) in zip(self.intervals, self.open_ends):
@@ -350,7 +351,7 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     def boundary(br: tuple[float, float]) -> tuple[float, float]:
         """(boundary estimate, verified feasible stiffness) of a refined bracket."""
         kf, ki = ends[br]
-        rf_, ff_ = store[ki]
+        rf_, _ = store[ki]
         metric, limit = (0, rmax) if not (rf_ <= rmax) else (1, fmax)
         return _cross(store, min(kf, ki), max(kf, ki), metric, limit), kf
 
@@ -428,7 +429,7 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 
 
 def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], step: Step | None = None,
-                 disturbance: Disturbance | None = None) -> "pd.DataFrame":
+                 disturbance: Disturbance | None = None) -> pd.DataFrame:
     """Rise time and disturbance force over the full grid of two or more design parameters.
 
     ``parameters`` maps a dotted key (``"accumulators.area"``, ``"controller.kp"``, ...,
@@ -465,8 +466,8 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
     return df
 
 
-def plot_pareto(df: "pd.DataFrame", x_key: str, color_key: str, path: str | Path | None = None,
-                labels: Mapping[str, str] | None = None, title: str = "", dpi: int = 110) -> "Figure":
+def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path | None = None,
+                labels: Mapping[str, str] | None = None, title: str = "", dpi: int = 110) -> Figure:
     """Rise time vs disturbance force of every design, coloured by ``color_key``; the front in black.
 
     ``x_key`` is the parameter that varies along each coloured line (e.g. stiffness).
