@@ -1,6 +1,6 @@
 """Sweep throughput and memory: local executor vs a Dask LocalCluster with 2 workers.
 
-Run:  python bench/bench_sweep.py [--points 1000 10000] [--workers 2] [--chunk-size 128]
+Run:  python bench/bench_sweep.py [--points 1000 10000] [--workers 2] [--chunk-size 128] [--repeat 2]
 
 For each number of points, an accumulator-stiffness sweep (log-spaced 1e4..1e8 N/m on
 both accumulators, the step and the disturbance experiment at every point, default
@@ -12,9 +12,10 @@ durations) is run twice, each time in a fresh subprocess:
   one thread each, as ``hydroact sweep --workers N`` does), chunks as tasks.
 
 Each case runs ``--repeat`` times (local and dask alternating) and the fastest run is
-reported, since other load on the machine slows single runs. Reported: wall time of the sweep (after warm-up / cluster start-up, which is shown
-separately), points per second, points per second per core, and peak resident memory
-(``ru_maxrss``) of the process running the sweep and, for Dask, of each worker.
+reported, since other load on the machine slows single runs. Reported: wall time of
+the sweep (after warm-up / cluster start-up, which is shown separately), points per
+second, points per second per core, and peak resident memory (``ru_maxrss``) of the
+process running the sweep and, for Dask, of each worker.
 
 Targets: Dask within 10 % of the local per-core throughput at 10000 points; peak
 memory < 1 GiB for 10000 points.
@@ -68,7 +69,7 @@ def run(mode: str, n: int, workers: int, chunk_size: int) -> dict:
         cmd = [sys.executable, __file__, "--child", mode, "--points", str(n), "--workers", str(workers),
                "--chunk-size", str(chunk_size), "--out", str(Path(tmp) / "out")]
         t = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         total = time.perf_counter() - t
     if proc.returncode != 0:
         raise SystemExit(f"{mode} {n}: failed\n{proc.stderr}")

@@ -142,15 +142,7 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
             act, exps = pt
             # simulate_batch needs one experiment and one command table (initial position) per call
             groups.setdefault(repr((exps[name], act.piston.initial_position)), []).append(r)
-        cols: dict[str, np.ndarray] = {}
-        order: list[str] = []
-
-        def col(metric: str) -> np.ndarray:
-            if metric not in cols:
-                cols[metric] = np.full(n, math.nan)
-                order.append(metric)
-            return cols[metric]
-
+        cols: dict[str, np.ndarray] = {}  # metric -> values, in the order the metrics come
         for rows in groups.values():
             acts = [points[r][0] for r in rows]  # type: ignore[index]
             exp = points[rows[0]][1][name]  # type: ignore[index]
@@ -175,10 +167,12 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
                     reasons[r].append(f"{name}: metrics: {_message(exc)}")
                     continue
                 for k, v in m.items():
-                    col(k)[r] = float(v)
+                    if k not in cols:
+                        cols[k] = np.full(n, math.nan)
+                    cols[k][r] = float(v)
             del outcomes
-        for k in order:
-            metrics[f"{name}.{k}"] = cols[k]
+        for k, v in cols.items():
+            metrics[f"{name}.{k}"] = v
     data: dict[str, Any] = {"point": indices.astype(np.int64)}
     for j, k in enumerate(keys):
         data[k] = values[:, j].astype(float)

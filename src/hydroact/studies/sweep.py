@@ -24,10 +24,8 @@ Example::
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -41,12 +39,11 @@ from ..config import Config
 from . import store
 from .executors import ChunkFailure, DaskExecutor, LocalExecutor, WorkerProblem, make_task
 from .grid import SAMPLING_METHODS, ParamSpec, SweepError, generate_points, resolve_params
+from .sweep_cli import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES  # shared with the CLI
 
 __all__ = ["SweepPlan", "SweepSummary", "plan_sweep", "run_sweep", "sweep", "EXPERIMENT_CHOICES",
            "DEFAULT_CHUNK_SIZE", "stored_chunk_size"]
 
-#: Experiments a sweep can run ("both" = step and disturbance).
-from .sweep_cli import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES  # shared with the CLI
 META_FORMAT = 1
 
 
