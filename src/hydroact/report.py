@@ -620,6 +620,9 @@ requirement.</p>
                    f"{a_w * 1e4:.3g} cm² design {'faster' if rd_ < re_ else 'slower'} and "
                    f"{'gentler' if fd_ < fe_ else 'harsher'} than its twin. A designer choosing the compliance "
                    f"should state the damper with it.")
+    n_nan = int((~np.isfinite(pdf.rise_time) | ~np.isfinite(pdf.max_disturbance_force)).sum())
+    nan_txt = (f"; {n_nan} design{'s' if n_nan > 1 else ''} never reach{'' if n_nan > 1 else 'es'} 90 % of the step "
+               f"within {step.duration * 1e3:g} ms and {'are' if n_nan > 1 else 'is'} left out" if n_nan else "")
     gain_note = ("" if math.isfinite(gain) else "(The compliance curves are not monotone here, so designs cannot "
                  "be compared with them at equal rise time; the numbers below that need it are n/a.) ")
     numbers["pareto"] = {"designs": len(pdf), "non_dominated": len(front), "max_force_gain_pct": gain,
@@ -630,7 +633,7 @@ requirement.</p>
 <p>{len(pdf)} designs: {len(pk)} stiffnesses ({pk[0]:.3g} .. {pk[-1]:.3g} N/m) times {len(areas)} accumulator
 piston areas ({', '.join(f'{a * 1e4:.3g}' for a in areas)} cm²), each simulated in both experiments. Each coloured
 line is one area swept over stiffness; the black line joins the {len(front)} non-dominated designs (no other
-design is both faster and gentler).</p>
+design is both faster and gentler){nan_txt}.</p>
 <div class="verdict {'holds' if gain < 5 else 'partly'}">{gain_note}If area and stiffness acted only through the accumulator's
 hydraulic compliance A²/k, all coloured curves would coincide. Against the {len(g)}-point compliance curve of
 section 2 ({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the other areas differ by up to {dev_r:.1f} % in rise
