@@ -115,9 +115,10 @@ class SweepSummary:
     def text(self) -> str:
         start = f" (+ {self.startup_time:.1f} s start-up)" if self.startup_time >= 0.05 else ""
         resumed = "" if self.n_computed == self.n_points else f" ({self.n_computed} computed now, the rest resumed)"
+        rate = (f"wall time {self.wall_time:.1f} s, {self.points_per_second:.1f} points/s on {self.executor}{start}"
+                if self.n_computed else "nothing left to compute: every chunk was stored already")
         return (f"{self.n_points} points: {self.n_ok} ok, {self.n_failed} failed{resumed}\n"
-                f"wall time {self.wall_time:.1f} s, {self.points_per_second:.1f} points/s on {self.executor}"
-                f"{start}\n"
+                f"{rate}\n"
                 f"results in {self.out}/ (results.parquet, results.csv, meta.json)")
 
 
