@@ -373,3 +373,20 @@ def test_a_chunk_that_cannot_run_is_reported_and_retried_on_resume(tmp_path: Pat
     resumed = run_sweep(plan, tmp_path / "o", resume=True)
     assert resumed.n_computed == 2
     pd.testing.assert_frame_equal(resumed.table, run_sweep(plan, tmp_path / "straight").table, check_exact=True)
+
+
+def test_experiment_keys_and_initial_position_can_be_swept(tmp_path: Path) -> None:
+    # points differ in the experiment and in the command table: run in separate batches, same numbers
+    plan = plan_sweep("default", ["experiment.step.amplitude=[2 mm, 5 mm]", "piston.initial_position=[0, 1 mm]"],
+                      overrides=list(SHORT), experiments="step", chunk_size=4)
+    df = run_sweep(plan, tmp_path / "o").table
+    assert (df["status"] == "ok").all() and len(df) == 4
+    cfg = read_config("default", list(SHORT))
+    for _, row in df.iterrows():
+        act = cfg.actuator.with_values(**{"piston.initial_position": row["piston.initial_position"]})
+        exp = hydroact.Step(**{**{f: getattr(cfg.experiments["step"], f) for f in ("duration", "sample_time",
+                                                                                    "start_time")},
+                               "amplitude": row["experiment.step.amplitude"]})
+        ref = hydroact.simulate(act, exp).metrics()
+        assert row["step.rise_time"] == pytest.approx(ref["rise_time"], rel=1e-12)
+        assert row["step.peak_pressure_1"] == pytest.approx(ref["peak_pressure_1"], rel=1e-12)
