@@ -14,18 +14,18 @@ import math
 
 from numba import njit
 
-from ..physics import cavitation_factor, end_stop_force, friction_force, spool_edge_areas
+from ..physics import cavitation_factor, spool_edge_areas
 from .control_laws import KIND_FIXED_AREA, independent_areas
 from .layout import (
     A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRESENT, A_STIFF,
     E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
-    K_BVISC, K_CD, K_CF1, K_CF2, K_CLEAK, K_CTRL, K_CTRL_KIND, K_FC, K_FEXT, K_FS, K_KL, K_KSTOP,
+    K_BVISC, K_CD, K_CF1, K_CF2, K_CLEAK, K_CTRL, K_CTRL_KIND, K_FC, K_FS, K_KL, K_KSTOP,
     K_LAP0, K_ML, K_MP, K_PAMB, K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2,
     K_PVAP, K_RHO, K_STROKE, K_SVORDER, K_SVTAU, K_SVWN, K_SVZETA, K_V01, K_V02, K_VFRIC,
     K_VS, K_W1, K_W2, K_XSMAX, P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X,
     XA1, XA2, Z,
 )
-from .rhs import commands, prescribed_acceleration
+from .rhs import commands, mechanics
 
 _JIT = {"cache": True, "nogil": True}
 
@@ -229,14 +229,7 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     kp, ki, kd, kf, kpp = c[0], c[1], c[2], c[3], c[4]
     x_d, f_d = commands(t, t_seg, p, tab)
     e = x_d - x
-    f_hyd = (p1 - pamb) * a1 - (p2 - pamb) * a2
-    f_fric = friction_force(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
-    f_stop = end_stop_force(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
-    if prescribed:
-        acc = prescribed_acceleration(t, p)
-    else:
-        acc = (f_hyd - f_fric + f_stop - p[K_BL] * v - p[K_KL] * x + p[K_FEXT]) / mtot
-    f_load = f_hyd - f_fric + f_stop - p[K_MP] * acc
+    f_hyd, _, _, _, f_load = mechanics(t, x, v, p1, p2, p)
     u_raw = kp * e + ki * y[Z] - kd * v + kf * (f_d - f_load) - kpp * f_hyd / a1
     zz = y[Z]
     held = ((u_raw >= 1.0 and e > 0.0) or (u_raw <= -1.0 and e < 0.0)

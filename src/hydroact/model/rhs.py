@@ -117,6 +117,26 @@ def _accumulator(k, pres, xa, va, p):
 
 
 @njit(**_JIT)
+def mechanics(t, x, v, p1, p2, p):
+    """Piston and load forces: ``(f_hyd, f_fric, f_stop, acceleration, f_load)``.
+
+    ``f_load`` is the force the rod exerts on the load. Under a prescribed load
+    motion the acceleration is the prescribed one.
+    """
+    pamb = p[K_PAMB]
+    half = 0.5 * p[K_STROKE]
+    f_hyd = (p1 - pamb) * p[K_A1] - (p2 - pamb) * p[K_A2]
+    f_fric = friction_force(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
+    f_stop = end_stop_force(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
+    if p[K_PRESCRIBED] > 0.5:
+        acc = prescribed_acceleration(t, p)
+    else:
+        f_net = f_hyd - f_fric + f_stop - p[K_BL] * v - p[K_KL] * x + p[K_FEXT]
+        acc = f_net / (p[K_MP] + p[K_ML])
+    return f_hyd, f_fric, f_stop, acc, f_hyd - f_fric + f_stop - p[K_MP] * acc
+
+
+@njit(**_JIT)
 def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     """State derivative ``dy`` and, if ``want_out``, the outputs ``out``, at ``(t, y)``."""
     x = y[X]
@@ -152,16 +172,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     q_r2 = orifice_flow(ar_r2, dp_r2, cd, rho, plam)
     q_leak = p[K_CLEAK] * (p1 - p2)
 
-    # mechanics
-    f_hyd = (p1 - pamb) * a1 - (p2 - pamb) * a2
-    f_fric = friction_force(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
-    f_stop = end_stop_force(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
-    if p[K_PRESCRIBED] > 0.5:
-        acc = prescribed_acceleration(t, p)
-    else:
-        f_net = f_hyd - f_fric + f_stop - p[K_BL] * v - p[K_KL] * x + p[K_FEXT]
-        acc = f_net / (p[K_MP] + p[K_ML])
-    f_load = f_hyd - f_fric + f_stop - p[K_MP] * acc  # force the rod exerts on the load
+    f_hyd, f_fric, f_stop, acc, f_load = mechanics(t, x, v, p1, p2, p)
 
     # chambers
     vol1 = p[K_V01] + a1 * (half + x) + aa1 * xa1
@@ -261,22 +272,11 @@ def evaluate_light(times, states, p, tab, mids, out):
     The same expressions as :func:`evaluate`, so the values are identical; used by
     the metrics so that the full outputs are computed only when asked for.
     """
-    pamb = p[K_PAMB]
-    half = 0.5 * p[K_STROKE]
     for i in range(states.shape[0]):
         t = times[i]
-        x = states[i, X]
-        v = states[i, V]
         x_d, f_d = commands(t, mids[i], p, tab)
-        f_hyd = (states[i, P1] - pamb) * p[K_A1] - (states[i, P2] - pamb) * p[K_A2]
-        f_fric = friction_force(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
-        f_stop = end_stop_force(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
-        if p[K_PRESCRIBED] > 0.5:
-            acc = prescribed_acceleration(t, p)
-        else:
-            f_net = f_hyd - f_fric + f_stop - p[K_BL] * v - p[K_KL] * x + p[K_FEXT]
-            acc = f_net / (p[K_MP] + p[K_ML])
+        f_hyd, _, _, _, f_load = mechanics(t, states[i, X], states[i, V], states[i, P1], states[i, P2], p)
         out[i, 0] = x_d
         out[i, 1] = f_d
         out[i, 2] = f_hyd
-        out[i, 3] = f_hyd - f_fric + f_stop - p[K_MP] * acc
+        out[i, 3] = f_load
