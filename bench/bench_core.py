@@ -373,7 +373,8 @@ def main() -> None:
             "sc": time_scipy_compiled(act, exp, args.ref_runs),
         }
 
-    print("== one simulation, default Actuator(), rtol=1e-6, atol=1e-8*scale (wall, median) ==")
+    print(f"== one simulation, default Actuator(), rtol={h.Rodas4().rtol:g}, "
+          f"atol={h.Rodas4().rtol * h.Rodas4().atol_factor:g}*scale, same for both (wall, median) ==")
     print(f"  {'experiment':12s} {'hydroact':>11s} {'(min)':>11s} {'(solver)':>11s} {'py-overhd':>9s} | "
           f"{'ref LSODA':>11s} {'ratio':>7s} | {'LSODA+numba':>11s} {'ratio':>7s} | steps acc/rej, RHS evals, Jacobians")
     for name, r in rows.items():

@@ -62,3 +62,34 @@ def test_analytic_jacobian_matches_differences(name: str) -> None:
         a = jac * asm.scale[None, :] / asm.scale[:, None]
         b = ref * asm.scale[None, :] / asm.scale[:, None]
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-5 * np.abs(b).max(), err_msg=f"t = {t}")
+
+
+def test_analytic_time_derivative_matches_differences() -> None:
+    from hydroact.model.jacobian import actuator_time_derivative
+
+    act = h.Actuator()
+    for exp in (h.Step(start_time=0.01), h.Disturbance()):
+        asm = assemble(act, exp)
+        res = h.simulate(act, exp)
+        mids = 0.5 * (asm.bounds[:-1] + asm.bounds[1:])
+        checked = 0
+        for k in range(5, res.t.size, 37):
+            t = res.t[k]
+            tseg = mids[min(np.searchsorted(asm.bounds, t, side="right") - 1, mids.size - 1)]
+            if np.min(np.abs(asm.bounds - t)) < 1e-6:
+                continue  # central differences straddling a breakpoint are meaningless
+            y = res.states[k].copy()
+            ft = np.zeros(L.N_STATES)
+            assert actuator_time_derivative(t, y, asm.params, asm.table, tseg, ft)
+            d = 1e-7
+            f1, f2 = np.empty(L.N_STATES), np.empty(L.N_STATES)
+            rhs(t + d, y, asm.params, asm.table, tseg, f1)
+            rhs(t - d, y, asm.params, asm.table, tseg, f2)
+            ref = (f1 - f2) / (2 * d)
+            np.testing.assert_allclose(ft, ref, rtol=0, atol=1e-6 * max(np.abs(ref).max(), 1.0))
+            checked += 1
+        assert checked > 10
+    # linear command interpolation is left to finite differences
+    series = h.CommandSeries(time=(0.0, 0.1), position=(0.0, 0.01), duration=0.1)
+    asm = assemble(act, series)
+    assert not actuator_time_derivative(0.05, asm.y0.copy(), asm.params, asm.table, 0.05, np.zeros(L.N_STATES))

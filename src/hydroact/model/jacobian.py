@@ -19,7 +19,7 @@ from .control_laws import KIND_FIXED_AREA, independent_areas
 from .layout import (
     A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRESENT, A_STIFF,
     E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
-    K_BVISC, K_CD, K_CF1, K_CF2, K_CLEAK, K_CTRL, K_CTRL_KIND, K_FC, K_FS, K_KL, K_KSTOP,
+    K_BVISC, K_CD, K_CMD_MODE, K_DIST_T, K_DIST_T0, K_DIST_V, K_CF1, K_CF2, K_CLEAK, K_CTRL, K_CTRL_KIND, K_FC, K_FS, K_KL, K_KSTOP,
     K_LAP0, K_ML, K_MP, K_PAMB, K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2,
     K_PVAP, K_RHO, K_STROKE, K_SVORDER, K_SVTAU, K_SVWN, K_SVZETA, K_V01, K_V02, K_VFRIC,
     K_VS, K_W1, K_W2, K_XSMAX, P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X,
@@ -318,3 +318,27 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     return True
 
 
+
+
+@njit(**_JIT)
+def actuator_time_derivative(t, y, p, tab, t_seg, ft):
+    """Explicit time derivative ``d(dy/dt)/dt`` into ``ft``; False where it is not analytic here.
+
+    With piecewise-constant commands the only explicit time dependence is the
+    prescribed acceleration of the disturbance pulse. Linear command interpolation,
+    or force feedback seeing the imposed acceleration, are left to finite differences.
+    """
+    if p[K_CMD_MODE] > 0.5 and tab.shape[1] > 1:
+        return False
+    prescribed = p[K_PRESCRIBED] > 0.5
+    if prescribed and p[K_CTRL + 3] != 0.0:
+        return False
+    for i in range(ft.size):
+        ft[i] = 0.0
+    if prescribed:
+        t0 = p[K_DIST_T0]
+        dur = p[K_DIST_T]
+        if t0 < t < t0 + dur:
+            w = 2.0 * math.pi / dur
+            ft[V] = p[K_DIST_V] * (math.pi / dur) * w * math.cos(w * (t - t0))
+    return True

@@ -12,7 +12,7 @@ import math
 
 from numba import njit
 
-from ..model.jacobian import actuator_jacobian
+from ..model.jacobian import actuator_jacobian, actuator_time_derivative
 from ..model.rhs import rhs as actuator_rhs
 
 _JIT = {"cache": True, "nogil": True}
@@ -44,4 +44,13 @@ def problem_jacobian(t, y, p, tab, t_seg, jac, work):
     k = int(p[0])
     if k == ACTUATOR:
         return actuator_jacobian(t, y, p, tab, t_seg, jac, work)
+    return False
+
+
+@njit(**_JIT)
+def problem_time_derivative(t, y, p, tab, t_seg, ft):
+    """Analytic explicit time derivative of problem ``int(p[0])``; False if none."""
+    k = int(p[0])
+    if k == ACTUATOR:
+        return actuator_time_derivative(t, y, p, tab, t_seg, ft)
     return False

@@ -17,7 +17,8 @@ Only the "implicit" states (``imp``) enter the linear solve. Every other state
 column block in the Jacobian, so its stage value follows explicitly from the same
 equation. The Jacobian is the problem's analytic one where it has it
 (:mod:`hydroact.model.jacobian` for the actuator), else one-sided finite
-differences of the compiled right-hand side; ``f_t`` is a finite difference.
+differences of the compiled right-hand side; ``f_t`` likewise (analytic where the
+problem provides it).
 
 Integration runs segment by segment between breakpoints (command switches, the
 start and end of a disturbance pulse), so no step straddles a discontinuity.
@@ -32,7 +33,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .problems import problem_jacobian, problem_rhs
+from .problems import problem_jacobian, problem_rhs, problem_time_derivative
 
 _JIT = {"cache": True, "nogil": True}
 
@@ -75,8 +76,12 @@ _SQRT_EPS = math.sqrt(np.finfo(np.float64).eps)
 
 
 @njit(**_JIT)
-def _lu(a, piv):
-    """In-place LU factorisation with partial pivoting; False if singular."""
+def _lu(a, piv, dinv):
+    """In-place LU factorisation with partial pivoting; False if singular.
+
+    ``dinv`` receives the reciprocals of the pivots, so the six solves per step
+    multiply instead of divide.
+    """
     n = a.shape[0]
     for k in range(n):
         m = k
@@ -94,6 +99,7 @@ def _lu(a, piv):
                 a[k, j] = a[m, j]
                 a[m, j] = tmp
         inv = 1.0 / a[k, k]
+        dinv[k] = inv
         for i in range(k + 1, n):
             a[i, k] *= inv
             f = a[i, k]
@@ -104,7 +110,7 @@ def _lu(a, piv):
 
 
 @njit(**_JIT)
-def _lu_solve(a, piv, b):
+def _lu_solve(a, piv, dinv, b):
     n = a.shape[0]
     for k in range(n):
         m = piv[k]
@@ -121,7 +127,7 @@ def _lu_solve(a, piv, b):
         s = b[i]
         for j in range(i + 1, n):
             s -= a[i, j] * b[j]
-        b[i] = s / a[i, i]
+        b[i] = s * dinv[i]
 
 
 @njit(**_JIT)
@@ -196,6 +202,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     jac = np.zeros((n, ni))
     g = np.empty((ni, ni))
     piv = np.zeros(ni, dtype=np.int64)
+    dinv = np.empty(ni)
     bi = np.empty(ni)
     stats = np.zeros(5, dtype=np.int64)
     n_err = max(nl, 1)
@@ -250,12 +257,13 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         i = live[ll]
                         jac[i, jj] = (fs[i] - f0[i]) * inv_d
                 stats[2] += ni
-            dt = _SQRT_EPS * max(abs(t), 1e-3)
-            problem_rhs(t + dt, y, p, tab, tseg, fs)
-            for ll in range(nl):
-                i = live[ll]
-                fdt[i] = (fs[i] - f0[i]) / dt
-            stats[2] += 1
+            if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
+                dt = _SQRT_EPS * max(abs(t), 1e-3)
+                problem_rhs(t + dt, y, p, tab, tseg, fs)
+                for ll in range(nl):
+                    i = live[ll]
+                    fdt[i] = (fs[i] - f0[i]) / dt
+                stats[2] += 1
             stats[3] += 1
 
             accepted = False
@@ -265,7 +273,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     for b in range(ni):
                         g[a, b] = -jac[imp[a], b]
                     g[a, a] += inv_hg
-                ok = _lu(g, piv)
+                ok = _lu(g, piv, dinv)
                 err = math.inf
                 if ok:
                     inv_h = 1.0 / h
@@ -293,7 +301,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                             rhs_v[i] = acc
                         for a in range(ni):
                             bi[a] = rhs_v[imp[a]]
-                        _lu_solve(g, piv, bi)
+                        _lu_solve(g, piv, dinv, bi)
                         for a in range(ni):
                             k[st, imp[a]] = bi[a]
                         for e in range(ne):
