@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..solver.rodas import _lu, _lu_solve
 from .jacobian import actuator_jacobian
 from .rhs import rhs
 
@@ -39,6 +40,9 @@ def newton_steady(p, tab, guess, free, scale, rate_scale, tol, max_iter):
     jac = np.zeros((n, n))
     work = np.zeros(max(32, 2 * n))
     js = np.empty((m, m))
+    piv = np.zeros(m, dtype=np.int64)
+    dinv = np.empty(m)
+    dz = np.empty(m)
     y_try = y.copy()
     res = _residual(y, p, tab, free, rate_scale, dy, r)
     for _ in range(max_iter):
@@ -48,10 +52,13 @@ def newton_steady(p, tab, guess, free, scale, rate_scale, tol, max_iter):
         for a in range(m):
             for b in range(m):
                 js[a, b] = jac[free[a], free[b]] * scale[free[b]] / rate_scale[a]
-        try:
-            dz = np.linalg.solve(js, -r)
-        except Exception:  # singular: give up, let the fallback try
-            return False, y, res
+        # small dense system: our own LU, no BLAS call (its thread pool would then
+        # spin beside the integrator)
+        if not _lu(js, piv, dinv):
+            return False, y, res  # singular: let the fallback try
+        for a in range(m):
+            dz[a] = -r[a]
+        _lu_solve(js, piv, dinv, dz)
         lam = 1.0
         improved = False
         for _ls in range(30):

@@ -36,6 +36,9 @@ from numba import njit, prange
 from .problems import problem_jacobian, problem_rhs, problem_time_derivative
 
 _JIT = {"cache": True, "nogil": True}
+# reassociation and contraction let LLVM vectorise the stage loops; no "nnan"/"ninf",
+# so the non-finite checks of the error test stay
+_FAST = {"cache": True, "nogil": True, "fastmath": {"reassoc", "contract", "arcp", "nsz"}}
 
 SUCCESS = 0
 MAX_STEPS = 1
@@ -75,7 +78,7 @@ _H_MIN = 1e-13
 _SQRT_EPS = math.sqrt(np.finfo(np.float64).eps)
 
 
-@njit(**_JIT)
+@njit(**_FAST)
 def _lu(a, piv, dinv):
     """In-place LU factorisation with partial pivoting; False if singular.
 
@@ -109,7 +112,7 @@ def _lu(a, piv, dinv):
     return True
 
 
-@njit(**_JIT)
+@njit(**_FAST)
 def _lu_solve(a, piv, dinv, b):
     n = a.shape[0]
     for k in range(n):
@@ -139,7 +142,7 @@ def _hermite(theta, h, y0, f0, y1, f1, out):
         )
 
 
-@njit(**_JIT)
+@njit(**_FAST)
 def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out,
               use_analytic=True):
     """Integrate problem ``p[0]`` from ``bounds[0]`` to ``bounds[-1]``.
