@@ -12,7 +12,7 @@ import math
 
 from numba import njit
 
-from .layout import K_A1, K_A2, K_AMAX0, K_PR1, K_PR2, K_PS1, K_PS2, K_XSMAX
+from .layout import K_A1, K_A2, K_AMAX0, K_CTRL, K_PR1, K_PR2, K_PS1, K_PS2, K_XSMAX
 
 _JIT = {"cache": True, "nogil": True}
 
@@ -21,17 +21,18 @@ KIND_INDEPENDENT_AREA = 1
 
 
 @njit(**_JIT)
-def feedback(c, e, z, v, f_error, p_load):
+def feedback(c, k, e, z, v, f_error, p_load):
     """Shared feedback law: saturated command ``u`` and integrator rate ``dz/dt``.
 
-    ``c`` holds kp, ki, kd, force_gain, pressure_gain, integral_limit.
+    ``c[k:]`` holds kp, ki, kd, force_gain, pressure_gain, integral_limit (an
+    offset rather than a slice: no array view is made in the hot loop).
     """
-    u_raw = c[0] * e + c[1] * z - c[2] * v + c[3] * f_error - c[4] * p_load
+    u_raw = c[k] * e + c[k + 1] * z - c[k + 2] * v + c[k + 3] * f_error - c[k + 4] * p_load
     u = min(max(u_raw, -1.0), 1.0)
     dz = e
     if (u_raw >= 1.0 and e > 0.0) or (u_raw <= -1.0 and e < 0.0):
         dz = 0.0  # conditional integration (anti-windup)
-    if (z >= c[5] and e > 0.0) or (z <= -c[5] and e < 0.0):
+    if (z >= c[k + 5] and e > 0.0) or (z <= -c[k + 5] and e < 0.0):
         dz = 0.0
     return u, dz
 
@@ -52,11 +53,11 @@ def _ratio(num, den, limit):
 
 
 @njit(**_JIT)
-def independent_areas(c, u, p1, p2, p):
+def independent_areas(u, p1, p2, p):
     """Area commands (s1, r1, s2, r2) of the four valves under independent area control."""
-    law = int(c[6])
-    limit = c[7]
-    frac = c[8]
+    law = int(p[K_CTRL + 6])
+    limit = p[K_CTRL + 7]
+    frac = p[K_CTRL + 8]
     amax_s1 = p[K_AMAX0]
     amax_r1 = p[K_AMAX0 + 1]
     amax_s2 = p[K_AMAX0 + 2]
@@ -92,7 +93,7 @@ def independent_areas(c, u, p1, p2, p):
 
 
 @njit(**_JIT)
-def control_law(kind, c, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p):
+def control_law(kind, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p):
     """Commands for controller ``kind``: ``(u, dz/dt, c_s1, c_r1, c_s2, c_r2)``.
 
     Channel commands are the spool position [m] (the same for all four channels)
@@ -100,11 +101,11 @@ def control_law(kind, c, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p):
     """
     e = x_d - x
     p_load = f_hyd / p[K_A1]
-    u, dz = feedback(c, e, z, v, f_d - f_load, p_load)
+    u, dz = feedback(p, K_CTRL, e, z, v, f_d - f_load, p_load)
     if kind == KIND_FIXED_AREA:
         xs = u * p[K_XSMAX]
         return u, dz, xs, xs, xs, xs
     if kind == KIND_INDEPENDENT_AREA:
-        c0, c1, c2, c3 = independent_areas(c, u, p1, p2, p)
+        c0, c1, c2, c3 = independent_areas(u, p1, p2, p)
         return u, dz, c0, c1, c2, c3
     return u, dz, math.nan, math.nan, math.nan, math.nan  # unknown controller: fail loudly

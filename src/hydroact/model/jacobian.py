@@ -225,15 +225,15 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
             jac[iv, iv] = (-p[k + A_DAMP] + sv) / m
 
     # controller: u_raw = kp e + ki z - kd v + kf (f_d - f_load) - kpp f_hyd / a1
-    c = p[K_CTRL:K_CTRL + 16]
-    kp, ki, kd, kf, kpp = c[0], c[1], c[2], c[3], c[4]
+    kp, ki, kd, kf, kpp = p[K_CTRL], p[K_CTRL + 1], p[K_CTRL + 2], p[K_CTRL + 3], p[K_CTRL + 4]
+    ilim = p[K_CTRL + 5]
     x_d, f_d = commands(t, t_seg, p, tab)
     e = x_d - x
     f_hyd, _, _, _, f_load = mechanics(t, x, v, p1, p2, p)
     u_raw = kp * e + ki * y[Z] - kd * v + kf * (f_d - f_load) - kpp * f_hyd / a1
     zz = y[Z]
     held = ((u_raw >= 1.0 and e > 0.0) or (u_raw <= -1.0 and e < 0.0)
-            or (zz >= c[5] and e > 0.0) or (zz <= -c[5] and e < 0.0))  # as in control_laws.feedback
+            or (zz >= ilim and e > 0.0) or (zz <= -ilim and e < 0.0))  # as in control_laws.feedback
     du = work[8:13]  # du/d(x, v, p1, p2, z)
     du[0] = -kp - kf * dfl_dx
     du[1] = -kd - kf * dfl_dv
@@ -260,15 +260,15 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     else:
         # d(area commands)/d(u, p1, p2) by finite differences of the law alone
         u = min(max(u_raw, -1.0), 1.0)
-        base = independent_areas(c, u, p1, p2, p)
+        base = independent_areas(u, p1, p2, p)
         dcmd = work[13:25]  # [channel, (u, p1, p2)]
         hu = 1e-7
         hp = 1.0e-7 * max(abs(p1), abs(p2), 1e5)
         if u + hu > 1.0:
             hu = -hu
-        pu = independent_areas(c, u + hu, p1, p2, p)
-        pp1 = independent_areas(c, u, p1 + hp, p2, p)
-        pp2 = independent_areas(c, u, p1, p2 + hp, p)
+        pu = independent_areas(u + hu, p1, p2, p)
+        pp1 = independent_areas(u, p1 + hp, p2, p)
+        pp2 = independent_areas(u, p1, p2 + hp, p)
         for i in range(4):
             dcmd[3 * i] = (pu[i] - base[i]) / hu
             dcmd[3 * i + 1] = (pp1[i] - base[i]) / hp

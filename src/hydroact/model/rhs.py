@@ -43,7 +43,7 @@ from .control_laws import KIND_FIXED_AREA, control_law
 from .layout import (
     A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRE, A_PRESENT, A_STIFF,
     E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
-    K_BVISC, K_CD, K_CF1, K_CF2, K_CLEAK, K_CMD_MODE, K_CTRL, K_CTRL_KIND, K_DIST_T,
+    K_BVISC, K_CD, K_CF1, K_CF2, K_CLEAK, K_CMD_MODE, K_CTRL_KIND, K_DIST_T,
     K_DIST_T0, K_DIST_V, K_FC, K_FEXT, K_FS, K_KL, K_KSTOP, K_LAP0, K_ML, K_MP, K_PAMB,
     K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2, K_PVAP, K_RHO, K_STROKE,
     K_SVORDER, K_SVTAU, K_SVWN, K_SVZETA, K_V01, K_V02, K_VFRIC, K_VS, K_W1, K_W2, K_XSMAX,
@@ -202,7 +202,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     # controller and servovalves
     x_d, f_d = commands(t, t_seg, p, tab)
     kind = int(p[K_CTRL_KIND])
-    u, dz, c0, c1, c2, c3 = control_law(kind, p[K_CTRL:K_CTRL + 16], x_d, f_d, x, v, p1, p2, f_load, f_hyd, y[Z], p)
+    u, dz, c0, c1, c2, c3 = control_law(kind, x_d, f_d, x, v, p1, p2, f_load, f_hyd, y[Z], p)
     dy[Z] = dz
     nch = 1 if kind == KIND_FIXED_AREA else 4
     order2 = p[K_SVORDER] > 1.5
