@@ -43,7 +43,27 @@ RIGID = math.inf
 
 
 def stiffness_grid(k_min: float = 1e4, k_max: float = 1e8, points: int = 30) -> np.ndarray:
-    """Logarithmically spaced accumulator stiffnesses [N/m], ``k_min`` to ``k_max`` inclusive."""
+    """Logarithmically spaced accumulator stiffnesses [N/m], ``k_min`` to ``k_max`` inclusive.
+
+    Parameters
+    ----------
+    k_min : float
+        Softest stiffness of the grid [N/m], > 0 (default 1e4).
+    k_max : float
+        Stiffest stiffness of the grid [N/m], finite and > ``k_min`` (default 1e8).
+    points : int
+        Number of grid points, >= 2 (default 30); converted with ``int``.
+
+    Returns
+    -------
+    ndarray
+        ``points`` stiffnesses [N/m], evenly spaced in log10 from ``k_min`` to ``k_max``.
+
+    Raises
+    ------
+    ValueError
+        For bounds outside ``0 < k_min < k_max < inf`` or fewer than 2 points.
+    """
     if not (k_min > 0 and k_max > k_min and math.isfinite(k_max)):
         raise ValueError(f"need 0 < k_min < k_max < inf, got {k_min!r}, {k_max!r}")
     if int(points) < 2:
@@ -56,6 +76,19 @@ def with_stiffness(actuator: Actuator, k: float) -> Actuator:
 
     An actuator without accumulators gets default :class:`~hydroact.components.Accumulator`
     objects first (so that a rigid preset can be studied too).
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The base actuator; it is not modified.
+    k : float
+        Spring stiffness given to both accumulators [N/m]; ``inf`` (:data:`RIGID`)
+        removes both accumulators (rigid chamber walls).
+
+    Returns
+    -------
+    Actuator
+        A copy of ``actuator`` with the new accumulators.
     """
     if math.isinf(k):
         return actuator.replace(accumulator_1=None, accumulator_2=None)
@@ -92,9 +125,24 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
 
     Two :func:`~hydroact.simulate_batch` calls (one per experiment). Failed runs give NaN.
 
+    Parameters
+    ----------
+    actuator : Actuator
+        The base actuator; both accumulators are set to each stiffness with :func:`with_stiffness`.
+    stiffnesses : sequence of float
+        Accumulator spring stiffnesses [N/m]; ``inf`` (:data:`RIGID`) means no accumulators.
+    step : Step, optional
+        Step experiment for the rise time (default ``Step()``).
+    disturbance : Disturbance, optional
+        Disturbance experiment for the maximum force (default ``Disturbance()``).
+    keep_results : bool
+        Also return the simulation results in ``extra`` (default False).
+
     Returns
     -------
     rise, force : ndarray
+        10-90 % rise time [s] and maximum disturbance force [N], one per stiffness;
+        NaN for a failed run (rise time also NaN when the response never reaches 90 %).
     extra : dict
         ``"step_rows"``, ``"dist_rows"`` (per-point metric dicts) and, with
         ``keep_results``, ``"step_results"`` and ``"dist_results"``.
@@ -123,6 +171,25 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
     ``rise_time`` [s], ``overshoot`` [%], ``settling_time`` [s], ``steady_state_error`` [m],
     ``energy_supply_step`` [J], ``max_disturbance_force`` [N],
     ``peak_pressure_disturbance`` [Pa], ``error`` (empty unless a run failed).
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The base actuator; both accumulators are set to each stiffness with :func:`with_stiffness`.
+    stiffnesses : sequence of float, optional
+        Accumulator spring stiffnesses [N/m] (default :func:`stiffness_grid`: 30 points
+        from 1e4 to 1e8, logarithmic).
+    step : Step, optional
+        Step experiment for the active-performance metrics (default ``Step()``).
+    disturbance : Disturbance, optional
+        Disturbance experiment for the passive-performance metrics (default ``Disturbance()``).
+    include_rigid : bool
+        Append the no-accumulator limit (stiffness ``inf``) as the last row (default True).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per stiffness, with the columns above.
     """
     import pandas as pd
 
@@ -154,6 +221,30 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     The no-accumulator limit is drawn as a separate marker (with a dotted level line)
     right of the grid, labelled "no accumulator". Optional design limits and a feasible
     stiffness range are shaded.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A table from :func:`compliance_study` (columns ``stiffness``, ``rigid``,
+        ``rise_time``, ``max_disturbance_force``); the rigid row, if any, gives the marker.
+    path : str or Path, optional
+        Where to save the figure as PNG (default: not saved).
+    title : str
+        Figure title (default: none).
+    rise_limit : float, optional
+        Rise time limit [s], drawn as a dashed line on the left panel (default: none).
+    force_limit : float, optional
+        Disturbance force limit [N], drawn as a dashed line on the right panel (default: none).
+    feasible : (float, float), optional
+        Stiffness range [N/m] meeting both limits, shaded on both panels; ignored unless
+        both ends are finite (default: none).
+    dpi : int
+        Resolution of the saved PNG [dots per inch] (default 110).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (Agg canvas, not shown).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -79,9 +79,23 @@ def default_conditions(actuator: Actuator, step_amplitude: float = 0.01) -> list
 
     External forces of +0.5, +0.25 (assisting), 0, -0.15 and -0.3 (opposing) times the
     stall force, and side-2 supply at half the side-1 supply (gauge) for a positive step and
-    a negative step of half the amplitude. -0.3 is about the largest opposing force the default actuator can still
-    hold at the end of a 10 mm step against its load spring (-0.5 would exceed the stall
-    force: the step would never reach 90 %).
+    a negative step of half the amplitude. -0.3 is about the largest opposing force the
+    default actuator can still hold at the end of a 10 mm step against its load spring
+    (-0.5 would exceed the stall force: the step would never reach 90 %).
+
+    Parameters
+    ----------
+    actuator : Actuator
+        Gives the stall force [N] (:attr:`~hydroact.Actuator.stall_force`) and the supply
+        and return pressures [Pa] the conditions are scaled from.
+    step_amplitude : float
+        Commanded step [m] of every condition (default 0.01); the negative-step condition
+        uses ``-0.5 * step_amplitude``.
+
+    Returns
+    -------
+    list of LoadCondition
+        Seven conditions: five external forces, then the two reduced side-2 supply cases.
     """
     fs = actuator.stall_force
     s = actuator.supply
@@ -105,7 +119,24 @@ def default_conditions(actuator: Actuator, step_amplitude: float = 0.01) -> list
 
 
 def controllers_for(actuator: Actuator, laws: Sequence[str] = LAWS) -> dict[str, Any]:
-    """The fixed-area controller and one independent controller per law, all with the actuator's gains."""
+    """The fixed-area controller and one independent controller per law, all with the actuator's gains.
+
+    Parameters
+    ----------
+    actuator : Actuator
+        Its controller supplies the gains (``kp``, ``ki``, ``kd``, ``force_gain``,
+        ``pressure_gain``, ``integral_limit``); an independent-area controller also passes
+        on ``ratio_limit`` and ``nominal_drop_fraction``.
+    laws : sequence of str
+        Independent-area law readings, values of :class:`~hydroact.controllers.IndependentLaw`
+        (default :data:`LAWS`: all of them).
+
+    Returns
+    -------
+    dict
+        ``"fixed_area"`` -> :class:`~hydroact.FixedAreaController`, then each law name ->
+        :class:`~hydroact.IndependentAreaController`.
+    """
     c = actuator.controller
     gains = dict(kp=c.kp, ki=c.ki, kd=c.kd, force_gain=c.force_gain, pressure_gain=c.pressure_gain,
                  integral_limit=c.integral_limit)
@@ -152,6 +183,26 @@ def control_comparison(actuator: Actuator, conditions: Sequence[LoadCondition] |
 
     One :func:`~hydroact.simulate_batch` per step amplitude and one for all disturbances.
     The step's amplitude is taken from each condition (the rest of ``step`` is kept).
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The base actuator; each condition is applied to it and its controller replaced
+        by each of :func:`controllers_for`.
+    conditions : sequence of LoadCondition, optional
+        Operating conditions (default :func:`default_conditions` with ``step.amplitude``).
+    laws : sequence of str
+        Independent-area law readings compared with the fixed-area valve
+        (default :data:`LAWS`: all of them).
+    step : Step, optional
+        Step experiment; its amplitude [m] is replaced by each condition's (default ``Step()``).
+    disturbance : Disturbance, optional
+        Disturbance experiment, the same for every condition (default ``Disturbance()``).
+
+    Returns
+    -------
+    ControlComparison
+        Tables of metrics and improvements, and the results of every run.
     """
     import dataclasses
 
@@ -222,6 +273,22 @@ def plot_control_responses(comp: ControlComparison, condition: str, path: str | 
 
     Top: step position (Figs. 6-7) and disturbance force change (Figs. 8-9). Bottom: the
     chamber pressures of the same runs (p1 solid, p2 dashed) with the supply pressures.
+
+    Parameters
+    ----------
+    comp : ControlComparison
+        The output of :func:`control_comparison`.
+    condition : str
+        The ``label`` of one of ``comp.conditions``; an unknown label raises ``ValueError``.
+    path : str or Path, optional
+        Where to save the figure as PNG (default: not saved).
+    dpi : int
+        Resolution of the saved PNG [dots per inch] (default 110).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (Agg canvas, not shown).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -289,7 +356,22 @@ def plot_control_responses(comp: ControlComparison, condition: str, path: str | 
 
 
 def plot_improvements(comp: ControlComparison, path: str | Path | None = None, dpi: int = 110) -> Figure:
-    """Grouped bars: relative improvement over the fixed-area valve, per condition and law."""
+    """Grouped bars: relative improvement over the fixed-area valve, per condition and law.
+
+    Parameters
+    ----------
+    comp : ControlComparison
+        The output of :func:`control_comparison`; its ``improvements`` table is drawn.
+    path : str or Path, optional
+        Where to save the figure as PNG (default: not saved).
+    dpi : int
+        Resolution of the saved PNG [dots per inch] (default 110).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (Agg canvas, not shown).
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 

@@ -172,7 +172,23 @@ def _ms(t: float) -> str:
 # --------------------------------------------------------------------------- evaluators
 
 def curve_evaluator(stiffness: Sequence[float], rise: Sequence[float], force: Sequence[float]) -> Evaluator:
-    """Evaluator from precomputed curves: linear interpolation in log stiffness."""
+    """Evaluator from precomputed curves: linear interpolation in log stiffness.
+
+    Parameters
+    ----------
+    stiffness : sequence of float
+        Accumulator stiffnesses of the curve points [N/m], > 0, in any order (sorted here).
+    rise : sequence of float
+        Rise time at each stiffness [s].
+    force : sequence of float
+        Maximum disturbance force at each stiffness [N].
+
+    Returns
+    -------
+    callable
+        ``ks -> (rise, force)``: arrays of rise time [s] and force [N] at the stiffnesses
+        ``ks`` [N/m], interpolated linearly in log k (held at the end values outside the curve).
+    """
     lk = np.log(np.asarray(stiffness, dtype=float))
     r = np.asarray(rise, dtype=float)
     fo = np.asarray(force, dtype=float)
@@ -413,6 +429,16 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
     A row is dominated when another row is no worse in every column and better in at
     least one. Rows with NaN are never on the front. Exact duplicates of a front point
     are all kept.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, m)
+        One row per design, one column per objective (any units; smaller is better).
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+        True for the non-dominated rows.
     """
     p = np.asarray(points, dtype=float)
     if p.ndim != 2:
@@ -436,6 +462,23 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
     or ``"stiffness"`` for both accumulator springs) to its values. Returns one row per
     combination with the parameter values, ``rise_time`` [s], ``max_disturbance_force``
     [N], ``pareto`` (non-dominated) and ``error``.
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The base actuator the parameter values are applied to.
+    parameters : mapping of str to sequence of float
+        Two or more design parameters: dotted key (or ``"stiffness"`` [N/m]) -> values in
+        the SI unit of that key; all combinations are simulated (first key varying slowest).
+    step : Step, optional
+        Step experiment for the rise time (default ``Step()``).
+    disturbance : Disturbance, optional
+        Disturbance experiment for the maximum force (default ``Disturbance()``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per combination, with the columns above.
     """
     import pandas as pd
 
@@ -471,6 +514,29 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
     """Rise time vs disturbance force of every design, coloured by ``color_key``; the front in black.
 
     ``x_key`` is the parameter that varies along each coloured line (e.g. stiffness).
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        A table from :func:`pareto_study` (columns ``rise_time``, ``max_disturbance_force``,
+        ``pareto`` and the parameter keys).
+    x_key : str
+        Column that varies along each line (points joined in its order).
+    color_key : str
+        Column with numeric values that groups the designs into lines, one colour per value.
+    path : str or Path, optional
+        Where to save the figure as PNG (default: not saved).
+    labels : mapping of str to str, optional
+        Display names of ``x_key`` and ``color_key`` in the legend and title (default: the keys).
+    title : str
+        Axes title (default: "Trade-off over X x Y" from the two keys' labels).
+    dpi : int
+        Resolution of the saved PNG [dots per inch] (default 110).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure (Agg canvas, not shown).
     """
     from matplotlib import colormaps
     from matplotlib.backends.backend_agg import FigureCanvasAgg

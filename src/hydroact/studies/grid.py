@@ -93,6 +93,27 @@ def _where(text: str) -> str:
 def parse_param(text: str) -> ParamSpec:
     """Split and check the syntax of ``KEY=SPEC`` (values are converted by :func:`resolve_params`).
 
+    Parameters
+    ----------
+    text : str
+        ``KEY=SPEC``: a dotted configuration key (or ``accumulators.FIELD``) and a spec
+        (``lin:START:STOP:N``, ``log:START:STOP:N``, a list, ``uniform:LO:HI`` or
+        ``normal:MEAN:SD``); values may carry units.
+
+    Returns
+    -------
+    ParamSpec
+        The unresolved spec: ``key``, ``spec``, ``kind``, the raw ``items`` and ``count``
+        (N for lin/log); no unit or SI numbers yet.
+
+    Raises
+    ------
+    SweepError
+        For a malformed ``KEY=SPEC`` (unknown spec kind, wrong number of fields, N not a
+        whole number >= 1, empty list item, unbalanced brackets).
+
+    Examples
+    --------
     >>> parse_param("accumulators.stiffness=log:1e4 N/m:1e8 N/m:5").items
     ('1e4 N/m', '1e8 N/m')
     >>> parse_param("piston.mass=[0.1, 0.2]").items
@@ -215,11 +236,21 @@ def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamS
         ``--set`` style ``KEY=VALUE`` strings applied to the base configuration.
     specs : list of ParamSpec or str
         The swept parameters (``KEY=SPEC`` strings are parsed).
+    cfg : Config, optional
+        The base configuration already read from ``source`` and ``overrides``, to avoid
+        reading it again (default: read here). Keys and first values are still validated
+        by reading ``source`` with the overrides.
 
     Returns
     -------
     (Config, list of ParamSpec)
         The base configuration and the resolved specs.
+
+    Raises
+    ------
+    SweepError
+        For an unknown or unsweepable key, a key swept twice, a wrong unit, a non-physical
+        or non-integer value, invalid bounds, or no specs at all.
     """
     if cfg is None:
         cfg = read_config(source, list(overrides))
@@ -291,6 +322,30 @@ def generate_points(specs: Sequence[ParamSpec], samples: int | None = None, samp
     (``lhs``, :class:`scipy.stats.qmc.LatinHypercube`), mapped through the inverse
     CDF of each distribution. With both, each grid point is paired with each sample.
     The result depends only on the specs, ``samples``, ``sampling`` and ``seed``.
+
+    Parameters
+    ----------
+    specs : sequence of ParamSpec
+        Specs resolved by :func:`resolve_params`.
+    samples : int, optional
+        Number of joint draws of the distribution specs, >= 1; required when there is a
+        distribution and not allowed without one (default None).
+    sampling : {"lhs", "random"}
+        Latin hypercube or independent random draws (default ``"lhs"``).
+    seed : int
+        Seed of the random generator (default 0).
+
+    Returns
+    -------
+    ndarray, shape (n_points, len(specs))
+        SI values, columns in the order of ``specs``; ``n_points`` is the product of the
+        grid sizes times ``samples`` (1 when there are no distributions).
+
+    Raises
+    ------
+    SweepError
+        For a missing or misplaced ``samples``, an unknown ``sampling`` or more than
+        10 million points.
     """
     grid = [s for s in specs if s.is_grid]
     dist = [s for s in specs if not s.is_grid]
