@@ -10,12 +10,13 @@ import pytest
 import hydroact
 import hydroact.metrics
 import hydroact.physics
+import hydroact.studies
 
 ALLOWED_VAR_KEYWORD = {"Actuator.with_values", "Actuator.replace"}  # dotted keys / component names, all validated
 
 
 def _public_functions():
-    mods = (hydroact, hydroact.metrics, hydroact.physics)
+    mods = (hydroact, hydroact.metrics, hydroact.physics, hydroact.studies)
     seen = set()
     for mod in mods:
         for name in getattr(mod, "__all__", []):
