@@ -242,9 +242,11 @@ def linearised_matrix(act: Actuator, y0: np.ndarray) -> np.ndarray:
     j[1, 3] = -pi.area_2 / m
     j[2, 1] = -pi.area_1 / c1
     j[3, 1] = pi.area_2 / c2
-    for acc, ip, ix, sgn, c in ((act.accumulator_1, 2, 4, 1, c1), (act.accumulator_2, 3, 6, 1, c2)):
+    for acc, ip, ix, c in ((act.accumulator_1, 2, 4, c1), (act.accumulator_2, 3, 6, c2)):
         if acc is None:
-            j[ix, ix] = j[ix + 1, ix + 1] = -1.0  # inert placeholder states
+            # a rigid wall: decouple the two unused states with real, decaying eigenvalues so
+            # that they can never be mistaken for an oscillatory mode
+            j[ix, ix] = j[ix + 1, ix + 1] = -1.0
             continue
         j[ip, ix + 1] = -acc.area / c
         j[ix, ix + 1] = 1.0

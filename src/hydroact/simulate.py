@@ -138,7 +138,7 @@ def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverS
     atol = opt.rtol * opt.atol_factor * asm.scale
     y = asm.y0.copy()
     pieces = []
-    nfev = njev = nsteps = 0
+    nfev = njev = 0
     t0 = time.perf_counter()
     for a, b in zip(asm.bounds[:-1], asm.bounds[1:]):
         mid = 0.5 * (a + b)
@@ -149,25 +149,22 @@ def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverS
             return dy.copy()
 
         sel = (asm.times >= a) & ((asm.times < b) | (b == asm.bounds[-1]))
+        t_eval = asm.times[sel]
+        # the segment's end state seeds the next segment: ask for it in the same solve
+        with_end = t_eval.size == 0 or t_eval[-1] != b
+        if with_end:
+            t_eval = np.append(t_eval, b)
         sol = solve_ivp(f, (a, b), y, method=opt.method, rtol=opt.rtol, atol=atol,
-                        t_eval=asm.times[sel], first_step=1e-6 if opt.method != "LSODA" else None)
+                        t_eval=t_eval, first_step=1e-6 if opt.method != "LSODA" else None)
         if sol.status != 0:
             raise SimulationError(sol.message, float(sol.t[-1]), _named(sol.y[:, -1]))
-        pieces.append(sol.y.T)
-        y = sol.y[:, -1].copy() if sol.t.size and sol.t[-1] == b else _final(f, a, b, y, opt, atol)
+        y = sol.y[:, -1].copy()
+        pieces.append(sol.y.T[:-1] if with_end else sol.y.T)
         nfev += sol.nfev
         njev += sol.njev
-        nsteps += sol.t.size
     wall = time.perf_counter() - t0
     y_out = np.vstack(pieces)
     return y_out, SolverStats(-1, -1, int(nfev), int(njev), f"scipy {opt.method}: reached the end time", wall)
-
-
-def _final(f, a, b, y, opt, atol):  # type: ignore[no-untyped-def]
-    from scipy.integrate import solve_ivp
-
-    sol = solve_ivp(f, (a, b), y, method=opt.method, rtol=opt.rtol, atol=atol)
-    return sol.y[:, -1].copy()
 
 
 def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyReference | None = None) -> Result:

@@ -14,18 +14,18 @@ import math
 
 from numba import njit
 
-from ..physics import cavitation_factor, spool_edge_areas
+from ..physics import cavitation_factor
 from .control_laws import KIND_FIXED_AREA, independent_areas
 from .layout import (
     A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRESENT, A_STIFF,
     E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
     K_BVISC, K_CD, K_CMD_MODE, K_DIST_T, K_DIST_T0, K_DIST_V, K_CF1, K_CF2, K_CLEAK, K_CTRL, K_CTRL_KIND, K_FC, K_FS, K_KL, K_KSTOP,
-    K_LAP0, K_ML, K_MP, K_PAMB, K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2,
+    K_ML, K_MP, K_PAMB, K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2,
     K_PVAP, K_RHO, K_STROKE, K_SVORDER, K_SVTAU, K_SVWN, K_SVZETA, K_V01, K_V02, K_VFRIC,
     K_VS, K_W1, K_W2, K_XSMAX, P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X,
     XA1, XA2, Z,
 )
-from .rhs import commands, mechanics
+from .rhs import accumulator_states, commands, mechanics, valve_areas
 
 _JIT = {"cache": True, "nogil": True}
 
@@ -96,40 +96,25 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     plam = p[K_PLAM]
     has1 = p[K_ACC1 + A_PRESENT] > 0.5
     has2 = p[K_ACC2 + A_PRESENT] > 0.5
-    xa1 = y[XA1] if has1 else 0.0
-    va1 = y[VA1] if has1 else 0.0
-    xa2 = y[XA2] if has2 else 0.0
-    va2 = y[VA2] if has2 else 0.0
-    aa1 = p[K_ACC1 + A_AREA] if has1 else 0.0
-    aa2 = p[K_ACC2 + A_AREA] if has2 else 0.0
+    xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
     kind = int(p[K_CTRL_KIND])
     fixed = kind == KIND_FIXED_AREA
     leak = p[K_ALEAK]
 
-    # areas and their slopes with respect to the valve channel states
+    # areas (as in the RHS) and their slopes with respect to the valve channel states
+    a_s1, a_r1, a_s2, a_r2 = valve_areas(y, p)
     da = work[:4]  # d area_i / d U_(channel of i)
     if fixed:
         us = y[U0]
         xm = p[K_XSMAX]
-        a_s1, a_r1, a_s2, a_r2 = spool_edge_areas(us, xm, p[K_W1], p[K_W2], p[K_LAP0], p[K_LAP0 + 1],
-                                                  p[K_LAP0 + 2], p[K_LAP0 + 3])
         inside = -xm < us < xm
-        da[0] = p[K_W1] if (inside and a_s1 > 0.0) else 0.0
-        da[1] = -p[K_W1] if (inside and a_r1 > 0.0) else 0.0
-        da[2] = -p[K_W2] if (inside and a_s2 > 0.0) else 0.0
-        da[3] = p[K_W2] if (inside and a_r2 > 0.0) else 0.0
-        a_s1 += leak
-        a_r1 += leak
-        a_s2 += leak
-        a_r2 += leak
+        da[0] = p[K_W1] if (inside and a_s1 > leak) else 0.0
+        da[1] = -p[K_W1] if (inside and a_r1 > leak) else 0.0
+        da[2] = -p[K_W2] if (inside and a_s2 > leak) else 0.0
+        da[3] = p[K_W2] if (inside and a_r2 > leak) else 0.0
     else:
-        vals = work[4:8]
         for i in range(4):
-            ui = y[U0 + i]
-            am = p[K_AMAX0 + i]
-            vals[i] = min(max(ui, 0.0), am) + leak
-            da[i] = 1.0 if 0.0 < ui < am else 0.0
-        a_s1, a_r1, a_s2, a_r2 = vals[0], vals[1], vals[2], vals[3]
+            da[i] = 1.0 if 0.0 < y[U0 + i] < p[K_AMAX0 + i] else 0.0
 
     dp_s1 = p[K_PS1] - p1
     dp_r1 = p1 - p[K_PR1]

@@ -108,6 +108,21 @@ def valve_areas(y, p):
 
 
 @njit(**_JIT)
+def accumulator_states(y, p):
+    """``(xa1, va1, xa2, va2, area1, area2)``: zeros for an absent accumulator (rigid wall)."""
+    has1 = p[K_ACC1 + A_PRESENT] > 0.5
+    has2 = p[K_ACC2 + A_PRESENT] > 0.5
+    return (
+        y[XA1] if has1 else 0.0,
+        y[VA1] if has1 else 0.0,
+        y[XA2] if has2 else 0.0,
+        y[VA2] if has2 else 0.0,
+        p[K_ACC1 + A_AREA] if has1 else 0.0,
+        p[K_ACC2 + A_AREA] if has2 else 0.0,
+    )
+
+
+@njit(**_JIT)
 def _accumulator(k, pres, xa, va, p):
     f = accumulator_force(
         pres, p[K_PAMB], p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE]
@@ -153,12 +168,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
 
     has1 = p[K_ACC1 + A_PRESENT] > 0.5
     has2 = p[K_ACC2 + A_PRESENT] > 0.5
-    xa1 = y[XA1] if has1 else 0.0
-    va1 = y[VA1] if has1 else 0.0
-    xa2 = y[XA2] if has2 else 0.0
-    va2 = y[VA2] if has2 else 0.0
-    aa1 = p[K_ACC1 + A_AREA] if has1 else 0.0
-    aa2 = p[K_ACC2 + A_AREA] if has2 else 0.0
+    xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
 
     # valves
     ar_s1, ar_r1, ar_s2, ar_r2 = valve_areas(y, p)
