@@ -15,7 +15,17 @@ import math
 import numpy as np
 import pytest
 
-from hydroact import Actuator, Rodas4, SimulationError, Step, simulate
+from hydroact import (
+    Actuator,
+    Disturbance,
+    IndependentAreaController,
+    Rodas4,
+    Servovalve,
+    SimulationError,
+    Step,
+    simulate,
+    simulate_batch,
+)
 from hydroact.solver import rodas
 
 TAB = np.zeros((3, 1))
@@ -185,3 +195,23 @@ def test_output_grid_ends_at_duration_without_nan(duration: float, sample_time: 
     assert t[0] == 0.0 and t[-1] <= duration
     r = simulate(Actuator(), exp)
     assert np.all(np.isfinite(r.states)) and np.all(np.isfinite(r.outputs))
+
+
+@pytest.mark.parametrize("experiment", [Step(duration=0.1), Disturbance()], ids=["step", "disturbance"])
+def test_batch_rows_equal_single_runs_bit_for_bit(experiment) -> None:
+    """simulate_batch runs the integrator compiled inside a parallel loop; each row must
+    still be exactly what simulate() gives for that actuator, whatever else is in the
+    batch (sweeps compare tables from different processes and resumed runs exactly)."""
+    base = Actuator()
+    acts = [base.with_values(**{"accumulators.stiffness": float(k)}) for k in np.logspace(4, 8, 16)] + [
+        base.replace(accumulator_1=None, accumulator_2=None),
+        base.replace(controller=IndependentAreaController()),
+        base.replace(servovalve=Servovalve(order=2)),
+    ]
+    batch = simulate_batch(acts, experiment)
+    assert batch.errors == [None] * len(acts)
+    for act, row in zip(acts, batch.results, strict=True):
+        single = simulate(act, experiment)
+        assert row is not None
+        np.testing.assert_array_equal(row.states, single.states)
+        assert row.stats.accepted_steps == single.stats.accepted_steps

@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..solver.rodas import _lu, _lu_solve
+from ..solver.linalg import lu_factor, lu_solve
 from .jacobian import actuator_jacobian
 from .rhs import rhs
 
@@ -54,11 +54,11 @@ def newton_steady(p, tab, guess, free, scale, rate_scale, tol, max_iter):
                 js[a, b] = jac[free[a], free[b]] * scale[free[b]] / rate_scale[a]
         # small dense system: our own LU, no BLAS call (its thread pool would then
         # spin beside the integrator)
-        if not _lu(js, piv, dinv):
+        if not lu_factor(js, piv, dinv):
             return False, y, res  # singular: let the fallback try
         for a in range(m):
             dz[a] = -r[a]
-        _lu_solve(js, piv, dinv, dz)
+        lu_solve(js, piv, dinv, dz)
         lam = 1.0
         improved = False
         for _ls in range(30):

@@ -18,7 +18,10 @@ column block in the Jacobian, so its stage value follows explicitly from the sam
 equation. The Jacobian is the problem's analytic one where it has it
 (:mod:`hydroact.model.jacobian` for the actuator), else one-sided finite
 differences of the compiled right-hand side; ``f_t`` likewise (analytic where the
-problem provides it).
+problem provides it). The iteration matrix is inverted once per step attempt
+(:func:`hydroact.solver.linalg.invert_scaled`): at these sizes the six stage solves
+are then six matrix-vector products, about 20 ns each for 9 unknowns against
+about 120 ns for a pair of dependent triangular sweeps.
 
 Integration runs segment by segment between breakpoints (command switches, the
 start and end of a disturbance pulse), so no step straddles a discontinuity.
@@ -33,12 +36,15 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .linalg import invert_scaled
 from .problems import problem_jacobian, problem_rhs, problem_time_derivative
 
 _JIT = {"cache": True, "nogil": True}
-# reassociation and contraction let LLVM vectorise the stage loops; no "nnan"/"ninf",
-# so the non-finite checks of the error test stay
-_FAST = {"cache": True, "nogil": True, "fastmath": {"reassoc", "contract", "arcp", "nsz"}}
+# no "reassoc": sums are then evaluated in source order in every compiled
+# specialisation, so a run inside simulate_batch gives bit-for-bit what simulate()
+# gives (sweeps compare and resume tables exactly); no "nnan"/"ninf", so the
+# non-finite checks stay
+_FAST = {"cache": True, "nogil": True, "fastmath": {"contract", "arcp", "nsz"}}
 
 SUCCESS = 0
 MAX_STEPS = 1
@@ -76,61 +82,6 @@ _FAC_MAX = 6.0
 _SAFETY = 0.9
 _H_MIN = 1e-13
 _SQRT_EPS = math.sqrt(np.finfo(np.float64).eps)
-
-
-@njit(**_FAST)
-def _lu(a, piv, dinv):
-    """In-place LU factorisation with partial pivoting; False if singular.
-
-    ``dinv`` receives the reciprocals of the pivots, so the six solves per step
-    multiply instead of divide.
-    """
-    n = a.shape[0]
-    for k in range(n):
-        m = k
-        big = abs(a[k, k])
-        for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
-                m = i
-        piv[k] = m
-        if big == 0.0 or not math.isfinite(big):
-            return False
-        if m != k:
-            for j in range(n):
-                tmp = a[k, j]
-                a[k, j] = a[m, j]
-                a[m, j] = tmp
-        inv = 1.0 / a[k, k]
-        dinv[k] = inv
-        for i in range(k + 1, n):
-            a[i, k] *= inv
-            f = a[i, k]
-            if f != 0.0:
-                for j in range(k + 1, n):
-                    a[i, j] -= f * a[k, j]
-    return True
-
-
-@njit(**_FAST)
-def _lu_solve(a, piv, dinv, b):
-    n = a.shape[0]
-    for k in range(n):
-        m = piv[k]
-        if m != k:
-            tmp = b[k]
-            b[k] = b[m]
-            b[m] = tmp
-    for i in range(n):
-        s = b[i]
-        for j in range(i):
-            s -= a[i, j] * b[j]
-        b[i] = s
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, n):
-            s -= a[i, j] * b[j]
-        b[i] = s * dinv[i]
 
 
 @njit(**_JIT)
@@ -190,26 +141,30 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     n = y0.size
     ni = imp.size
     ne = exl.size
-    nl = ni + ne
-    live = np.empty(nl, dtype=np.int64)
-    live[:ni] = imp
-    live[ni:] = exl
+    n_err = max(ni + ne, 1)
+    # Stage arithmetic runs densely over all n states (contiguous, vectorised): a
+    # state that is neither implicit nor explicit has k = 0 in every stage, so it
+    # stays frozen and adds nothing to the error norm.
     y = y0.copy()
     ynew = y0.copy()
     ytmp = y0.copy()
     f0 = np.zeros(n)
     fs = np.zeros(n)
     fdt = np.zeros(n)
-    rhs_v = np.zeros(n)
+    rv = np.zeros(n)
     k = np.zeros((6, n))
-    jac = np.zeros((n, ni))
-    g = np.empty((ni, ni))
-    piv = np.zeros(ni, dtype=np.int64)
-    dinv = np.empty(ni)
-    bi = np.empty(ni)
-    stats = np.zeros(5, dtype=np.int64)
-    n_err = max(nl, 1)
     jfull = np.zeros((n, n))
+    jei = np.zeros((max(ne, 1), max(ni, 1)))  # d f_explicit / d y_implicit
+    g = np.empty((ni, ni))
+    ginv = np.empty((ni, ni))
+    dsc = np.empty(ni)
+    rdsc = np.empty(ni)
+    for a in range(ni):
+        dsc[a] = scale[imp[a]]
+        rdsc[a] = 1.0 / dsc[a]
+    bi = np.empty(ni)
+    ki = np.empty(ni)
+    stats = np.zeros(5, dtype=np.int64)
     work = np.zeros(max(32, 2 * n))
 
     n_out = t_out.size
@@ -240,15 +195,9 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
             h = min(h, h_max)
             if t + 1.05 * h >= tb:
                 h = tb - t
-            # Jacobian columns of the implicit states (rows of all live states): analytic
-            # where the problem has it, else forward differences; f_t by differences
-            if use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work):
-                for jj in range(ni):
-                    j = imp[jj]
-                    for ll in range(nl):
-                        i = live[ll]
-                        jac[i, jj] = jfull[i, j]
-            else:
+            # Jacobian columns of the implicit states: analytic where the problem has
+            # it, else forward differences
+            if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work)):
                 for jj in range(ni):
                     j = imp[jj]
                     delta = _SQRT_EPS * max(abs(y[j]), scale[j])
@@ -256,74 +205,78 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     problem_rhs(t, ytmp, p, tab, tseg, fs)
                     ytmp[j] = y[j]
                     inv_d = 1.0 / delta
-                    for ll in range(nl):
-                        i = live[ll]
-                        jac[i, jj] = (fs[i] - f0[i]) * inv_d
+                    for i in range(n):
+                        jfull[i, j] = (fs[i] - f0[i]) * inv_d
                 stats[2] += ni
+            for e in range(ne):
+                for a in range(ni):
+                    jei[e, a] = jfull[exl[e], imp[a]]
             if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
                 dt = _SQRT_EPS * max(abs(t), 1e-3)
                 problem_rhs(t + dt, y, p, tab, tseg, fs)
-                for ll in range(nl):
-                    i = live[ll]
-                    fdt[i] = (fs[i] - f0[i]) / dt
+                inv_dt = 1.0 / dt
+                for i in range(n):
+                    fdt[i] = (fs[i] - f0[i]) * inv_dt
                 stats[2] += 1
             stats[3] += 1
 
             accepted = False
             while not accepted:
                 inv_hg = 1.0 / (h * _GAMMA)
+                hg = h * _GAMMA
                 for a in range(ni):
+                    ia = imp[a]
                     for b in range(ni):
-                        g[a, b] = -jac[imp[a], b]
+                        g[a, b] = -jfull[ia, imp[b]]
                     g[a, a] += inv_hg
-                ok = _lu(g, piv, dinv)
+                ok = invert_scaled(g, dsc, rdsc, ginv)
                 err = math.inf
                 if ok:
                     inv_h = 1.0 / h
                     for st in range(6):
                         base = st * (st - 1) // 2
                         if st == 0:
-                            for ll in range(nl):
-                                i = live[ll]
+                            for i in range(n):
                                 fs[i] = f0[i]
                         else:
-                            for ll in range(nl):
-                                i = live[ll]
-                                acc = y[i]
-                                for j in range(st):
-                                    acc += _A[base + j] * k[j, i]
-                                ytmp[i] = acc
+                            for i in range(n):
+                                ytmp[i] = y[i]
+                            for j in range(st):
+                                aj = _A[base + j]
+                                for i in range(n):
+                                    ytmp[i] += aj * k[j, i]
                             problem_rhs(t + _ALPHA[st] * h, ytmp, p, tab, tseg, fs)
                             stats[2] += 1
                         hgi = h * _GAMMAI[st]
-                        for ll in range(nl):
-                            i = live[ll]
-                            acc = fs[i] + hgi * fdt[i]
-                            for j in range(st):
-                                acc += (_C[base + j] * inv_h) * k[j, i]
-                            rhs_v[i] = acc
+                        for i in range(n):
+                            rv[i] = fs[i] + hgi * fdt[i]
+                        for j in range(st):
+                            cj = _C[base + j] * inv_h
+                            for i in range(n):
+                                rv[i] += cj * k[j, i]
                         for a in range(ni):
-                            bi[a] = rhs_v[imp[a]]
-                        _lu_solve(g, piv, dinv, bi)
+                            bi[a] = rv[imp[a]]
                         for a in range(ni):
-                            k[st, imp[a]] = bi[a]
+                            acc = 0.0
+                            for b in range(ni):
+                                acc += ginv[a, b] * bi[b]
+                            ki[a] = acc
+                            k[st, imp[a]] = acc
                         for e in range(ne):
-                            i = exl[e]
-                            acc = rhs_v[i]
+                            acc = rv[exl[e]]
                             for a in range(ni):
-                                acc += jac[i, a] * bi[a]
-                            k[st, i] = acc / inv_hg
-                    for ll in range(nl):
-                        i = live[ll]
+                                acc += jei[e, a] * ki[a]
+                            k[st, exl[e]] = acc * hg
+                    for i in range(n):
                         ytmp[i] = y[i]
+                        ynew[i] = y[i]
+                    for st in range(6):
+                        mst = _M[st]
+                        for i in range(n):
+                            ynew[i] += mst * k[st, i]
                     err = 0.0
-                    for ll in range(nl):
-                        i = live[ll]
-                        acc = y[i]
-                        for st in range(6):
-                            acc += _M[st] * k[st, i]
-                        ynew[i] = acc
-                        sc = atol[i] + rtol * max(abs(y[i]), abs(acc))
+                    for i in range(n):
+                        sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
                         e = k[5, i] / sc
                         err += e * e
                     err = math.sqrt(err / n_err)
@@ -339,8 +292,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         _hermite(theta, h, y, f0, ynew, fs, y_out[io])
                         io += 1
                     t = tnew
-                    for ll in range(nl):
-                        i = live[ll]
+                    for i in range(n):
                         y[i] = ynew[i]
                         ytmp[i] = ynew[i]
                         f0[i] = fs[i]
