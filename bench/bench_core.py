@@ -156,39 +156,29 @@ def machine_info() -> None:
     print(f"  import hydroact   : {T_IMPORT:.2f} s (numba cache load / compile)")
 
 
-def time_hydroact(act: h.Actuator, exp, n: int) -> dict:
-    wall, solver = [], []
-    r = None
-    for _ in range(n):
+def time_side_by_side(act: h.Actuator, exp, rounds: int, hy_per_round: int = 10) -> dict:
+    """Interleaved timing: each round runs the reference, LSODA on the compiled RHS, and
+    ``hy_per_round`` hydroact simulations, so that all three see the same machine load."""
+    hy, hy_solver, rf, sc = [], [], [], []
+    r_hy = r_ref = r_sc = None
+    scipy_solver = h.ScipyReference(method="LSODA")
+    for _ in range(rounds):
         t0 = time.perf_counter()
-        r = h.simulate(act, exp)
-        wall.append(time.perf_counter() - t0)
-        solver.append(r.stats.wall_time)
-    assert r is not None
-    return {"wall": med(wall), "wall_min": min(wall), "solver": med(solver), "result": r}
-
-
-def time_reference(act: h.Actuator, exp, n: int) -> dict:
-    wall = []
-    r = None
-    for _ in range(n):
+        r_ref = ref.simulate_reference(act, exp)
+        rf.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        r = ref.simulate_reference(act, exp)
-        wall.append(time.perf_counter() - t0)
-    assert r is not None
-    return {"wall": med(wall), "solver": r.stats.wall_time, "result": r}
-
-
-def time_scipy_compiled(act: h.Actuator, exp, n: int) -> dict:
-    wall = []
-    r = None
-    solver = h.ScipyReference(method="LSODA")
-    for _ in range(n):
-        t0 = time.perf_counter()
-        r = h.simulate(act, exp, solver)
-        wall.append(time.perf_counter() - t0)
-    assert r is not None
-    return {"wall": med(wall), "solver": r.stats.wall_time, "result": r}
+        r_sc = h.simulate(act, exp, scipy_solver)
+        sc.append(time.perf_counter() - t0)
+        for _ in range(hy_per_round):
+            t0 = time.perf_counter()
+            r_hy = h.simulate(act, exp)
+            hy.append(time.perf_counter() - t0)
+            hy_solver.append(r_hy.stats.wall_time)
+    return {
+        "hy": {"wall": med(hy), "wall_min": min(hy), "solver": med(hy_solver), "result": r_hy, "n": len(hy)},
+        "ref": {"wall": med(rf), "wall_min": min(rf), "result": r_ref, "n": len(rf)},
+        "sc": {"wall": med(sc), "wall_min": min(sc), "result": r_sc, "n": len(sc)},
+    }
 
 
 def breakdown_simulate(act: h.Actuator, exp, n: int) -> dict:
@@ -332,15 +322,15 @@ def rhs_cost(act: h.Actuator, exp, n: int = 200_000) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer repetitions and a 100-point sweep")
-    ap.add_argument("--runs", type=int, default=30, help="hydroact simulate() repetitions (>= 20)")
-    ap.add_argument("--ref-runs", type=int, default=3, help="SciPy repetitions")
+    ap.add_argument("--rounds", type=int, default=15,
+                    help="interleaved timing rounds (each: 1 run of each SciPy version, 10 of hydroact)")
     ap.add_argument("--points", type=int, default=1000, help="sweep points")
     ap.add_argument("--sweep-reps", type=int, default=2, help="plain sweep repetitions (best is reported)")
     ap.add_argument("--max-load", type=float, default=0.5, help="wait for a load average below this")
     ap.add_argument("--wait", type=float, default=30.0, help="seconds to wait for a quiet machine")
     args = ap.parse_args()
     if args.quick:
-        args.runs, args.ref_runs, args.points = 20, 1, 100
+        args.rounds, args.points = 5, 100
     t_start = time.perf_counter()
     # a shared machine skews every number below: wait (a little) for a quiet moment
     t_wait = time.perf_counter()
@@ -367,11 +357,7 @@ def main() -> None:
 
     rows = {}
     for exp in experiments:
-        rows[exp.name] = {
-            "hy": time_hydroact(act, exp, args.runs),
-            "ref": time_reference(act, exp, args.ref_runs),
-            "sc": time_scipy_compiled(act, exp, args.ref_runs),
-        }
+        rows[exp.name] = time_side_by_side(act, exp, args.rounds)
 
     print(f"== one simulation, default Actuator(), rtol={h.Rodas4().rtol:g}, "
           f"atol={h.Rodas4().rtol * h.Rodas4().atol_factor:g}*scale, same for both (wall, median) ==")
@@ -386,8 +372,11 @@ def main() -> None:
               f"{fmt_t(rf['wall']):>11s} {rf['wall'] / hy['wall']:6.1f}x | {fmt_t(sc['wall']):>11s} "
               f"{sc['wall'] / hy['wall']:6.1f}x | {st.accepted_steps}/{st.rejected_steps}, {st.rhs_evaluations}, "
               f"{st.jacobians}")
-    print(f"  (hydroact: median of {args.runs} runs after warm-up; SciPy columns: median of {args.ref_runs}; "
-          f"'ratio' = SciPy wall / hydroact wall)")
+    print(f"  (interleaved rounds: medians of {rows['step']['hy']['n']} hydroact runs and of "
+          f"{rows['step']['ref']['n']} runs of each SciPy version; 'ratio' = SciPy wall / hydroact wall)")
+    for name, r in rows.items():
+        print(f"  {name:12s} ratio of the fastest runs (min/min): ref LSODA {r['ref']['wall_min'] / r['hy']['wall_min']:.1f}x, "
+              f"LSODA+numba {r['sc']['wall_min'] / r['hy']['wall_min']:.1f}x")
     for name, r in rows.items():
         rf, sc = r["ref"], r["sc"]
         print(f"  {name:12s} ref LSODA: {rf['result'].stats.rhs_evaluations} RHS evals, "
@@ -404,7 +393,7 @@ def main() -> None:
           f"attempted step, {st.rhs_evaluations / max(st.accepted_steps + st.rejected_steps, 1):.1f} RHS calls "
           f"per step -> RHS share of solver time ~{c_rhs * st.rhs_evaluations / rows['step']['hy']['solver'] * 100:.0f}%")
     for exp in experiments:
-        b = breakdown_simulate(act, exp, max(args.runs // 2, 10))
+        b = breakdown_simulate(act, exp, 20)
         nfev = count_root_nfev(act, exp)
         integ = b.get("integrate", math.nan)
         asmb = b.get("assemble", math.nan)
@@ -481,8 +470,9 @@ def main() -> None:
     print("== targets ==")
     print(f"  one step simulation <= 1 ms           : {fmt_t(step_wall)} (solver only "
           f"{fmt_t(rows['step']['hy']['solver'])})  {ok(step_wall <= TARGET_STEP_S)}")
-    print(f"  >= 50x faster than the SciPy version  : {speed:.1f}x (min over step/disturbance)  "
-          f"{ok(speed >= TARGET_SPEEDUP)}")
+    speed_min = min(r["ref"]["wall_min"] / r["hy"]["wall_min"] for r in rows.values())
+    print(f"  >= 50x faster than the SciPy version  : {speed:.1f}x (medians; {speed_min:.1f}x fastest runs; "
+          f"the lower of step/disturbance)  {ok(speed >= TARGET_SPEEDUP)}")
     print(f"  1000-point sweep, both exps, <= 1 s   : {fmt_t(tot1000)}{scale_note} on "
           f"{numba.get_num_threads()} threads  {ok(tot1000 <= TARGET_SWEEP_S)}")
     comp = sum(e["integrate"] for e in sw["exps"].values()) * 1000 / args.points

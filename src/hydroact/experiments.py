@@ -43,10 +43,12 @@ class Experiment(_Checked):
     def times(self) -> np.ndarray:
         """The output grid [s]."""
         n = int(math.floor(self.duration / self.sample_time + 1e-9))
-        t = np.arange(n + 1) * self.sample_time
-        # rounding can put the last sample a hair past the end; it must be the end
-        t = t[t < self.duration * (1.0 - 1e-12)]
-        return np.append(t, self.duration)
+        t = np.arange(n + 2, dtype=np.float64)
+        t *= self.sample_time
+        # rounding can put the last sample a hair past the end; the grid ends at the end
+        m = int(np.searchsorted(t, self.duration * (1.0 - 1e-12)))
+        t[m] = self.duration
+        return t[: m + 1]
 
     def command_table(self, x0: float) -> tuple[np.ndarray, bool]:
         """Rows (time, position command, force command) and whether to interpolate linearly."""

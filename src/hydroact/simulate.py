@@ -84,6 +84,9 @@ class ScipyReference:
             raise ValueError(f"method must be Radau, BDF or LSODA, got {self.method!r}")
 
 
+_DEFAULT_SOLVER = Rodas4()
+
+
 def _segment_mid(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     seg = np.clip(np.searchsorted(bounds, times, side="right") - 1, 0, bounds.size - 2)
     return 0.5 * (bounds[seg] + bounds[seg + 1])
@@ -115,7 +118,8 @@ def _named(y: np.ndarray) -> dict[str, float]:
 
 
 def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
-    y_out = np.full((asm.times.size, L.N_STATES), np.nan)
+    # uninitialised: the run either writes every row or raises below
+    y_out = np.empty((asm.times.size, L.N_STATES))
     atol = opt.rtol * opt.atol_factor * asm.scale
     t0 = time.perf_counter()
     status, t_last, y_last, st = rodas.integrate(
@@ -193,7 +197,7 @@ def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyR
         raise TypeError(f"actuator must be an Actuator, got {type(actuator).__name__}")
     if not isinstance(experiment, Experiment):
         raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
-    solver = Rodas4() if solver is None else solver
+    solver = _DEFAULT_SOLVER if solver is None else solver
     asm = assemble(actuator, experiment)
     if isinstance(solver, Rodas4):
         states, stats = _run_rodas(asm, solver)

@@ -74,14 +74,16 @@ def lu_solve(a, piv, dinv, b):
 
 
 @njit(**_FAST)
-def invert_scaled(g, d, rd, inv):
-    """``inv = g^-1`` by Gauss-Jordan elimination with partial pivoting; False if singular.
+def invert_scaled(g, d, rd, inv, piv, dinv):
+    """``inv = g^-1`` from the LU factors of the equilibrated matrix; False if singular.
 
-    The elimination runs on the equilibrated matrix ``D^-1 g D`` (``d``: typical size
-    of each unknown, ``rd = 1/d``), so that pivots are chosen among commensurate
-    numbers although the rows mix pascals, metres and square metres. ``g`` is
-    overwritten. Zero multipliers (the iteration matrix of the actuator is sparse)
-    are skipped.
+    The factorisation (:func:`lu_factor`, partial pivoting) runs on ``D^-1 g D``
+    (``d``: typical size of each unknown, ``rd = 1/d``), so that pivots are chosen
+    among commensurate numbers although the rows mix pascals, metres and square
+    metres. The inverse then follows by forward and backward substitution applied
+    to all columns at once, as whole-row updates that skip the zero entries of the
+    (sparse) factors. ``g`` is overwritten by the factors; ``piv`` and ``dinv`` are
+    scratch of length n.
     """
     n = g.shape[0]
     for a in range(n):
@@ -90,36 +92,30 @@ def invert_scaled(g, d, rd, inv):
             g[a, b] *= d[b] * ra
             inv[a, b] = 0.0
         inv[a, a] = 1.0
+    if not lu_factor(g, piv, dinv):
+        return False
     for k in range(n):
-        m = k
-        big = abs(g[k, k])
-        for i in range(k + 1, n):
-            if abs(g[i, k]) > big:
-                big = abs(g[i, k])
-                m = i
-        if big == 0.0 or not math.isfinite(big):
-            return False
+        m = piv[k]
         if m != k:
-            for j in range(k, n):
-                tmp = g[k, j]
-                g[k, j] = g[m, j]
-                g[m, j] = tmp
-            for j in range(n):
-                tmp = inv[k, j]
-                inv[k, j] = inv[m, j]
-                inv[m, j] = tmp
-        piv = 1.0 / g[k, k]
-        for j in range(k + 1, n):
-            g[k, j] *= piv
-        for j in range(n):
-            inv[k, j] *= piv
-        for i in range(n):
-            f = g[i, k]
-            if i != k and f != 0.0:
-                for j in range(k + 1, n):
-                    g[i, j] -= f * g[k, j]
-                for j in range(n):
-                    inv[i, j] -= f * inv[k, j]
+            for c in range(n):
+                tmp = inv[k, c]
+                inv[k, c] = inv[m, c]
+                inv[m, c] = tmp
+    for i in range(1, n):
+        for j in range(i):
+            f = g[i, j]
+            if f != 0.0:
+                for c in range(n):
+                    inv[i, c] -= f * inv[j, c]
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            f = g[i, j]
+            if f != 0.0:
+                for c in range(n):
+                    inv[i, c] -= f * inv[j, c]
+        di = dinv[i]
+        for c in range(n):
+            inv[i, c] *= di
     for a in range(n):
         da = d[a]
         for b in range(n):

@@ -20,8 +20,8 @@ equation. The Jacobian is the problem's analytic one where it has it
 differences of the compiled right-hand side; ``f_t`` likewise (analytic where the
 problem provides it). The iteration matrix is inverted once per step attempt
 (:func:`hydroact.solver.linalg.invert_scaled`): at these sizes the six stage solves
-are then six matrix-vector products, about 20 ns each for 9 unknowns against
-about 120 ns for a pair of dependent triangular sweeps.
+are then six matrix-vector products (measured in isolation for 9 unknowns: about
+20 ns each, against about 110 ns for a forward and a backward substitution).
 
 Integration runs segment by segment between breakpoints (command switches, the
 start and end of a disturbance pulse), so no step straddles a discontinuity.
@@ -154,15 +154,21 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     rv = np.zeros(n)
     k = np.zeros((6, n))
     jfull = np.zeros((n, n))
-    jei = np.zeros((max(ne, 1), max(ni, 1)))  # d f_explicit / d y_implicit
+    # d f_explicit / d y_implicit, transposed so that the stage update runs down
+    # contiguous rows (vectorised, each sum still in a fixed order)
+    jeit = np.zeros((max(ni, 1), max(ne, 1)))
     g = np.empty((ni, ni))
     ginv = np.empty((ni, ni))
+    piv = np.zeros(ni, dtype=np.int64)
+    dinv = np.empty(ni)
+    bi = np.empty(ni)
+    ke = np.empty(max(ne, 1))
+    dep = np.zeros(max(ni, 1), dtype=np.int64)
     dsc = np.empty(ni)
     rdsc = np.empty(ni)
     for a in range(ni):
         dsc[a] = scale[imp[a]]
         rdsc[a] = 1.0 / dsc[a]
-    bi = np.empty(ni)
     ki = np.empty(ni)
     stats = np.zeros(5, dtype=np.int64)
     work = np.zeros(max(32, 2 * n))
@@ -208,9 +214,18 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     for i in range(n):
                         jfull[i, j] = (fs[i] - f0[i]) * inv_d
                 stats[2] += ni
-            for e in range(ne):
-                for a in range(ni):
-                    jei[e, a] = jfull[exl[e], imp[a]]
+            # quadratures depend on a few implicit states only: keep those columns
+            n_dep = 0
+            for a in range(ni):
+                ia = imp[a]
+                nonzero = False
+                for e in range(ne):
+                    v = jfull[exl[e], ia]
+                    jeit[n_dep, e] = v
+                    nonzero = nonzero or v != 0.0
+                if nonzero:
+                    dep[n_dep] = a
+                    n_dep += 1
             if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
                 dt = _SQRT_EPS * max(abs(t), 1e-3)
                 problem_rhs(t + dt, y, p, tab, tseg, fs)
@@ -229,7 +244,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     for b in range(ni):
                         g[a, b] = -jfull[ia, imp[b]]
                     g[a, a] += inv_hg
-                ok = invert_scaled(g, dsc, rdsc, ginv)
+                ok = invert_scaled(g, dsc, rdsc, ginv, piv, dinv)
                 err = math.inf
                 if ok:
                     inv_h = 1.0 / h
@@ -254,19 +269,23 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                             cj = _C[base + j] * inv_h
                             for i in range(n):
                                 rv[i] += cj * k[j, i]
-                        for a in range(ni):
-                            bi[a] = rv[imp[a]]
+                        for b in range(ni):
+                            bi[b] = rv[imp[b]]
                         for a in range(ni):
                             acc = 0.0
                             for b in range(ni):
                                 acc += ginv[a, b] * bi[b]
                             ki[a] = acc
-                            k[st, imp[a]] = acc
                         for e in range(ne):
-                            acc = rv[exl[e]]
-                            for a in range(ni):
-                                acc += jei[e, a] * ki[a]
-                            k[st, exl[e]] = acc * hg
+                            ke[e] = rv[exl[e]]
+                        for a in range(ni):
+                            k[st, imp[a]] = ki[a]
+                        for c in range(n_dep):
+                            ka = ki[dep[c]]
+                            for e in range(ne):
+                                ke[e] += jeit[c, e] * ka
+                        for e in range(ne):
+                            k[st, exl[e]] = ke[e] * hg
                     for i in range(n):
                         ytmp[i] = y[i]
                         ynew[i] = y[i]
