@@ -4,6 +4,7 @@ the steady initial state that the compiled solver consumes."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,7 +141,7 @@ def state_scales(act: Actuator) -> np.ndarray:
             continue
         xs = ps * acc.area / acc.stiffness
         sc[ix] = xs
-        sc[iv] = xs * np.sqrt(acc.stiffness / acc.mass)
+        sc[iv] = xs * math.sqrt(acc.stiffness / acc.mass)
     if act.controller.kind == KIND_FIXED_AREA:
         u = act.spool.max_stroke
     else:
@@ -194,13 +195,13 @@ def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.nda
     their typical size. Raises :class:`SteadyStateError` if neither converges or
     the result is unphysical.
     """
-    dy = np.empty(L.N_STATES)
-    out = np.empty(L.N_OUTPUTS)
-    y = guess.copy()
     rate_scale = scale[free] / 1e-3
     ok, y_newton, _ = newton_steady(p, tab, guess, free, scale, rate_scale, 1e-9, 60)
     if ok:
         return _physical(p, np.asarray(y_newton))
+    dy = np.empty(L.N_STATES)
+    out = np.empty(L.N_OUTPUTS)
+    y = guess.copy()
 
     def resid(z: np.ndarray) -> np.ndarray:
         y[free] = guess[free] + z * scale[free]
