@@ -276,7 +276,7 @@ def sweep(points: int, exps: list, reps: int = 2) -> dict:
         del br2
         for key, name in (("assemble", "assemble"), ("steady", "steady_state"), ("integrate", "integrate_batch"),
                           ("outputs", "outputs_of"), ("result_ctor", "Result")):
-            e[key] = timers.t.get(name, math.nan)
+            e[key] = timers.t.get(name, 0.0)  # outputs_of runs only when a result's outputs are read
         out["exps"][exp.name] = e
     return out
 
@@ -398,12 +398,13 @@ def main() -> None:
         integ = b.get("integrate", math.nan)
         asmb = b.get("assemble", math.nan)
         steady = b.get("steady_state", math.nan)
-        outs = b.get("outputs_of", math.nan)
-        res = b.get("Result", math.nan)
+        outs = b.get("outputs_of", 0.0)  # lazy: only when the outputs are read
+        res = b.get("Result", 0.0)
         rest = b["wall"] - asmb - integ - outs - res
         print(f"  {exp.name:12s} total {fmt_t(b['wall'])}: assemble {fmt_t(asmb)} "
-              f"(steady-state root {fmt_t(steady)}, {nfev} residual evals on {b['free_states']} free states) | "
-              f"compiled integrate {fmt_t(integ)} ({integ / b['wall'] * 100:.0f}%) | outputs_of {fmt_t(outs)} | "
+              f"(steady-state root {fmt_t(steady)}, "
+              f"{'compiled Newton' if nfev < 0 else f'SciPy fallback, {nfev} residual evals'} on {b['free_states']} free states) | "
+              f"compiled integrate {fmt_t(integ)} ({integ / b['wall'] * 100:.0f}%) | outputs_of (lazy) {fmt_t(outs)} | "
               f"Result() {fmt_t(res)} | other {fmt_t(rest)}")
     print("  cProfile of 20 x simulate(Actuator(), Step()) (tottime, top 10):")
     print(profile_simulate(act, h.Step(), 20, 10))
@@ -439,7 +440,7 @@ def main() -> None:
               f"assemble {fmt_t(e['assemble'])} ({fmt_t(e['assemble'] / args.points)}/pt; steady-state root "
               f"{fmt_t(e['steady'])}) | compiled integrate_batch {fmt_t(e['integrate'])} "
               f"({fmt_t(e['integrate'] / args.points)}/pt wall on {numba.get_num_threads()} threads) | "
-              f"outputs_of {fmt_t(e['outputs'])} | Result() {fmt_t(e['result_ctor'])} | other {fmt_t(other)}")
+              f"outputs_of (lazy) {fmt_t(e['outputs'])} | Result() {fmt_t(e['result_ctor'])} | other {fmt_t(other)}")
         print(f"  {'':12s} solver work: {e['accepted']} accepted + {e['rejected']} rejected steps "
               f"({e['accepted'] / args.points:.0f}+{e['rejected'] / args.points:.0f} per point), "
               f"{e['rhs']} RHS evals, {e['jac']} Jacobians; "
