@@ -26,7 +26,9 @@ __all__ = [
     "smooth_sign",
 ]
 
-_JIT = {"cache": True, "fastmath": False, "nogil": True}
+# error_model "numpy": a division by zero gives inf/nan, which the integrator's
+# finiteness checks turn into a reported failure, instead of a check on every division
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 
 @njit(**_JIT)

@@ -27,7 +27,9 @@ from .layout import (
 )
 from .rhs import accumulator_states, commands, mechanics, valve_areas
 
-_JIT = {"cache": True, "nogil": True}
+# error_model "numpy": a division by zero gives inf/nan, which the integrator's
+# finiteness checks turn into a reported failure, instead of a check on every division
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
 @njit(**_JIT)

@@ -51,7 +51,9 @@ from .layout import (
     P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X, XA1, XA2, Z,
 )
 
-_JIT = {"cache": True, "nogil": True}
+# error_model "numpy": a division by zero gives inf/nan, which the integrator's
+# finiteness checks turn into a reported failure, instead of a check on every division
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
 @njit(**_JIT)

@@ -13,7 +13,9 @@ from ..solver.linalg import lu_factor, lu_solve
 from .jacobian import actuator_jacobian
 from .rhs import rhs
 
-_JIT = {"cache": True, "nogil": True}
+# error_model "numpy": a division by zero gives inf/nan, which the integrator's
+# finiteness checks turn into a reported failure, instead of a check on every division
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
 @njit(**_JIT)

@@ -14,7 +14,7 @@ from numba import njit
 # specialisation, so a run inside simulate_batch gives bit-for-bit what simulate()
 # gives (sweeps compare and resume tables exactly); no "nnan"/"ninf", so the
 # non-finite checks stay
-_FAST = {"cache": True, "nogil": True, "fastmath": {"contract", "arcp", "nsz"}}
+_FAST = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
 
 @njit(**_FAST)

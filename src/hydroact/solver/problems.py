@@ -15,7 +15,9 @@ from numba import njit
 from ..model.jacobian import actuator_jacobian, actuator_time_derivative
 from ..model.rhs import rhs as actuator_rhs
 
-_JIT = {"cache": True, "nogil": True}
+# error_model "numpy": a division by zero gives inf/nan, which the integrator's
+# finiteness checks turn into a reported failure, instead of a check on every division
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 ACTUATOR = 0
 PROTHERO_ROBINSON = 1   # y' = lam (y - sin t) + cos t, exact y = sin t;  p[1] = lam

@@ -39,12 +39,14 @@ from numba import njit, prange
 from .linalg import invert_scaled
 from .problems import problem_jacobian, problem_rhs, problem_time_derivative
 
-_JIT = {"cache": True, "nogil": True}
+# error_model "numpy": no zero-division check on every division (inf/nan instead,
+# caught by the error test)
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 # no "reassoc": sums are then evaluated in source order in every compiled
 # specialisation, so a run inside simulate_batch gives bit-for-bit what simulate()
 # gives (sweeps compare and resume tables exactly); no "nnan"/"ninf", so the
 # non-finite checks stay
-_FAST = {"cache": True, "nogil": True, "fastmath": {"contract", "arcp", "nsz"}}
+_FAST = {"cache": True, "nogil": True, "error_model": "numpy", "fastmath": {"contract", "arcp", "nsz"}}
 
 SUCCESS = 0
 MAX_STEPS = 1
