@@ -56,7 +56,13 @@ def test_analytic_jacobian_matches_differences(name: str) -> None:
         tseg = mids[min(np.searchsorted(asm.bounds, t, side="right") - 1, mids.size - 1)]
         y = res.states[k].copy()
         jac = np.zeros((L.N_STATES, L.N_STATES))
-        assert actuator_jacobian(t, y, asm.params, asm.table, tseg, jac, np.zeros(32))
+        dy = np.full(L.N_STATES, np.nan)
+        assert actuator_jacobian(t, y, asm.params, asm.table, tseg, jac, np.zeros(32), dy)
+        # the derivative it returns alongside is the RHS itself, to the last bit (the
+        # integrator uses it as the first stage of the next step)
+        dy_rhs = np.empty(L.N_STATES)
+        rhs(t, y, asm.params, asm.table, tseg, dy_rhs)
+        np.testing.assert_array_equal(dy, dy_rhs)
         ref = _central_fd(asm, y, t, tseg)
         # compare in scaled units so that Pa and m entries weigh alike
         a = jac * asm.scale[None, :] / asm.scale[:, None]

@@ -22,7 +22,7 @@ KIND_FIXED_AREA = 0
 KIND_INDEPENDENT_AREA = 1
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def feedback(c, k, e, z, v, f_error, p_load):
     """Shared feedback law: saturated command ``u`` and integrator rate ``dz/dt``.
 
@@ -39,7 +39,7 @@ def feedback(c, k, e, z, v, f_error, p_load):
     return u, dz
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _gain(q, limit):
     """Bounded modulation factor ``min(sqrt(q), limit)`` for a drop ratio ``q``."""
     if not q > 0.0:
@@ -47,14 +47,14 @@ def _gain(q, limit):
     return min(math.sqrt(q), limit)
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _ratio(num, den, limit):
     """Drop ratio num/den with the denominator kept off zero so the gain stays bounded."""
     floor = max(num, 0.0) / (limit * limit)
     return num / max(den, floor, 1.0)
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def independent_areas(u, p1, p2, p):
     """Area commands (s1, r1, s2, r2) of the four valves under independent area control."""
     law = int(p[K_CTRL + 6])
@@ -94,7 +94,7 @@ def independent_areas(u, p1, p2, p):
     return 0.0, a_r, a_s, 0.0
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def control_law(kind, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p):
     """Commands for controller ``kind``: ``(u, dz/dt, c_s1, c_r1, c_s2, c_r2)``.
 

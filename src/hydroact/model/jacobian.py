@@ -14,7 +14,7 @@ import math
 
 from numba import njit
 
-from ..physics import cavitation_factor
+from ..physics import cavitation_factor, orifice_flow
 from .control_laws import KIND_FIXED_AREA, independent_areas
 from .layout import (
     A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRESENT, A_STIFF,
@@ -25,24 +25,24 @@ from .layout import (
     K_VS, K_W1, K_W2, K_XSMAX, P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X,
     XA1, XA2, Z,
 )
-from .rhs import accumulator_states, commands, mechanics, valve_areas
+from .rhs import accumulator_states, commands, mechanics, net_inflows, valve_areas, write_rates
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _orifice_partials(area, dp, cd, rho, plam):
-    """(q, dq/da, dq/d(dp)) of the regularised orifice law."""
+    """(q, dq/da, dq/d(dp)) of the regularised orifice law (q exactly as in the RHS)."""
     k = cd * math.sqrt(2.0 / rho)
     s = dp * dp + plam * plam
     r4 = 1.0 / math.sqrt(math.sqrt(s))
-    q = k * area * dp * r4
+    q = orifice_flow(area, dp, cd, rho, plam)
     return q, k * dp * r4, k * area * r4 * (1.0 - 0.5 * dp * dp / s)
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _cavitation_partials(pres, pv, w):
     """(f, df/dp) of :func:`hydroact.physics.cavitation_factor`."""
     f = cavitation_factor(pres, pv, w)
@@ -52,7 +52,7 @@ def _cavitation_partials(pres, pv, w):
     return f, 2.0 * z * math.exp(-z * z) / w
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _stop_partials(x, v, lo, hi, k, b):
     """(dF/dx, dF/dv) of :func:`hydroact.physics.end_stop_force`."""
     if x > hi:
@@ -65,7 +65,7 @@ def _stop_partials(x, v, lo, hi, k, b):
     return 0.0, 0.0
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _friction_slope(v, visc, fc, fs, vst, vsc):
     th = math.tanh(v / vsc)
     dry = fc
@@ -79,8 +79,13 @@ def _friction_slope(v, visc, fc, fs, vst, vsc):
 
 
 @njit(**_JIT)
-def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
-    """Fill ``jac[i, j] = d(dy_i/dt)/dy_j`` for all states; ``work`` is scratch of >= 25 floats."""
+def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
+    """Fill ``jac[i, j] = d(dy_i/dt)/dy_j`` for all states, and ``dy`` with the derivative itself.
+
+    ``dy`` is exactly what :func:`hydroact.model.rhs.rhs` gives at the same point
+    (the same intermediate quantities feed :func:`hydroact.model.rhs.write_rates`),
+    at a fraction of the cost of a separate evaluation. ``work`` is scratch of >= 25 floats.
+    """
     n = y.size
     for i in range(n):
         for j in range(n):
@@ -173,8 +178,8 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     cb2 = vol2 / beta if phys2 else p[K_CF2]
     c1 = cb1 / f1
     c2 = cb2 / f2
-    n1 = q_s1 - q_r1 - cl * (p1 - p2) - a1 * v - aa1 * va1
-    n2 = q_s2 - q_r2 + cl * (p1 - p2) + a2 * v - aa2 * va2
+    q_leak = cl * (p1 - p2)
+    n1, n2 = net_inflows(q_s1, q_r1, q_s2, q_r2, q_leak, v, va1, va2, aa1, aa2, p)
     r1 = n1 / (c1 * c1)  # d(n/c)/dc = -n/c^2
     r2 = n2 / (c2 * c2)
     dc1_dp1 = -cb1 * df1 / (f1 * f1)
@@ -216,7 +221,7 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     ilim = p[K_CTRL + 5]
     x_d, f_d = commands(t, t_seg, p, tab)
     e = x_d - x
-    f_hyd, _, _, _, f_load = mechanics(t, x, v, p1, p2, p)
+    f_hyd, _, _, acc, f_load = mechanics(t, x, v, p1, p2, p)
     u_raw = kp * e + ki * y[Z] - kd * v + kf * (f_d - f_load) - kpp * f_hyd / a1
     zz = y[Z]
     held = ((u_raw >= 1.0 and e > 0.0) or (u_raw <= -1.0 and e < 0.0)
@@ -302,9 +307,10 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work):
     jac[E_SUPPLY, P2] += (p[K_PS2] - pamb) * dqs2_p2
     jac[E_SUPPLY, U0 + ch[0]] += (p[K_PS1] - pamb) * dqs1_u
     jac[E_SUPPLY, U0 + ch[2]] += (p[K_PS2] - pamb) * dqs2_u
+
+    write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, dy)
     return True
-
-
 
 
 @njit(**_JIT)

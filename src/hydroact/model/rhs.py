@@ -34,6 +34,7 @@ from numba import njit
 from ..physics import (
     accumulator_force,
     cavitation_factor,
+    chamber_pressure_rate,
     end_stop_force,
     friction_force,
     orifice_flow,
@@ -56,7 +57,7 @@ from .layout import (
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def commands(t, t_seg, p, tab):
     """Position and force commands at time ``t`` from the command table."""
     n = tab.shape[1]
@@ -81,7 +82,7 @@ def commands(t, t_seg, p, tab):
     return tab[1, lo] + w * (tab[1, hi] - tab[1, lo]), tab[2, lo] + w * (tab[2, hi] - tab[2, lo])
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def prescribed_acceleration(t, p):
     """Acceleration of the sin^2 velocity pulse ``v = V sin^2(pi (t - t0) / T)``."""
     t0 = p[K_DIST_T0]
@@ -91,7 +92,7 @@ def prescribed_acceleration(t, p):
     return p[K_DIST_V] * (math.pi / dur) * math.sin(2.0 * math.pi * (t - t0) / dur)
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def valve_areas(y, p):
     """Open areas (s1, r1, s2, r2) from the valve channel states, leakage included."""
     leak = p[K_ALEAK]
@@ -109,7 +110,7 @@ def valve_areas(y, p):
     )
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def accumulator_states(y, p):
     """``(xa1, va1, xa2, va2, area1, area2)``: zeros for an absent accumulator (rigid wall)."""
     has1 = p[K_ACC1 + A_PRESENT] > 0.5
@@ -124,7 +125,7 @@ def accumulator_states(y, p):
     )
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _accumulator(k, pres, xa, va, p):
     f = accumulator_force(
         pres, p[K_PAMB], p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE]
@@ -133,7 +134,7 @@ def _accumulator(k, pres, xa, va, p):
     return f / p[k + A_MASS]
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def mechanics(t, x, v, p1, p2, p):
     """Piston and load forces: ``(f_hyd, f_fric, f_stop, acceleration, f_load)``.
 
@@ -153,58 +154,51 @@ def mechanics(t, x, v, p1, p2, p):
     return f_hyd, f_fric, f_stop, acc, f_hyd - f_fric + f_stop - p[K_MP] * acc
 
 
-@njit(**_JIT)
-def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
-    """State derivative ``dy`` and, if ``want_out``, the outputs ``out``, at ``(t, y)``."""
-    x = y[X]
-    v = y[V]
-    p1 = y[P1]
-    p2 = y[P2]
-    pamb = p[K_PAMB]
-    a1 = p[K_A1]
-    a2 = p[K_A2]
-    rho = p[K_RHO]
-    cd = p[K_CD]
-    plam = p[K_PLAM]
+@njit(inline="always", **_JIT)
+def capacitances(x, p1, p2, xa1, xa2, aa1, aa2, p):
+    """Fluid capacitances ``(c1, c2)`` of the two chambers, cavitation included [m^3/Pa]."""
     half = 0.5 * p[K_STROKE]
-
-    has1 = p[K_ACC1 + A_PRESENT] > 0.5
-    has2 = p[K_ACC2 + A_PRESENT] > 0.5
-    xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
-
-    # valves
-    ar_s1, ar_r1, ar_s2, ar_r2 = valve_areas(y, p)
-    dp_s1 = p[K_PS1] - p1
-    dp_r1 = p1 - p[K_PR1]
-    dp_s2 = p[K_PS2] - p2
-    dp_r2 = p2 - p[K_PR2]
-    q_s1 = orifice_flow(ar_s1, dp_s1, cd, rho, plam)
-    q_r1 = orifice_flow(ar_r1, dp_r1, cd, rho, plam)
-    q_s2 = orifice_flow(ar_s2, dp_s2, cd, rho, plam)
-    q_r2 = orifice_flow(ar_r2, dp_r2, cd, rho, plam)
-    q_leak = p[K_CLEAK] * (p1 - p2)
-
-    f_hyd, f_fric, f_stop, acc, f_load = mechanics(t, x, v, p1, p2, p)
-
-    # chambers
-    vol1 = p[K_V01] + a1 * (half + x) + aa1 * xa1
-    vol2 = p[K_V02] + a2 * (half - x) + aa2 * xa2
+    vol1 = p[K_V01] + p[K_A1] * (half + x) + aa1 * xa1
+    vol2 = p[K_V02] + p[K_A2] * (half - x) + aa2 * xa2
     c1 = p[K_CF1] if p[K_CF1] > 0.0 else vol1 / p[K_BETA]
     c2 = p[K_CF2] if p[K_CF2] > 0.0 else vol2 / p[K_BETA]
     c1 /= cavitation_factor(p1, p[K_PVAP], p[K_PCAVW])
     c2 /= cavitation_factor(p2, p[K_PVAP], p[K_PCAVW])
+    return c1, c2
 
+
+@njit(inline="always", **_JIT)
+def net_inflows(q_s1, q_r1, q_s2, q_r2, q_leak, v, va1, va2, aa1, aa2, p):
+    """Net inflow of each chamber: valve flows, leakage and volume growth [m^3/s]."""
+    n1 = q_s1 - q_r1 - q_leak - p[K_A1] * v - aa1 * va1
+    n2 = q_s2 - q_r2 + q_leak + p[K_A2] * v - aa2 * va2
+    return n1, n2
+
+
+@njit(inline="always", **_JIT)
+def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, dy):
+    """Every state derivative into ``dy`` from the model's intermediate quantities.
+
+    Shared by :func:`evaluate` and the analytic Jacobian (which computes the same
+    quantities on its way), so each equation is written once. Returns
+    ``(x_d, f_d, u, power)`` for the outputs.
+    """
+    v = y[V]
+    p1 = y[P1]
+    p2 = y[P2]
+    xa1, va1, xa2, va2, _, _ = accumulator_states(y, p)
     dy[X] = v
     dy[V] = acc
-    dy[P1] = (q_s1 - q_r1 - q_leak - a1 * v - aa1 * va1) / c1
-    dy[P2] = (q_s2 - q_r2 + q_leak + a2 * v - aa2 * va2) / c2
-    if has1:
+    dy[P1] = chamber_pressure_rate(n1, c1)
+    dy[P2] = chamber_pressure_rate(n2, c2)
+    if p[K_ACC1 + A_PRESENT] > 0.5:
         dy[XA1] = va1
         dy[VA1] = _accumulator(K_ACC1, p1, xa1, va1, p)
     else:
         dy[XA1] = 0.0
         dy[VA1] = 0.0
-    if has2:
+    if p[K_ACC2 + A_PRESENT] > 0.5:
         dy[XA2] = va2
         dy[VA2] = _accumulator(K_ACC2, p2, xa2, va2, p)
     else:
@@ -214,7 +208,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     # controller and servovalves
     x_d, f_d = commands(t, t_seg, p, tab)
     kind = int(p[K_CTRL_KIND])
-    u, dz, c0, c1, c2, c3 = control_law(kind, x_d, f_d, x, v, p1, p2, f_load, f_hyd, y[Z], p)
+    u, dz, c0, c1, c2, c3 = control_law(kind, x_d, f_d, y[X], v, p1, p2, f_load, f_hyd, y[Z], p)
     dy[Z] = dz
     nch = 1 if kind == KIND_FIXED_AREA else 4
     order2 = p[K_SVORDER] > 1.5
@@ -232,6 +226,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
             dy[UD0 + i] = 0.0
 
     # quadratures
+    pamb = p[K_PAMB]
     dy[VOL_IN1] = q_s1 - q_r1
     dy[VOL_IN2] = q_s2 - q_r2
     dy[VOL_LEAK] = q_leak
@@ -241,6 +236,38 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     dy[E_THR0 + 1] = dp_r1 * q_r1
     dy[E_THR0 + 2] = dp_s2 * q_s2
     dy[E_THR0 + 3] = dp_r2 * q_r2
+    return x_d, f_d, u, power
+
+
+@njit(**_JIT)
+def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
+    """State derivative ``dy`` and, if ``want_out``, the outputs ``out``, at ``(t, y)``."""
+    x = y[X]
+    v = y[V]
+    p1 = y[P1]
+    p2 = y[P2]
+    rho = p[K_RHO]
+    cd = p[K_CD]
+    plam = p[K_PLAM]
+    xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
+
+    # valves
+    ar_s1, ar_r1, ar_s2, ar_r2 = valve_areas(y, p)
+    dp_s1 = p[K_PS1] - p1
+    dp_r1 = p1 - p[K_PR1]
+    dp_s2 = p[K_PS2] - p2
+    dp_r2 = p2 - p[K_PR2]
+    q_s1 = orifice_flow(ar_s1, dp_s1, cd, rho, plam)
+    q_r1 = orifice_flow(ar_r1, dp_r1, cd, rho, plam)
+    q_s2 = orifice_flow(ar_s2, dp_s2, cd, rho, plam)
+    q_r2 = orifice_flow(ar_r2, dp_r2, cd, rho, plam)
+    q_leak = p[K_CLEAK] * (p1 - p2)
+
+    f_hyd, f_fric, _, acc, f_load = mechanics(t, x, v, p1, p2, p)
+    c1, c2 = capacitances(x, p1, p2, xa1, xa2, aa1, aa2, p)
+    n1, n2 = net_inflows(q_s1, q_r1, q_s2, q_r2, q_leak, v, va1, va2, aa1, aa2, p)
+    x_d, f_d, u, power = write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
+                                     q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, dy)
 
     if want_out:
         out[O_XD] = x_d
@@ -259,7 +286,7 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
         out[O_FLOAD] = f_load
         out[O_FFRIC] = f_fric
         out[O_ACC] = acc
-        out[O_PLOAD] = f_hyd / a1
+        out[O_PLOAD] = f_hyd / p[K_A1]
         out[O_POWER] = power
 
 

@@ -50,7 +50,7 @@ def newton_steady(p, tab, guess, free, scale, rate_scale, tol, max_iter):
     for _ in range(max_iter):
         if res <= tol:
             return True, y, res
-        actuator_jacobian(-1.0, y, p, tab, -1.0, jac, work)
+        actuator_jacobian(-1.0, y, p, tab, -1.0, jac, work, dy)
         for a in range(m):
             for b in range(m):
                 js[a, b] = jac[free[a], free[b]] * scale[free[b]] / rate_scale[a]

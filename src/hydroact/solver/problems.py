@@ -41,11 +41,12 @@ def problem_rhs(t, y, p, tab, t_seg, dy):
 
 
 @njit(**_JIT)
-def problem_jacobian(t, y, p, tab, t_seg, jac, work):
-    """Analytic Jacobian of problem ``int(p[0])`` into ``jac``; False if it has none."""
+def problem_jacobian(t, y, p, tab, t_seg, jac, work, dy):
+    """Analytic Jacobian of problem ``int(p[0])`` into ``jac`` and its right-hand side
+    at the same point into ``dy``; False (nothing written) if it has none."""
     k = int(p[0])
     if k == ACTUATOR:
-        return actuator_jacobian(t, y, p, tab, t_seg, jac, work)
+        return actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy)
     return False
 
 

@@ -95,6 +95,16 @@ def _hermite(theta, h, y0, f0, y1, f1, out):
         )
 
 
+@njit(**_JIT)
+def _emit(io, t_out, t0, h, y0, f0, y1, f1, t_end, y_out):
+    """Interpolate the outputs in ``(t0, t_end]`` of the step ``t0 -> t0 + h``; next output index."""
+    n_out = t_out.size
+    while io < n_out and t_out[io] <= t_end:
+        _hermite((t_out[io] - t0) / h, h, y0, f0, y1, f1, y_out[io])
+        io += 1
+    return io
+
+
 @njit(**_FAST)
 def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out,
               use_analytic=True):
@@ -150,6 +160,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     y = y0.copy()
     ynew = y0.copy()
     ytmp = y0.copy()
+    y_prev = y0.copy()
+    f_prev = np.zeros(n)
     f0 = np.zeros(n)
     fs = np.zeros(n)
     fdt = np.zeros(n)
@@ -185,6 +197,13 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     h_prev = 0.0  # last accepted step and its error, for the predictive controller
     err_prev = 1.0
     status = SUCCESS
+    # The derivative at the end of an accepted step comes with the next step's
+    # Jacobian (one evaluation of the problem instead of two), so the outputs inside
+    # an accepted step are interpolated once that derivative is known: ``pending``.
+    pending = False
+    t_prev = 0.0
+    h_last = 0.0
+    tseg = 0.0
     nseg = bounds.size - 1
     for s in range(nseg):
         ta = bounds[s]
@@ -193,8 +212,6 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
             continue
         tseg = 0.5 * (ta + tb)
         t = ta
-        problem_rhs(t, y, p, tab, tseg, f0)
-        stats[2] += 1
         last_rejected = False
         while t < tb:
             if stats[0] + stats[1] >= max_steps:
@@ -203,9 +220,11 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
             h = min(h, h_max)
             if t + 1.05 * h >= tb:
                 h = tb - t
-            # Jacobian columns of the implicit states: analytic where the problem has
-            # it, else forward differences
-            if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work)):
+            # f and the Jacobian columns of the implicit states at (t, y): analytic
+            # where the problem has it, else forward differences
+            stats[2] += 1
+            if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work, f0)):
+                problem_rhs(t, y, p, tab, tseg, f0)
                 for jj in range(ni):
                     j = imp[jj]
                     delta = _SQRT_EPS * max(abs(y[j]), scale[j])
@@ -236,6 +255,9 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     fdt[i] = (fs[i] - f0[i]) * inv_dt
                 stats[2] += 1
             stats[3] += 1
+            if pending:
+                io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, f0, t, y_out)
+                pending = False
 
             accepted = False
             while not accepted:
@@ -306,17 +328,15 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                 if err <= 1.0:
                     accepted = True
                     tnew = t + h if t + h < tb else tb
-                    problem_rhs(tnew, ynew, p, tab, tseg, fs)
-                    stats[2] += 1
-                    while io < n_out and t_out[io] <= tnew:
-                        theta = (t_out[io] - t) / h
-                        _hermite(theta, h, y, f0, ynew, fs, y_out[io])
-                        io += 1
-                    t = tnew
                     for i in range(n):
+                        y_prev[i] = y[i]
+                        f_prev[i] = f0[i]
                         y[i] = ynew[i]
                         ytmp[i] = ynew[i]
-                        f0[i] = fs[i]
+                    t_prev = t
+                    h_last = h
+                    t = tnew
+                    pending = True
                     stats[0] += 1
                     # step control with Gustafsson's predictive correction, as in Hairer's RODAS
                     e_c = max(err, 1e-10)
@@ -348,6 +368,13 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         break
             if status != SUCCESS:
                 break
+        if pending:
+            # the segment's last step (or the last one before a failure): its end
+            # derivative with this segment's commands
+            problem_rhs(t, y, p, tab, tseg, fs)
+            stats[2] += 1
+            io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, fs, t, y_out)
+            pending = False
         if status != SUCCESS:
             break
     stats[4] = io
