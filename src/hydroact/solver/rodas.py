@@ -87,20 +87,28 @@ _SQRT_EPS = math.sqrt(np.finfo(np.float64).eps)
 
 
 @njit(**_JIT)
-def _hermite(theta, h, y0, f0, y1, f1, out):
-    for i in range(y0.size):
-        d = y1[i] - y0[i]
-        out[i] = (1.0 - theta) * y0[i] + theta * y1[i] + theta * (theta - 1.0) * (
-            (1.0 - 2.0 * theta) * d + (theta - 1.0) * h * f0[i] + theta * h * f1[i]
-        )
+def _emit(io, t_out, t0, h, y0, f0, y1, f1, t_end, y_out, cf):
+    """Write the outputs in ``(t0, t_end]`` of the step ``t0 -> t0 + h``; next output index.
 
-
-@njit(**_JIT)
-def _emit(io, t_out, t0, h, y0, f0, y1, f1, t_end, y_out):
-    """Interpolate the outputs in ``(t0, t_end]`` of the step ``t0 -> t0 + h``; next output index."""
+    Cubic Hermite interpolation through both ends and their derivatives, evaluated
+    as ``y0 + s (h f0 + s (c2 + s c3))`` with the coefficients (``cf``, scratch of
+    shape (2, n)) formed once per step.
+    """
     n_out = t_out.size
+    if io >= n_out or t_out[io] > t_end:
+        return io
+    n = y0.size
+    for i in range(n):
+        d = y1[i] - y0[i]
+        a = h * f0[i]
+        b = h * f1[i]
+        cf[0, i] = 3.0 * d - 2.0 * a - b
+        cf[1, i] = a + b - 2.0 * d
     while io < n_out and t_out[io] <= t_end:
-        _hermite((t_out[io] - t0) / h, h, y0, f0, y1, f1, y_out[io])
+        s = (t_out[io] - t0) / h
+        row = y_out[io]
+        for i in range(n):
+            row[i] = y0[i] + s * (h * f0[i] + s * (cf[0, i] + s * cf[1, i]))
         io += 1
     return io
 
@@ -162,6 +170,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     ytmp = y0.copy()
     y_prev = y0.copy()
     f_prev = np.zeros(n)
+    cf = np.zeros((2, n))
     f0 = np.zeros(n)
     fs = np.zeros(n)
     fdt = np.zeros(n)
@@ -256,7 +265,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                 stats[2] += 1
             stats[3] += 1
             if pending:
-                io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, f0, t, y_out)
+                io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, f0, t, y_out, cf)
                 pending = False
 
             accepted = False
@@ -373,7 +382,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
             # derivative with this segment's commands
             problem_rhs(t, y, p, tab, tseg, fs)
             stats[2] += 1
-            io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, fs, t, y_out)
+            io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, fs, t, y_out, cf)
             pending = False
         if status != SUCCESS:
             break
