@@ -109,10 +109,12 @@ def test_orifice_monotone_in_area(area: float, factor: float, dp: float) -> None
 @settings(max_examples=300, deadline=None)
 @given(dp1=st.floats(-5e7, 5e7, allow_nan=False), dp2=st.floats(-5e7, 5e7, allow_nan=False))
 def test_orifice_monotone_in_dp(dp1: float, dp2: float) -> None:
-    """q is a non-decreasing function of dp (strictly increasing in exact arithmetic)."""
+    """q is a non-decreasing function of dp (strictly increasing in exact arithmetic; in
+    floating point two drops a few ulps apart may round the other way by an ulp)."""
     lo, hi = min(dp1, dp2), max(dp1, dp2)
     a = 2.7e-6
-    assert orifice_flow(a, hi, CD, RHO, P_LAM) >= orifice_flow(a, lo, CD, RHO, P_LAM)
+    q_lo = orifice_flow(a, lo, CD, RHO, P_LAM)
+    assert orifice_flow(a, hi, CD, RHO, P_LAM) >= q_lo - 4.0 * np.finfo(float).eps * abs(q_lo)
 
 
 # ----------------------------------------------------------------------------- Hopsan 4/3 valve

@@ -114,6 +114,37 @@ def _emit(io, t_out, t0, h, y0, f0, y1, f1, t_end, y_out, cf):
 
 
 @njit(**_FAST)
+def _start_step(t, y, f0, p, tab, t_seg, atol, rtol, n_err, ytmp, fs):
+    """A starting step from the sizes of y, f and the change of f over a trial Euler step.
+
+    The estimate of Hairer, Norsett & Wanner (*Solving ODEs I*, Sec. II.4) for a
+    method of order 4; ``ytmp`` is left equal to ``y``, ``fs`` is scratch.
+    """
+    n = y.size
+    d0 = 0.0
+    d1 = 0.0
+    for i in range(n):
+        sc = atol[i] + rtol * abs(y[i])
+        d0 += (y[i] / sc) ** 2
+        d1 += (f0[i] / sc) ** 2
+    d0 = math.sqrt(d0 / n_err)
+    d1 = math.sqrt(d1 / n_err)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    for i in range(n):
+        ytmp[i] = y[i] + h0 * f0[i]
+    problem_rhs(t + h0, ytmp, p, tab, t_seg, fs)
+    d2 = 0.0
+    for i in range(n):
+        sc = atol[i] + rtol * abs(y[i])
+        d2 += ((fs[i] - f0[i]) / sc) ** 2
+        ytmp[i] = y[i]
+    d2 = math.sqrt(d2 / n_err) / h0
+    big = max(d1, d2)
+    h1 = max(1e-6, 1e-3 * h0) if big <= 1e-15 else (0.01 / big) ** 0.2
+    return min(100.0 * h0, h1)
+
+
+@njit(**_FAST)
 def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out,
               use_analytic=True):
     """Integrate problem ``p[0]`` from ``bounds[0]`` to ``bounds[-1]``.
@@ -222,6 +253,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         tseg = 0.5 * (ta + tb)
         t = ta
         last_rejected = False
+        restart = s > 0
         while t < tb:
             if stats[0] + stats[1] >= max_steps:
                 status = MAX_STEPS
@@ -267,6 +299,14 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
             if pending:
                 io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, f0, t, y_out, cf)
                 pending = False
+            if restart:
+                # past a breakpoint the step carried over from before it is no guide to
+                # the new dynamics: estimate one rather than reject down from it
+                h = min(h, _start_step(t, y, f0, p, tab, tseg, atol, rtol, n_err, ytmp, fs))
+                if t + 1.05 * h >= tb:
+                    h = tb - t
+                stats[2] += 1
+                restart = False
 
             accepted = False
             while not accepted:
