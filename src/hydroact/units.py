@@ -69,7 +69,8 @@ def _dims(u: Any) -> str:
     d = dict(u.dimensionality)
     if not d:
         return "dimensionless"
-    return "*".join(f"{k.strip('[]')}" + ("" if v == 1 else f"^{int(v) if v == int(v) else float(v)}") for k, v in d.items())
+    return "*".join(f"{k.strip('[]')}" + ("" if v == 1 else f"^{int(v) if v == int(v) else float(v)}")
+                    for k, v in d.items())
 
 
 def _name(u: Any) -> str:

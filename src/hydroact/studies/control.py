@@ -106,8 +106,9 @@ def default_conditions(actuator: Actuator, step_amplitude: float = 0.01) -> list
             out.append(LoadCondition("F = 0", {}, step_amplitude, "no external force"))
             continue
         kind = "assisting" if frac > 0 else "opposing"
-        out.append(LoadCondition(f"F = {frac:+.2f} F_stall", {"piston.external_force": frac * fs}, step_amplitude,
-                                 f"constant {kind} force {abs(frac) * fs / 1e3:.3g} kN ({abs(frac):.2f} x stall force)"))
+        note = f"constant {kind} force {abs(frac) * fs / 1e3:.3g} kN ({abs(frac):.2f} x stall force)"
+        out.append(LoadCondition(f"F = {frac:+.2f} F_stall", {"piston.external_force": frac * fs},
+                                 step_amplitude, note))
     # the negative step is driven by the weaker side-2 supply: half as large, so that the load
     # spring stays within its (lower) stall force
     for amp in (step_amplitude, -0.5 * step_amplitude):

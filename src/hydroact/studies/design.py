@@ -105,13 +105,14 @@ class DesignResult:
 
     def message(self) -> str:
         """A readable summary, a few lines."""
-        lim = f"rise time <= {self.max_rise_time * 1e3:.4g} ms, disturbance force <= {self.max_disturbance_force / 1e3:.4g} kN"
+        lim = (f"rise time <= {self.max_rise_time * 1e3:.4g} ms, "
+               f"disturbance force <= {self.max_disturbance_force / 1e3:.4g} kN")
         c = self.closest
         if not self.feasible:
             parts = []
             if c.rise_time > self.max_rise_time or not math.isfinite(c.rise_time):
-                parts.append(f"rise time {_ms(c.rise_time)} exceeds {self.max_rise_time * 1e3:.4g} ms"
-                             + (f" by {100 * (c.rise_time / self.max_rise_time - 1):.1f} %" if math.isfinite(c.rise_time) else ""))
+                by = f" by {100 * (c.rise_time / self.max_rise_time - 1):.1f} %" if math.isfinite(c.rise_time) else ""
+                parts.append(f"rise time {_ms(c.rise_time)} exceeds {self.max_rise_time * 1e3:.4g} ms" + by)
             if c.max_disturbance_force > self.max_disturbance_force:
                 parts.append(f"force {c.max_disturbance_force / 1e3:.4g} kN exceeds "
                              f"{self.max_disturbance_force / 1e3:.4g} kN by "
@@ -411,7 +412,8 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         n_eval += len(store) - before
         refined = [point(k) for k in sorted(store) if k not in set(ks.tolist())]
     allk = sorted(store)
-    closest = min((point(k) for k in allk), key=lambda p: (p.violation, -p.stiffness if priority == "speed" else p.stiffness))
+    closest = min((point(k) for k in allk),
+                  key=lambda p: (p.violation, -p.stiffness if priority == "speed" else p.stiffness))
     if runs and optimum is not None:
         closest = optimum
     return DesignResult(

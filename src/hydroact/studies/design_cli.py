@@ -40,8 +40,10 @@ def add_design_parsers(sub: Any, set_help: str) -> None:
                    help="largest acceptable maximum disturbance force, e.g. '9 kN'")
     p.add_argument("--priority", default="speed", choices=("speed", "compliance"),
                    help="speed: the stiffest feasible design; compliance: the softest (default: speed)")
-    p.add_argument("--k-min", default="1e4 N/m", metavar="STIFFNESS", help="softest stiffness of the grid (default 1e4 N/m)")
-    p.add_argument("--k-max", default="1e8 N/m", metavar="STIFFNESS", help="stiffest stiffness of the grid (default 1e8 N/m)")
+    p.add_argument("--k-min", default="1e4 N/m", metavar="STIFFNESS",
+                   help="softest stiffness of the grid (default 1e4 N/m)")
+    p.add_argument("--k-max", default="1e8 N/m", metavar="STIFFNESS",
+                   help="stiffest stiffness of the grid (default 1e8 N/m)")
     p.add_argument("--points", default="30", metavar="N", help="grid points, log spaced (default 30)")
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=set_help)
     p.add_argument("--out", default=None, metavar="DIR", type=Path,
