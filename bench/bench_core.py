@@ -159,7 +159,7 @@ def machine_info() -> None:
 def time_side_by_side(act: h.Actuator, exp, rounds: int, hy_per_round: int = 10) -> dict:
     """Interleaved timing: each round runs the reference, LSODA on the compiled RHS, and
     ``hy_per_round`` hydroact simulations, so that all three see the same machine load."""
-    hy, hy_solver, rf, sc = [], [], [], []
+    hy, hy_solver, rf, sc, paired = [], [], [], [], []
     r_hy = r_ref = r_sc = None
     scipy_solver = h.ScipyReference(method="LSODA")
     for _ in range(rounds):
@@ -169,14 +169,18 @@ def time_side_by_side(act: h.Actuator, exp, rounds: int, hy_per_round: int = 10)
         t0 = time.perf_counter()
         r_sc = h.simulate(act, exp, scipy_solver)
         sc.append(time.perf_counter() - t0)
+        this_round = []
         for _ in range(hy_per_round):
             t0 = time.perf_counter()
             r_hy = h.simulate(act, exp)
-            hy.append(time.perf_counter() - t0)
+            this_round.append(time.perf_counter() - t0)
             hy_solver.append(r_hy.stats.wall_time)
+        hy += this_round
+        # the reference against hydroact in the same round (same machine load)
+        paired.append(rf[-1] / med(this_round))
     return {
         "hy": {"wall": med(hy), "wall_min": min(hy), "solver": med(hy_solver), "result": r_hy, "n": len(hy)},
-        "ref": {"wall": med(rf), "wall_min": min(rf), "result": r_ref, "n": len(rf)},
+        "ref": {"wall": med(rf), "wall_min": min(rf), "result": r_ref, "n": len(rf), "paired": med(paired)},
         "sc": {"wall": med(sc), "wall_min": min(sc), "result": r_sc, "n": len(sc)},
     }
 
@@ -376,7 +380,8 @@ def main() -> None:
           f"{rows['step']['ref']['n']} runs of each SciPy version; 'ratio' = SciPy wall / hydroact wall)")
     for name, r in rows.items():
         print(f"  {name:12s} ratio of the fastest runs (min/min): ref LSODA {r['ref']['wall_min'] / r['hy']['wall_min']:.1f}x, "
-              f"LSODA+numba {r['sc']['wall_min'] / r['hy']['wall_min']:.1f}x")
+              f"LSODA+numba {r['sc']['wall_min'] / r['hy']['wall_min']:.1f}x; median of the per-round ratios "
+              f"(each round's reference run over its hydroact median): {r['ref']['paired']:.1f}x")
     for name, r in rows.items():
         rf, sc = r["ref"], r["sc"]
         print(f"  {name:12s} ref LSODA: {rf['result'].stats.rhs_evaluations} RHS evals, "
@@ -472,8 +477,9 @@ def main() -> None:
     print(f"  one step simulation <= 1 ms           : {fmt_t(step_wall)} (solver only "
           f"{fmt_t(rows['step']['hy']['solver'])})  {ok(step_wall <= TARGET_STEP_S)}")
     speed_min = min(r["ref"]["wall_min"] / r["hy"]["wall_min"] for r in rows.values())
+    speed_paired = min(r["ref"]["paired"] for r in rows.values())
     print(f"  >= 50x faster than the SciPy version  : {speed:.1f}x (medians; {speed_min:.1f}x fastest runs; "
-          f"the lower of step/disturbance)  {ok(speed >= TARGET_SPEEDUP)}")
+          f"{speed_paired:.1f}x per-round pairs; the lower of step/disturbance)  {ok(speed >= TARGET_SPEEDUP)}")
     print(f"  1000-point sweep, both exps, <= 1 s   : {fmt_t(tot1000)}{scale_note} on "
           f"{numba.get_num_threads()} threads  {ok(tot1000 <= TARGET_SWEEP_S)}")
     comp = sum(e["integrate"] for e in sw["exps"].values()) * 1000 / args.points
