@@ -2,21 +2,33 @@
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import inspect
+import pickle
+from pathlib import Path
 
 import pytest
 
 import hydroact
+import hydroact.cli
+import hydroact.cli.common
+import hydroact.errors
 import hydroact.metrics
 import hydroact.physics
+import hydroact.plotting
+import hydroact.report
 import hydroact.studies
+from hydroact.errors import ConfigError, ParameterError, SimulationError, SweepError, UnitError, UserError
+
+SRC = Path(hydroact.__file__).parent
 
 ALLOWED_VAR_KEYWORD = {"Actuator.with_values", "Actuator.replace"}  # dotted keys / component names, all validated
 
 
 def _public_functions():
-    mods = (hydroact, hydroact.metrics, hydroact.physics, hydroact.studies)
+    mods = (hydroact, hydroact.metrics, hydroact.physics, hydroact.studies, hydroact.errors, hydroact.plotting,
+            hydroact.report, hydroact.cli, hydroact.cli.common, *hydroact.cli.COMMANDS, *hydroact.report.SECTIONS)
     seen = set()
     for mod in mods:
         for name in getattr(mod, "__all__", []):
@@ -72,3 +84,53 @@ def test_components_are_frozen() -> None:
     act = hydroact.Actuator()
     with pytest.raises(dataclasses.FrozenInstanceError):
         act.piston.mass = 2.0  # type: ignore[misc]
+
+
+def _imports(path: Path) -> set[str]:
+    """Absolute names of the hydroact modules that ``path`` imports (relative imports resolved)."""
+    package = ["hydroact", *path.relative_to(SRC).with_suffix("").parts][:-1]  # the package holding the module
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package[:len(package) - node.level + 1] if node.level else []
+            mod = ".".join([*base, *([node.module] if node.module else [])])
+            names.add(mod)
+            names.update(f"{mod}.{a.name}" for a in node.names)
+    return {n for n in names if n == "hydroact" or n.startswith("hydroact.")}
+
+
+def test_no_library_module_imports_the_command_line() -> None:
+    for path in SRC.rglob("*.py"):
+        rel = path.relative_to(SRC)
+        if rel.parts[0] in ("cli", "__main__.py"):
+            continue
+        bad = {n for n in _imports(path) if n == "hydroact.cli" or n.startswith("hydroact.cli.")}
+        assert not bad, f"{rel} imports {sorted(bad)}"
+
+
+def test_errors_module_imports_nothing_from_hydroact() -> None:
+    assert _imports(SRC / "errors.py") == set()
+
+
+def test_result_metrics_plotting_form_no_circle() -> None:
+    for name in ("metrics.py", "plotting.py"):
+        assert "hydroact.result" not in _imports(SRC / name), name
+
+
+def test_user_errors_share_one_base_and_survive_pickling() -> None:
+    for cls in (ConfigError, ParameterError, SweepError, UnitError):
+        assert issubclass(cls, UserError) and issubclass(cls, ValueError)
+    assert hydroact.ParameterError is ParameterError and hydroact.SimulationError is SimulationError
+    err = pickle.loads(pickle.dumps(SimulationError("step size too small", 0.25, {"x": 1e-3})))
+    assert (err.reason, err.t, err.state, str(err)) == ("step size too small", 0.25, {"x": 1e-3},
+                                                         "simulation failed at t = 0.25 s: step size too small "
+                                                         "(state: x=0.001)")
+    err2 = pickle.loads(pickle.dumps(ParameterError("piston.mass", "must be > 0")))
+    assert (err2.key, str(err2)) == ("piston.mass", "piston.mass: must be > 0")
+
+
+def test_report_sections_have_the_section_interface() -> None:
+    for section in hydroact.report.SECTIONS:
+        assert isinstance(section.TITLE, str) and isinstance(section.PROGRESS, str) and callable(section.build)

@@ -15,6 +15,8 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from .errors import ParameterError
+
 __all__ = [
     "ParameterError",
     "Fluid",
@@ -29,15 +31,6 @@ __all__ = [
     "Load",
     "unit_of",
 ]
-
-
-class ParameterError(ValueError):
-    """A parameter value is not physical; ``key`` names the offending field."""
-
-    def __init__(self, key: str, message: str) -> None:
-        super().__init__(f"{key}: {message}")
-        self.key = key
-        self.message = message
 
 
 def _f(default: Any, unit: str, doc: str) -> Any:

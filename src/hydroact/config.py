@@ -59,6 +59,7 @@ from .components import (
 )
 from .controllers import CONTROLLER_KINDS, Controller
 from .experiments import Disturbance, Experiment, SquareWave, Step
+from .errors import ConfigError
 from .units import UnitError, format_value, parse_value
 
 __all__ = [
@@ -87,10 +88,6 @@ CONFIG_EXPERIMENTS: dict[str, type[Experiment]] = {"step": Step, "disturbance": 
 
 _TOP_KEYS = ("name", "source", "experiment")
 _UNSET = ("none", "unset")
-
-
-class ConfigError(ValueError):
-    """A configuration is invalid; the message is one line naming the key (and file)."""
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .experiments import Disturbance, SquareWave, Step
-from .result import Result
+from .signals import Signals
 
 __all__ = [
     "StepInfo",
@@ -49,7 +49,7 @@ class StepInfo:
     peak_time: float
 
 
-def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float = 0.02) -> StepInfo:
+def step_info(result: Signals, low: float = 0.1, high: float = 0.9, band: float = 0.02) -> StepInfo:
     """Rise time (``low``-``high`` of the commanded change), overshoot, settling time, error.
 
     Parameters
@@ -100,7 +100,7 @@ def step_info(result: Result, low: float = 0.1, high: float = 0.9, band: float =
     return StepInfo(float(rise), overshoot, settling, float(xd[-1] - x[-1]), float(t[ipk] - t_step))
 
 
-def rise_time(result: Result) -> float:
+def rise_time(result: Signals) -> float:
     """10-90 % rise time of the position response [s] (Wells et al. 1990: active performance).
 
     Parameters
@@ -116,7 +116,7 @@ def rise_time(result: Result) -> float:
     return step_info(result).rise_time
 
 
-def max_disturbance_force(result: Result, signal: str = "force_actuator", window: str = "pulse") -> float:
+def max_disturbance_force(result: Signals, signal: str = "force_actuator", window: str = "pulse") -> float:
     """Largest change of the actuator force caused by the disturbance [N].
 
     Wells et al. (1990), passive performance: the maximum force generated at the
@@ -155,7 +155,7 @@ def max_disturbance_force(result: Result, signal: str = "force_actuator", window
     return float(np.max(np.abs(f[sel] - f0)))
 
 
-def peak_pressures(result: Result) -> tuple[float, float]:
+def peak_pressures(result: Signals) -> tuple[float, float]:
     """Highest absolute pressure in chamber 1 and chamber 2 [Pa].
 
     Parameters
@@ -171,7 +171,7 @@ def peak_pressures(result: Result) -> tuple[float, float]:
     return float(np.max(result["p1"])), float(np.max(result["p2"]))
 
 
-def energy(result: Result) -> dict[str, float]:
+def energy(result: Signals) -> dict[str, float]:
     """Energy drawn from the supplies and throttled in each valve over the run [J].
 
     Supply energy is the gauge supply pressure times supply flow, integrated; the
@@ -195,7 +195,7 @@ def energy(result: Result) -> dict[str, float]:
     return out
 
 
-def summary(result: Result) -> dict[str, float]:
+def summary(result: Signals) -> dict[str, float]:
     """All metrics that apply to the result's experiment, as one flat dict (SI units).
 
     Parameters

@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-    from .result import Result
+    from .signals import Signals
 
 __all__ = ["plot_result"]
 
 
-def plot_result(result: "Result", path: str | Path | None = None, dpi: int = 130) -> "Figure":
+def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 130) -> "Figure":
     """Four stacked panels over time [ms]: position, chamber pressures, valve areas, forces.
 
     Parameters

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .errors import SimulationError
 from .model import layout as L
 
 if TYPE_CHECKING:
@@ -29,17 +30,6 @@ class SolverStats:
     jacobians: int
     termination: str
     wall_time: float
-
-
-class SimulationError(RuntimeError):
-    """The integrator failed; carries the time and named state where it stopped."""
-
-    def __init__(self, reason: str, t: float, state: dict[str, float]) -> None:
-        worst = ", ".join(f"{k}={v:.6g}" for k, v in list(state.items())[:8])
-        super().__init__(f"simulation failed at t = {t:.6g} s: {reason} (state: {worst})")
-        self.reason = reason
-        self.t = t
-        self.state = state
 
 
 class Result:

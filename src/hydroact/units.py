@@ -30,6 +30,8 @@ from typing import Any
 
 import pint
 
+from .errors import UnitError
+
 __all__ = ["UnitError", "ureg", "parse_value", "format_value", "display_unit"]
 
 #: The one unit registry of hydroact. Exact rational conversion factors make
@@ -41,15 +43,6 @@ _NUMBER = re.compile(
     re.IGNORECASE,
 )
 _ANGULAR_NAMES = ("radian", "revolution", "turn", "cycle", "degree")
-
-
-class UnitError(ValueError):
-    """A value could not be converted to its field's SI unit; ``key`` names the field."""
-
-    def __init__(self, key: str, message: str) -> None:
-        super().__init__(f"{key}: {message}")
-        self.key = key
-        self.message = message
 
 
 def _units(text: str, key: str) -> Any:

@@ -12,6 +12,7 @@ from scipy import optimize
 
 from ..actuator import Actuator
 from ..components import Accumulator
+from ..errors import SteadyStateError
 from ..experiments import Experiment
 from . import layout as L
 from .control_laws import KIND_FIXED_AREA
@@ -19,10 +20,6 @@ from .rhs import evaluate
 from .steady import newton_steady
 
 __all__ = ["Assembled", "assemble", "pack", "SteadyStateError"]
-
-
-class SteadyStateError(RuntimeError):
-    """The initial steady state could not be found."""
 
 
 def _pack_accumulator(p: np.ndarray, k: int, acc: Accumulator | None) -> None:

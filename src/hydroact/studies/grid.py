@@ -35,6 +35,8 @@ import numpy as np
 
 from ..components import ParameterError
 from ..config import Config, ConfigError, read_config
+from ..errors import SweepError
+from .options import SAMPLING_METHODS
 from ..units import UnitError, parse_value
 
 __all__ = ["SweepError", "ParamSpec", "parse_param", "resolve_params", "generate_points", "apply_point",
@@ -42,15 +44,10 @@ __all__ = ["SweepError", "ParamSpec", "parse_param", "resolve_params", "generate
 
 GRID_KINDS = ("lin", "log", "list")
 DISTRIBUTION_KINDS = ("uniform", "normal")
-SAMPLING_METHODS = ("lhs", "random")
 _PREFIXED = ("lin", "log", "uniform", "normal")
 _NARGS = {"lin": 3, "log": 3, "uniform": 2, "normal": 2}
 _FORMS = {"lin": "lin:START:STOP:N", "log": "log:START:STOP:N", "uniform": "uniform:LO:HI",
           "normal": "normal:MEAN:SD"}
-
-
-class SweepError(ValueError):
-    """A sweep is misconfigured; the message is one line."""
 
 
 @dataclass(frozen=True)

@@ -39,7 +39,7 @@ from ..config import Config
 from . import store
 from .executors import ChunkFailure, DaskExecutor, LocalExecutor, WorkerProblem, make_task
 from .grid import SAMPLING_METHODS, ParamSpec, SweepError, generate_points, resolve_params
-from .sweep_cli import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES  # shared with the CLI
+from .options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES  # shared with the CLI
 
 __all__ = ["SweepPlan", "SweepSummary", "plan_sweep", "run_sweep", "sweep", "EXPERIMENT_CHOICES",
            "DEFAULT_CHUNK_SIZE", "stored_chunk_size"]

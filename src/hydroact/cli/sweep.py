@@ -7,12 +7,11 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["add_sweep_parser", "cmd_sweep", "EXPERIMENT_CHOICES", "DEFAULT_CHUNK_SIZE"]
+from ..errors import UserError
+from ..studies.options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES, SAMPLING_METHODS
+from .common import add_set_argument, add_source_arguments, resolve_source
 
-#: Experiments a sweep can run ("both" = step and disturbance).
-EXPERIMENT_CHOICES = ("step", "disturbance", "both")
-DEFAULT_CHUNK_SIZE = 128
-SAMPLING_CHOICES = ("lhs", "random")
+__all__ = ["register", "cmd_sweep"]
 
 # --------------------------------------------------------------------------- command line
 
@@ -65,25 +64,29 @@ def _positive_int(name: str) -> Any:
     return conv
 
 
-def add_sweep_parser(sub: Any, set_help: str) -> argparse.ArgumentParser:
-    """Register the ``sweep`` subcommand on the subparsers ``sub`` of the hydroact parser."""
+def register(sub: Any) -> None:
+    """Register ``sweep`` on the sub-command parser ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-commands of the ``hydroact`` parser.
+    """
     p = sub.add_parser("sweep", help="sweep parameters (grid or samples) and store all metrics",
                        description=_DESCRIPTION, epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("config", nargs="?", default=None, metavar="FILE", help="a TOML configuration file")
-    p.add_argument("--preset", default=None, metavar="NAME",
-                   help="a bundled preset (see 'hydroact presets'); default: the default preset")
+    add_source_arguments(p)
     p.add_argument("--param", "-p", dest="params", action="append", default=[], metavar="KEY=SPEC",
                    help="a swept parameter, e.g. accumulators.stiffness=log:1e4:1e8:20 (accumulators.FIELD "
                         "sets both accumulators); repeatable; required")
     p.add_argument("--samples", type=_positive_int("--samples"), default=None, metavar="N",
                    help="number of samples of the distributions (uniform:..., normal:...)")
-    p.add_argument("--sampling", choices=SAMPLING_CHOICES, default="lhs",
+    p.add_argument("--sampling", choices=SAMPLING_METHODS, default="lhs",
                    help="lhs: Latin hypercube (default); random: independent draws")
     p.add_argument("--seed", type=int, default=0, metavar="S",
                    help="seed of the sampling and of the shuffle of points into chunks (default 0)")
     p.add_argument("--experiment", "-e", choices=EXPERIMENT_CHOICES, default="both",
                    help="experiments to run at each point (default: both = step and disturbance)")
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=set_help)
+    add_set_argument(p)
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
                    help="output folder (must be new or empty, unless --resume)")
     p.add_argument("--resume", action="store_true",
@@ -98,27 +101,26 @@ def add_sweep_parser(sub: Any, set_help: str) -> argparse.ArgumentParser:
                        help="start a local Dask cluster of N single-threaded worker processes")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar (shown only on a terminal anyway)")
     p.set_defaults(func=cmd_sweep)
-    return p
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """The ``hydroact sweep`` command."""
-    from ..cli import UserError
-    from ..config import preset_names, preset_path
-    from .grid import SweepError
-    from .sweep import plan_sweep, run_sweep, stored_chunk_size
+    """Run ``hydroact sweep``: plan the sweep, run it (resumably), print its summary.
 
-    if args.config is not None and args.preset is not None:
-        raise UserError("give either FILE or --preset, not both")
-    if args.preset is not None:
-        preset_path(args.preset)  # unknown preset: one-line error with suggestions
-        source = args.preset
-    elif args.config is not None:
-        source = args.config
-        if not Path(source).exists() and source not in preset_names():
-            raise UserError(f"cannot read {source!r}: no such file")
-    else:
-        source = "default"
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit code (0, or 130 when interrupted).
+    """
+    from ..studies.sweep import plan_sweep, run_sweep, stored_chunk_size
+
+    source, _, file = resolve_source(args.config, args.preset)
+    if file is not None and not Path(file).exists():
+        raise UserError(f"cannot read {file!r}: no such file")
     if not args.params:
         raise UserError("give at least one --param KEY=SPEC, e.g. --param accumulators.stiffness=log:1e4:1e8:20 "
                         "(see 'hydroact sweep --help')")
@@ -130,8 +132,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                           samples=args.samples, sampling=args.sampling, seed=args.seed, chunk_size=chunk_size)
         summary = run_sweep(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
                             quiet=args.quiet)
-    except SweepError as exc:
-        raise UserError(str(exc)) from None
     except KeyboardInterrupt:
         sys.stderr.write(f"error: interrupted; the finished chunks are in {args.out}/parts; "
                          f"run the same command with --resume to continue\n")

@@ -1,0 +1,122 @@
+"""What every ``hydroact`` command shares: one-line errors, the configuration source, ``--set``, ``--out``.
+
+Light to import (argparse and pathlib only): the library loads where a command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+from ..errors import UserError
+
+__all__ = ["Parser", "fail", "one_line", "add_source_arguments", "add_set_argument", "resolve_source",
+           "SET_HELP"]
+
+SET_HELP = ("change one parameter, e.g. --set accumulator_1.stiffness='2e5 N/m' or "
+            "--set experiment.step.amplitude='5 mm'; repeatable. Plain numbers are SI.")
+
+
+def one_line(text: object) -> str:
+    """``text`` with every run of white space (newlines included) made one space.
+
+    Parameters
+    ----------
+    text : object
+        A message (its ``str`` is used).
+
+    Returns
+    -------
+    str
+        The message on one line.
+    """
+    return " ".join(str(text).split())
+
+
+def fail(message: object) -> NoReturn:
+    """Print ``error: MESSAGE`` (one line) on stderr and exit with status 2.
+
+    Parameters
+    ----------
+    message : object
+        What went wrong (its ``str`` is used).
+    """
+    sys.stderr.write(f"error: {one_line(message)}\n")
+    raise SystemExit(2)
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``error: ...``) and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Report a command-line error in one line and exit with status 2.
+
+        Parameters
+        ----------
+        message : str
+            argparse's description of the problem.
+        """
+        fail(f"{message} (see '{self.prog} --help')")
+
+
+def add_source_arguments(p: argparse.ArgumentParser) -> None:
+    """Add the configuration source: a positional ``FILE`` and ``--preset NAME``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The parser of one command.
+    """
+    p.add_argument("config", nargs="?", default=None, metavar="FILE", help="a TOML configuration file")
+    p.add_argument("--preset", default=None, metavar="NAME", help="a bundled preset (see 'hydroact presets')")
+
+
+def add_set_argument(p: argparse.ArgumentParser) -> None:
+    """Add the repeatable ``--set KEY=VALUE`` option (stored as ``args.overrides``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The parser of one command.
+    """
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=SET_HELP)
+
+
+def resolve_source(config: str | None, preset: str | None) -> tuple[str, str | None, str | None]:
+    """The configuration a command reads, from its ``FILE`` and ``--preset`` arguments.
+
+    Parameters
+    ----------
+    config : str or None
+        The positional ``FILE`` (a preset name is accepted too, when no such file exists).
+    preset : str or None
+        The ``--preset`` argument.
+
+    Returns
+    -------
+    source : str
+        What to pass to :func:`hydroact.config.read_config`.
+    preset : str or None
+        The preset's name, when the source is a bundled preset.
+    file : str or None
+        The file's name, when the source is a file.
+
+    Raises
+    ------
+    UserError
+        Both given, or an unknown preset (with suggestions).
+    """
+    from ..config import preset_names, preset_path
+
+    if config is not None and preset is not None:
+        raise UserError("give either FILE or --preset, not both")
+    if preset is not None:
+        preset_path(preset)  # unknown preset: one-line ConfigError with suggestions
+        return preset, preset, None
+    if config is not None:
+        if not Path(config).exists() and config in preset_names():
+            return config, config, None
+        return config, None, config
+    return "default", "default", None

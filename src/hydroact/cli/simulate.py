@@ -1,0 +1,175 @@
+"""The ``hydroact simulate`` command: one experiment on one configuration, its metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import UserError
+from .common import add_set_argument, add_source_arguments, resolve_source
+
+__all__ = ["register", "cmd_simulate", "metrics_table", "METRIC_UNITS"]
+
+#: Display of each metric in the table: (label, unit, factor applied to the SI value).
+_METRIC_DISPLAY: dict[str, tuple[str, str, float]] = {
+    "rise_time": ("rise time (10-90 %)", "ms", 1e3),
+    "overshoot": ("overshoot", "%", 1.0),
+    "settling_time": ("settling time (2 %)", "ms", 1e3),
+    "steady_state_error": ("steady-state error", "mm", 1e3),
+    "peak_time": ("peak time", "ms", 1e3),
+    "max_disturbance_force": ("max disturbance force (actuator)", "N", 1.0),
+    "max_disturbance_force_load": ("max disturbance force (load)", "N", 1.0),
+    "max_force_change_after_start": ("max force change after the start", "N", 1.0),
+    "peak_pressure_1": ("peak pressure, chamber 1", "MPa", 1e-6),
+    "peak_pressure_2": ("peak pressure, chamber 2", "MPa", 1e-6),
+    "energy_supply": ("energy from the supply", "J", 1.0),
+    "energy_throttle_s1": ("energy throttled, supply->1", "J", 1.0),
+    "energy_throttle_r1": ("energy throttled, 1->return", "J", 1.0),
+    "energy_throttle_s2": ("energy throttled, supply->2", "J", 1.0),
+    "energy_throttle_r2": ("energy throttled, 2->return", "J", 1.0),
+    "energy_throttle_total": ("energy throttled, total", "J", 1.0),
+}
+
+#: SI unit of each metric, written with the JSON output.
+METRIC_UNITS = {
+    "rise_time": "s", "overshoot": "%", "settling_time": "s", "steady_state_error": "m", "peak_time": "s",
+    "max_disturbance_force": "N", "max_disturbance_force_load": "N", "max_force_change_after_start": "N",
+    "peak_pressure_1": "Pa",
+    "peak_pressure_2": "Pa", "energy_supply": "J", "energy_throttle_s1": "J", "energy_throttle_r1": "J",
+    "energy_throttle_s2": "J", "energy_throttle_r2": "J", "energy_throttle_total": "J",
+}
+
+_EXPERIMENT_CHOICES = ("step", "disturbance", "square")
+
+
+def register(sub: Any) -> None:
+    """Register ``simulate`` on the sub-command parser ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-commands of the ``hydroact`` parser.
+    """
+    p = sub.add_parser("simulate", help="simulate an experiment and print its metrics",
+                       description="Simulate one experiment on a preset or a TOML configuration and print "
+                                   "the metrics (rise time, overshoot, disturbance force, peak pressures, "
+                                   "energy). Without FILE or --preset, the default preset is used.")
+    add_source_arguments(p)
+    p.add_argument("--experiment", "-e", default="step", choices=_EXPERIMENT_CHOICES,
+                   help="the experiment to run (default: step)")
+    add_set_argument(p)
+    p.add_argument("--out", default=None, metavar="DIR", type=Path,
+                   help="write timeseries.csv, metrics.json, config.toml and figure.png to DIR")
+    p.add_argument("--json", action="store_true",
+                   help="print the metrics (SI units) as one JSON object on stdout, and nothing else")
+    p.set_defaults(func=cmd_simulate)
+
+
+def _fmt(value: float, factor: float) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    v = value * factor
+    return f"{v:.0f}" if abs(v) >= 1e4 else f"{v:.4g}"
+
+
+def metrics_table(metrics: dict[str, float]) -> str:
+    """The metrics as an aligned text table with readable units.
+
+    Parameters
+    ----------
+    metrics : dict
+        Metric name -> value (SI units).
+
+    Returns
+    -------
+    str
+        One line per metric: label, value and unit.
+    """
+    rows = []
+    for key, value in metrics.items():
+        label, unit, factor = _METRIC_DISPLAY.get(key) or _guess_display(key)
+        if unit == "N" and isinstance(value, float) and abs(value) >= 1e3:
+            unit, factor = "kN", 1e-3
+        shown = _fmt(value, factor)
+        rows.append((label, shown, "" if shown == "n/a" else unit))
+    w0 = max(len(r[0]) for r in rows)
+    w1 = max(len(r[1]) for r in rows)
+    return "\n".join(f"{a:<{w0}}  {b:>{w1}} {c}".rstrip() for a, b, c in rows)
+
+
+def _guess_display(key: str) -> tuple[str, str, float]:
+    """Display of a metric this table does not know yet, from its name."""
+    for word, unit, factor in (("pressure", "MPa", 1e-6), ("force", "N", 1.0), ("energy", "J", 1.0),
+                               ("time", "ms", 1e3)):
+        if word in key:
+            return key.replace("_", " "), unit, factor
+    return key.replace("_", " "), "", 1.0
+
+
+def _si_unit(key: str) -> str:
+    if key in METRIC_UNITS:
+        return METRIC_UNITS[key]
+    unit = _guess_display(key)[1]
+    return {"MPa": "Pa", "ms": "s"}.get(unit, unit)
+
+
+def _jsonable(metrics: dict[str, float]) -> dict[str, float | None]:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else float(v)) for k, v in metrics.items()}
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Run ``hydroact simulate``: simulate, print the metrics, optionally write files.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit code (0).
+    """
+    from ..config import read_config
+    from ..errors import RunError
+    from ..simulate import simulate
+
+    source, preset, config = resolve_source(args.config, args.preset)
+    cfg = read_config(source, args.overrides)
+    exp = cfg.experiments[args.experiment]
+    try:
+        result = simulate(cfg.actuator, exp)
+    except RunError as exc:
+        raise UserError(f"{cfg.actuator.name!r}, {args.experiment} experiment: {exc}") from None
+    metrics = result.metrics()
+    report: dict[str, Any] = {
+        "preset": preset,
+        "config": config,
+        "actuator": cfg.actuator.name,
+        "experiment": args.experiment,
+        "overrides": list(args.overrides),
+        "metrics": _jsonable(metrics),
+        "units": {k: _si_unit(k) for k in metrics},
+    }
+    written: list[Path] = []
+    if args.out is not None:
+        out: Path = args.out
+        out.mkdir(parents=True, exist_ok=True)
+        result.to_dataframe().to_csv(out / "timeseries.csv", index=False)
+        (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        (out / "config.toml").write_text(cfg.to_toml(), encoding="utf-8")
+        result.plot(out / "figure.png")
+        written = [out / n for n in ("timeseries.csv", "metrics.json", "config.toml", "figure.png")]
+    if args.json:
+        sys.stdout.write(json.dumps(report) + "\n")
+        return 0
+    label = preset if preset is not None else config
+    print(f"{cfg.actuator.name} ({label}), {args.experiment} experiment, {exp.duration * 1e3:g} ms simulated")
+    print(metrics_table(metrics))
+    for p in written:
+        print(f"wrote {p}")
+    return 0

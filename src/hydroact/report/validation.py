@@ -1,0 +1,108 @@
+"""Section: validation-style square-wave responses without and with accumulators (Figs. 2-3 analogue)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from ..metrics import step_info
+from ..simulate import simulate_batch
+from .context import PaperContext
+from .html import esc, figure, fmt, ms_text, table
+
+__all__ = ["TITLE", "PROGRESS", "build"]
+
+#: The section's heading (the assembler numbers it).
+TITLE = 'Validation-style responses (Figs. 2-3 analogue)'
+#: The progress line printed when the section starts.
+PROGRESS = "validation-style square-wave responses ..."
+
+
+def build(ctx: PaperContext) -> str:
+    """Simulate one period of the square wave without and with accumulators, draw it, describe it.
+
+    Parameters
+    ----------
+    ctx : PaperContext
+        The report run: configuration, output folder, files and numbers so far.
+
+    Returns
+    -------
+    str
+        The section's HTML after its heading.
+    """
+    act, square, out, files = ctx.actuator, ctx.square, ctx.out, ctx.files
+    with_acc, acc_note = ctx.with_accumulators()
+    rigid = act.replace(accumulator_1=None, accumulator_2=None)
+    period = 1.0 / square.frequency
+    sq = dataclasses.replace(square, duration=min(square.duration, period))
+    bsq = simulate_batch([rigid, with_acc], sq)
+    val_rows = []
+    fig = Figure(figsize=(11.5, 4.3))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.3, 1, 1]})
+    half = 0.5 * period
+    zoom = min(0.25 * half, max(6 * step_info(bsq.results[0]).rise_time if bsq.results[0] else 0.15, 0.08))
+    for res, err, lab, col, ls in ((bsq.results[0], bsq.errors[0], "no accumulator", "k", "-"),
+                                   (bsq.results[1], bsq.errors[1], "with accumulators", "C3", "--")):
+        if res is None:
+            val_rows.append({"case": lab, "rise_time": math.nan, "overshoot": math.nan, "error": err})
+            continue
+        si = step_info(res)
+        val_rows.append({"case": lab, "rise_time": si.rise_time, "overshoot": si.overshoot,
+                         "settling_time": si.settling_time, "error": ""})
+        x0 = res["x"][0]
+        axes[0].plot(res.t, (res["x"] - x0) * 1e3, color=col, ls=ls, lw=1.5, label=lab)
+        for ax, t0 in ((axes[1], 0.0), (axes[2], half)):
+            sel = (res.t >= t0) & (res.t <= t0 + zoom)
+            ax.plot((res.t[sel] - t0) * 1e3, (res["x"][sel] - x0) * 1e3, color=col, ls=ls, lw=1.6,
+                    label=f"{lab}" + (f" (rise {si.rise_time * 1e3:.1f} ms)" if ax is axes[1] else ""))
+    r0 = bsq.results[0] or bsq.results[1]
+    if r0 is not None:
+        axes[0].plot(r0.t, (r0["x_command"] - r0["x"][0]) * 1e3, color="0.6", lw=1.0, ls="-.", label="command")
+        for ax, t0 in ((axes[1], 0.0), (axes[2], half)):
+            sel = (r0.t >= t0) & (r0.t <= t0 + zoom)
+            ax.plot((r0.t[sel] - t0) * 1e3, (r0["x_command"][sel] - r0["x"][0]) * 1e3, color="0.6", lw=1.0, ls="-.")
+    axes[0].set_xlabel("time [s]")
+    axes[0].set_title(f"{square.frequency:g} Hz square wave, one period", fontsize=10)
+    axes[1].set_title("zoom: rising edge (t = 0)", fontsize=10)
+    axes[2].set_title(f"zoom: falling edge (t = {half:g} s)", fontsize=10)
+    for ax in axes[1:]:
+        ax.set_xlabel("time after the edge [ms]")
+    for ax in axes:
+        ax.set_ylabel("position change [mm]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle("Figs. 2-3 analogue: position response without and with accumulators", fontsize=11,
+                 fontweight="bold")
+    fig.tight_layout()
+    p_val = out / "fig2_3_validation_responses.png"
+    fig.savefig(p_val, dpi=110)
+    files.append(p_val)
+    val_df = pd.DataFrame(val_rows)
+    p = out / "validation_responses.csv"
+    val_df.to_csv(p, index=False)
+    files.append(p)
+    r_rig = val_rows[0].get("rise_time", math.nan)
+    r_acc = val_rows[1].get("rise_time", math.nan)
+    fail_txt = "".join(f" The run {esc(r['case'])} failed: {esc(r['error'])}." for r in val_rows if r.get("error"))
+    if math.isfinite(r_rig) and math.isfinite(r_acc):
+        val_note = (f"with accumulators the response is {abs(r_acc / r_rig - 1) * 100:.1f} % "
+                    f"{'slower' if r_acc > r_rig else 'faster'} (10-90 %) and changes its shape")
+    else:
+        val_note = "one of the two runs failed or never reached 90 % of the command, so there is nothing to compare"
+    return f"""{figure(p_val, "square-wave responses")}
+<p>The paper validated its model against measurements with and without accumulators, using a
+{square.frequency:g} Hz square wave ("effectively a step input"). We have no measurements, so this figure is
+only the model's side of that two-point validation: the position response to the preset's square wave
+({square.amplitude * 1e3:g} mm) of the actuator without accumulators (rigid chamber walls) and with
+{esc(acc_note)}. The 10-90 % rise time of the first edge is {ms_text(r_rig)} without and
+{ms_text(r_acc)} with accumulators.{fail_txt} This figure cannot confirm or refute the paper's validation (that
+needs test data); it shows the qualitative point of Figs. 2-3: {val_note}.</p>
+{table(val_df.drop(columns=["error"]), {"rise_time": fmt(1e3), "settling_time": fmt(1e3), "overshoot": fmt(1, 3)},
+        {"rise_time": "rise time [ms]", "settling_time": "settling time (2 %) [ms]", "overshoot": "overshoot [%]"})}
+"""

@@ -1,0 +1,12 @@
+"""Choices and defaults shared by the sweep engine and its command line (imports nothing)."""
+
+from __future__ import annotations
+
+__all__ = ["EXPERIMENT_CHOICES", "DEFAULT_CHUNK_SIZE", "SAMPLING_METHODS"]
+
+#: Experiments a sweep can run ("both" = step and disturbance).
+EXPERIMENT_CHOICES = ("step", "disturbance", "both")
+#: Points per chunk unless the user chooses.
+DEFAULT_CHUNK_SIZE = 128
+#: How distributions are sampled: Latin hypercube or independent draws.
+SAMPLING_METHODS = ("lhs", "random")
