@@ -79,6 +79,33 @@ def _friction_slope(v, visc, fc, fs, vst, vsc):
     return visc + ddry * th + dry * (1.0 - th * th) / vsc
 
 
+@njit(inline="always", **_JIT)
+def _mechanics_partials(x, v, p):
+    """Partials of the acceleration and of the load force ``f_load`` with respect to (x, v, p1, p2).
+
+    ``f_load = f_hyd - f_fric + f_stop - m_p acc``; under a prescribed motion the
+    acceleration is an input, so it depends on no state.
+    """
+    half = 0.5 * p[K_STROKE]
+    a1 = p[K_A1]
+    a2 = p[K_A2]
+    mtot = p[K_MP] + p[K_ML]
+    dfr_dv = _friction_slope(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
+    dst_dx, dst_dv = _stop_partials(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
+    if p[K_PRESCRIBED] > 0.5:
+        dacc_dx = dacc_dv = dacc_dp1 = dacc_dp2 = 0.0
+    else:
+        dacc_dx = (dst_dx - p[K_KL]) / mtot
+        dacc_dv = (-dfr_dv + dst_dv - p[K_BL]) / mtot
+        dacc_dp1 = a1 / mtot
+        dacc_dp2 = -a2 / mtot
+    dfl_dx = dst_dx - p[K_MP] * dacc_dx
+    dfl_dv = -dfr_dv + dst_dv - p[K_MP] * dacc_dv
+    dfl_dp1 = a1 - p[K_MP] * dacc_dp1
+    dfl_dp2 = -a2 - p[K_MP] * dacc_dp2
+    return dacc_dx, dacc_dv, dacc_dp1, dacc_dp2, dfl_dx, dfl_dv, dfl_dp1, dfl_dp2
+
+
 @njit(**_JIT)
 def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     """Fill ``jac[i, j] = d(dy_i/dt)/dy_j`` for all states, and ``dy`` with the derivative itself.
@@ -145,27 +172,12 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     dqr2_u = qa_r2 * da[3]
 
     # mechanics
-    prescribed = p[K_PRESCRIBED] > 0.5
-    mtot = p[K_MP] + p[K_ML]
-    dfr_dv = _friction_slope(v, p[K_BVISC], p[K_FC], p[K_FS], p[K_VS], p[K_VFRIC])
-    dst_dx, dst_dv = _stop_partials(x, v, -half, half, p[K_KSTOP], p[K_BSTOP])
-    if prescribed:
-        dacc_dx = dacc_dv = dacc_dp1 = dacc_dp2 = 0.0
-    else:
-        dacc_dx = (dst_dx - p[K_KL]) / mtot
-        dacc_dv = (-dfr_dv + dst_dv - p[K_BL]) / mtot
-        dacc_dp1 = a1 / mtot
-        dacc_dp2 = -a2 / mtot
+    dacc_dx, dacc_dv, dacc_dp1, dacc_dp2, dfl_dx, dfl_dv, dfl_dp1, dfl_dp2 = _mechanics_partials(x, v, p)
     jac[X, V] = 1.0
     jac[V, X] = dacc_dx
     jac[V, V] = dacc_dv
     jac[V, P1] = dacc_dp1
     jac[V, P2] = dacc_dp2
-    # load force f_load = f_hyd - f_fric + f_stop - m_p acc
-    dfl_dx = dst_dx - p[K_MP] * dacc_dx
-    dfl_dv = -dfr_dv + dst_dv - p[K_MP] * dacc_dv
-    dfl_dp1 = a1 - p[K_MP] * dacc_dp1
-    dfl_dp2 = -a2 - p[K_MP] * dacc_dp2
 
     # chambers
     f1, df1 = _cavitation_partials(p1, p[K_PVAP], p[K_PCAVW])
@@ -336,3 +348,51 @@ def actuator_time_derivative(t, y, p, tab, t_seg, ft):
             w = 2.0 * math.pi / dur
             ft[V] = p[K_DIST_V] * (math.pi / dur) * w * math.cos(w * (t - t0))
     return True
+
+
+@njit(**_JIT)
+def linear_partials(t, y, p, tab, t_seg, jac, work, dy, bu, kfb, dfl):
+    """The Jacobian (as :func:`actuator_jacobian`) and the partials a linear model needs beside it.
+
+    Fills ``jac`` and ``dy`` exactly as :func:`actuator_jacobian`, and
+
+    - ``bu[i] = d(dy_i/dt)/du``: how the normalised valve command ``u`` (after the
+      feedback law, before the servovalve dynamics) drives each state rate;
+    - ``kfb[j] = du/dy_j``: the gradient of the feedback law (zero while ``u`` is
+      saturated), so that ``jac = J_plant + outer(bu, kfb)``;
+    - ``dfl[j] = d f_load/dy_j``: the load force's state partials.
+
+    Returns ``d f_load / d F_ext``. ``work[:4]`` is left holding ``d area_i / d U_ch(i)``
+    (the slope of each valve's open area in its channel state). Both are read from
+    what :func:`actuator_jacobian` computed on the way (``work[8:13]``: du/d(x, v, p1,
+    p2, z); ``work[13:25]``: the independent-area law's slopes).
+    """
+    actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy)
+    n = y.size
+    for i in range(n):
+        bu[i] = 0.0
+        kfb[i] = 0.0
+        dfl[i] = 0.0
+    kfb[X] = work[8]
+    kfb[V] = work[9]
+    kfb[P1] = work[10]
+    kfb[P2] = work[11]
+    kfb[Z] = work[12]
+    fixed = int(p[K_CTRL_KIND]) == KIND_FIXED_AREA
+    nch = 1 if fixed else 4
+    order2 = p[K_SVORDER] > 1.5
+    wn = p[K_SVWN]
+    for i in range(nch):
+        dc = p[K_XSMAX] if fixed else work[13 + 3 * i]
+        if order2:
+            bu[UD0 + i] = wn * wn * dc
+        else:
+            bu[U0 + i] = dc / p[K_SVTAU]
+    _, _, _, _, dfl_dx, dfl_dv, dfl_dp1, dfl_dp2 = _mechanics_partials(y[X], y[V], p)
+    dfl[X] = dfl_dx
+    dfl[V] = dfl_dv
+    dfl[P1] = dfl_dp1
+    dfl[P2] = dfl_dp2
+    if p[K_PRESCRIBED] > 0.5:
+        return 0.0
+    return -p[K_MP] / (p[K_MP] + p[K_ML])
