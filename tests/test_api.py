@@ -14,6 +14,7 @@ import hydroact
 import hydroact.cli
 import hydroact.cli.common
 import hydroact.errors
+import hydroact.linear
 import hydroact.metrics
 import hydroact.physics
 import hydroact.plotting
@@ -28,6 +29,7 @@ ALLOWED_VAR_KEYWORD = {"Actuator.with_values", "Actuator.replace"}  # dotted key
 
 def _public_functions():
     mods = (hydroact, hydroact.metrics, hydroact.physics, hydroact.studies, hydroact.errors, hydroact.plotting,
+            hydroact.linear,
             hydroact.report, hydroact.cli, hydroact.cli.common, *hydroact.cli.COMMANDS, *hydroact.report.SECTIONS)
     seen = set()
     for mod in mods:

@@ -21,6 +21,7 @@ from .experiments import CommandSeries, Disturbance, SquareWave, Step
 from .result import Result, SimulationError, SolverStats
 from .simulate import BatchResult, Rodas4, ScipyReference, simulate, simulate_batch
 from .config import ConfigError, load_config
+from .linear import closed_loop_stability, linearize
 
 __version__ = "0.1.0"
 
@@ -30,5 +31,5 @@ __all__ = [
     "IndependentValves", "Load", "ParameterError", "Piston", "Result", "Rodas4",
     "ScipyReference", "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave",
     "Step", "Supply", "Valves", "simulate", "simulate_batch", "__version__",
-    "ConfigError", "load_config",
+    "ConfigError", "load_config", "closed_loop_stability", "linearize",
 ]

@@ -91,10 +91,13 @@ def corner_partials(t, y, p, tab, t_seg, jac, bu, kfb, dfl, darea):
         band = max(NULL_BAND_LEAKS * leak / amax, 1e-9)
         kp = p[K_CTRL]
         kf = p[K_CTRL + 3]
+        # a closed independent valve (channel state exactly 0) is open-able: its state is a
+        # lag of a non-negative command and never goes below closed, so the slope that counts
+        # is the upward one (the analytic Jacobian's one-sided derivative there is the clipped 0)
+        for i in range(4):
+            ys[U0 + i] = max(ys[U0 + i], 1e-300)
         if abs(u0) <= band and (kp > 0.0 or kf > 0.0):
             code = CORNER_INDEPENDENT
-            for i in range(4):  # open-able on both sides
-                ys[U0 + i] = max(ys[U0 + i], 1e-300)
             d = DU_SIDE - u0
             if kp > 0.0:
                 for j in range(tab.shape[1]):

@@ -7,6 +7,7 @@ simulation at a time ``t`` (:func:`state_at`), which need not be an equilibrium.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,7 +19,7 @@ from ..model import layout as L
 from ..model.rhs import evaluate
 from ..result import Result
 
-__all__ = ["OperatingPoint", "operating_point", "state_at"]
+__all__ = ["OperatingPoint", "operating_point", "point_at", "state_at", "steady_inputs"]
 
 
 @dataclass(frozen=True)
@@ -127,6 +128,40 @@ def operating_point(actuator: Actuator) -> OperatingPoint:
     return OperatingPoint(actuator=actuator, state=y, params=p, table=tab, time=-1.0, segment_time=-1.0,
                           implicit=assembly.implicit_states(actuator), scale=assembly.state_scales(actuator),
                           source="steady state")
+
+
+def point_at(actuator: Actuator, values: Mapping[str, float]) -> OperatingPoint:
+    """An operating point at chosen state values (not necessarily an equilibrium).
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The actuator; commands hold its initial position.
+    values : mapping of str to float
+        State values by name (``x``, ``v``, ``p1``, ``p2``, ``xa1``, ``valve_s1``, ...; SI).
+        States left out take the steady-state solver's initial guess (pressures that
+        balance the external force, accumulators at rest), zero for the others.
+
+    Returns
+    -------
+    OperatingPoint
+
+    Raises
+    ------
+    KeyError
+        For an unknown state name.
+    """
+    x0 = actuator.piston.initial_position
+    y = assembly._guess(actuator, float(values.get("x", x0)))
+    for name, v in values.items():
+        if name not in L.STATE_NAMES:
+            raise KeyError(f"unknown state {name!r}; known: {', '.join(L.STATE_NAMES)}")
+        y[L.STATE_NAMES.index(name)] = float(v)
+    p = assembly.pack(actuator)
+    tab = np.array([[0.0], [x0], [0.0]])
+    return OperatingPoint(actuator=actuator, state=y, params=p, table=tab, time=-1.0, segment_time=-1.0,
+                          implicit=assembly.implicit_states(actuator), scale=assembly.state_scales(actuator),
+                          source="chosen state")
 
 
 def state_at(result: Result, t: float) -> OperatingPoint:

@@ -99,8 +99,8 @@ def valve_coefficients(actuator: Actuator, command: float, p1: float, p2: float)
     >>> import hydroact as h
     >>> act = h.Actuator()
     >>> vc = valve_coefficients(act, 0.0, 8.15e6, 8.15e6)  # null, unloaded
-    >>> round(vc.kq, 3)
-    0.778
+    >>> round(vc.kq, 3)  # underlapped: both edges meter, 2 Cd w sqrt(2 (Ps - p) / rho)
+    0.972
     """
     p = assembly.pack(actuator)
     xm = p[L.K_XSMAX]
