@@ -88,6 +88,14 @@ class Actuator:
             acc = getattr(self, key)
             if acc is not None and not isinstance(acc, Accumulator):
                 raise ParameterError(key, f"must be an Accumulator or None, got {type(acc).__name__}")
+        if not isinstance(self.name, str):
+            raise ParameterError("name", f"must be a string, got {type(self.name).__name__}")
+        p_amb = self.fluid.ambient_pressure
+        for side in ("supply_pressure_1", "supply_pressure_2"):
+            p_s = getattr(self.supply, side)
+            if not p_amb < p_s:  # the supply could not push the rod out against the atmosphere
+                raise ParameterError("fluid.ambient_pressure", f"must be below the supply pressure "
+                                     f"(supply.{side} = {p_s:g} Pa), got {p_amb:g} Pa")
 
     def replace(self, **changes: Any) -> "Actuator":
         """A copy with whole components replaced, e.g. ``replace(accumulator_1=None)``."""

@@ -12,10 +12,11 @@ Element names follow Wells, Iversen, Davis & Jacobsen (1990), Fig. 1 / Table 1.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from .errors import ParameterError
+from .errors import ParameterError, shorten
 
 __all__ = [
     "ParameterError",
@@ -67,12 +68,26 @@ class _Checked:
         return f"{self._section}.{name}" if self._section else name
 
     def _finite(self, *names: str) -> None:
+        """Each field a finite number (numpy scalars become Python numbers); ``None`` only where optional."""
+        types = {f.name: str(f.type) for f in fields(self)}  # type: ignore[arg-type]
         for n in names:
             v = getattr(self, n)
             if v is None:
-                continue
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ParameterError(self._key(n), f"must be a number, got {v!r}")
+                if "None" in types.get(n, ""):
+                    continue
+                raise ParameterError(self._key(n), "is required (got None)")
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise ParameterError(self._key(n), f"must be a number, got {shorten(repr(v))}")
+            if types.get(n) == "int":
+                if not (isinstance(v, numbers.Integral) or float(v).is_integer()):
+                    raise ParameterError(self._key(n), f"must be a whole number, got {v!r}")
+                object.__setattr__(self, n, int(v))
+            elif type(v) is not float:
+                try:
+                    object.__setattr__(self, n, float(v))
+                except OverflowError:
+                    raise ParameterError(self._key(n), f"{shorten(v)} is too large") from None
+            v = getattr(self, n)
             if math.isnan(v):
                 raise ParameterError(self._key(n), "is NaN")
             if math.isinf(v):
@@ -332,9 +347,9 @@ class Servovalve(_Checked):
     _section = "servovalve"
 
     def __post_init__(self) -> None:
-        if self.order not in (1, 2):
-            raise ParameterError(self._key("order"), f"must be 1 or 2, got {self.order!r}")
-        self._finite("time_constant", "natural_frequency", "damping_ratio")
+        if isinstance(self.order, bool) or self.order not in (1, 2):
+            raise ParameterError(self._key("order"), f"must be 1 or 2, got {shorten(repr(self.order))}")
+        self._finite("order", "time_constant", "natural_frequency", "damping_ratio")
         self._positive("time_constant", "natural_frequency", "damping_ratio")
 
 

@@ -59,7 +59,7 @@ from .components import (
 )
 from .controllers import CONTROLLER_KINDS, Controller
 from .experiments import Disturbance, Experiment, SquareWave, Step
-from .errors import ConfigError
+from .errors import ConfigError, shorten
 from .units import UnitError, format_value, parse_value
 
 __all__ = [
@@ -257,6 +257,10 @@ def config_from_dict(doc: Mapping[str, Any], origin: str = "") -> Config:
     for k, cls in CONFIG_EXPERIMENTS.items():
         sec = f"experiment.{k}"
         experiments[k] = _build(cls, sec, _table(exp_doc.get(k, {}), sec))
+        try:  # a configured command the piston cannot reach is a mistake (the API allows it, e.g. to saturate)
+            experiments[k].check_reachable(actuator.piston.initial_position, actuator.piston.stroke)
+        except ParameterError as exc:
+            raise ConfigError(f"{sec}.{exc.key.rsplit('.', 1)[-1]}: {exc.message}") from None
     return Config(actuator=actuator, experiments=experiments, source=source, origin=origin)
 
 
@@ -270,10 +274,13 @@ def _read_doc(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
         raise ConfigError(f"cannot read {str(p)!r}: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
         raise ConfigError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    text = text.removeprefix("\ufeff")  # a byte-order mark, as some editors write
     try:
         return tomllib.loads(text), str(p)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{p}: malformed TOML: {exc}") from None
+    except ValueError as exc:  # an integer of thousands of digits (Python's int conversion limit)
+        raise ConfigError(f"{p}: a number has too many digits to read ({shorten(exc, 60)})") from None
 
 
 def parse_override(item: str) -> tuple[str, Any]:
@@ -285,31 +292,42 @@ def parse_override(item: str) -> tuple[str, Any]:
     key, eq, raw = item.partition("=")
     key = key.strip()
     if not eq or not key:
-        raise ConfigError(f"--set {item!r}: expected KEY=VALUE, e.g. accumulator_1.stiffness=2e5 N/m")
+        raise ConfigError(f"--set {shorten(item)!r}: expected KEY=VALUE, e.g. accumulator_1.stiffness=2e5 N/m")
     raw = raw.strip()
     if raw == "":
-        raise ConfigError(f"{key}: empty value in --set {item!r}")
+        raise ConfigError(f"{key}: empty value in --set {shorten(item)!r}")
     try:
         value = tomllib.loads(f"v = {raw}")["v"]
         if isinstance(value, (dict, list)):
             value = raw
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, ValueError):  # ValueError: an integer beyond Python's digit limit
         value = raw
     return key, value
+
+
+def _both_accumulators(items: Iterable[tuple[str, Any]]) -> Iterable[tuple[str, Any]]:
+    for key, value in items:
+        sec, dot, name = key.partition(".")
+        if sec == "accumulators" and dot:
+            yield f"accumulator_1.{name}", value
+            yield f"accumulator_2.{name}", value
+        else:
+            yield key, value
 
 
 def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str] | Mapping[str, Any]) -> dict[str, Any]:
     """A copy of the TOML document ``doc`` with dotted overrides applied.
 
     ``overrides`` is a list of ``"KEY=VALUE"`` strings or a mapping of dotted keys
-    to values. Keys are validated when the document is built.
+    to values. Keys are validated when the document is built. ``accumulators.FIELD``
+    sets the field on both accumulators (as in sweeps).
     """
     out: dict[str, Any] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in doc.items()}
     exp = out.get("experiment")
     if isinstance(exp, dict):
         out["experiment"] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in exp.items()}
     items = overrides.items() if isinstance(overrides, Mapping) else (parse_override(s) for s in overrides)
-    for key, value in items:
+    for key, value in _both_accumulators(items):
         parts = key.split(".")
         if len(parts) == 1 and parts[0] in ("name", "source"):
             out[parts[0]] = value
@@ -352,6 +370,9 @@ def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] |
     ConfigError
         Unreadable or malformed file, unknown preset, invalid key or value.
     """
+    if isinstance(overrides, (str, bytes)):
+        raise ConfigError(f"overrides: expected a list of 'KEY=VALUE' strings or a mapping, got the string "
+                          f"{shorten(overrides)!r} (write [{shorten(overrides)!r}])")
     doc, origin = _read_doc(path_or_name)
     ov = tuple(f"{k}={v}" for k, v in overrides.items()) if isinstance(overrides, Mapping) else tuple(overrides)
     try:
@@ -359,7 +380,7 @@ def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] |
     except ConfigError as exc:
         raise ConfigError(f"--set {exc}" if not str(exc).startswith("--set") else str(exc)) from None
     where = "" if not origin else f"{Path(origin).name}: "
-    set_keys = {parse_override(s)[0] for s in ov}
+    set_keys = {k for k, _ in _both_accumulators(parse_override(s) for s in ov)}
     try:
         cfg = config_from_dict(doc, origin)
     except ConfigError as exc:

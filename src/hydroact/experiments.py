@@ -10,13 +10,20 @@ actuator force); their validation used a 0.1 Hz square wave.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 from .components import ParameterError, _Checked
+from .model import layout as L
 
-__all__ = ["Experiment", "Step", "SquareWave", "Disturbance", "CommandSeries", "EXPERIMENTS"]
+__all__ = ["Experiment", "Step", "SquareWave", "Disturbance", "CommandSeries", "EXPERIMENTS", "MAX_ROWS"]
+
+
+#: Default largest output grid (rows) of an experiment: a 1000 s run sampled every 1 ms fits.
+MAX_ROWS = 2_000_000
+#: Memory of one output row with every state and output, float64 [bytes].
+ROW_BYTES = (L.N_STATES + L.N_OUTPUTS) * 8
 
 
 def _e(default: float, unit: str, doc: str) -> float:
@@ -29,13 +36,29 @@ class Experiment(_Checked):
 
     duration: float = _e(0.3, "s", "simulated time")
     sample_time: float = _e(2.0e-4, "s", "spacing of the output grid")
+    max_rows: int = field(default=MAX_ROWS, kw_only=True, metadata={
+        "unit": "", "doc": "largest output grid accepted (rows): a guard against grids that cannot fit in memory; "
+                           "raise it on purpose"})
     _section = "experiment"
 
     def __post_init__(self) -> None:
         self._check_all_finite()
-        self._positive("duration", "sample_time")
+        self._positive("duration", "sample_time", "max_rows")
         if self.sample_time > self.duration:
             raise ParameterError(self._key("sample_time"), "must not exceed duration")
+        if self.rows > self.max_rows:
+            mb = self.rows * ROW_BYTES / 1e6
+            default = {f.name: f.default for f in fields(self)}["sample_time"]
+            culprit = "sample_time" if self.sample_time != default else "duration"  # name what was changed
+            raise ParameterError(self._key(culprit), (
+                f"{self.duration:g} s sampled every {self.sample_time:g} s gives {self.rows:.4g} output rows "
+                f"(about {mb:.3g} MB), above the limit of {self.max_rows} rows; use a larger sample_time or a "
+                f"shorter duration, or raise max_rows on purpose"))
+
+    @property
+    def rows(self) -> int:
+        """Number of output times (rows of the result), known before anything is allocated."""
+        return int(math.floor(self.duration / self.sample_time + 1e-9)) + 1
 
     name = "experiment"
     prescribed_motion = False
@@ -53,6 +76,32 @@ class Experiment(_Checked):
     def command_table(self, x0: float) -> tuple[np.ndarray, bool]:
         """Rows (time, position command, force command) and whether to interpolate linearly."""
         return np.array([[0.0], [x0], [0.0]]), False
+
+    def check_reachable(self, x0: float, stroke: float) -> None:
+        """Refuse position commands outside the stroke: the piston could never reach them.
+
+        Configuration files are checked with it; the API leaves it to the caller (a command
+        beyond the stroke is a way to hold the valve saturated).
+
+        Parameters
+        ----------
+        x0 : float
+            Initial position, from mid-stroke [m].
+        stroke : float
+            The piston's stroke [m]; positions lie within ``±stroke/2``.
+
+        Raises
+        ------
+        ParameterError
+            A commanded position at or beyond an end of the stroke.
+        """
+        xs = self.command_table(x0)[0][1]
+        far = float(xs[np.argmax(np.abs(xs))])
+        if abs(far) >= 0.5 * stroke:
+            field_name = "amplitude" if hasattr(self, "amplitude") else "position"
+            raise ParameterError(f"experiment.{self.name}.{field_name}", (
+                f"the position command reaches {far:g} m from mid-stroke (initial position {x0:g} m), at or beyond "
+                f"the end of the stroke (±{0.5 * stroke:g} m): the piston cannot get there"))
 
     def breakpoints(self) -> list[float]:
         """Times at which commands or imposed motions switch [s]."""

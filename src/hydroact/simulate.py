@@ -8,13 +8,15 @@ kept as an independent check of the integrator).
 from __future__ import annotations
 
 import math
+import numbers
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numba
 import numpy as np
 
 from .actuator import Actuator
+from .errors import ParameterError
 from .experiments import Experiment
 from .model import layout as L
 from .model.assembly import Assembled, assemble
@@ -23,6 +25,28 @@ from .result import Result, SimulationError, SolverStats
 from .solver import rodas
 
 __all__ = ["Rodas4", "ScipyReference", "simulate", "simulate_batch", "BatchResult"]
+
+
+def _check_options(opt: object, ints: tuple[str, ...], positive: tuple[str, ...], infinite: tuple[str, ...]) -> None:
+    """Every numeric option a real number (numpy scalars accepted), finite unless in ``infinite``; ``ints`` whole."""
+    name = type(opt).__name__
+    for f in fields(opt):  # type: ignore[arg-type]
+        if str(f.type) not in ("float", "int"):
+            continue
+        v = getattr(opt, f.name)
+        key = f"{name}.{f.name}"
+        if isinstance(v, bool) or not isinstance(v, numbers.Real):
+            raise ParameterError(key, f"must be a number, got {type(v).__name__}")
+        if f.name in ints:
+            if not (isinstance(v, numbers.Integral) or float(v).is_integer()):
+                raise ParameterError(key, f"must be a whole number, got {v!r}")
+            object.__setattr__(opt, f.name, int(v))
+        else:
+            object.__setattr__(opt, f.name, float(v))
+            if math.isnan(v) or (math.isinf(v) and f.name not in infinite):
+                raise ParameterError(key, f"must be finite, got {v!r}")
+        if f.name in positive and not getattr(opt, f.name) > 0:
+            raise ParameterError(key, f"must be > 0, got {v!r}")
 
 
 @dataclass(frozen=True)
@@ -55,10 +79,12 @@ class Rodas4:
     max_step: float = math.inf
 
     def __post_init__(self) -> None:
+        _check_options(self, ints=("max_steps",), positive=("atol_factor", "first_step", "max_step"),
+                       infinite=("max_step",))
         if not (0.0 < self.rtol < 1.0):
-            raise ValueError(f"rtol must lie in (0, 1), got {self.rtol}")
-        if not self.atol_factor > 0 or not self.first_step > 0 or not self.max_step > 0 or self.max_steps < 1:
-            raise ValueError("atol_factor, first_step, max_step and max_steps must be positive")
+            raise ParameterError("Rodas4.rtol", f"must lie in (0, 1), got {self.rtol}")
+        if self.max_steps < 1:
+            raise ParameterError("Rodas4.max_steps", f"must be >= 1, got {self.max_steps}")
 
 
 @dataclass(frozen=True)
@@ -80,6 +106,7 @@ class ScipyReference:
     atol_factor: float = 1.0
 
     def __post_init__(self) -> None:
+        _check_options(self, ints=(), positive=("rtol", "atol_factor"), infinite=())
         if self.method not in ("Radau", "BDF", "LSODA"):
             raise ValueError(f"method must be Radau, BDF or LSODA, got {self.method!r}")
 
@@ -248,6 +275,10 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
     solver = Rodas4() if solver is None else solver
     if not isinstance(solver, Rodas4):
         raise TypeError("simulate_batch runs the compiled Rodas4 solver only")
+    if not isinstance(experiment, Experiment):  # as simulate(): a wrong type is the caller's error, not a point's
+        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
+    if isinstance(actuators, Actuator) or not all(isinstance(a, Actuator) for a in actuators):
+        raise TypeError("actuators must be a list of Actuator")
     nb = len(actuators)
     asms: list[Assembled | None] = []
     errors: list[str | None] = []

@@ -8,7 +8,10 @@ only place where user units are interpreted:
 * a string is ``"<number> <unit>"`` (``"3000 psi"``, ``"5 cm^2"``, ``"12 L/min"``,
   ``"2e5 N/m"``) or a bare number (SI); the unit is parsed by pint, the number by
   a regular expression (nothing is ever evaluated);
-* booleans, NaN and infinities are rejected, as is a unit of the wrong dimension.
+* booleans, NaN and infinities are rejected, as is a unit of the wrong dimension;
+* input is bounded: at most :data:`MAX_NUMBER_CHARS` characters in the number,
+  :data:`MAX_UNIT_CHARS` in the unit, and no number in the unit (an exponent or a
+  factor) above :data:`MAX_UNIT_NUMBER`, so that no value takes long to parse.
 
 Frequencies: ``Hz`` means cycles per second. A field in ``rad/s`` given in ``Hz``
 is converted with the factor 2 pi (pint alone would treat 1 Hz as 1 rad/s), and
@@ -24,15 +27,26 @@ a field is ambiguous and rejected.
 from __future__ import annotations
 
 import math
+import numbers
 import re
 from fractions import Fraction
 from typing import Any
 
 import pint
 
-from .errors import UnitError
+from .errors import UnitError, shorten
 
-__all__ = ["UnitError", "ureg", "parse_value", "format_value", "display_unit"]
+__all__ = ["UnitError", "ureg", "parse_value", "format_value", "display_unit", "MAX_NUMBER_CHARS", "MAX_UNIT_CHARS",
+           "MAX_UNIT_NUMBER"]
+
+#: Longest number accepted in a value string [characters] (a double has 17 significant digits).
+MAX_NUMBER_CHARS = 100
+#: Longest unit expression accepted [characters].
+MAX_UNIT_CHARS = 100
+#: Largest number accepted inside a unit expression (exponents such as ``m^3``, factors such as ``1000 L``).
+MAX_UNIT_NUMBER = 1000
+_NESTED_POWER = re.compile(r"(\^|\*\*)[\s()+\-\d.eE]*(\^|\*\*)")  # a power of a power: 10^10^10
+_UNIT_NUMBER = re.compile(r"\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?")
 
 #: The one unit registry of hydroact. Exact rational conversion factors make
 #: "5 cm^3" exactly the float nearest to 5e-6, so written values read back identically.
@@ -46,12 +60,20 @@ _ANGULAR_NAMES = ("radian", "revolution", "turn", "cycle", "degree")
 
 
 def _units(text: str, key: str) -> Any:
+    if len(text) > MAX_UNIT_CHARS:
+        raise UnitError(key, f"unit {shorten(text)!r} is too long ({len(text)} characters; at most {MAX_UNIT_CHARS})")
+    for num in _UNIT_NUMBER.findall(text):
+        if float(num) > MAX_UNIT_NUMBER:  # e.g. (km/m)^1000000000: exact arithmetic would take minutes
+            raise UnitError(key, f"unit {shorten(text)!r}: the number {shorten(num, 20)} is too large for a unit "
+                                 f"expression (at most {MAX_UNIT_NUMBER})")
+    if _NESTED_POWER.search(text):
+        raise UnitError(key, f"unit {shorten(text)!r}: a power of a power is not accepted; write one exponent")
     try:
         return ureg.parse_units(text)
     except pint.errors.UndefinedUnitError as exc:
-        raise UnitError(key, f"unknown unit {text!r} ({exc})") from None
+        raise UnitError(key, f"unknown unit {shorten(text)!r} ({shorten(exc, 120)})") from None
     except Exception as exc:  # pint raises assorted errors on malformed unit text
-        raise UnitError(key, f"cannot parse unit {text!r} ({type(exc).__name__})") from None
+        raise UnitError(key, f"cannot parse unit {shorten(text)!r} ({type(exc).__name__})") from None
 
 
 def _is_frequency(u: Any) -> bool:
@@ -106,7 +128,7 @@ def parse_value(value: Any, unit: str, key: str) -> float:
     Parameters
     ----------
     value : int, float or str
-        A plain number (already SI) or a string ``"<number> [<unit>]"``.
+        A plain number (already SI; numpy scalars too) or a string ``"<number> [<unit>]"``.
     unit : str
         Target SI unit in pint syntax; ``""`` means dimensionless.
     key : str
@@ -124,16 +146,24 @@ def parse_value(value: Any, unit: str, key: str) -> float:
     """
     if isinstance(value, bool):
         raise UnitError(key, f"expected a number, got the boolean {str(value).lower()}")
-    if isinstance(value, (int, float)):
-        if math.isnan(value):
+    if isinstance(value, numbers.Real):  # int, float and the numpy scalars
+        try:
+            out = float(value)
+        except OverflowError:
+            raise UnitError(key, f"{shorten(value)} is too large") from None
+        if math.isnan(out):
             raise UnitError(key, "is NaN")
-        if math.isinf(value):
+        if math.isinf(out):
             raise UnitError(key, "must be finite")
-        return float(value)
+        return out
     elif isinstance(value, str):
         m = _NUMBER.match(value)
         if m is None:
-            raise UnitError(key, f"expected a number with an optional unit (e.g. '5 {unit or '1'}'), got {value!r}")
+            raise UnitError(key, f"expected a number with an optional unit (e.g. '5 {unit or '1'}'), "
+                                 f"got {shorten(value)!r}")
+        if len(m.group("num")) > MAX_NUMBER_CHARS:
+            raise UnitError(key, f"the number in {shorten(value)!r} is too long ({len(m.group('num'))} characters; "
+                                 f"at most {MAX_NUMBER_CHARS})")
         num = m.group("num").lower().lstrip("+-")
         if num == "nan":
             raise UnitError(key, "is NaN")
@@ -144,11 +174,11 @@ def parse_value(value: Any, unit: str, key: str) -> float:
         try:
             out = float(mag) if not text else _convert(mag, _units(text, key), unit, key)
         except OverflowError:
-            raise UnitError(key, f"{value!r} is too large") from None
+            raise UnitError(key, f"{shorten(value)!r} is too large") from None
     else:
-        raise UnitError(key, f"expected a number, got {type(value).__name__} {value!r}")
+        raise UnitError(key, f"expected a number, got {type(value).__name__} {shorten(repr(value))}")
     if not math.isfinite(out):
-        raise UnitError(key, f"{value!r} overflows in {unit or 'dimensionless'}")
+        raise UnitError(key, f"{shorten(value)!r} overflows in {unit or 'dimensionless'}")
     return out
 
 

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from typing import Sequence
 
 from ..errors import RunError, UserError
 from . import config, design, paper, simulate, sweep
-from .common import Parser, fail
+from .common import Parser, fail, one_line
 from .simulate import metrics_table
 
 __all__ = ["main", "build_parser", "metrics_table", "UserError", "COMMANDS"]
@@ -54,6 +55,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _run(args: argparse.Namespace) -> int:
+    """Run the command; numerical RuntimeWarnings (overflow, invalid values) become one summary line.
+
+    A failing run reports only its error; a successful one that warned says so once,
+    other warnings are shown as usual.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        code = int(args.func(args))
+    numeric = [w for w in caught if issubclass(w.category, RuntimeWarning)]
+    for w in caught:
+        if w not in numeric:
+            warnings.showwarning(w.message, w.category, w.filename, w.lineno)
+    if numeric:
+        sys.stderr.write(f"warning: {len(numeric)} numerical warning{'s' if len(numeric) > 1 else ''} during the run "
+                         f"({one_line(numeric[0].message)}); check the inputs for extreme values\n")
+    return code
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``hydroact`` command; returns the exit code (2 for user errors).
 
@@ -70,7 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        return _run(args)
     except (UserError, RunError) as exc:
         fail(str(exc))
     except BrokenPipeError:  # e.g. piped into head: stop quietly

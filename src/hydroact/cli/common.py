@@ -8,19 +8,24 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import NoReturn
+from typing import Callable, NoReturn
 
-from ..errors import UserError
+from ..errors import UserError, shorten
 
-__all__ = ["Parser", "fail", "one_line", "add_source_arguments", "add_set_argument", "resolve_source",
+__all__ = ["Parser", "fail", "one_line", "positive_int", "add_source_arguments", "add_set_argument", "resolve_source",
            "SET_HELP"]
 
 SET_HELP = ("change one parameter, e.g. --set accumulator_1.stiffness='2e5 N/m' or "
             "--set experiment.step.amplitude='5 mm'; repeatable. Plain numbers are SI.")
 
 
+#: Longest word (a run without spaces) and longest message printed in an error line [characters];
+#: longer ones (a pasted value of thousands of digits) are cut in the middle.
+MAX_WORD, MAX_MESSAGE = 200, 1000
+
+
 def one_line(text: object) -> str:
-    """``text`` with every run of white space (newlines included) made one space.
+    """``text`` on one line: white space (newlines included) made one space, very long words and text cut.
 
     Parameters
     ----------
@@ -32,7 +37,7 @@ def one_line(text: object) -> str:
     str
         The message on one line.
     """
-    return " ".join(str(text).split())
+    return shorten(" ".join(shorten(w, MAX_WORD) for w in str(text).split()), MAX_MESSAGE)
 
 
 def fail(message: object) -> NoReturn:
@@ -59,6 +64,31 @@ class Parser(argparse.ArgumentParser):
             argparse's description of the problem.
         """
         fail(f"{message} (see '{self.prog} --help')")
+
+
+def positive_int(name: str) -> Callable[[str], int]:
+    """An argparse ``type`` for a whole number >= 1 (at most 10**12), with a one-line error naming ``name``.
+
+    Parameters
+    ----------
+    name : str
+        The option, e.g. ``--workers``.
+
+    Returns
+    -------
+    callable
+        Text -> int.
+    """
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {shorten(repr(text))}") from None
+        if not 1 <= v <= 10**12:
+            raise argparse.ArgumentTypeError(f"{name} must lie in 1 .. 10^12, got {shorten(v)}")
+        return v
+
+    return conv
 
 
 def add_source_arguments(p: argparse.ArgumentParser) -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from .common import add_set_argument, add_source_arguments, resolve_source
+from .common import add_set_argument, add_source_arguments, positive_int, resolve_source
 
 __all__ = ["register", "cmd_simulate", "metrics_table", "METRIC_UNITS"]
 
@@ -66,6 +66,9 @@ def register(sub: Any) -> None:
                    help="write timeseries.csv, metrics.json, config.toml and figure.png to DIR")
     p.add_argument("--json", action="store_true",
                    help="print the metrics (SI units) as one JSON object on stdout, and nothing else")
+    p.add_argument("--max-steps", type=positive_int("--max-steps"), default=None, metavar="N",
+                   help="the solver's step budget (default 200000); raise it for long runs, e.g. a 1000 s "
+                        "square wave")
     p.set_defaults(func=cmd_simulate)
 
 
@@ -136,13 +139,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """
     from ..config import read_config
     from ..errors import RunError
-    from ..simulate import simulate
+    from ..simulate import Rodas4, simulate
 
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
     exp = cfg.experiments[args.experiment]
     try:
-        result = simulate(cfg.actuator, exp)
+        result = simulate(cfg.actuator, exp, None if args.max_steps is None else Rodas4(max_steps=args.max_steps))
     except RunError as exc:
         raise UserError(f"{cfg.actuator.name!r}, {args.experiment} experiment: {exc}") from None
     metrics = result.metrics()

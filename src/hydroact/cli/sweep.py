@@ -9,7 +9,7 @@ from typing import Any
 
 from ..errors import UserError
 from ..studies.options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES, SAMPLING_METHODS
-from .common import add_set_argument, add_source_arguments, resolve_source
+from .common import add_set_argument, add_source_arguments, positive_int, resolve_source
 
 __all__ = ["register", "cmd_sweep"]
 
@@ -51,19 +51,6 @@ examples:
 """
 
 
-def _positive_int(name: str) -> Any:
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a whole number, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
-        return v
-
-    return conv
-
-
 def register(sub: Any) -> None:
     """Register ``sweep`` on the sub-command parser ``sub``.
 
@@ -78,7 +65,7 @@ def register(sub: Any) -> None:
     p.add_argument("--param", "-p", dest="params", action="append", default=[], metavar="KEY=SPEC",
                    help="a swept parameter, e.g. accumulators.stiffness=log:1e4:1e8:20 (accumulators.FIELD "
                         "sets both accumulators); repeatable; required")
-    p.add_argument("--samples", type=_positive_int("--samples"), default=None, metavar="N",
+    p.add_argument("--samples", type=positive_int("--samples"), default=None, metavar="N",
                    help="number of samples of the distributions (uniform:..., normal:...)")
     p.add_argument("--sampling", choices=SAMPLING_METHODS, default="lhs",
                    help="lhs: Latin hypercube (default); random: independent draws")
@@ -92,12 +79,12 @@ def register(sub: Any) -> None:
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep stored in DIR: only chunks without a part file are computed; "
                         "the sweep must be the same")
-    p.add_argument("--chunk-size", type=_positive_int("--chunk-size"), default=None, metavar="N",
+    p.add_argument("--chunk-size", type=positive_int("--chunk-size"), default=None, metavar="N",
                    help=f"points per chunk (default {DEFAULT_CHUNK_SIZE}; on --resume, the stored one)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", default=None, metavar="ADDRESS",
                        help="run the chunks on an existing Dask cluster, e.g. tcp://HOST:8786")
-    where.add_argument("--workers", type=_positive_int("--workers"), default=None, metavar="N",
+    where.add_argument("--workers", type=positive_int("--workers"), default=None, metavar="N",
                        help="start a local Dask cluster of N single-threaded worker processes")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar (shown only on a terminal anyway)")
     p.set_defaults(func=cmd_sweep)

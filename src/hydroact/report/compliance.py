@@ -87,7 +87,8 @@ def build(ctx: PaperContext) -> str:
     rise_mono_all = _monotone(rise[fin], increasing=False)
     force_mono_all = _monotone(force[fin], increasing=True)
     rigid_fastest = bool(np.isfinite(rg.rise_time) and rg.rise_time <= np.nanmin(rise) * (1 + 1e-4))
-    rigid_stiffest = bool(np.isfinite(rg.max_disturbance_force) and rg.max_disturbance_force >= np.nanmax(force) * (1 - 1e-4))
+    rigid_stiffest = bool(np.isfinite(rg.max_disturbance_force)
+                          and rg.max_disturbance_force >= np.nanmax(force) * (1 - 1e-4))
     # the stiffness above which less than 10 % of the rise-time change is left
     def change90(y: np.ndarray) -> float:
         yy, kk = y[fin], k[fin]

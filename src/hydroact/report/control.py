@@ -71,7 +71,8 @@ def build(ctx: PaperContext) -> str:
         v = v[np.isfinite(v)]
         if v.size == 0:
             return 0, 0, 0, math.nan, math.nan
-        return int(np.sum(v > 1.0)), int(np.sum(np.abs(v) <= 1.0)), int(np.sum(v < -1.0)), float(v.min()), float(v.max())
+        better, same, worse = int(np.sum(v > 1.0)), int(np.sum(np.abs(v) <= 1.0)), int(np.sum(v < -1.0))
+        return better, same, worse, float(v.min()), float(v.max())
 
     # energy check: the same comparison with a critically lapped spool (no null leakage)
     zero_lap = act.with_values(**{"spool.lap_supply_1": 0.0, "spool.lap_return_1": 0.0,
@@ -158,7 +159,8 @@ def build(ctx: PaperContext) -> str:
         + (", and it turns into a loss beyond that state, which the paper does not report" if pc_assist_worse else "")
         + f". The flow-matched reading, closest to the paper's wording, is within ±1 % of the fixed valve in "
         f"{s_fm} of {n_cond} conditions for rise time"
-        + (" and does not reduce the disturbance force" if count("flow_matched", "force_improvement_pct")[0] == 0 else "")
+        + (" and does not reduce the disturbance force"
+           if count("flow_matched", "force_improvement_pct")[0] == 0 else "")
         + (": in our model the paper's finding holds only for the pressure-compensated reading, and only where the "
            "load opposes the motion or is small." if b_pc > 0 else ": in our model the paper's finding does not hold."))
     show = imp.copy()

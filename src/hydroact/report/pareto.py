@@ -133,7 +133,8 @@ time and {dev_f:.1f} % in force, and at equal rise time the best combination low
 "So the second parameter does matter in our model: the trade-off is not set by A²/k alone."} {eq_text}
 The paper varied only the stiffness, so it has no counterpart to compare with.</div>
 {table(front[["stiffness", "accumulators.area", "rise_time", "max_disturbance_force"]],
-        {"stiffness": fmt(1, 4), "accumulators.area": fmt(1e4, 3), "rise_time": fmt(1e3), "max_disturbance_force": fmt(1e-3)},
+        {"stiffness": fmt(1, 4), "accumulators.area": fmt(1e4, 3), "rise_time": fmt(1e3),
+         "max_disturbance_force": fmt(1e-3)},
         {"stiffness": "stiffness [N/m]", "accumulators.area": "area [cm²]", "rise_time": "rise time [ms]",
          "max_disturbance_force": "max force [kN]"})}
 """
