@@ -24,8 +24,14 @@ from hydroact.errors import ConfigError, ParameterError, UnitError
 DIGITS = "1" * 5000
 
 
+@pytest.fixture(scope="module")
+def _compiled() -> None:
+    """Load (or compile, about a minute on a cold cache) the solver before any alarm is set."""
+    h.simulate(h.Actuator(), h.Step(duration=2e-3, sample_time=1e-3))
+
+
 @pytest.fixture(autouse=True)
-def _no_hang() -> Iterator[None]:
+def _no_hang(_compiled: None) -> Iterator[None]:
     def hung(signum: int, frame: object) -> None:
         raise TimeoutError("no answer within 60 s")
 

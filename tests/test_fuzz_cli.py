@@ -13,12 +13,12 @@ import dataclasses
 import json
 import math
 import signal
-from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from hydroact import Actuator, Step, simulate
 from hydroact.cli import main
 from hydroact.config import COMPONENTS, CONFIG_EXPERIMENTS
 from hydroact.controllers import FixedAreaController
@@ -81,6 +81,12 @@ def _command(draw: st.DrawFn) -> list[str]:
     return args
 
 
+@pytest.fixture(scope="module")
+def _compiled() -> None:
+    """Load (or compile, about a minute on a cold cache) the solver before any alarm is set."""
+    simulate(Actuator(), Step(duration=2e-3, sample_time=1e-3))
+
+
 def _hung(signum: int, frame: object) -> None:
     raise TimeoutError(f"no answer within {HANG_S} s")
 
@@ -88,8 +94,7 @@ def _hung(signum: int, frame: object) -> None:
 @settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(args=_command())
-def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixture[str],
-                                    tmp_path: Path) -> None:
+def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixture[str], _compiled: None) -> None:
     old = signal.signal(signal.SIGALRM, _hung)
     signal.alarm(HANG_S)
     try:
