@@ -1,0 +1,412 @@
+"""Weighted nonlinear least squares over one or several measured responses.
+
+:func:`fit` minimises ``sum (simulated - measured)^2 / sigma^2`` over the free
+parameters with SciPy's trust-region-reflective ``least_squares`` (bounded), from the
+given start and optionally from more starts spread over the bounds. The statistics
+are the usual linearised ones (Bates & Watts, *Nonlinear Regression Analysis*, 1988,
+ch. 2): covariance ``s^2 (J^T J)^-1`` with ``s^2`` the residual variance per degree of
+freedom, Student-t 95 % intervals in the fitted coordinate (the logarithm for
+log-scaled parameters, so their intervals are multiplicative). Identifiability is
+judged from the singular values of the column-normalised Jacobian: a near-zero one
+means a combination of parameters the data do not determine, and that combination
+is named.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import optimize, stats
+
+from ..actuator import Actuator
+from ..result import Result
+from ..simulate import Rodas4
+from .params import FitError, FreeParameter
+from .problem import FitSet, PreparedSet, Problem, prepare
+from .quality import ChannelQuality, Consistency, channel_quality, consistency_rows
+
+__all__ = ["FitOptions", "FitResult", "ParameterEstimate", "fit", "validate", "Validation"]
+
+#: Column-normalised Jacobian singular value below which a direction counts as not determined.
+UNIDENTIFIABLE = 1e-3
+#: ... and below which it is determined only poorly (correlations above ~0.99995 or so).
+POORLY_IDENTIFIED = 1e-2
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """How to fit.
+
+    Parameters
+    ----------
+    weighting : {"noise", "range"}
+        Divide each channel's residuals by its noise level (given per set, else
+        estimated from the data) or by its measured range.
+    loss : str
+        ``least_squares`` loss: ``"linear"`` (plain least squares), or a robust one
+        (``"soft_l1"``, ``"huber"``, ``"cauchy"``, ``"arctan"``).
+    f_scale : float
+        Residual size (in weights) where a robust loss starts to discount [-].
+    starts : int
+        Number of starts: the given one plus ``starts - 1`` spread over the bounds
+        (Latin hypercube in the fitted coordinates).
+    seed : int
+        Seed of the extra starts.
+    initial : {"data", "steady"}
+        Start every simulation from the steady state at the measured first position
+        (``"data"``) or at the configured ``piston.initial_position``.
+    interpolation : {"hold", "linear"}
+        Between the samples of a measured position command.
+    jacobian : {"serial", "batch"}
+        Finite-difference runs in sequence or in parallel (``simulate_batch``).
+    fd_step : float
+        Forward-difference step in the fitted coordinates (relative, or in the log).
+    solver : Rodas4
+        Integrator options (tighter than the default so differences are clean).
+    max_evaluations : int
+        Residual evaluations per start.
+    progress : callable, optional
+        ``progress(evaluations, cost)`` after each evaluation.
+    """
+
+    weighting: str = "noise"
+    loss: str = "linear"
+    f_scale: float = 1.0
+    starts: int = 1
+    seed: int = 0
+    initial: str = "data"
+    interpolation: str = "hold"
+    jacobian: str = "serial"
+    fd_step: float = 1e-4
+    solver: Rodas4 = field(default_factory=lambda: Rodas4(rtol=1e-8))
+    max_evaluations: int = 200
+    progress: Callable[[int, float], None] | None = None
+
+    def __post_init__(self) -> None:
+        if self.loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
+            raise FitError(f"loss must be linear, soft_l1, huber, cauchy or arctan, got {self.loss!r}")
+        if self.starts < 1 or self.max_evaluations < 1 or not self.f_scale > 0 or not self.fd_step > 0:
+            raise FitError("starts, max_evaluations, f_scale and fd_step must be positive")
+
+
+@dataclass(frozen=True)
+class ParameterEstimate:
+    """One estimated parameter (SI units); ``None`` statistics when it is not identifiable."""
+
+    name: str
+    key: str
+    set: str | None
+    value: float
+    start: float
+    lower_bound: float
+    upper_bound: float
+    stderr: float | None
+    ci_low: float | None
+    ci_high: float | None
+    log: bool
+    at_bound: str | None
+
+
+@dataclass
+class FitResult:
+    """Everything a fit found: estimates, their uncertainty, quality, warnings, simulations."""
+
+    parameters: list[ParameterEstimate]
+    correlation: np.ndarray
+    quality: list[ChannelQuality]
+    consistency: list[Consistency]
+    warnings: list[str]
+    cost: float
+    residual_variance: float
+    degrees_of_freedom: int
+    evaluations: int
+    message: str
+    start_costs: list[float]
+    actuators: list[Actuator]
+    results: list[Result]
+    sets: list[PreparedSet]
+    singular_values: np.ndarray
+    wall_time: float = math.nan
+
+    @property
+    def values(self) -> dict[str, float]:
+        """Estimates by name [SI]."""
+        return {p.name: p.value for p in self.parameters}
+
+    def parameter(self, name: str) -> ParameterEstimate:
+        """The estimate called ``name`` (``key`` or ``key@set``).
+
+        Parameters
+        ----------
+        name : str
+            Name of the estimate.
+        """
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(f"no estimate {name!r}; have {', '.join(p.name for p in self.parameters)}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready summary (SI units)."""
+        def num(v: float | None) -> float | None:
+            return None if v is None or not math.isfinite(v) else float(v)
+
+        return {
+            "parameters": [{k: (num(v) if isinstance(v, float) else v) for k, v in p.__dict__.items()}
+                           for p in self.parameters],
+            "correlation": {"names": [p.name for p in self.parameters],
+                            "matrix": [[num(v) for v in row] for row in self.correlation]},
+            "quality": [{k: (num(v) if isinstance(v, float) else v) for k, v in q.__dict__.items()}
+                        for q in self.quality],
+            "consistency": [c.__dict__ | {"z": num(c.z)} for c in self.consistency],
+            "warnings": list(self.warnings),
+            "cost": self.cost, "residual_variance": self.residual_variance,
+            "degrees_of_freedom": self.degrees_of_freedom, "evaluations": self.evaluations,
+            "message": self.message, "start_costs": self.start_costs,
+            "singular_values": [float(s) for s in self.singular_values], "wall_time": num(self.wall_time),
+        }
+
+
+def _starts(problem: Problem, options: FitOptions) -> list[np.ndarray]:
+    z0 = problem.start()
+    if options.starts == 1:
+        return [z0]
+    lo, hi = problem.bounds()
+    sample = stats.qmc.LatinHypercube(d=problem.n, seed=options.seed).random(options.starts - 1)
+    return [z0] + [lo + (hi - lo) * row for row in sample]
+
+
+def _check_effect(problem: Problem, jac: np.ndarray) -> None:
+    for i, name in enumerate(problem.names):
+        col = jac[:, i]
+        if not np.any(col != 0.0) or np.linalg.norm(col) <= 1e-9 * max(1.0, float(np.linalg.norm(jac))):
+            fp, owner = problem.coords[i]
+            where = "" if owner is None else f" on data set {problem.sets[owner].label!r}"
+            raise FitError(f"--free {fp.key}: has no effect on the fitted channels{where} "
+                           "(check the configuration: an absent accumulator, a disabled term, ...)")
+
+
+def _combination(v: np.ndarray, names: list[str], log: list[bool]) -> str:
+    idx = [i for i in np.argsort(-np.abs(v)) if abs(v[i]) >= 0.1 * np.max(np.abs(v))]
+    vmax = abs(v[idx[0]])
+    terms = []
+    for i in idx:
+        c = v[i] / vmax * np.sign(v[idx[0]])
+        var = f"ln({names[i]})" if log[i] else f"{names[i]}/start"
+        terms.append(f"{'+' if c >= 0 else '-'}{abs(c):.2f} {var}")
+    text = " ".join(terms)
+    if len(idx) == 2 and all(log[i] for i in idx):
+        ca = v[idx[0]] * v[idx[1]]
+        if abs(abs(v[idx[0]]) - abs(v[idx[1]])) < 0.1 * vmax:
+            text += (" (the data fix only their " + ("ratio" if ca > 0 else "product") + ")")
+    return text
+
+
+def _identifiability(jac: np.ndarray, names: list[str], log: list[bool]) -> tuple[np.ndarray, list[str], set[int]]:
+    norms = np.linalg.norm(jac, axis=0)
+    jn = jac / np.where(norms > 0, norms, 1.0)
+    _, s, vt = np.linalg.svd(jn, full_matrices=False)
+    warnings: list[str] = []
+    unidentified: set[int] = set()
+    for k in range(s.size):
+        if s[k] >= POORLY_IDENTIFIED * s[0]:
+            continue
+        combo = _combination(vt[k], names, log)
+        if s[k] < UNIDENTIFIABLE * s[0]:
+            warnings.append(f"not identifiable: {combo} is not determined by the data "
+                            f"(singular value {s[k] / s[0]:.1e} of the normalised Jacobian)")
+            unidentified |= {i for i in range(len(names)) if abs(vt[k, i]) >= 0.1 * np.max(np.abs(vt[k]))}
+        else:
+            warnings.append(f"poorly identifiable: {combo} is only weakly determined "
+                            f"(singular value {s[k] / s[0]:.1e} of the normalised Jacobian)")
+    return s / s[0], warnings, unidentified
+
+
+def _covariance(jac: np.ndarray, s2: float, drop: set[int]) -> np.ndarray:
+    """``s^2 (J^T J)^-1`` in internal coordinates; rows of unidentified coordinates are NaN."""
+    n = jac.shape[1]
+    keep = [i for i in range(n) if i not in drop]
+    cov = np.full((n, n), np.nan)
+    if keep:
+        jk = jac[:, keep]
+        _, sv, vt = np.linalg.svd(jk, full_matrices=False)
+        inv = (vt.T / sv**2) @ vt
+        cov[np.ix_(keep, keep)] = s2 * inv
+    return cov
+
+
+def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | None = None) -> FitResult:
+    """Estimate the free parameters from one or more measured responses.
+
+    Parameters
+    ----------
+    sets : list of FitSet
+        The measured responses with their configurations.
+    free : list of FreeParameter
+        Parameters to estimate (dotted keys, bounds, start, shared or per set).
+    options : FitOptions, optional
+        Weighting, loss, starts, initial state, Jacobian mode, solver.
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    FitError
+        Bad setup (duplicate or ineffective keys), or the simulation fails at the start.
+    DataError
+        Data that do not fit their experiment (too short, missing channels).
+    """
+    import time
+
+    options = FitOptions() if options is None else options
+    if not sets:
+        raise FitError("no data set to fit")
+    if not free:
+        raise FitError("no free parameter (give at least one --free KEY=LOWER:START:UPPER)")
+    keys = [fp.key for fp in free]
+    for k in keys:
+        if keys.count(k) > 1:
+            raise FitError(f"--free {k}: given twice")
+    t_start = time.perf_counter()
+    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation) for fs in sets]
+    labels = [p.label for p in prepared]
+    for lab in labels:
+        if labels.count(lab) > 1:
+            raise FitError(f"data set name {lab!r} used twice; name the sets apart")
+    problem = Problem(prepared, free, options.solver, options.jacobian, options.fd_step, options.progress)
+    z0 = problem.start()
+    if not np.all(np.isfinite(problem.residuals(z0))):
+        raise FitError(f"the simulation fails at the start values: {problem.failures[-1]}")
+    _check_effect(problem, problem.jacobian(z0))
+    lo, hi = problem.bounds()
+    best = None
+    start_costs: list[float] = []
+    for zs in _starts(problem, options):
+        if not np.all(np.isfinite(problem.residuals(zs))):
+            start_costs.append(math.nan)
+            continue
+        sol = optimize.least_squares(problem.residuals, zs, jac=problem.jacobian, bounds=(lo, hi), method="trf",
+                                     loss=options.loss, f_scale=options.f_scale, x_scale=1.0,
+                                     max_nfev=options.max_evaluations)
+        start_costs.append(float(sol.cost))
+        if best is None or sol.cost < best.cost:
+            best = sol
+    assert best is not None
+    return _summarise(problem, best, start_costs, options, time.perf_counter() - t_start)
+
+
+def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: FitOptions,
+               wall: float) -> FitResult:
+    z = sol.x
+    r = problem.residuals(z)
+    jac = problem.jacobian(z)
+    n_obs, n_par = jac.shape
+    dof = max(n_obs - n_par, 1)
+    s2 = float(r @ r) / dof
+    log = [fp.log for fp, _ in problem.coords]
+    sv, warnings, unidentified = _identifiability(jac, problem.names, log)
+    lo, hi = problem.bounds()
+    rng = hi - lo
+    bound_of = {}
+    for i in range(n_par):
+        if z[i] - lo[i] <= 1e-6 * rng[i]:
+            bound_of[i] = "lower"
+        elif hi[i] - z[i] <= 1e-6 * rng[i]:
+            bound_of[i] = "upper"
+    cov = _covariance(jac if options.loss == "linear" else sol.jac, s2, unidentified | set(bound_of))
+    t_crit = float(stats.t.ppf(0.975, dof))
+    values = problem.values(z)
+    params: list[ParameterEstimate] = []
+    for i, (fp, owner) in enumerate(problem.coords):
+        var = cov[i, i]
+        se = ci_lo = ci_hi = None
+        if math.isfinite(var):
+            sez = math.sqrt(max(var, 0.0))
+            ci_lo, ci_hi = fp.from_internal(z[i] - t_crit * sez), fp.from_internal(z[i] + t_crit * sez)
+            se = sez * (values[i] if fp.log else fp.scale)
+        params.append(ParameterEstimate(
+            name=problem.names[i], key=fp.key, set=None if owner is None else problem.sets[owner].label,
+            value=float(values[i]), start=fp.start, lower_bound=fp.lower, upper_bound=fp.upper, stderr=se,
+            ci_low=ci_lo, ci_high=ci_hi, log=fp.log, at_bound=bound_of.get(i)))
+        if i in bound_of:
+            warnings.append(f"{problem.names[i]}: at its {bound_of[i]} bound ({values[i]:.6g}); the data pull it "
+                            "further: widen the bounds or check the model (no interval is given)")
+    sd = np.sqrt(np.diag(cov))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        corr = cov / np.outer(sd, sd)
+    results = problem.results_at(z)
+    quality = []
+    for ps, res in zip(problem.sets, results):
+        sim = ps.simulated(res)
+        quality += [channel_quality(ps.label, c, ps.measured[c], sim[c], ps.sigma[c]) for c in ps.channels]
+    if options.weighting == "noise" and s2 > 4.0:
+        warnings.append(f"the residuals are {math.sqrt(s2):.1f} times the noise level: the model misses part of "
+                        "the response (or the noise is underestimated); the intervals include this factor")
+    good = [c for c in start_costs if math.isfinite(c)]
+    if len(good) > 1 and max(good) > 1.01 * min(good) + 1e-12:
+        n_best = sum(1 for c in good if c <= 1.01 * min(good) + 1e-12)
+        warnings.append(f"multi-start: {n_best} of {len(good)} starts reached the best cost; the others stopped "
+                        "in other minima")
+    consistency = consistency_rows(problem.names, [fp.key for fp, _ in problem.coords],
+                                   [o for _, o in problem.coords], [ps.label for ps in problem.sets],
+                                   values, z, cov, t_crit)
+    acts = [problem.actuator(z, s) for s in range(len(problem.sets))]
+    return FitResult(parameters=params, correlation=corr, quality=quality, consistency=consistency,
+                     warnings=warnings, cost=float(sol.cost), residual_variance=s2, degrees_of_freedom=dof,
+                     evaluations=problem.evaluations, message=str(sol.message), start_costs=start_costs,
+                     actuators=acts, results=results, sets=problem.sets, singular_values=sv, wall_time=wall)
+
+
+@dataclass(frozen=True)
+class Validation:
+    """The fitted model run against held-out data: quality per channel and the simulations."""
+
+    quality: list[ChannelQuality]
+    results: list[Result]
+    sets: list[PreparedSet]
+
+
+def validate(result: FitResult, sets: list[FitSet], like: int | None = None,
+             options: FitOptions | None = None) -> Validation:
+    """Run the fitted parameters against data sets that were not fitted.
+
+    Parameters
+    ----------
+    result : FitResult
+        A fit.
+    sets : list of FitSet
+        Held-out data with their configurations.
+    like : int, optional
+        Index of the fitted set whose per-set values to use; required when the fit
+        has per-set parameters.
+    options : FitOptions, optional
+        Initial state, interpolation, weighting and solver (as in the fit).
+
+    Returns
+    -------
+    Validation
+    """
+    from ..simulate import simulate
+    from .params import set_values
+
+    options = FitOptions() if options is None else options
+    per_set = [p for p in result.parameters if p.set is not None]
+    if per_set and like is None:
+        raise FitError("the fit has per-set parameters; say which fitted set the held-out data are like")
+    like_label = None if like is None else result.sets[like].label
+    values = {p.key: p.value for p in result.parameters if p.set is None or p.set == like_label}
+    quality: list[ChannelQuality] = []
+    results: list[Result] = []
+    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation) for fs in sets]
+    for ps in prepared:
+        res = simulate(set_values(ps.actuator, values), ps.experiment, options.solver)
+        sim = ps.simulated(res)
+        quality += [channel_quality(ps.label, c, ps.measured[c], sim[c], ps.sigma[c]) for c in ps.channels]
+        results.append(res)
+    return Validation(quality=quality, results=results, sets=prepared)

@@ -1,0 +1,359 @@
+"""The fitting problem: data sets, their simulated counterparts and the weighted residuals.
+
+Each :class:`FitSet` pairs measured data with the actuator configuration of that run
+(its own config differences, e.g. accumulators present or absent) and the experiment
+that drove it (from the data's command column, or a given one). :class:`Problem`
+maps a vector of internal parameter coordinates to the residual vector
+``(simulated - measured) / sigma`` of every fitted channel of every set.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..actuator import Actuator
+from ..experiments import CommandSeries, Experiment
+from ..result import Result, SimulationError
+from ..simulate import Rodas4, simulate, simulate_batch
+from .data import COMMANDS, DataError, MeasuredData, noise_level
+from .params import FitError, FreeParameter, set_values
+
+__all__ = ["FitSet", "Problem", "PreparedSet"]
+
+
+@dataclass(frozen=True)
+class FitSet:
+    """One measured response and the configuration it was measured with.
+
+    Parameters
+    ----------
+    data : MeasuredData
+        The measurements.
+    actuator : Actuator
+        The configuration of this run (fitted keys are overwritten).
+    experiment : Experiment, optional
+        What drove the run; ``None`` builds a command series from the data's
+        ``x_command`` column.
+    channels : tuple of str, optional
+        Channels to fit; default every measured channel.
+    noise : mapping, optional
+        Noise standard deviation per channel [SI]; channels not given are estimated
+        from the data (:func:`~hydroact.fit.data.noise_level`).
+    name : str
+        Label; default the data's name.
+    """
+
+    data: MeasuredData
+    actuator: Actuator
+    experiment: Experiment | None = None
+    channels: tuple[str, ...] | None = None
+    noise: Mapping[str, float] | None = None
+    name: str = ""
+
+    @property
+    def label(self) -> str:
+        """The name, or the data's name."""
+        return self.name or self.data.name
+
+
+@dataclass(frozen=True)
+class PreparedSet:
+    """A fit set ready to simulate: grid, selected samples, weights, base actuator."""
+
+    label: str
+    actuator: Actuator
+    experiment: Experiment
+    t: np.ndarray
+    channels: tuple[str, ...]
+    measured: dict[str, np.ndarray]
+    sigma: dict[str, float]
+
+    def simulated(self, result: Result) -> dict[str, np.ndarray]:
+        """Simulated channels at the measured sample times.
+
+        Parameters
+        ----------
+        result : Result
+            A simulation of this set's experiment.
+        """
+        return {c: np.interp(self.t, result.t, result[c]) for c in self.channels}
+
+    def residuals(self, result: Result) -> np.ndarray:
+        """``(simulated - measured) / sigma`` over all channels, concatenated.
+
+        Parameters
+        ----------
+        result : Result
+            A simulation of this set's experiment.
+        """
+        sim = self.simulated(result)
+        return np.concatenate([(sim[c] - self.measured[c]) / self.sigma[c] for c in self.channels])
+
+
+def _uniform(t: np.ndarray) -> bool:
+    dt = np.diff(t)
+    return bool(np.max(np.abs(dt - np.median(dt))) <= 1e-3 * np.median(dt))
+
+
+def _experiment(fs: FitSet, interpolation: str) -> Experiment:
+    data = fs.data
+    if fs.experiment is None:
+        return data.command_experiment(interpolation)
+    exp = fs.experiment
+    if isinstance(exp, CommandSeries):
+        return exp
+    dt = data.sample_time if _uniform(data.time) else float(np.min(np.diff(data.time))) / 2
+    dt = min(dt, exp.duration)
+    if data.duration < exp.duration - 0.5 * dt:
+        raise DataError(f"{data.name}: column 't', row {data.time.size}: the data end at {data.duration:.6g} s, "
+                        f"before the end of the experiment ({exp.duration:.6g} s)")
+    return dataclasses.replace(exp, sample_time=dt)
+
+
+def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str) -> PreparedSet:
+    """Check a fit set against its experiment and fix its weights.
+
+    Parameters
+    ----------
+    fs : FitSet
+        The set.
+    weighting : {"noise", "range"}
+        Residuals divided by each channel's noise level, or by its range.
+    initial : {"data", "steady"}
+        Start from the steady state at the measured first position, or at the
+        configured ``piston.initial_position``.
+    interpolation : {"hold", "linear"}
+        Of a command series built from the data.
+    """
+    data = fs.data
+    exp = _experiment(fs, interpolation)
+    keep = data.time <= exp.duration * (1 + 1e-12)
+    channels = fs.channels if fs.channels is not None else data.measured
+    if not channels:
+        raise FitError(f"{fs.label}: no channel to fit")
+    for c in channels:
+        if c in COMMANDS:
+            raise FitError(f"{fs.label}: channel {c!r} is a command (an input), not a measured response")
+        if c not in data.channels:
+            raise DataError(f"{data.name}: column {c!r}: missing (asked to fit it; the data have "
+                            f"{', '.join(data.channels)})")
+    act = fs.actuator
+    if initial == "data":
+        x0 = data.initial_position()
+        half = 0.5 * act.piston.stroke
+        if not -half < x0 < half:
+            raise DataError(f"{data.name}: column 'x', row 1: initial position {x0:.6g} m lies outside the stroke")
+        act = act.with_values(**{"piston.initial_position": x0})
+    elif initial != "steady":
+        raise FitError(f"initial must be 'data' or 'steady', got {initial!r}")
+    measured = {c: data.channels[c][keep] for c in channels}
+    sigma: dict[str, float] = {}
+    for c in channels:
+        y = measured[c]
+        given = (fs.noise or {}).get(c)
+        if weighting == "range":
+            s = float(np.ptp(y))
+        elif weighting == "noise":
+            s = float(given) if given is not None else noise_level(y)
+        else:
+            raise FitError(f"weighting must be 'noise' or 'range', got {weighting!r}")
+        if not s > 0.0:
+            what = "is constant" if weighting == "range" else "shows no noise to weight by"
+            raise DataError(f"{data.name}: column {c!r}: the channel {what}; give its noise level "
+                            "(CLI --noise CHANNEL=VALUE) or weight by range")
+        sigma[c] = s
+    return PreparedSet(label=fs.label, actuator=act, experiment=exp, t=data.time[keep], channels=tuple(channels),
+                       measured=measured, sigma=sigma)
+
+
+class Problem:
+    """Residuals and finite-difference Jacobian of a multi-set fit in internal coordinates.
+
+    Parameters
+    ----------
+    sets : list of PreparedSet
+        The data sets.
+    free : list of FreeParameter
+        The free parameters; a non-shared one gets one coordinate per set.
+    solver : Rodas4
+        Integrator options.
+    jacobian : {"serial", "batch"}
+        Finite-difference runs one after another, or in parallel with
+        :func:`~hydroact.simulate_batch`.
+    fd_step : float
+        Forward-difference step in internal coordinates (relative for linear
+        parameters, in the logarithm for log-scaled ones).
+    progress : callable, optional
+        Called as ``progress(evaluations, cost)`` after every residual evaluation.
+    """
+
+    def __init__(self, sets: list[PreparedSet], free: list[FreeParameter], solver: Rodas4, jacobian: str,
+                 fd_step: float, progress: Callable[[int, float], None] | None) -> None:
+        if jacobian not in ("serial", "batch"):
+            raise FitError(f"jacobian must be 'serial' or 'batch', got {jacobian!r}")
+        self.sets, self.free, self.solver = sets, free, solver
+        self.jacobian_mode, self.fd_step, self.progress = jacobian, fd_step, progress
+        # coordinate i -> (free parameter, set index or None when shared)
+        self.coords: list[tuple[FreeParameter, int | None]] = []
+        for fp in free:
+            if fp.shared:
+                self.coords.append((fp, None))
+            else:
+                self.coords.extend((fp, s) for s in range(len(sets)))
+        self.names = [fp.key if s is None else f"{fp.key}@{sets[s].label}" for fp, s in self.coords]
+        self.evaluations = 0
+        self.failures: list[str] = []
+        self._cache: tuple[np.ndarray, np.ndarray, list[Result]] | None = None
+        sizes = [sum(ps.measured[c].size for c in ps.channels) for ps in sets]
+        self.offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
+
+    @property
+    def n(self) -> int:
+        """Number of internal coordinates."""
+        return len(self.coords)
+
+    def start(self) -> np.ndarray:
+        """Internal coordinates of the start values."""
+        return np.array([fp.to_internal(fp.start) for fp, _ in self.coords])
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Internal bounds."""
+        lo = np.array([fp.to_internal(fp.lower) for fp, _ in self.coords])
+        hi = np.array([fp.to_internal(fp.upper) for fp, _ in self.coords])
+        return lo, hi
+
+    def values(self, z: np.ndarray) -> np.ndarray:
+        """Parameter values [SI] of internal coordinates ``z``.
+
+        Parameters
+        ----------
+        z : ndarray
+            Internal coordinates.
+        """
+        return np.array([fp.from_internal(float(zi)) for (fp, _), zi in zip(self.coords, z)])
+
+    def actuator(self, z: np.ndarray, s: int) -> Actuator:
+        """The actuator of set ``s`` at internal coordinates ``z``.
+
+        Parameters
+        ----------
+        z : ndarray
+            Internal coordinates.
+        s : int
+            Set index.
+        """
+        vals = {fp.key: v for (fp, owner), v in zip(self.coords, self.values(z)) if owner is None or owner == s}
+        return set_values(self.sets[s].actuator, vals)
+
+    def affects(self, i: int, s: int) -> bool:
+        """Whether coordinate ``i`` can change set ``s``.
+
+        Parameters
+        ----------
+        i : int
+            Coordinate index.
+        s : int
+            Set index.
+        """
+        return self.coords[i][1] in (None, s)
+
+    def simulate_all(self, z: np.ndarray) -> list[Result]:
+        """Simulate every set at ``z`` (raises :class:`SimulationError`).
+
+        Parameters
+        ----------
+        z : ndarray
+            Internal coordinates.
+        """
+        return [simulate(self.actuator(z, s), ps.experiment, self.solver) for s, ps in enumerate(self.sets)]
+
+    def residuals(self, z: np.ndarray) -> np.ndarray:
+        """Weighted residuals at ``z``; all NaN where a simulation failed (the optimiser backs off).
+
+        Parameters
+        ----------
+        z : ndarray
+            Internal coordinates.
+        """
+        z = np.asarray(z, dtype=float)
+        if self._cache is not None and np.array_equal(self._cache[0], z):
+            return self._cache[1]
+        self.evaluations += 1
+        try:
+            results = self.simulate_all(z)
+        except (SimulationError, FitError) as exc:
+            self.failures.append(f"at {dict(zip(self.names, self.values(z).round(12)))}: {exc}")
+            r = np.full(self.offsets[-1], np.nan)
+            if self.progress:
+                self.progress(self.evaluations, float("nan"))
+            return r
+        r = np.concatenate([ps.residuals(res) for ps, res in zip(self.sets, results)])
+        self._cache = (z.copy(), r, results)
+        if self.progress:
+            self.progress(self.evaluations, 0.5 * float(r @ r))
+        return r
+
+    def results_at(self, z: np.ndarray) -> list[Result]:
+        """Simulations of every set at ``z`` (from the cache when possible).
+
+        Parameters
+        ----------
+        z : ndarray
+            Internal coordinates.
+        """
+        if self._cache is not None and np.array_equal(self._cache[0], z):
+            return self._cache[2]
+        return self.simulate_all(z)
+
+    def _runs(self, acts: list[Actuator], s: int) -> list[Result | None]:
+        exp = self.sets[s].experiment
+        if self.jacobian_mode == "batch" and len(acts) > 1:
+            return simulate_batch(acts, exp, self.solver).results
+        out: list[Result | None] = []
+        for a in acts:
+            try:
+                out.append(simulate(a, exp, self.solver))
+            except SimulationError:
+                out.append(None)
+        return out
+
+    def jacobian(self, z: np.ndarray) -> np.ndarray:
+        """Forward-difference Jacobian of :meth:`residuals` (backward where forward fails).
+
+        Parameters
+        ----------
+        z : ndarray
+            Internal coordinates.
+        """
+        z = np.asarray(z, dtype=float)
+        r0 = self.residuals(z)
+        if not np.all(np.isfinite(r0)):
+            raise FitError(f"cannot differentiate: the simulation fails at the point itself ({self.failures[-1]})")
+        lo, hi = self.bounds()
+        jac = np.zeros((r0.size, self.n))
+        for s, ps in enumerate(self.sets):
+            cols = [i for i in range(self.n) if self.affects(i, s)]
+            steps = {i: self.fd_step if z[i] + self.fd_step <= hi[i] else -self.fd_step for i in cols}
+            acts = []
+            for i in cols:
+                zi = z.copy()
+                zi[i] += steps[i]
+                acts.append(self.actuator(zi, s))
+            a, b = self.offsets[s], self.offsets[s + 1]
+            for i, res in zip(cols, self._runs(acts, s)):
+                h = steps[i]
+                if res is None:  # the forward run failed: try the other side once
+                    zi = z.copy()
+                    h = -h
+                    zi[i] += h
+                    try:
+                        res = simulate(self.actuator(zi, s), ps.experiment, self.solver)
+                    except SimulationError as exc:
+                        raise FitError(f"{self.names[i]}: the simulation fails on both sides of "
+                                       f"{self.values(z)[i]:.6g} ({exc})") from None
+                jac[a:b, i] = (ps.residuals(res) - r0[a:b]) / h
+        return jac
