@@ -127,6 +127,7 @@ class FitResult:
     message: str
     start_costs: list[float]
     actuators: list[Actuator]
+    lags: list[dict[str, float]]
     results: list[Result]
     sets: list[PreparedSet]
     singular_values: np.ndarray
@@ -274,7 +275,8 @@ def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | Non
         if keys.count(k) > 1:
             raise FitError(f"--free {k}: given twice")
     t_start = time.perf_counter()
-    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation) for fs in sets]
+    lag_keys = tuple(fp.key[4:] for fp in free if fp.key.startswith("lag."))
+    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, lag_keys) for fs in sets]
     labels = [p.label for p in prepared]
     for lab in labels:
         if labels.count(lab) > 1:
@@ -342,9 +344,14 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
         corr = cov / np.outer(sd, sd)
     results = problem.results_at(z)
     quality = []
-    for ps, res in zip(problem.sets, results):
-        sim = ps.simulated(res)
+    for s, (ps, res) in enumerate(zip(problem.sets, results)):
+        sim = ps.simulated(res, problem.lags(z, s))
         quality += [channel_quality(ps.label, c, ps.measured[c], sim[c], ps.sigma[c]) for c in ps.channels]
+    for q in quality:
+        if q.autocorrelation > 0.5:
+            warnings.append(f"{q.set}: the residuals of {q.channel} are correlated (lag-1 autocorrelation "
+                            f"{q.autocorrelation:.2f}): the model misses a systematic effect there (sensor dynamics, "
+                            "an unmodelled element); the intervals assume independent errors and may be too narrow")
     if options.weighting == "noise" and s2 > 4.0:
         warnings.append(f"the residuals are {math.sqrt(s2):.1f} times the noise level: the model misses part of "
                         "the response (or the noise is underestimated); the intervals include this factor")
@@ -357,10 +364,12 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
                                    [o for _, o in problem.coords], [ps.label for ps in problem.sets],
                                    values, z, cov, t_crit)
     acts = [problem.actuator(z, s) for s in range(len(problem.sets))]
+    lags = [problem.lags(z, s) for s in range(len(problem.sets))]
     return FitResult(parameters=params, correlation=corr, quality=quality, consistency=consistency,
                      warnings=warnings, cost=float(sol.cost), residual_variance=s2, degrees_of_freedom=dof,
                      evaluations=problem.evaluations, message=str(sol.message), start_costs=start_costs,
-                     actuators=acts, results=results, sets=problem.sets, singular_values=sv, wall_time=wall)
+                     actuators=acts, lags=lags, results=results, sets=problem.sets, singular_values=sv,
+                     wall_time=wall)
 
 
 @dataclass(frozen=True)
@@ -400,13 +409,16 @@ def validate(result: FitResult, sets: list[FitSet], like: int | None = None,
     if per_set and like is None:
         raise FitError("the fit has per-set parameters; say which fitted set the held-out data are like")
     like_label = None if like is None else result.sets[like].label
-    values = {p.key: p.value for p in result.parameters if p.set is None or p.set == like_label}
+    chosen = [p for p in result.parameters if p.set is None or p.set == like_label]
+    values = {p.key: p.value for p in chosen if not p.key.startswith("lag.")}
+    fitted_lags = {p.key[4:]: p.value for p in chosen if p.key.startswith("lag.")}
     quality: list[ChannelQuality] = []
     results: list[Result] = []
-    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation) for fs in sets]
+    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, tuple(fitted_lags))
+                for fs in sets]
     for ps in prepared:
         res = simulate(set_values(ps.actuator, values), ps.experiment, options.solver)
-        sim = ps.simulated(res)
+        sim = ps.simulated(res, ps.lags | fitted_lags)
         quality += [channel_quality(ps.label, c, ps.measured[c], sim[c], ps.sigma[c]) for c in ps.channels]
         results.append(res)
     return Validation(quality=quality, results=results, sets=prepared)

@@ -25,7 +25,8 @@ class FreeParameter:
     ----------
     key : str
         Dotted configuration key, e.g. ``"fluid.bulk_modulus"``; ``"accumulators.FIELD"``
-        sets the field of both accumulators.
+        sets the field of both accumulators; ``"lag.CHANNEL"`` is the time constant of
+        a first-order sensor on that measured channel (e.g. ``"lag.x"``).
     lower, upper : float
         Bounds in SI units.
     start : float
@@ -111,7 +112,7 @@ def parameter_unit(actuator: Actuator, key: str) -> str:
     actuator : Actuator
         Decides the controller class (its parameters differ by type).
     key : str
-        Dotted key ``SECTION.FIELD``.
+        Dotted key ``SECTION.FIELD`` (or ``lag.CHANNEL``).
 
     Returns
     -------
@@ -119,6 +120,12 @@ def parameter_unit(actuator: Actuator, key: str) -> str:
         Unit in pint syntax, ``""`` for dimensionless.
     """
     section, _, name = key.partition(".")
+    if section == "lag":
+        from .data import CHANNELS, COMMANDS
+
+        if name not in CHANNELS or name in COMMANDS or name == "t":
+            raise FitError(f"--free {key}: a sensor lag needs a measured channel, e.g. lag.x")
+        return "s"
     cls = _component_class(actuator, section, key)
     for f in dataclasses.fields(cls):
         if f.init and f.name == name:

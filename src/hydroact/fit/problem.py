@@ -10,6 +10,7 @@ maps a vector of internal parameter coordinates to the residual vector
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
@@ -22,7 +23,7 @@ from ..simulate import Rodas4, simulate, simulate_batch
 from .data import COMMANDS, DataError, MeasuredData, noise_level
 from .params import FitError, FreeParameter, set_values
 
-__all__ = ["FitSet", "Problem", "PreparedSet"]
+__all__ = ["FitSet", "Problem", "PreparedSet", "prepare", "sensor_lag"]
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,10 @@ class FitSet:
     noise : mapping, optional
         Noise standard deviation per channel [SI]; channels not given are estimated
         from the data (:func:`~hydroact.fit.data.noise_level`).
+    lags : mapping, optional
+        Known first-order sensor time constant per channel [s]: the simulated signal
+        is filtered by ``1 / (lag s + 1)`` before it is compared (a free ``lag.CHANNEL``
+        key estimates it instead).
     name : str
         Label; default the data's name.
     """
@@ -52,6 +57,7 @@ class FitSet:
     experiment: Experiment | None = None
     channels: tuple[str, ...] | None = None
     noise: Mapping[str, float] | None = None
+    lags: Mapping[str, float] | None = None
     name: str = ""
 
     @property
@@ -71,27 +77,71 @@ class PreparedSet:
     channels: tuple[str, ...]
     measured: dict[str, np.ndarray]
     sigma: dict[str, float]
+    lags: dict[str, float]
 
-    def simulated(self, result: Result) -> dict[str, np.ndarray]:
-        """Simulated channels at the measured sample times.
+    def simulated(self, result: Result, lags: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+        """Simulated channels at the measured sample times, through the sensor lags.
 
         Parameters
         ----------
         result : Result
             A simulation of this set's experiment.
+        lags : mapping, optional
+            Sensor time constants by channel [s]; default the set's own.
         """
-        return {c: np.interp(self.t, result.t, result[c]) for c in self.channels}
+        lags = self.lags if lags is None else lags
+        out = {}
+        for c in self.channels:
+            y = result[c]
+            if lags.get(c, 0.0) > 0.0:
+                y = sensor_lag(result.t, y, lags[c])
+            out[c] = np.interp(self.t, result.t, y)
+        return out
 
-    def residuals(self, result: Result) -> np.ndarray:
+    def residuals(self, result: Result, lags: Mapping[str, float] | None = None) -> np.ndarray:
         """``(simulated - measured) / sigma`` over all channels, concatenated.
 
         Parameters
         ----------
         result : Result
             A simulation of this set's experiment.
+        lags : mapping, optional
+            Sensor time constants by channel [s]; default the set's own.
         """
-        sim = self.simulated(result)
+        sim = self.simulated(result, lags)
         return np.concatenate([(sim[c] - self.measured[c]) / self.sigma[c] for c in self.channels])
+
+
+def sensor_lag(t: np.ndarray, y: np.ndarray, tau: float) -> np.ndarray:
+    """A first-order sensor ``tau dy_s/dt = y - y_s`` that starts settled, ``y_s(0) = y(0)``.
+
+    Exact for ``y`` linear between samples (first-order-hold discretisation), on a
+    uniform grid.
+
+    Parameters
+    ----------
+    t : ndarray
+        Uniform sample times [s].
+    y : ndarray
+        The true signal.
+    tau : float
+        Time constant [s].
+
+    Returns
+    -------
+    ndarray
+        What the sensor reads.
+    """
+    from scipy.signal import lfilter
+
+    h = float(t[1] - t[0])
+    a = math.exp(-h / tau)
+    c = tau / h * (1.0 - a)
+    b0, b1 = 1.0 - c, c - a
+    # y_s[k] = a y_s[k-1] + b0 y[k] + b1 y[k-1], started settled at y[0]
+    zi = np.array([(a + b1) * y[0]])
+    out, _ = lfilter([b0, b1], [1.0, -a], y, zi=zi)
+    return np.asarray(out)
 
 
 def _uniform(t: np.ndarray) -> bool:
@@ -99,14 +149,15 @@ def _uniform(t: np.ndarray) -> bool:
     return bool(np.max(np.abs(dt - np.median(dt))) <= 1e-3 * np.median(dt))
 
 
-def _experiment(fs: FitSet, interpolation: str) -> Experiment:
+def _experiment(fs: FitSet, interpolation: str, oversample: int) -> Experiment:
     data = fs.data
+    dt = data.sample_time if _uniform(data.time) else float(np.min(np.diff(data.time))) / 2
+    dt /= oversample
     if fs.experiment is None:
-        return data.command_experiment(interpolation)
+        return dataclasses.replace(data.command_experiment(interpolation), sample_time=dt)
     exp = fs.experiment
     if isinstance(exp, CommandSeries):
         return exp
-    dt = data.sample_time if _uniform(data.time) else float(np.min(np.diff(data.time))) / 2
     dt = min(dt, exp.duration)
     if data.duration < exp.duration - 0.5 * dt:
         raise DataError(f"{data.name}: column 't', row {data.time.size}: the data end at {data.duration:.6g} s, "
@@ -114,7 +165,8 @@ def _experiment(fs: FitSet, interpolation: str) -> Experiment:
     return dataclasses.replace(exp, sample_time=dt)
 
 
-def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str) -> PreparedSet:
+def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str, lag_keys: tuple[str, ...] = (),
+            oversample: int = 10) -> PreparedSet:
     """Check a fit set against its experiment and fix its weights.
 
     Parameters
@@ -128,9 +180,19 @@ def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str) -> Pre
         configured ``piston.initial_position``.
     interpolation : {"hold", "linear"}
         Of a command series built from the data.
+    lag_keys : tuple of str
+        Channels whose sensor lag is a free parameter.
+    oversample : int
+        Simulation samples per data sample when a sensor lag is modelled.
     """
     data = fs.data
-    exp = _experiment(fs, interpolation)
+    lags = {c: float(v) for c, v in (fs.lags or {}).items()}
+    for c, v in lags.items():
+        if c not in data.measured:
+            raise FitError(f"{fs.label}: lag of {c!r}: not a measured channel of {data.name}")
+        if not (v >= 0.0 and math.isfinite(v)):
+            raise FitError(f"{fs.label}: lag of {c!r}: must be a time constant >= 0 s, got {v!r}")
+    exp = _experiment(fs, interpolation, oversample if (lags or lag_keys) else 1)
     keep = data.time <= exp.duration * (1 + 1e-12)
     channels = fs.channels if fs.channels is not None else data.measured
     if not channels:
@@ -166,8 +228,11 @@ def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str) -> Pre
             raise DataError(f"{data.name}: column {c!r}: the channel {what}; give its noise level "
                             "(CLI --noise CHANNEL=VALUE) or weight by range")
         sigma[c] = s
+    for c in lag_keys:
+        if c not in channels:
+            raise FitError(f"--free lag.{c}: channel {c!r} is not fitted in {fs.label}")
     return PreparedSet(label=fs.label, actuator=act, experiment=exp, t=data.time[keep], channels=tuple(channels),
-                       measured=measured, sigma=sigma)
+                       measured=measured, sigma=sigma, lags=lags)
 
 
 class Problem:
@@ -246,8 +311,25 @@ class Problem:
         s : int
             Set index.
         """
-        vals = {fp.key: v for (fp, owner), v in zip(self.coords, self.values(z)) if owner is None or owner == s}
+        vals = {fp.key: v for (fp, owner), v in zip(self.coords, self.values(z))
+                if (owner is None or owner == s) and not fp.key.startswith("lag.")}
         return set_values(self.sets[s].actuator, vals)
+
+    def lags(self, z: np.ndarray, s: int) -> dict[str, float]:
+        """Sensor lags of set ``s`` at ``z``: the set's fixed ones, then the free ones [s].
+
+        Parameters
+        ----------
+        z : ndarray
+            Internal coordinates.
+        s : int
+            Set index.
+        """
+        out = dict(self.sets[s].lags)
+        for (fp, owner), v in zip(self.coords, self.values(z)):
+            if fp.key.startswith("lag.") and owner in (None, s):
+                out[fp.key[4:]] = float(v)
+        return out
 
     def affects(self, i: int, s: int) -> bool:
         """Whether coordinate ``i`` can change set ``s``.
@@ -291,7 +373,7 @@ class Problem:
             if self.progress:
                 self.progress(self.evaluations, float("nan"))
             return r
-        r = np.concatenate([ps.residuals(res) for ps, res in zip(self.sets, results)])
+        r = np.concatenate([ps.residuals(res, self.lags(z, s)) for s, (ps, res) in enumerate(zip(self.sets, results))])
         self._cache = (z.copy(), r, results)
         if self.progress:
             self.progress(self.evaluations, 0.5 * float(r @ r))
@@ -333,17 +415,24 @@ class Problem:
         r0 = self.residuals(z)
         if not np.all(np.isfinite(r0)):
             raise FitError(f"cannot differentiate: the simulation fails at the point itself ({self.failures[-1]})")
-        lo, hi = self.bounds()
+        hi = self.bounds()[1]
         jac = np.zeros((r0.size, self.n))
         for s, ps in enumerate(self.sets):
             cols = [i for i in range(self.n) if self.affects(i, s)]
             steps = {i: self.fd_step if z[i] + self.fd_step <= hi[i] else -self.fd_step for i in cols}
+            a, b = self.offsets[s], self.offsets[s + 1]
+            base = self.results_at(z)[s]
+            for i in [i for i in cols if self.coords[i][0].key.startswith("lag.")]:  # no new simulation needed
+                zi = z.copy()
+                zi[i] += steps[i]
+                jac[a:b, i] = (ps.residuals(base, self.lags(zi, s)) - r0[a:b]) / steps[i]
+            cols = [i for i in cols if not self.coords[i][0].key.startswith("lag.")]
             acts = []
             for i in cols:
                 zi = z.copy()
                 zi[i] += steps[i]
                 acts.append(self.actuator(zi, s))
-            a, b = self.offsets[s], self.offsets[s + 1]
+            lags = self.lags(z, s)
             for i, res in zip(cols, self._runs(acts, s)):
                 h = steps[i]
                 if res is None:  # the forward run failed: try the other side once
@@ -355,5 +444,5 @@ class Problem:
                     except SimulationError as exc:
                         raise FitError(f"{self.names[i]}: the simulation fails on both sides of "
                                        f"{self.values(z)[i]:.6g} ({exc})") from None
-                jac[a:b, i] = (ps.residuals(res) - r0[a:b]) / h
+                jac[a:b, i] = (ps.residuals(res, lags) - r0[a:b]) / h
         return jac

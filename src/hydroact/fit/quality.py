@@ -17,7 +17,9 @@ class ChannelQuality:
     ``nrmse`` is the RMS error over the measured range; ``fit_percent`` is
     ``100 (1 - |y - y_sim| / |y - mean(y)|)`` (100 = perfect, 0 = no better than the
     mean; the "fit" figure of MATLAB's ``compare``); ``rms`` is in SI units;
-    ``sigma`` is the weight used (noise level or range) in SI units.
+    ``sigma`` is the weight used (noise level or range) in SI units;
+    ``autocorrelation`` is the lag-1 autocorrelation of the residuals (near 0 for
+    white measurement noise, near 1 when the model misses a systematic effect).
     """
 
     set: str
@@ -27,6 +29,7 @@ class ChannelQuality:
     nrmse: float
     fit_percent: float
     sigma: float
+    autocorrelation: float
 
 
 def channel_quality(set_label: str, channel: str, measured: np.ndarray, simulated: np.ndarray,
@@ -54,7 +57,10 @@ def channel_quality(set_label: str, channel: str, measured: np.ndarray, simulate
     spread = float(np.linalg.norm(measured - measured.mean()))
     nrmse = rms / span if span > 0 else math.inf
     fit = 100.0 * (1.0 - float(np.linalg.norm(err)) / spread) if spread > 0 else -math.inf
-    return ChannelQuality(set_label, channel, int(measured.size), rms, nrmse, fit, float(sigma))
+    e = err - err.mean()
+    den = float(e @ e)
+    rho = float(e[1:] @ e[:-1]) / den if den > 0 else 0.0
+    return ChannelQuality(set_label, channel, int(measured.size), rms, nrmse, fit, float(sigma), rho)
 
 
 @dataclass(frozen=True)
