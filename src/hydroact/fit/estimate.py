@@ -82,7 +82,7 @@ class FitOptions:
     interpolation: str = "hold"
     jacobian: str = "serial"
     fd_step: float = 1e-4
-    solver: Rodas4 = field(default_factory=lambda: Rodas4(rtol=1e-8))
+    solver: Rodas4 = field(default_factory=lambda: Rodas4(rtol=1e-7))
     max_evaluations: int = 200
     progress: Callable[[int, float], None] | None = None
 
