@@ -189,3 +189,21 @@ def test_setup_errors() -> None:
     with pytest.raises(FitError, match="log scaling needs a positive lower bound"):
         FreeParameter("piston.external_force", -10.0, 10.0, 0.0, log=True)
     assert math.isfinite(fit([fs], [tau]).cost)
+
+
+def test_public_functions_document_every_argument() -> None:
+    import inspect
+
+    import hydroact.fit
+
+    for name in hydroact.fit.__all__:
+        fn = getattr(hydroact.fit, name)
+        if not inspect.isfunction(fn):
+            continue
+        doc = inspect.getdoc(fn) or ""
+        params = list(inspect.signature(fn).parameters)
+        assert "Parameters" in doc, name
+        section = doc.split("Parameters", 1)[1]
+        for p in params:
+            assert p in section, (name, p)
+        assert inspect.Parameter.VAR_KEYWORD not in {p.kind for p in inspect.signature(fn).parameters.values()}

@@ -75,7 +75,7 @@ def measure(act: hydroact.Actuator, amplitude: float, seed: int, duration: float
     slope_gain = SENSOR_LAG / FINE * (1.0 - e)
     for k in range(1, x.size):
         lagged[k] = x[k] - (x[k] - x[k - 1]) * slope_gain - e * (x[k - 1] - lagged[k - 1])
-    step = int(round(SAMPLE_TIME / FINE))
+    step = round(SAMPLE_TIME / FINE)
     idx = np.arange(0, t.size, step)
     rng = np.random.default_rng(seed)
     out = {"t": t[idx], "x_command": np.asarray(run["x_command"])[idx],

@@ -27,17 +27,25 @@ from __future__ import annotations
 import math
 import re
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from ..experiments import CommandSeries
 from ..units import UnitError, parse_value
 
-__all__ = ["DataError", "MeasuredData", "CHANNELS", "COMMANDS", "read_data", "data_from_dataframe",
-           "noise_level"]
+__all__ = [
+    "CHANNELS",
+    "COMMANDS",
+    "DataError",
+    "MeasuredData",
+    "data_from_dataframe",
+    "noise_level",
+    "read_data",
+]
 
 #: SI unit of every channel a data set may hold ("" = dimensionless).
 CHANNELS: dict[str, str] = {
@@ -179,9 +187,8 @@ def _channel_name(raw: str) -> str:
 
 
 def _factor(unit: str, si: str, key: str) -> float:
-    if si == "":
-        if unit.strip() in _DIMENSIONLESS:
-            return 1.0
+    if si == "" and unit.strip() in _DIMENSIONLESS:
+        return 1.0
     try:
         return parse_value(f"1 {unit}", si, key)
     except UnitError as exc:

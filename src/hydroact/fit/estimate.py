@@ -29,7 +29,7 @@ from .params import FitError, FreeParameter
 from .problem import FitSet, PreparedSet, Problem, prepare
 from .quality import ChannelQuality, Consistency, channel_quality, consistency_rows
 
-__all__ = ["FitOptions", "FitResult", "ParameterEstimate", "fit", "validate", "Validation"]
+__all__ = ["FitOptions", "FitResult", "ParameterEstimate", "Validation", "fit", "validate"]
 
 #: Column-normalised Jacobian singular value below which a direction counts as not determined.
 UNIDENTIFIABLE = 1e-3

@@ -10,7 +10,7 @@ from ..actuator import SECTIONS, Actuator
 from ..components import Accumulator, ParameterError
 from ..units import UnitError, parse_value
 
-__all__ = ["FreeParameter", "FitError", "parse_free", "parameter_unit", "set_values"]
+__all__ = ["FitError", "FreeParameter", "parameter_unit", "parse_free", "set_values"]
 
 
 class FitError(ValueError):
@@ -84,7 +84,7 @@ class FreeParameter:
             return self.start * math.exp(z)
         return self.start + z * self.scale
 
-    def with_start(self, start: float) -> "FreeParameter":
+    def with_start(self, start: float) -> FreeParameter:
         """A copy starting from ``start`` (clipped to the bounds).
 
         Parameters

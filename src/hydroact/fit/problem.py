@@ -23,7 +23,7 @@ from ..simulate import Rodas4, simulate, simulate_batch
 from .data import COMMANDS, DataError, MeasuredData, noise_level
 from .params import FitError, FreeParameter, set_values
 
-__all__ = ["FitSet", "Problem", "PreparedSet", "prepare", "sensor_lag"]
+__all__ = ["FitSet", "PreparedSet", "Problem", "prepare", "sensor_lag"]
 
 
 @dataclass(frozen=True)
