@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import UserError
 from ..experiments import CommandSeries
 from ..units import UnitError, parse_value
 
@@ -59,7 +60,7 @@ _HEADER = re.compile(r"^\s*(?P<name>[^\[\]]*?)\s*(?:\[(?P<unit>[^\[\]]*)\])?\s*$
 _DIMENSIONLESS = ("", "-", "1")
 
 
-class DataError(ValueError):
+class DataError(UserError):
     """Measured data are unusable; the message is one line naming file, column and row."""
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from ..actuator import Actuator
+from ..errors import RunError
 from ..result import Result
 from ..simulate import Rodas4
 from .params import FitError, FreeParameter
@@ -379,6 +380,7 @@ class Validation:
     quality: list[ChannelQuality]
     results: list[Result]
     sets: list[PreparedSet]
+    lags: list[dict[str, float]]
 
 
 def validate(result: FitResult, sets: list[FitSet], like: int | None = None,
@@ -402,7 +404,7 @@ def validate(result: FitResult, sets: list[FitSet], like: int | None = None,
     Validation
     """
     from ..simulate import simulate
-    from .params import set_values
+    from .params import applies, set_values
 
     options = FitOptions() if options is None else options
     per_set = [p for p in result.parameters if p.set is not None]
@@ -410,15 +412,24 @@ def validate(result: FitResult, sets: list[FitSet], like: int | None = None,
         raise FitError("the fit has per-set parameters; say which fitted set the held-out data are like")
     like_label = None if like is None else result.sets[like].label
     chosen = [p for p in result.parameters if p.set is None or p.set == like_label]
+    for key in {p.key for p in per_set} - {p.key for p in chosen}:
+        needs = [fs.label for fs in sets if applies(key, fs.actuator)]
+        if needs:
+            raise FitError(f"{key} has no fitted value for {like_label!r} (it does not apply there), but the "
+                           f"held-out {needs[0]!r} needs one; validate like another fitted set")
     values = {p.key: p.value for p in chosen if not p.key.startswith("lag.")}
     fitted_lags = {p.key[4:]: p.value for p in chosen if p.key.startswith("lag.")}
     quality: list[ChannelQuality] = []
     results: list[Result] = []
     prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, tuple(fitted_lags))
                 for fs in sets]
-    for ps in prepared:
-        res = simulate(set_values(ps.actuator, values), ps.experiment, options.solver)
-        sim = ps.simulated(res, ps.lags | fitted_lags)
+    lags = [ps.lags | fitted_lags for ps in prepared]
+    for ps, lag in zip(prepared, lags):
+        try:
+            res = simulate(set_values(ps.actuator, values), ps.experiment, options.solver)
+        except RunError as exc:
+            raise FitError(f"validation on {ps.label}: {exc}") from None
+        sim = ps.simulated(res, lag)
         quality += [channel_quality(ps.label, c, ps.measured[c], sim[c], ps.sigma[c]) for c in ps.channels]
         results.append(res)
-    return Validation(quality=quality, results=results, sets=prepared)
+    return Validation(quality=quality, results=results, sets=prepared, lags=lags)

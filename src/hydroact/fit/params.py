@@ -8,12 +8,13 @@ from dataclasses import dataclass
 
 from ..actuator import SECTIONS, Actuator
 from ..components import Accumulator, ParameterError
+from ..errors import UserError
 from ..units import UnitError, parse_value
 
-__all__ = ["FitError", "FreeParameter", "parameter_unit", "parse_free", "set_values"]
+__all__ = ["FitError", "FreeParameter", "applies", "parameter_unit", "parse_free", "set_values"]
 
 
-class FitError(ValueError):
+class FitError(UserError):
     """A fit cannot be set up or run; the message is one line naming the key or data set."""
 
 
@@ -168,6 +169,24 @@ def parse_free(spec: str, actuator: Actuator) -> FreeParameter:
     except UnitError as exc:
         raise FitError(f"--free {exc}") from None
     return FreeParameter(key, lo, hi, start, log="log" in flags, shared="per-set" not in flags)
+
+
+def applies(key: str, actuator: Actuator) -> bool:
+    """Whether ``key`` exists on ``actuator`` (False for a field of an absent accumulator).
+
+    Parameters
+    ----------
+    key : str
+        Dotted key.
+    actuator : Actuator
+        The configuration.
+    """
+    section = key.partition(".")[0]
+    if section == "accumulators":
+        return actuator.accumulator_1 is not None or actuator.accumulator_2 is not None
+    if section.startswith("accumulator_"):
+        return getattr(actuator, section, None) is not None
+    return True
 
 
 def set_values(actuator: Actuator, values: dict[str, float]) -> Actuator:

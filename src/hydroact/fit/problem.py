@@ -17,11 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..actuator import Actuator
+from ..errors import RunError
 from ..experiments import CommandSeries, Experiment
-from ..result import Result, SimulationError
+from ..result import Result
 from ..simulate import Rodas4, simulate, simulate_batch
 from .data import COMMANDS, DataError, MeasuredData, noise_level
-from .params import FitError, FreeParameter, set_values
+from .params import FitError, FreeParameter, applies, set_values
 
 __all__ = ["FitSet", "PreparedSet", "Problem", "prepare", "sensor_lag"]
 
@@ -267,8 +268,8 @@ class Problem:
         for fp in free:
             if fp.shared:
                 self.coords.append((fp, None))
-            else:
-                self.coords.extend((fp, s) for s in range(len(sets)))
+            else:  # one value per set the key applies to (no accumulator stiffness for rigid chambers)
+                self.coords.extend((fp, s) for s in range(len(sets)) if applies(fp.key, sets[s].actuator))
         self.names = [fp.key if s is None else f"{fp.key}@{sets[s].label}" for fp, s in self.coords]
         self.evaluations = 0
         self.failures: list[str] = []
@@ -344,7 +345,7 @@ class Problem:
         return self.coords[i][1] in (None, s)
 
     def simulate_all(self, z: np.ndarray) -> list[Result]:
-        """Simulate every set at ``z`` (raises :class:`SimulationError`).
+        """Simulate every set at ``z`` (raises :class:`~hydroact.errors.RunError`).
 
         Parameters
         ----------
@@ -367,7 +368,7 @@ class Problem:
         self.evaluations += 1
         try:
             results = self.simulate_all(z)
-        except (SimulationError, FitError) as exc:
+        except (RunError, FitError) as exc:
             self.failures.append(f"at {dict(zip(self.names, self.values(z).round(12)))}: {exc}")
             r = np.full(self.offsets[-1], np.nan)
             if self.progress:
@@ -399,7 +400,7 @@ class Problem:
         for a in acts:
             try:
                 out.append(simulate(a, exp, self.solver))
-            except SimulationError:
+            except RunError:
                 out.append(None)
         return out
 
@@ -441,7 +442,7 @@ class Problem:
                     zi[i] += h
                     try:
                         res = simulate(self.actuator(zi, s), ps.experiment, self.solver)
-                    except SimulationError as exc:
+                    except RunError as exc:
                         raise FitError(f"{self.names[i]}: the simulation fails on both sides of "
                                        f"{self.values(z)[i]:.6g} ({exc})") from None
                 jac[a:b, i] = (ps.residuals(res, lags) - r0[a:b]) / h
