@@ -61,29 +61,38 @@ def true_actuator(accumulators: bool) -> hydroact.Actuator:
     return act if accumulators else act.replace(accumulator_1=None, accumulator_2=None)
 
 
-def measure(act: hydroact.Actuator, amplitude: float, seed: int, duration: float = 0.25
-            ) -> dict[str, np.ndarray]:
-    """Sampled, lagged, noisy, quantised measurements of a step at 20 ms [SI, absolute]."""
+def clean_signals(act: hydroact.Actuator, amplitude: float, duration: float = 0.25) -> dict[str, np.ndarray]:
+    """Reference response to a step at 20 ms, position through the sensor lag, sampled at 1 kHz [SI]."""
     exp = hydroact.Step(amplitude=amplitude, start_time=0.02, duration=duration, sample_time=FINE)
     run = simulate_reference(act, exp, rtol=1e-8)
     t, x = np.asarray(run.t), np.asarray(run["x"])
     # first-order sensor, settled at t = 0, exact for x linear over each 0.1 ms step:
-    # s[k] = s[k-1] + (x[k] - s[k-1]) - (x[k] - x[k-1]) * tau/h * (1 - e^(-h/tau)) - e^(-h/tau) (x[k-1] - s[k-1])
+    # s[k] = x[k] - (x[k] - x[k-1]) tau/h (1 - e^(-h/tau)) - e^(-h/tau) (x[k-1] - s[k-1])
     lagged = np.empty_like(x)
     lagged[0] = x[0]
     e = np.exp(-FINE / SENSOR_LAG)
     slope_gain = SENSOR_LAG / FINE * (1.0 - e)
     for k in range(1, x.size):
         lagged[k] = x[k] - (x[k] - x[k - 1]) * slope_gain - e * (x[k - 1] - lagged[k - 1])
-    step = round(SAMPLE_TIME / FINE)
-    idx = np.arange(0, t.size, step)
+    idx = np.arange(0, t.size, round(SAMPLE_TIME / FINE))
+    return {"t": t[idx], "x_command": np.asarray(run["x_command"])[idx], "x": lagged[idx],
+            "p1": np.asarray(run["p1"])[idx], "p2": np.asarray(run["p2"])[idx]}
+
+
+def add_sensor_noise(clean: dict[str, np.ndarray], seed: int) -> dict[str, np.ndarray]:
+    """White noise on every channel, pressures through a 12-bit gauge transducer [SI, absolute]."""
     rng = np.random.default_rng(seed)
-    out = {"t": t[idx], "x_command": np.asarray(run["x_command"])[idx],
-           "x": lagged[idx] + rng.normal(0.0, NOISE_X, idx.size)}
+    out = {"t": clean["t"], "x_command": clean["x_command"],
+           "x": clean["x"] + rng.normal(0.0, NOISE_X, clean["t"].size)}
     for p in ("p1", "p2"):
-        gauge = np.asarray(run[p])[idx] - AMBIENT + rng.normal(0.0, NOISE_P, idx.size)
+        gauge = clean[p] - AMBIENT + rng.normal(0.0, NOISE_P, clean["t"].size)
         out[p] = np.round(gauge / P_STEP) * P_STEP + AMBIENT
     return out
+
+
+def measure(act: hydroact.Actuator, amplitude: float, seed: int) -> dict[str, np.ndarray]:
+    """Sampled, lagged, noisy, quantised measurements of a step at 20 ms [SI, absolute]."""
+    return add_sensor_noise(clean_signals(act, amplitude), seed)
 
 
 def write(path: Path, m: dict[str, np.ndarray], header: list[str], scale: list[float], offset: list[float],
