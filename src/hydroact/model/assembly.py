@@ -8,16 +8,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
-
 from ..actuator import Actuator
 from ..components import Accumulator
 from ..errors import SteadyStateError
 from ..experiments import Experiment
 from . import layout as L
 from .control_laws import KIND_FIXED_AREA
-from .rhs import evaluate
-from .steady import newton_steady
+from .equilibrium import RestState, SteadyStateError, rest_state
 
 __all__ = ["Assembled", "assemble", "pack", "SteadyStateError"]
 
@@ -165,86 +162,9 @@ class Assembled:
     scale: np.ndarray
 
 
-def _guess(act: Actuator, x0: float) -> np.ndarray:
-    y = np.zeros(L.N_STATES)
-    s, pi, pamb = act.supply, act.piston, act.fluid.ambient_pressure
-    y[L.X] = x0
-    pm1 = 0.5 * (s.supply_pressure_1 + s.return_pressure_1)
-    pm2 = 0.5 * (s.supply_pressure_2 + s.return_pressure_2)
-    # pressures that balance the external force and equal the mid pressures on average
-    fext = pi.external_force - act.load.stiffness * x0
-    y[L.P1] = pm1 - 0.5 * fext / pi.area_1
-    y[L.P2] = pm2 + 0.5 * fext / pi.area_2
-    for acc, k, pres in ((act.accumulator_1, L.XA1, y[L.P1]), (act.accumulator_2, L.XA2, y[L.P2])):
-        if acc is not None:
-            xa = ((pres - pamb) * acc.area - acc.preload) / acc.stiffness
-            lo = -np.inf if acc.travel_min is None else acc.travel_min
-            hi = np.inf if acc.travel_max is None else acc.travel_max
-            y[k] = min(max(xa, lo), hi)
-    return y
-
-
-def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """Solve ``f(y) = 0`` for the states ``free`` at the initial commands.
-
-    A compiled damped Newton iteration with the analytic Jacobian comes first;
-    MINPACK's hybrid Powell method (SciPy) is the fallback. States are scaled by
-    their typical size. Raises :class:`SteadyStateError` if neither converges or
-    the result is unphysical.
-    """
-    rate_scale = scale[free] / 1e-3
-    ok, y_newton, _ = newton_steady(p, tab, guess, free, scale, rate_scale, 1e-9, 60)
-    if ok:
-        return _physical(p, np.asarray(y_newton))
-    dy = np.empty(L.N_STATES)
-    out = np.empty(L.N_OUTPUTS)
-    y = guess.copy()
-
-    def resid(z: np.ndarray) -> np.ndarray:
-        y[free] = guess[free] + z * scale[free]
-        evaluate(-1.0, y, p, tab, -1.0, dy, out, False)
-        return dy[free] / rate_scale
-
-    sol = optimize.root(resid, np.zeros(free.size), method="hybr", options={"xtol": 1e-12})
-    r = resid(sol.x)
-    if not np.all(np.isfinite(r)) or np.max(np.abs(r)) > 1e-6:
-        worst = int(np.argmax(np.abs(r)))
-        raise SteadyStateError(
-            f"no steady initial state found ({sol.message.strip()}); largest residual "
-            f"{r[worst]:.3g} in d{L.STATE_NAMES[free[worst]]}/dt"
-        )
-    y[free] = guess[free] + sol.x * scale[free]
-    return _physical(p, y.copy())
-
-
-def _physical(p: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``y`` if its pressures are physical, else :class:`SteadyStateError`."""
-    # below the vapour pressure the fluid is all compliance and dp/dt ~ 0, so the root
-    # finder can land on an unphysical "equilibrium": refuse it
-    pv = p[L.K_PVAP]
-    for k, name in ((L.P1, "p1"), (L.P2, "p2")):
-        if y[k] < pv:
-            raise SteadyStateError(
-                f"no physical steady initial state: it would need {name} = {y[k] / 1e6:.3g} MPa, below the "
-                f"vapour pressure ({pv:.3g} Pa); the loads cannot be held at the initial position"
-            )
-    return y
-
-
-def _settle(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, imp: np.ndarray, scale: np.ndarray,
-            duration: float = 1.0) -> np.ndarray:
-    """State after ``duration`` seconds of holding the initial commands (t < 0)."""
-    from ..solver import rodas
-
-    bounds = np.array([-duration, 0.0])
-    y_out = np.zeros((1, L.N_STATES))
-    expl = np.array([i for i in range(L.N_STATES) if i not in set(imp.tolist()) and i >= L.Z], dtype=np.int64)
-    status, _, y_last, _ = rodas.integrate(p, tab, guess, np.array([0.0]), bounds, imp, expl, 1e-6,
-                                           1e-8 * scale, scale, 1e-6, np.inf, 200_000, y_out)
-    if status != rodas.SUCCESS:
-        raise SteadyStateError("no steady initial state: settling from the initial guess failed "
-                               f"({rodas.STATUS_TEXT[int(status)]})")
-    return np.asarray(y_last)
+def steady_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, scale: np.ndarray) -> RestState:
+    """The rest state at the initial commands (:func:`hydroact.model.equilibrium.rest_state`)."""
+    return rest_state(act, p, tab, free, scale)
 
 
 def assemble(act: Actuator, exp: Experiment) -> Assembled:
@@ -256,19 +176,11 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
     tab = np.ascontiguousarray(tab, dtype=np.float64)
     imp = implicit_states(act)
     scale = state_scales(act)
-    guess = _guess(act, x0)
     # the actuator starts at rest holding its load; under a prescribed motion the
     # environment takes over the load's motion only from t = 0 on
     p_rest = p.copy()
     p_rest[L.K_PRESCRIBED] = 0.0
-    free = imp.copy()
-    try:
-        y0 = steady_state(p_rest, tab, guess, free, scale)
-    except SteadyStateError as exc:
-        if "vapour pressure" in str(exc):
-            raise
-        # let the actuator settle under its initial commands, then polish the result
-        y0 = steady_state(p_rest, tab, _settle(p_rest, tab, guess, imp, scale), free, scale)
+    y0 = steady_state(act, p_rest, tab, imp, scale).y
     times = exp.times()
     bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
     return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp,

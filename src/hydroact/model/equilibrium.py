@@ -1,0 +1,399 @@
+"""The actuator's initial rest state: found inside the physical region, or refused with the reason.
+
+:func:`rest_state` is what :func:`hydroact.model.assembly.assemble` calls. The search
+itself is compiled (:mod:`hydroact.model.steady`); this module sets it up (start
+point, residual scales, the physical box), checks what it returns (no cavitation,
+no saturated valve, residuals at rounding level) and, when no rest state exists,
+says which physical limit is violated, with the numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..actuator import Actuator
+from ..physics import orifice_flow
+from . import layout as L
+from .control_laws import KIND_FIXED_AREA
+from .rhs import evaluate
+from .steady import CONVERGED, bracket_rest, newton, rest_residual, solve_rest
+
+__all__ = ["SteadyStateError", "RestState", "rest_state", "rest_eigenvalues", "holding_range"]
+
+#: Largest scaled balance residual accepted as a rest state (flows relative to the
+#: valve's full flow, forces relative to the stall force): rounding level.
+TOLERANCE = 1e-12
+#: Accepted for a bracketed rest state that Newton cannot polish (a kink at the root):
+#: the brackets end at 1e-7 Pa and 1e-15 of the stroke, far below anything that drifts.
+BRACKET_TOLERANCE = 1e-9
+
+
+class SteadyStateError(RuntimeError):
+    """The actuator has no rest state at its initial commands; the message says why."""
+
+
+@dataclass(frozen=True)
+class RestState:
+    """A rest state and how it was found.
+
+    Attributes
+    ----------
+    y : ndarray
+        The full state vector.
+    residual : float
+        Largest scaled balance residual [-] (net flows over the valve's full flow,
+        forces over the stall force).
+    method : str
+        ``"newton"``, ``"homotopy"``, ``"continuation"`` (from underlapped, leakier valves to the
+        actual ones) or ``"settle"`` (simulated settling, then Newton).
+    """
+
+    y: np.ndarray
+    residual: float
+    method: str
+
+
+def holding_range(act: Actuator) -> tuple[float, float]:
+    """Largest retracting and extending hydraulic force at rest, valves fully open [N].
+
+    With no cross-piston leakage these are the stall forces
+    ``(P_R1 - p_a) A1 - (P_S2 - p_a) A2`` and ``(P_S1 - p_a) A1 - (P_R2 - p_a) A2``;
+    leakage lowers them, since the open valves must then also pass the leak flow.
+    The valves' own closed-position leakage is included.
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator.
+
+    Returns
+    -------
+    tuple of float
+        ``(F_min, F_max)`` [N].
+    """
+    from scipy.optimize import brentq
+
+    s, pi, f, v = act.supply, act.piston, act.fluid, act.valves
+    pa = f.ambient_pressure
+    if act.controller.kind == KIND_FIXED_AREA:
+        amax = act.spool.max_areas()
+    else:
+        amax = act.independent_valves.resolved(act.spool)
+    leak = v.leakage_area
+    cl = pi.leakage_coefficient
+
+    def q(area: float, dp: float) -> float:
+        return orifice_flow(area, dp, v.discharge_coefficient, f.density, v.laminar_pressure)
+
+    def force(extend: bool) -> float:
+        # extending: s1 and r2 fully open, r1 and s2 closed; retracting the mirror
+        a_s1, a_r1, a_s2, a_r2 = (
+            (amax[0], 0.0, 0.0, amax[3]) if extend else (0.0, amax[1], amax[2], 0.0)
+        )
+
+        def p1_of(p2: float) -> float:
+            def n1(x: float) -> float:
+                return (q(a_s1 + leak, s.supply_pressure_1 - x) - q(a_r1 + leak, x - s.return_pressure_1)
+                        - cl * (x - p2))
+            lo = min(s.return_pressure_1, p2) - 1.0
+            hi = max(s.supply_pressure_1, p2) + 1.0
+            return brentq(n1, lo, hi, xtol=1e-6, rtol=1e-14)
+
+        def n2(x: float) -> float:
+            p1 = p1_of(x)
+            return q(a_s2 + leak, s.supply_pressure_2 - x) - q(a_r2 + leak, x - s.return_pressure_2) + cl * (p1 - x)
+
+        lo = min(s.return_pressure_1, s.return_pressure_2) - 1.0
+        hi = max(s.supply_pressure_1, s.supply_pressure_2) + 1.0
+        p2 = brentq(n2, lo, hi, xtol=1e-6, rtol=1e-14)
+        p1 = p1_of(p2)
+        return (p1 - pa) * pi.area_1 - (p2 - pa) * pi.area_2
+
+    return force(False), force(True)
+
+
+def _static_accumulator(acc: object, pres: float, pamb: float) -> float:
+    """Accumulator displacement at rest under chamber pressure ``pres`` (stops included)."""
+    f = (pres - pamb) * acc.area - acc.preload  # type: ignore[attr-defined]
+    k = acc.stiffness  # type: ignore[attr-defined]
+    x = f / k
+    hi = math.inf if acc.travel_max is None else acc.travel_max  # type: ignore[attr-defined]
+    lo = -math.inf if acc.travel_min is None else acc.travel_min  # type: ignore[attr-defined]
+    ks = acc.end_stop_stiffness  # type: ignore[attr-defined]
+    if x > hi:
+        x = (f + ks * hi) / (k + ks)
+    elif x < lo:
+        x = (f + ks * lo) / (k + ks)
+    return x
+
+
+def _start(act: Actuator, p: np.ndarray, tab: np.ndarray, x0: float, split: float) -> np.ndarray:
+    """A start point at ``x0``: pressures that balance the load, their mean at ``split`` of each side's range."""
+    y = np.zeros(L.N_STATES)
+    s, pi, pamb = act.supply, act.piston, act.fluid.ambient_pressure
+    y[L.X] = x0
+    pm1 = s.return_pressure_1 + split * (s.supply_pressure_1 - s.return_pressure_1)
+    pm2 = s.return_pressure_2 + (1.0 - split) * (s.supply_pressure_2 - s.return_pressure_2)
+    f_req = act.load.stiffness * x0 - pi.external_force  # hydraulic force needed at rest
+    # p1 A1 - p2 A2 = f_req + (A1 - A2) pa, spread evenly over the two sides
+    gap = (f_req - ((pm1 - pamb) * pi.area_1 - (pm2 - pamb) * pi.area_2)) / (pi.area_1 + pi.area_2)
+    lo = min(s.return_pressure_1, s.return_pressure_2)
+    hi = max(s.supply_pressure_1, s.supply_pressure_2)
+    y[L.P1] = min(max(pm1 + gap, lo), hi)
+    y[L.P2] = min(max(pm2 - gap, lo), hi)
+    for acc, k, pres in ((act.accumulator_1, L.XA1, y[L.P1]), (act.accumulator_2, L.XA2, y[L.P2])):
+        if acc is not None:
+            y[k] = _static_accumulator(acc, pres, pamb)
+    return y
+
+
+def _scales(act: Actuator, p: np.ndarray, free: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Row factors of the balance residuals and the physical box of each free state."""
+    s, pi, f, sv = act.supply, act.piston, act.fluid, act.servovalve
+    ps_max = max(s.supply_pressure_1, s.supply_pressure_2)
+    pr_min = min(s.return_pressure_1, s.return_pressure_2)
+    dp = ps_max - pr_min
+    amax = max(p[L.K_AMAX0:L.K_AMAX0 + 4]) if act.controller.kind != KIND_FIXED_AREA else max(
+        act.spool.max_areas())
+    q_full = act.valves.discharge_coefficient * amax * math.sqrt(2.0 * dp / f.density)
+    f_full = dp * max(pi.area_1, pi.area_2)
+    row = np.ones(L.N_STATES)
+    lo = np.full(L.N_STATES, -np.inf)
+    hi = np.full(L.N_STATES, np.inf)
+    row[L.X] = 1.0 / scale[L.V]
+    # a piston may rest on an end stop, pressed into the contact spring
+    reach = 0.5 * pi.stroke + (2.0 * f_full / pi.end_stop_stiffness if pi.end_stop_stiffness > 0 else math.inf)
+    lo[L.X], hi[L.X] = -reach, reach
+    row[L.V] = (pi.mass + act.load.mass) / f_full
+    row[L.P1] = row[L.P2] = 1.0 / q_full
+    lo[L.P1] = lo[L.P2] = pr_min
+    hi[L.P1] = hi[L.P2] = ps_max
+    for acc, ix in ((act.accumulator_1, L.XA1), (act.accumulator_2, L.XA2)):
+        if acc is not None:
+            row[ix] = 1.0 / scale[ix + 1]
+            row[ix + 1] = acc.mass / max((ps_max - f.ambient_pressure) * acc.area, 1e-300)
+    u = slice(L.U0, L.U0 + 4)
+    # (command - opening) / range, from the first- or second-order rate
+    if sv.order == 2:
+        row[u] = 1.0 / (scale[u] * sv.natural_frequency)
+        row[L.UD0:L.UD0 + 4] = 1.0 / (sv.natural_frequency ** 2 * scale[u])
+    else:
+        row[u] = sv.time_constant / scale[u]
+    row[L.Z] = 1.0 / pi.stroke
+    return row[free], lo[free], hi[free]
+
+
+def _check(act: Actuator, p: np.ndarray, tab: np.ndarray, y: np.ndarray) -> None:
+    """Refuse a rest state that is not physical or that the valves cannot hold."""
+    f = act.fluid
+    floor = f.vapour_pressure + 3.0 * f.cavitation_width
+    for k, name in ((L.P1, "p1"), (L.P2, "p2")):
+        if y[k] < floor:
+            raise SteadyStateError(
+                f"no physical rest state: {name} would be {y[k] / 1e6:.4g} MPa, at the cavitation floor "
+                f"({f.vapour_pressure:.4g} Pa + 3 transition widths)"
+            )
+    dy = np.empty(L.N_STATES)
+    out = np.empty(L.N_OUTPUTS)
+    evaluate(-1.0, y, p, tab, -1.0, dy, out, True)
+    if abs(out[L.O_U]) >= 1.0:
+        need = act.load.stiffness * out[L.O_XD] - act.piston.external_force
+        raise SteadyStateError(
+            f"the actuator cannot hold its initial command: even with the valve command saturated "
+            f"(u = {out[L.O_U]:+.3g}) it comes to rest at x = {y[L.X] * 1e3:.4g} mm, not at the commanded "
+            f"{out[L.O_XD] * 1e3:.4g} mm (hydraulic force at rest {out[L.O_FHYD]:.5g} N; the load at the "
+            f"commanded position needs {need:.5g} N)"
+        )
+
+
+def rest_eigenvalues(p: np.ndarray, tab: np.ndarray, y: np.ndarray, imp: np.ndarray) -> np.ndarray:
+    """Eigenvalues of the model linearised at the rest state ``y``, implicit states only [1/s].
+
+    Parameters
+    ----------
+    p, tab : ndarray
+        Packed parameters (no prescribed motion) and command table.
+    y : ndarray
+        A rest state.
+    imp : ndarray
+        Indices of the states that evolve and feed back (the implicit states).
+
+    Returns
+    -------
+    ndarray of complex
+    """
+    from .jacobian import actuator_jacobian
+
+    jac = np.zeros((L.N_STATES, L.N_STATES))
+    actuator_jacobian(-1.0, y, p, tab, -1.0, jac, np.zeros(64), np.empty(L.N_STATES))
+    return np.linalg.eigvals(jac[np.ix_(imp, imp)])
+
+
+def _no_rest_state(act: Actuator, x0: float, detail: str) -> SteadyStateError:
+    """The error for a failed search: the violated limit when one is, else what the search saw."""
+    need = act.load.stiffness * x0 - act.piston.external_force
+    lo_f, hi_f = holding_range(act)
+    if not lo_f < need < hi_f:
+        side = "extending" if need > 0 else "retracting"
+        return SteadyStateError(
+            f"no rest state: the load needs {need:.5g} N from the actuator at x = {x0 * 1e3:.4g} mm "
+            f"(load spring {act.load.stiffness:.4g} N/m, external force {act.piston.external_force:.5g} N), "
+            f"more than its {side} holding force ({hi_f if need > 0 else lo_f:.5g} N with the valves fully open)"
+        )
+    return SteadyStateError(f"no rest state found ({detail}); the load ({need:.5g} N) is within the holding "
+                            f"range {lo_f:.5g} .. {hi_f:.5g} N")
+
+
+def _settled(p: np.ndarray, tab: np.ndarray, y0: np.ndarray, imp: np.ndarray, scale: np.ndarray,
+             duration: float) -> np.ndarray | None:
+    """State after ``duration`` seconds of holding the initial commands (``None`` if that fails)."""
+    from ..solver import rodas
+
+    bounds = np.array([-duration, 0.0])
+    y_out = np.zeros((1, L.N_STATES))
+    expl = np.array([i for i in range(L.N_STATES) if i not in set(imp.tolist()) and i >= L.Z], dtype=np.int64)
+    status, _, y_last, _ = rodas.integrate(p, tab, y0, np.array([0.0]), bounds, imp, expl, 1e-7,
+                                           1e-9 * scale, scale, 1e-6, np.inf, 500_000, y_out)
+    return np.asarray(y_last) if status == rodas.SUCCESS else None
+
+
+def _easy(act: Actuator, p: np.ndarray) -> np.ndarray:
+    """Parameters of a well-conditioned neighbour of ``p``: underlapped edges, ample valve leakage.
+
+    Overlapped edges (a dead band) and tiny leakage make the rest-state Jacobian singular
+    or nearly so at a closed valve; in the neighbour every chamber pressure depends
+    smoothly on every valve opening.
+    """
+    q = p.copy()
+    xs = act.spool.max_stroke
+    for i in range(4):
+        q[L.K_LAP0 + i] = min(p[L.K_LAP0 + i], -0.02 * xs)
+    q[L.K_ALEAK] = max(p[L.K_ALEAK], 1e-4 * max(act.spool.max_areas()))
+    return q
+
+
+def _between(p_easy: np.ndarray, p: np.ndarray, lam: float) -> np.ndarray:
+    """Parameters a fraction ``lam`` of the way from ``p_easy`` to ``p`` (leakage on a log scale)."""
+    q = p.copy()
+    laps = slice(L.K_LAP0, L.K_LAP0 + 4)
+    q[laps] = p_easy[laps] + lam * (p[laps] - p_easy[laps])
+    a0, a1 = p_easy[L.K_ALEAK], p[L.K_ALEAK]
+    q[L.K_ALEAK] = a0 * (a1 / a0) ** lam if a1 > 0.0 else (1.0 - lam) * a0
+    return q
+
+
+def _continued(act: Actuator, p: np.ndarray, tab: np.ndarray, start: np.ndarray, free: np.ndarray,
+               row: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[int, np.ndarray, float]:
+    """Continuation from the well-conditioned neighbour (:func:`_easy`) to the actual valves."""
+    p_easy = _easy(act, p)
+    status, y, worst, _ = solve_rest(p_easy, tab, start, free, row, scale, lo, hi, 1e-10)
+    if status != CONVERGED:
+        return status, y, worst
+    zero = np.zeros(free.size)
+    lam, dlam = 0.0, 0.1
+    while lam < 1.0:
+        target = min(1.0, lam + dlam)
+        y_try = np.array(y)
+        st, _, iters = newton(y_try, _between(p_easy, p, target), tab, free, row, scale, lo, hi, zero, 0.0,
+                               1e-10, 15)
+        if st == CONVERGED:
+            y, lam = y_try, target
+            if iters <= 5:
+                dlam = min(2.0 * dlam, 0.5)
+        else:
+            dlam *= 0.3
+            if dlam < 1e-5:
+                return st, y, np.inf
+    status, y, worst, _ = solve_rest(p, tab, y, free, row, scale, lo, hi, TOLERANCE)
+    return status, y, worst
+
+
+def _bracketed(act: Actuator, p: np.ndarray, tab: np.ndarray, start: np.ndarray, free: np.ndarray,
+               row: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> RestState | None:
+    """Rest state by nested bracketing (:func:`hydroact.model.steady.bracket_rest`), polished by Newton."""
+    pamb = act.fluid.ambient_pressure
+    tries = []
+    if act.controller.ki > 0.0:
+        z_lim = act.controller.integral_limit
+        y = start.copy()
+        y[L.X] = tab[1, 0]
+        tries.append((y, L.Z, -z_lim, z_lim))
+    a = int(np.nonzero(free == L.X)[0][0])
+    tries.append((start, L.X, lo[a], hi[a]))
+    for guess, outer, a_lo, a_hi in tries:
+        ok, y = bracket_rest(p, tab, guess, outer, a_lo, a_hi)
+        if not ok:
+            continue
+        y = np.array(y)
+        for acc, k, pres in ((act.accumulator_1, L.XA1, y[L.P1]), (act.accumulator_2, L.XA2, y[L.P2])):
+            if acc is not None:
+                y[k] = _static_accumulator(acc, pres, pamb)
+        status, y_pol, worst, _ = solve_rest(p, tab, y, free, row, scale, lo, hi, TOLERANCE)
+        if status == CONVERGED:
+            return RestState(np.asarray(y_pol), float(worst), "bracketing")
+        r = np.empty(free.size)
+        worst = rest_residual(y, p, tab, free, row, np.empty(L.N_STATES), r)
+        if worst <= BRACKET_TOLERANCE:
+            return RestState(y, float(worst), "bracketing")
+    return None
+
+
+def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, scale: np.ndarray) -> RestState:
+    """The rest state of ``act`` at the initial commands of ``tab``, or :class:`SteadyStateError`.
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator (for the physical limits and the diagnostics).
+    p : ndarray
+        Packed parameters, with no prescribed motion.
+    tab : ndarray
+        Command table; its first row values are the commands held at rest.
+    free : ndarray
+        Indices of the states to solve for (the implicit states).
+    scale : ndarray
+        Typical magnitude of every state.
+
+    Returns
+    -------
+    RestState
+    """
+    x0 = act.piston.initial_position
+    row, lo, hi = _scales(act, p, free, scale)
+    last = "no start point converged"
+    start = _start(act, p, tab, x0, 0.5)
+    status, y, worst, _ = solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
+    if status == CONVERGED:
+        _check(act, p, tab, y)
+        return RestState(np.asarray(y), float(worst), "newton")
+    found = _bracketed(act, p, tab, start, free, row, scale, lo, hi)
+    if found is not None:
+        _check(act, p, tab, found.y)
+        return found
+    for split in (0.5, 0.25, 0.75):
+        start = _start(act, p, tab, x0, split)
+        status, y, worst, method = solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
+        if status == CONVERGED:
+            _check(act, p, tab, y)
+            return RestState(np.asarray(y), float(worst), "newton" if method == 0 else "homotopy")
+        status, y, worst = _continued(act, p, tab, start, free, row, scale, lo, hi)
+        if status == CONVERGED:
+            _check(act, p, tab, y)
+            return RestState(np.asarray(y), float(worst), "continuation")
+        last = f"largest scaled residual {worst:.3g}"
+    # last resort: let the actuator settle under its commands, then polish to a root;
+    # a settled state that is not a root (a drift, a limit cycle) is never returned
+    y_set = _settled(p, tab, _start(act, p, tab, x0, 0.5), free, scale, 2.0)
+    if y_set is not None:
+        status, y, worst, _ = solve_rest(p, tab, y_set, free, row, scale, lo, hi, TOLERANCE)
+        if status == CONVERGED:
+            _check(act, p, tab, y)
+            return RestState(np.asarray(y), float(worst), "settle")
+        dy = np.empty(L.N_STATES)
+        r = np.empty(free.size)
+        drift = rest_residual(y_set, p, tab, free, row, dy, r)
+        last += f"; after 2 s of settling the state still moves (largest scaled residual {drift:.3g})"
+    raise _no_rest_state(act, x0, last)
