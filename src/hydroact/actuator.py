@@ -11,6 +11,7 @@ from .components import (
     Chamber,
     Fluid,
     IndependentValves,
+    InitialState,
     Load,
     ParameterError,
     Piston,
@@ -26,7 +27,7 @@ __all__ = ["Actuator", "SECTIONS"]
 #: Component sections of an :class:`Actuator`, in the order a config file lists them.
 SECTIONS = (
     "fluid", "supply", "piston", "chamber_1", "chamber_2", "accumulator_1", "accumulator_2",
-    "valves", "spool", "independent_valves", "servovalve", "load", "controller",
+    "valves", "spool", "independent_valves", "servovalve", "load", "controller", "initial",
 )
 
 
@@ -55,6 +56,8 @@ class Actuator:
         Mass-spring-damper load.
     controller : Controller
         The control law.
+    initial : InitialState
+        Where simulations start: the rest state (default) or a given state.
     name : str
         A label.
     """
@@ -72,6 +75,7 @@ class Actuator:
     servovalve: Servovalve = field(default_factory=Servovalve)
     load: Load = field(default_factory=Load)
     controller: Controller = field(default_factory=FixedAreaController)
+    initial: InitialState = field(default_factory=InitialState)
     name: str = "actuator"
 
     def __post_init__(self) -> None:
@@ -79,7 +83,7 @@ class Actuator:
             "fluid": Fluid, "supply": Supply, "piston": Piston, "chamber_1": Chamber,
             "chamber_2": Chamber, "valves": Valves, "spool": Spool,
             "independent_valves": IndependentValves, "servovalve": Servovalve,
-            "load": Load, "controller": Controller,
+            "load": Load, "controller": Controller, "initial": InitialState,
         }
         for key, cls in expected.items():
             if not isinstance(getattr(self, key), cls):
@@ -96,6 +100,25 @@ class Actuator:
             if not p_amb < p_s:  # the supply could not push the rod out against the atmosphere
                 raise ParameterError("fluid.ambient_pressure", f"must be below the supply pressure "
                                      f"(supply.{side} = {p_s:g} Pa), got {p_amb:g} Pa")
+        self._check_initial()
+
+    def _check_initial(self) -> None:
+        ini = self.initial
+        if ini.mode != "given":
+            return
+        half = 0.5 * self.piston.stroke
+        if ini.position is not None and abs(ini.position) > half:
+            raise ParameterError("initial.position", f"lies outside the stroke (+-{half:g} m)")
+        if abs(ini.spool_position) > self.spool.max_stroke:
+            raise ParameterError("initial.spool_position", f"exceeds the spool stroke ({self.spool.max_stroke:g} m)")
+        for name, amax in zip(("area_s1", "area_r1", "area_s2", "area_r2"),
+                              self.independent_valves.resolved(self.spool)):
+            if getattr(ini, name) > amax:
+                raise ParameterError(f"initial.{name}", f"exceeds the valve's maximum area ({amax:g} m^2)")
+        for i, acc in ((1, self.accumulator_1), (2, self.accumulator_2)):
+            given = getattr(ini, f"accumulator_{i}_position") is not None or getattr(ini, f"accumulator_{i}_velocity")
+            if acc is None and given:
+                raise ParameterError(f"initial.accumulator_{i}_position", f"accumulator_{i} is absent (rigid wall)")
 
     def replace(self, **changes: Any) -> "Actuator":
         """A copy with whole components replaced, e.g. ``replace(accumulator_1=None)``."""

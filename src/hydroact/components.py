@@ -30,6 +30,7 @@ __all__ = [
     "IndependentValves",
     "Servovalve",
     "Load",
+    "InitialState",
     "unit_of",
 ]
 
@@ -219,7 +220,10 @@ class Accumulator(_Checked):
     Its piston of ``area`` takes in fluid when the chamber pressure (above ambient)
     exceeds ``preload / area``; travel limits are optional. Use ``None`` in place
     of an accumulator for a rigid chamber wall.
-    Defaults: 1 cm^2 piston of 20 g, 2e5 N/m spring, damping ratio ~0.3.
+    Defaults: 1 cm^2 piston of 20 g, 2e5 N/m spring, damping ratio ~0.3, and 20 mm of
+    travel from its seat (2 cm^3, a compact spring accumulator on a robot-joint manifold;
+    the default spring uses 8 mm of it at 16 MPa). Softer springs reach the upper stop:
+    the end-stop contact then makes the accumulator stiff, as on real hardware.
     """
 
     area: float = _f(1.0e-4, "m^2", "accumulator piston area")
@@ -227,8 +231,8 @@ class Accumulator(_Checked):
     damping: float = _f(40.0, "N*s/m", "accumulator viscous damping")
     stiffness: float = _f(2.0e5, "N/m", "accumulator spring stiffness")
     preload: float = _f(0.0, "N", "spring force at zero displacement")
-    travel_min: float | None = _f(None, "m", "lower travel limit (unset = none)")
-    travel_max: float | None = _f(None, "m", "upper travel limit (unset = none)")
+    travel_min: float | None = _f(0.0, "m", "lower travel limit: the seat (unset = none)")
+    travel_max: float | None = _f(0.02, "m", "upper travel limit (unset = none)")
     end_stop_stiffness: float = _f(1.0e8, "N/m", "contact stiffness at the travel limits")
     end_stop_damping: float = _f(1.0e3, "N*s/m", "contact damping at the travel limits")
     _section = "accumulator"
@@ -373,3 +377,52 @@ class Load(_Checked):
     def __post_init__(self) -> None:
         self._check_all_finite()
         self._nonnegative("mass", "damping", "stiffness")
+
+
+INITIAL_MODES = ("steady", "given")
+
+
+@dataclass(frozen=True)
+class InitialState(_Checked):
+    """Where a simulation starts.
+
+    ``mode = "steady"`` (the default): at rest, holding the initial commands, in the
+    rest state found by :mod:`hydroact.model.equilibrium` (every other field unused).
+    ``mode = "given"``: from the state given here, e.g. a start-up with both chambers at
+    tank pressure. Anything left unset takes the documented default: the piston at
+    ``piston.initial_position`` at rest, each chamber at its side's return pressure,
+    each accumulator at rest where its spring balances that pressure (seat and stops
+    included), the spool at null / every independent valve closed, the valve rates and
+    the integrator state zero.
+    """
+
+    mode: str = field(default="steady", metadata={"unit": None, "doc": "steady (rest state) or given"})
+    position: float | None = _f(None, "m", "piston position from mid-stroke (unset = piston.initial_position)")
+    velocity: float = _f(0.0, "m/s", "piston and load velocity")
+    p1: float | None = _f(None, "Pa", "chamber 1 pressure, absolute (unset = return_pressure_1)")
+    p2: float | None = _f(None, "Pa", "chamber 2 pressure, absolute (unset = return_pressure_2)")
+    accumulator_1_position: float | None = _f(None, "m", "accumulator 1 displacement (unset = spring balance)")
+    accumulator_1_velocity: float = _f(0.0, "m/s", "accumulator 1 velocity")
+    accumulator_2_position: float | None = _f(None, "m", "accumulator 2 displacement (unset = spring balance)")
+    accumulator_2_velocity: float = _f(0.0, "m/s", "accumulator 2 velocity")
+    spool_position: float = _f(0.0, "m", "spool position (fixed-area control)")
+    area_s1: float = _f(0.0, "m^2", "open area of the supply->1 valve (independent area control)")
+    area_r1: float = _f(0.0, "m^2", "open area of the 1->return valve (independent area control)")
+    area_s2: float = _f(0.0, "m^2", "open area of the supply->2 valve (independent area control)")
+    area_r2: float = _f(0.0, "m^2", "open area of the 2->return valve (independent area control)")
+    integral_error: float = _f(0.0, "m*s", "controller integrator state")
+    _section = "initial"
+
+    def __post_init__(self) -> None:
+        if self.mode not in INITIAL_MODES:
+            raise ParameterError(self._key("mode"), f"must be 'steady' or 'given', got {self.mode!r}")
+        self._check_all_finite()
+        self._nonnegative("area_s1", "area_r1", "area_s2", "area_r2")
+        for n in ("p1", "p2"):
+            if getattr(self, n) is not None and not getattr(self, n) > 0.0:
+                raise ParameterError(self._key(n), f"must be > 0 (an absolute pressure), got {getattr(self, n)!r}")
+        if self.mode == "steady":
+            for f in fields(self):
+                if f.name != "mode" and getattr(self, f.name) != f.default:
+                    raise ParameterError(self._key(f.name), "is only used with mode = 'given' (the steady "
+                                                            "start finds the whole state itself)")

@@ -49,6 +49,7 @@ from .components import (
     Chamber,
     Fluid,
     IndependentValves,
+    InitialState,
     Load,
     ParameterError,
     Piston,
@@ -80,7 +81,7 @@ __all__ = [
 COMPONENTS: dict[str, type] = {
     "fluid": Fluid, "supply": Supply, "piston": Piston, "chamber_1": Chamber, "chamber_2": Chamber,
     "accumulator_1": Accumulator, "accumulator_2": Accumulator, "valves": Valves, "spool": Spool,
-    "independent_valves": IndependentValves, "servovalve": Servovalve, "load": Load,
+    "independent_valves": IndependentValves, "servovalve": Servovalve, "load": Load, "initial": InitialState,
 }
 
 #: Experiments that a configuration file can parametrise, by table name.

@@ -14,7 +14,7 @@ from ..errors import SteadyStateError
 from ..experiments import Experiment
 from . import layout as L
 from .control_laws import KIND_FIXED_AREA
-from .equilibrium import RestState, SteadyStateError, rest_state
+from .equilibrium import RestState, given_state, rest_state
 
 __all__ = ["Assembled", "assemble", "pack", "SteadyStateError"]
 
@@ -180,7 +180,7 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
     # environment takes over the load's motion only from t = 0 on
     p_rest = p.copy()
     p_rest[L.K_PRESCRIBED] = 0.0
-    y0 = steady_state(act, p_rest, tab, imp, scale).y
+    y0 = steady_state(act, p_rest, tab, imp, scale).y if act.initial.mode == "steady" else given_state(act)
     times = exp.times()
     bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
     return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp,

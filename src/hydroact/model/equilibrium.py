@@ -15,13 +15,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..actuator import Actuator
+from ..errors import SteadyStateError
 from ..physics import orifice_flow
 from . import layout as L
 from .control_laws import KIND_FIXED_AREA
 from .rhs import evaluate
 from .steady import CONVERGED, bracket_rest, newton, rest_residual, solve_rest
 
-__all__ = ["SteadyStateError", "RestState", "rest_state", "rest_eigenvalues", "holding_range"]
+__all__ = ["SteadyStateError", "RestState", "rest_state", "given_state", "rest_eigenvalues", "holding_range"]
 
 #: Largest scaled balance residual accepted as a rest state (flows relative to the
 #: valve's full flow, forces relative to the stall force): rounding level.
@@ -29,10 +30,6 @@ TOLERANCE = 1e-12
 #: Accepted for a bracketed rest state that Newton cannot polish (a kink at the root):
 #: the brackets end at 1e-7 Pa and 1e-15 of the stroke, far below anything that drifts.
 BRACKET_TOLERANCE = 1e-9
-
-
-class SteadyStateError(RuntimeError):
-    """The actuator has no rest state at its initial commands; the message says why."""
 
 
 @dataclass(frozen=True)
@@ -397,3 +394,40 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
         drift = rest_residual(y_set, p, tab, free, row, dy, r)
         last += f"; after 2 s of settling the state still moves (largest scaled residual {drift:.3g})"
     raise _no_rest_state(act, x0, last)
+
+
+def given_state(act: Actuator) -> np.ndarray:
+    """The state vector of ``act.initial`` in mode ``"given"``, defaults filled in.
+
+    Unset fields (see :class:`~hydroact.components.InitialState`): the piston at
+    ``piston.initial_position``, each chamber at its return pressure, each accumulator
+    at rest where its spring balances the chamber pressure.
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator.
+
+    Returns
+    -------
+    ndarray
+        Full state vector (quadratures zero).
+    """
+    ini, s = act.initial, act.supply
+    y = np.zeros(L.N_STATES)
+    y[L.X] = act.piston.initial_position if ini.position is None else ini.position
+    y[L.V] = ini.velocity
+    y[L.P1] = s.return_pressure_1 if ini.p1 is None else ini.p1
+    y[L.P2] = s.return_pressure_2 if ini.p2 is None else ini.p2
+    for i, acc, k, pres in ((1, act.accumulator_1, L.XA1, y[L.P1]), (2, act.accumulator_2, L.XA2, y[L.P2])):
+        if acc is None:
+            continue
+        given = getattr(ini, f"accumulator_{i}_position")
+        y[k] = _static_accumulator(acc, pres, act.fluid.ambient_pressure) if given is None else given
+        y[k + 1] = getattr(ini, f"accumulator_{i}_velocity")
+    if act.controller.kind == KIND_FIXED_AREA:
+        y[L.U0:L.U0 + 4] = ini.spool_position
+    else:
+        y[L.U0:L.U0 + 4] = (ini.area_s1, ini.area_r1, ini.area_s2, ini.area_r2)
+    y[L.Z] = ini.integral_error
+    return y
