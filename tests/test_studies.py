@@ -108,7 +108,8 @@ def test_design_rejects_bad_arguments() -> None:
 # ----------------------------------------------------------------------------- real design vs brute force
 
 def test_refined_boundaries_match_a_fine_grid_of_simulations() -> None:
-    act = Actuator()
+    # unlimited accumulator travel (the paper's model): one feasible interval to find
+    act = Actuator().with_values(**{"accumulators.travel_min": None, "accumulators.travel_max": None})
     rmax, fmax = 0.030, 9000.0
     fine = stiffness_grid(1e4, 1e7, 241)                       # 0.0125 decade spacing
     r, f, _ = evaluate_stiffnesses(act, fine)
@@ -162,7 +163,8 @@ def test_pareto_study_front_is_non_dominated() -> None:
 
 def test_compliance_trade_off_direction_on_the_default_preset() -> None:
     ks = stiffness_grid(3e4, 1e8, 16)
-    df = compliance_study(Actuator(), ks)
+    ideal = Actuator().with_values(**{"accumulators.travel_min": None, "accumulators.travel_max": None})
+    df = compliance_study(ideal, ks)
     assert (df.error == "").all()
     g = df[~df.rigid]
     rise, force = g.rise_time.to_numpy(), g.max_disturbance_force.to_numpy()

@@ -190,7 +190,7 @@ def _check(act: Actuator, p: np.ndarray, tab: np.ndarray, y: np.ndarray) -> None
     for k, name in ((L.P1, "p1"), (L.P2, "p2")):
         if y[k] < floor:
             raise SteadyStateError(
-                f"no physical rest state: {name} would be {y[k] / 1e6:.4g} MPa, at the cavitation floor "
+                f"no physical steady state: {name} would be {y[k] / 1e6:.4g} MPa, at the cavitation floor "
                 f"({f.vapour_pressure:.4g} Pa + 3 transition widths)"
             )
     dy = np.empty(L.N_STATES)
@@ -236,11 +236,11 @@ def _no_rest_state(act: Actuator, x0: float, detail: str) -> SteadyStateError:
     if not lo_f < need < hi_f:
         side = "extending" if need > 0 else "retracting"
         return SteadyStateError(
-            f"no rest state: the load needs {need:.5g} N from the actuator at x = {x0 * 1e3:.4g} mm "
+            f"no steady state: the load needs {need:.5g} N from the actuator at x = {x0 * 1e3:.4g} mm "
             f"(load spring {act.load.stiffness:.4g} N/m, external force {act.piston.external_force:.5g} N), "
             f"more than its {side} holding force ({hi_f if need > 0 else lo_f:.5g} N with the valves fully open)"
         )
-    return SteadyStateError(f"no rest state found ({detail}); the load ({need:.5g} N) is within the holding "
+    return SteadyStateError(f"no steady state found ({detail}); the load ({need:.5g} N) is within the holding "
                             f"range {lo_f:.5g} .. {hi_f:.5g} N")
 
 

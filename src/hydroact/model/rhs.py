@@ -291,6 +291,13 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
 
 
 @njit(**_JIT)
+def chamber_capacitances(y, p):
+    """``(c1, c2)`` at state ``y`` [m^3/Pa] (a called, not inlined, entry for other modules)."""
+    xa1, _, xa2, _, aa1, aa2 = accumulator_states(y, p)
+    return capacitances(y[X], y[P1], y[P2], xa1, xa2, aa1, aa2, p)
+
+
+@njit(**_JIT)
 def rhs(t, y, p, tab, t_seg, dy):
     """State derivative only (the integrator's entry point)."""
     evaluate(t, y, p, tab, t_seg, dy, dy, False)

@@ -25,10 +25,13 @@ import numpy as np
 from numba import njit
 
 from ..solver.linalg import lu_factor, lu_solve
-from .layout import K_ML, K_MP, K_PR1, K_PR2, K_PS1, K_PS2, K_SVORDER, K_SVTAU, K_SVWN, N_OUTPUTS, O_Q0, O_QLEAK, P1, P2, U0, UD0, V, X, Z
-from .rhs import accumulator_states, capacitances, evaluate, rhs
+from .layout import K_ML, K_MP, K_PR1, K_PR2, K_PS1, K_PS2, K_SVORDER, K_SVTAU, K_SVWN, N_OUTPUTS, O_Q0, O_QLEAK, P1, P2, U0, UD0, V, Z
+from .rhs import chamber_capacitances, evaluate, rhs
 
-# error_model "numpy": a division by zero gives inf/nan, caught by the finiteness checks
+# error_model "numpy": a division by zero gives inf/nan, caught by the finiteness checks.
+# Only non-inlined model functions are called from here: inlining rhs.py's
+# inline="always" helpers into this module changed how numba later compiled the
+# analytic Jacobian (its derivative then differed from rhs() in the last bit).
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
 CONVERGED = 0
@@ -46,8 +49,7 @@ def rest_residual(y, p, tab, free, row, dy, r):
     ``y``, so they measure net flow whatever the cavitation factor.
     """
     rhs(-1.0, y, p, tab, -1.0, dy)
-    xa1, _, xa2, _, aa1, aa2 = accumulator_states(y, p)
-    c1, c2 = capacitances(y[X], y[P1], y[P2], xa1, xa2, aa1, aa2, p)
+    c1, c2 = chamber_capacitances(y, p)
     worst = 0.0
     for a in range(free.size):
         k = free[a]
