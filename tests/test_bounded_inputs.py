@@ -69,7 +69,7 @@ BAD: dict[str, tuple[dict[str, str], list[str], list[str]]] = {
                        ["servovalve.damping_ratio", "too large for a unit expression", "at most 1000"]),
     "power_of_power": ({}, ["simulate", "--set", "piston.mass=1 kg*(km/m)^10^10"],
                        ["piston.mass", "power of a power"]),
-    "overflowing_area": ({}, ["simulate", "--set", "accumulator_1.area=1e300"], ["simulation failed"]),
+    "overflowing_area": ({}, ["simulate", "--set", "accumulator_1.area=1e300"], ["overflow"]),
     "step_beyond_stroke": ({}, ["simulate", "--set", "experiment.step.amplitude=5 m"],
                            ["experiment.step.amplitude", "stroke", "0.05 m"]),
     "tiny_stroke": ({}, ["simulate", "--set", "piston.stroke=1 um"], ["experiment.step.amplitude", "stroke"]),

@@ -92,7 +92,7 @@ def test_synthetic_infeasible_reports_the_closest_design() -> None:
     v_star = force_fn(k_star) / fmax - 1
     assert d.closest.stiffness == pytest.approx(k_star, rel=1e-2)
     assert d.closest.violation == pytest.approx(v_star, rel=1e-2)
-    assert d.message().startswith("no design meets both constraints; closest:")
+    assert d.message().startswith("no design meets every constraint; closest:")
     assert d.to_dict()["feasible"] is False
 
 
@@ -240,7 +240,7 @@ def test_design_infeasible_says_so_and_exits_0(capsys: pytest.CaptureFixture[str
     args = ["design", "--max-rise-time", "25 ms", "--max-force", "5 kN", "--points", "8"]
     assert main(args) == 0
     out = capsys.readouterr().out
-    assert "no design meets both constraints; closest:" in out
+    assert "no design meets every constraint; closest:" in out
     assert main(args + ["--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["feasible"] is False and doc["closest"]["stiffness"] > 0 and doc["optimum"] is None

@@ -21,8 +21,17 @@ __all__ = [
     "max_disturbance_force",
     "peak_pressures",
     "energy",
+    "SettlingInfo",
+    "settling",
+    "accumulator_travel",
     "summary",
 ]
+
+#: Settling band: a fraction of the commanded change (step) or of the supply-return
+#: pressure range (disturbance) within which the response must end [-].
+SETTLING_BAND = 0.02
+#: The final part of the run inspected for a sustained oscillation [-, of the duration].
+SETTLING_WINDOW = 0.25
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> float:
@@ -195,6 +204,134 @@ def energy(result: Signals) -> dict[str, float]:
     return out
 
 
+@dataclass(frozen=True)
+class SettlingInfo:
+    """Whether a response has come to rest by the end of its experiment.
+
+    ``settled`` is True when the response ends inside its band and nothing still moves
+    in the final window; ``oscillating`` when, in that window, a signal swings beyond
+    its band back and forth (a limit cycle, e.g. at the valve limits) rather than
+    drifting one way; ``reason`` says which signal failed and by how much ("" when settled).
+    """
+
+    settled: bool
+    oscillating: bool
+    reason: str
+
+
+def _swing(y: np.ndarray, limit: float) -> tuple[float, bool]:
+    """(peak-to-peak of ``y``, whether it reverses direction by more than ``limit`` at least three times)."""
+    ptp = float(np.ptp(y)) if y.size else 0.0
+    if ptp <= limit:
+        return ptp, False
+    # turning points, counting only moves larger than the limit (noise-free hysteresis)
+    turns, direction, anchor = 0, 0, float(y[0])
+    for v in y[1:]:
+        d = float(v) - anchor
+        if direction >= 0 and d < -limit:
+            turns += direction > 0
+            direction, anchor = -1, float(v)
+        elif direction <= 0 and d > limit:
+            turns += direction < 0
+            direction, anchor = 1, float(v)
+        elif (direction > 0 and v > anchor) or (direction < 0 and v < anchor):
+            anchor = float(v)
+    return ptp, turns >= 3
+
+
+def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTLING_WINDOW) -> SettlingInfo:
+    """Settled or not by the end of the run: band, residual motion and sustained oscillation.
+
+    Inspected over the final ``window`` of the run: the position (a step must end
+    within ``band`` of its commanded change and move less than that band), both chamber
+    pressures (peak-to-peak within ``band`` of the supply-return range) and every valve
+    channel's opening (within ``band`` of its full range). A square wave is judged on
+    its first half period, like :func:`step_info`.
+
+    Parameters
+    ----------
+    result : Result
+        Any result.
+    band : float
+        Settling band [-] (default 2 %).
+    window : float
+        Final fraction of the run inspected [-] (default 25 %).
+
+    Returns
+    -------
+    SettlingInfo
+    """
+    act, exp = result.actuator, result.experiment
+    t = result.t
+    t_end = float(t[-1])
+    if isinstance(exp, SquareWave):
+        t_end = min(t_end, 0.5 / exp.frequency)
+    keep = t <= t_end
+    tail = keep & (t >= t_end - window * (t_end - float(t[0])))
+    checks: list[tuple[str, np.ndarray, float, str]] = []
+    s = act.supply
+    dp = max(s.supply_pressure_1, s.supply_pressure_2) - min(s.return_pressure_1, s.return_pressure_2)
+    reasons: list[str] = []
+    x = result["x"]
+    if not isinstance(exp, Disturbance):
+        xd = result["x_command"][keep]
+        change = float(xd[-1] - x[0])
+        if change != 0.0:
+            lim = band * abs(change)
+            err = abs(float(x[keep][-1] - xd[-1]))
+            if err > lim:
+                reasons.append(f"ends {err * 1e3:.3g} mm from its command (band {lim * 1e3:.3g} mm)")
+            checks.append(("position", x[tail], lim, "mm"))
+    checks.append(("p1", result["p1"][tail], band * dp, "MPa"))
+    checks.append(("p2", result["p2"][tail], band * dp, "MPa"))
+    if act.controller.uses_spool:
+        checks.append(("spool", result["valve_s1"][tail], band * act.spool.max_stroke, "mm"))
+    else:
+        amax = act.independent_valves.resolved(act.spool)
+        for i, v in enumerate(("s1", "r1", "s2", "r2")):
+            checks.append((f"valve {v}", result[f"valve_{v}"][tail], band * amax[i], "mm^2"))
+    oscillating = False
+    scale = {"mm": 1e3, "MPa": 1e-6, "mm^2": 1e6}
+    for name, y, lim, unit in checks:
+        ptp, osc = _swing(np.asarray(y, dtype=float), lim)
+        if ptp > lim:
+            what = "oscillates" if osc else "still moves"
+            reasons.append(f"{name} {what} by {ptp * scale[unit]:.3g} {unit} peak to peak in the last "
+                           f"{100 * window:.0f} % of the run (band {lim * scale[unit]:.3g} {unit})")
+            oscillating |= osc
+    return SettlingInfo(not reasons, oscillating, "; ".join(reasons))
+
+
+def accumulator_travel(result: Signals) -> dict[str, float]:
+    """Largest accumulator displacement over the run and the share of its travel used.
+
+    Parameters
+    ----------
+    result : Result
+        Any result.
+
+    Returns
+    -------
+    dict
+        ``accumulator_travel_1``, ``accumulator_travel_2`` [m]: the largest displacement
+        from the lower travel limit (from 0 without one); ``accumulator_travel_fraction_1``,
+        ``_2`` [-]: that over the full travel (> 1 means pressed into the upper stop;
+        NaN without travel limits). NaN for an absent accumulator.
+    """
+    out: dict[str, float] = {}
+    for i, acc in ((1, result.actuator.accumulator_1), (2, result.actuator.accumulator_2)):
+        if acc is None:
+            out[f"accumulator_travel_{i}"] = out[f"accumulator_travel_fraction_{i}"] = math.nan
+            continue
+        xa = result[f"xa{i}"]
+        lo = 0.0 if acc.travel_min is None else acc.travel_min
+        used = float(np.max(xa)) - lo
+        out[f"accumulator_travel_{i}"] = used
+        span = None if acc.travel_max is None or acc.travel_min is None else acc.travel_max - acc.travel_min
+        out[f"accumulator_travel_fraction_{i}"] = used / span if span else math.nan
+    return out
+
+
 def summary(result: Signals) -> dict[str, float]:
     """All metrics that apply to the result's experiment, as one flat dict (SI units).
 
@@ -207,7 +344,8 @@ def summary(result: Signals) -> dict[str, float]:
     -------
     dict
         Step metrics (:class:`StepInfo` fields) or disturbance forces, plus peak
-        pressures and energies.
+        pressures, energies, accumulator travel (:func:`accumulator_travel`) and
+        ``settled`` (1.0 if :func:`settling` finds the response at rest by the end, else 0.0).
     """
     out: dict[str, float] = {}
     if isinstance(result.experiment, Disturbance):
@@ -220,4 +358,6 @@ def summary(result: Signals) -> dict[str, float]:
     out["peak_pressure_1"] = p1
     out["peak_pressure_2"] = p2
     out.update(energy(result))
+    out.update(accumulator_travel(result))
+    out["settled"] = 1.0 if settling(result).settled else 0.0
     return out

@@ -31,7 +31,7 @@ from ..model.layout import (
     Z,
 )
 from ..model.rhs import evaluate
-from ..model.steady import newton_steady
+from ..model.steady import CONVERGED, solve_rest
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 
@@ -136,12 +136,13 @@ def corner_partials(t, y, p, tab, t_seg, jac, bu, kfb, dfl, darea):
 
 
 @njit(parallel=True, **_JIT)
-def stability_batch(params, x0s, guesses, frees, n_free, scales, idxs, n_idx, status, states, max_real, min_zeta,
-                    corner):
+def stability_batch(params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
+                    max_real, min_zeta, corner):
     """Steady state, closed-loop Jacobian and eigenvalues of many actuators, in parallel.
 
     Row ``r``: parameters ``params[r]``, initial position ``x0s[r]``, Newton guess
-    ``guesses[r]``, free states ``frees[r, :n_free[r]]``, scales ``scales[r]``, model
+    ``guesses[r]``, free states ``frees[r, :n_free[r]]``, scales ``scales[r]``, residual row
+    factors and physical box ``rows``, ``los``, ``his`` (:func:`hydroact.model.equilibrium.residual_scales`), model
     states ``idxs[r, :n_idx[r]]``. Writes ``status`` (:data:`OK`, :data:`NEWTON_FAILED`,
     :data:`BELOW_VAPOUR`), the steady ``states``, the largest real part of the
     eigenvalues, the smallest damping ratio and the corner code.
@@ -154,11 +155,10 @@ def stability_batch(params, x0s, guesses, frees, n_free, scales, idxs, n_idx, st
         tab[1, 0] = x0s[r]
         free = frees[r, :n_free[r]].copy()
         scale = scales[r]
-        rate_scale = np.empty(free.size)
-        for a in range(free.size):
-            rate_scale[a] = scale[free[a]] / 1e-3
-        ok, y, _ = newton_steady(p, tab, guesses[r], free, scale, rate_scale, 1e-9, 60)
-        if not ok:
+        nf = n_free[r]
+        st, y, _, _ = solve_rest(p, tab, guesses[r], free, rows[r, :nf].copy(), scale, los[r, :nf].copy(),
+                                 his[r, :nf].copy(), 1e-12)
+        if st != CONVERGED:
             status[r] = NEWTON_FAILED
             continue
         if y[P1] < p[K_PVAP] or y[P2] < p[K_PVAP]:

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Experiment
-from ..model import assembly
+from ..model import assembly, equilibrium
 from ..model import layout as L
 from ..model.rhs import evaluate
 from ..result import Result
@@ -152,13 +152,13 @@ def point_at(actuator: Actuator, values: Mapping[str, float]) -> OperatingPoint:
         For an unknown state name.
     """
     x0 = actuator.piston.initial_position
-    y = assembly._guess(actuator, float(values.get("x", x0)))
+    p = assembly.pack(actuator)
+    tab = np.array([[0.0], [x0], [0.0]])
+    y = equilibrium.start_point(actuator, p, tab, float(values.get("x", x0)))
     for name, v in values.items():
         if name not in L.STATE_NAMES:
             raise KeyError(f"unknown state {name!r}; known: {', '.join(L.STATE_NAMES)}")
         y[L.STATE_NAMES.index(name)] = float(v)
-    p = assembly.pack(actuator)
-    tab = np.array([[0.0], [x0], [0.0]])
     return OperatingPoint(actuator=actuator, state=y, params=p, table=tab, time=-1.0, segment_time=-1.0,
                           implicit=assembly.implicit_states(actuator), scale=assembly.state_scales(actuator),
                           source="chosen state")
@@ -205,8 +205,8 @@ def state_at(result: Result, t: float) -> OperatingPoint:
                           scale=assembly.state_scales(act), source=f"simulation at t = {t:g} s")
 
 
-def steady_inputs(actuator: Actuator) -> tuple[np.ndarray, float, np.ndarray, np.ndarray, np.ndarray]:
-    """What the compiled steady-state Newton needs for ``actuator``: ``(params, x0, guess, free, scale)``.
+def steady_inputs(actuator: Actuator) -> tuple[np.ndarray, ...]:
+    """What the compiled rest-state search needs: ``(params, x0, guess, free, scale, row, lo, hi)``.
 
     Used by the batched stability scan, which solves many steady states in one compiled
     loop; a point where that Newton fails falls back to :func:`operating_point`.
@@ -220,8 +220,13 @@ def steady_inputs(actuator: Actuator) -> tuple[np.ndarray, float, np.ndarray, np
     -------
     tuple
         Packed parameters (free load), initial position [m], initial guess, indices of
-        the free states, state scales.
+        the free states, state scales, and the residual row factors and physical box of
+        the free states (:func:`hydroact.model.equilibrium.residual_scales`).
     """
     x0 = actuator.piston.initial_position
-    return (assembly.pack(actuator), x0, assembly._guess(actuator, x0), assembly.implicit_states(actuator),
-            assembly.state_scales(actuator))
+    p = assembly.pack(actuator)
+    tab = np.array([[0.0], [x0], [0.0]])
+    free = assembly.implicit_states(actuator)
+    scale = assembly.state_scales(actuator)
+    row, lo, hi = equilibrium.residual_scales(actuator, p, free, scale)
+    return p, x0, equilibrium.start_point(actuator, p, tab, x0), free, scale, row, lo, hi

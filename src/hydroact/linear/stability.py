@@ -153,6 +153,7 @@ def stability_scan(actuators: Sequence[Actuator | None]) -> StabilityScan:
     frees = np.zeros((m, n), dtype=np.int64)
     n_free = np.zeros(m, dtype=np.int64)
     scales = np.ones((m, n))
+    rowf, los, his = np.ones((m, n)), np.full((m, n), -np.inf), np.full((m, n), np.inf)
     idxs = np.zeros((m, n), dtype=np.int64)
     reason: list[str | None] = [None] * m
     valid = np.zeros(m, dtype=bool)
@@ -162,9 +163,10 @@ def stability_scan(actuators: Sequence[Actuator | None]) -> StabilityScan:
         if act is None:
             reason[r] = "invalid parameters"
             continue
-        p, x0, g, free, sc = steady_inputs(act)
+        p, x0, g, free, sc, row, lo, hi = steady_inputs(act)
         params[r], x0s[r], guesses[r], scales[r] = p, x0, g, sc
         frees[r, :free.size] = free
+        rowf[r, :free.size], los[r, :free.size], his[r, :free.size] = row, lo, hi
         n_free[r] = free.size
         idxs[r, :free.size] = np.sort(free)
         valid[r] = True
@@ -179,12 +181,12 @@ def stability_scan(actuators: Sequence[Actuator | None]) -> StabilityScan:
                               np.full(rows.size, np.nan), np.full(rows.size, np.nan),
                               np.zeros(rows.size, dtype=np.int64))
         kernels.stability_batch(params[rows], x0s[rows], guesses[rows], frees[rows], n_free[rows], scales[rows],
-                                idxs[rows], n_free[rows], st, sy, mr, mz, co)
+                                rowf[rows], los[rows], his[rows], idxs[rows], n_free[rows], st, sy, mr, mz, co)
         status[rows], states[rows], max_real[rows], min_zeta[rows], corner[rows] = st, sy, mr, mz, co
     for r in np.nonzero(valid & (status != kernels.OK))[0]:
         act = actuators[r]
         assert act is not None
-        try:  # the full steady-state solver (hybrid Powell, settling) where the compiled Newton gave up
+        try:  # the full rest-state search (bracketing, continuation, settling) where Newton gave up
             model = linear_model(act)
         except SteadyStateError as exc:
             reason[r] = str(exc)

@@ -22,7 +22,8 @@ from .control_laws import KIND_FIXED_AREA
 from .rhs import evaluate
 from .steady import CONVERGED, bracket_rest, newton, rest_residual, solve_rest
 
-__all__ = ["SteadyStateError", "RestState", "rest_state", "given_state", "rest_eigenvalues", "holding_range"]
+__all__ = ["SteadyStateError", "RestState", "rest_state", "given_state", "rest_eigenvalues", "holding_range",
+           "start_point", "residual_scales", "TOLERANCE"]
 
 #: Largest scaled balance residual accepted as a rest state (flows relative to the
 #: valve's full flow, forces relative to the stall force): rounding level.
@@ -127,8 +128,30 @@ def _static_accumulator(acc: object, pres: float, pamb: float) -> float:
     return x
 
 
-def _start(act: Actuator, p: np.ndarray, tab: np.ndarray, x0: float, split: float) -> np.ndarray:
-    """A start point at ``x0``: pressures that balance the load, their mean at ``split`` of each side's range."""
+def start_point(act: Actuator, p: np.ndarray, tab: np.ndarray, x0: float, split: float = 0.5) -> np.ndarray:
+    """A start point for the rest-state search at ``x0``.
+
+    Pressures that balance the load with their mean at ``split`` of each side's
+    supply-return range, accumulators where their springs balance those pressures,
+    bodies at rest (the valve channels are set to their commands by the search).
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator.
+    p, tab : ndarray
+        Packed parameters and command table (unused; kept so that callers pass the
+        same arguments as to the search).
+    x0 : float
+        Piston position [m].
+    split : float
+        Where the mean chamber pressure lies in the supply-return range [-].
+
+    Returns
+    -------
+    ndarray
+        Full state vector.
+    """
     y = np.zeros(L.N_STATES)
     s, pi, pamb = act.supply, act.piston, act.fluid.ambient_pressure
     y[L.X] = x0
@@ -147,8 +170,25 @@ def _start(act: Actuator, p: np.ndarray, tab: np.ndarray, x0: float, split: floa
     return y
 
 
-def _scales(act: Actuator, p: np.ndarray, free: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Row factors of the balance residuals and the physical box of each free state."""
+def residual_scales(act: Actuator, p: np.ndarray, free: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Row factors of the balance residuals and the physical box of each free state.
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator.
+    p : ndarray
+        Packed parameters.
+    free : ndarray
+        Indices of the free states.
+    scale : ndarray
+        Typical magnitude of every state.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(row, lo, hi)`` for the free states, as :func:`hydroact.model.steady.solve_rest` takes them.
+    """
     s, pi, f, sv = act.supply, act.piston, act.fluid, act.servovalve
     ps_max = max(s.supply_pressure_1, s.supply_pressure_2)
     pr_min = min(s.return_pressure_1, s.return_pressure_2)
@@ -359,9 +399,12 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
     RestState
     """
     x0 = act.piston.initial_position
-    row, lo, hi = _scales(act, p, free, scale)
+    row, lo, hi = residual_scales(act, p, free, scale)
     last = "no start point converged"
-    start = _start(act, p, tab, x0, 0.5)
+    start = start_point(act, p, tab, x0, 0.5)
+    if rest_residual(start, p, tab, free, row, np.empty(L.N_STATES), np.empty(free.size)) == np.inf:
+        raise SteadyStateError("no steady state: the model's rates overflow (are not finite) at the start point; "
+                               "check for extreme parameter values")
     status, y, worst, _ = solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
     if status == CONVERGED:
         _check(act, p, tab, y)
@@ -371,7 +414,7 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
         _check(act, p, tab, found.y)
         return found
     for split in (0.5, 0.25, 0.75):
-        start = _start(act, p, tab, x0, split)
+        start = start_point(act, p, tab, x0, split)
         status, y, worst, method = solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
         if status == CONVERGED:
             _check(act, p, tab, y)
@@ -383,7 +426,7 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
         last = f"largest scaled residual {worst:.3g}"
     # last resort: let the actuator settle under its commands, then polish to a root;
     # a settled state that is not a root (a drift, a limit cycle) is never returned
-    y_set = _settled(p, tab, _start(act, p, tab, x0, 0.5), free, scale, 2.0)
+    y_set = _settled(p, tab, start_point(act, p, tab, x0, 0.5), free, scale, 2.0)
     if y_set is not None:
         status, y, worst, _ = solve_rest(p, tab, y_set, free, row, scale, lo, hi, TOLERANCE)
         if status == CONVERGED:

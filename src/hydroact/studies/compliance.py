@@ -22,7 +22,7 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
-from ..metrics import energy, max_disturbance_force, step_info
+from ..metrics import energy, max_disturbance_force, settling, step_info
 from ..simulate import simulate_batch
 
 if TYPE_CHECKING:
@@ -36,6 +36,7 @@ __all__ = [
     "plot_compliance",
     "stiffness_grid",
     "with_stiffness",
+    "behaviour",
 ]
 
 #: Stiffness value standing for "no accumulator" (rigid chamber walls).
@@ -105,17 +106,48 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
     rows = []
     for res, err in zip(results, errors):
         if res is None:
-            rows.append({"error": err or "failed"})
+            rows.append({"error": err or "failed", "settled": False, "oscillating": False,
+                         "settle_reason": f"{kind} run failed"})
             continue
+        st = settling(res)
+        row = {"settled": st.settled, "oscillating": st.oscillating,
+               "settle_reason": f"{kind}: {st.reason}" if st.reason else ""}
         if kind == "step":
             si = step_info(res)
-            rows.append({"rise_time": si.rise_time, "overshoot": si.overshoot, "settling_time": si.settling_time,
-                         "steady_state_error": si.steady_state_error,
-                         "energy_supply_step": energy(res)["energy_supply"]})
+            row.update({"rise_time": si.rise_time, "overshoot": si.overshoot, "settling_time": si.settling_time,
+                        "steady_state_error": si.steady_state_error,
+                        "energy_supply_step": energy(res)["energy_supply"]})
         else:
-            rows.append({"max_disturbance_force": max_disturbance_force(res),
-                         "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
+            row.update({"max_disturbance_force": max_disturbance_force(res),
+                        "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
+        rows.append(row)
     return rows
+
+
+def behaviour(step_row: dict, dist_row: dict, stable: bool, max_real_part: float) -> tuple[bool, str]:
+    """Whether a design comes to rest in both experiments and is stable at rest, and if not, why.
+
+    Parameters
+    ----------
+    step_row, dist_row : dict
+        Per-point rows of :func:`evaluate_stiffnesses` (``settled``, ``settle_reason``).
+    stable : bool
+        Closed-loop stability at the initial operating point (:func:`hydroact.linear.stability_scan`).
+    max_real_part : float
+        Largest real part of the closed-loop eigenvalues there [1/s].
+
+    Returns
+    -------
+    tuple
+        ``(settled, reason)``; ``reason`` is "" for a settled, stable design.
+    """
+    reasons = [r for r in (step_row.get("settle_reason", ""), dist_row.get("settle_reason", "")) if r]
+    if not stable:
+        reasons.insert(0, "unstable at rest (largest closed-loop eigenvalue real part "
+                          f"{max_real_part:+.3g} 1/s)" if math.isfinite(max_real_part) else
+                          "no stable steady state at rest")
+    ok = stable and bool(step_row.get("settled")) and bool(dist_row.get("settled"))
+    return ok, "; ".join(reasons)
 
 
 def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step: Step | None = None,
@@ -144,9 +176,15 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
         10-90 % rise time [s] and maximum disturbance force [N], one per stiffness;
         NaN for a failed run (rise time also NaN when the response never reaches 90 %).
     extra : dict
-        ``"step_rows"``, ``"dist_rows"`` (per-point metric dicts) and, with
-        ``keep_results``, ``"step_results"`` and ``"dist_results"``.
+        ``"step_rows"``, ``"dist_rows"`` (per-point metric dicts, with the
+        :func:`~hydroact.metrics.settling` verdict), ``"stability"`` (a
+        :class:`~hydroact.linear.StabilityScan` of the initial operating points),
+        ``"settled"`` (bool per point: at rest in both experiments and stable, see
+        :func:`behaviour`), ``"reasons"`` (why not, per point) and, with ``keep_results``,
+        ``"step_results"`` and ``"dist_results"``.
     """
+    from ..linear import stability_scan
+
     step = Step() if step is None else step
     disturbance = Disturbance() if disturbance is None else disturbance
     acts = [with_stiffness(actuator, float(k)) for k in stiffnesses]
@@ -156,7 +194,11 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
     drows = _metrics_of(bd.results, bd.errors, "disturbance")
     rise = np.array([r.get("rise_time", math.nan) for r in srows], dtype=float)
     force = np.array([r.get("max_disturbance_force", math.nan) for r in drows], dtype=float)
-    extra: dict = {"step_rows": srows, "dist_rows": drows}
+    scan = stability_scan(acts)
+    verdicts = [behaviour(a, b, bool(scan.stable[i]), float(scan.max_real_part[i]))
+                for i, (a, b) in enumerate(zip(srows, drows))]
+    extra: dict = {"step_rows": srows, "dist_rows": drows, "stability": scan,
+                   "settled": np.array([v[0] for v in verdicts], dtype=bool), "reasons": [v[1] for v in verdicts]}
     if keep_results:
         extra["step_results"] = bs.results
         extra["dist_results"] = bd.results
@@ -170,7 +212,9 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
     Columns: ``stiffness`` [N/m] (``inf`` for no accumulator), ``rigid`` (bool),
     ``rise_time`` [s], ``overshoot`` [%], ``settling_time`` [s], ``steady_state_error`` [m],
     ``energy_supply_step`` [J], ``max_disturbance_force`` [N],
-    ``peak_pressure_disturbance`` [Pa], ``error`` (empty unless a run failed).
+    ``peak_pressure_disturbance`` [Pa], ``stable`` (closed loop at rest),
+    ``min_damping_ratio`` [-], ``settled`` (at rest by the end of both experiments and
+    stable: :func:`behaviour`), ``unsettled_reason``, ``error`` (empty unless a run failed).
 
     Parameters
     ----------
@@ -197,12 +241,17 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
     if include_rigid:
         ks.append(RIGID)
     _, _, extra = evaluate_stiffnesses(actuator, ks, step, disturbance)
+    scan = extra["stability"]
     rows = []
-    for k, s, d in zip(ks, extra["step_rows"], extra["dist_rows"]):
+    for i, (k, s, d) in enumerate(zip(ks, extra["step_rows"], extra["dist_rows"])):
         row = {"stiffness": float(k), "rigid": math.isinf(k)}
         row.update({c: s.get(c, math.nan) for c in ("rise_time", "overshoot", "settling_time",
                                                    "steady_state_error", "energy_supply_step")})
         row.update({c: d.get(c, math.nan) for c in ("max_disturbance_force", "peak_pressure_disturbance")})
+        row["stable"] = bool(scan.stable[i])
+        row["min_damping_ratio"] = float(scan.min_damping_ratio[i])
+        row["settled"] = bool(extra["settled"][i])
+        row["unsettled_reason"] = extra["reasons"][i]
         row["error"] = "; ".join(e for e in (s.get("error"), d.get("error")) if e) or ""
         rows.append(row)
     return pd.DataFrame(rows)

@@ -57,16 +57,69 @@ Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
 @dataclass(frozen=True)
+class Limits:
+    """Every limit a design must meet (SI; ``None`` = not constrained)."""
+
+    rise_time: float
+    force: float
+    overshoot: float | None = None
+    settling_time: float | None = None
+    require_settled: bool = True
+
+    def violation(self, r: float, f: float, aux: dict[str, Any]) -> float:
+        if not (math.isfinite(r) and math.isfinite(f)):
+            return math.inf
+        if self.require_settled and not aux.get("settled", True):
+            return math.inf
+        v = max(r / self.rise_time - 1.0, f / self.force - 1.0)
+        if self.overshoot is not None:
+            os_ = aux.get("overshoot", math.nan)
+            v = max(v, (os_ - self.overshoot) / max(self.overshoot, 1.0)) if math.isfinite(os_) else math.inf
+        if self.settling_time is not None:
+            ts = aux.get("settling_time", math.nan)
+            v = max(v, ts / self.settling_time - 1.0) if math.isfinite(ts) else math.inf
+        return v
+
+    def failed(self, r: float, f: float, aux: dict[str, Any]) -> str:
+        """Which behaviour limit (not rise/force) a point misses, in words ("" if none)."""
+        out = []
+        if self.require_settled and not aux.get("settled", True):
+            out.append(aux.get("reason", "") or "does not settle")
+        os_, ts = aux.get("overshoot", math.nan), aux.get("settling_time", math.nan)
+        if self.overshoot is not None and not (os_ <= self.overshoot):
+            out.append(f"overshoot {os_:.3g} % exceeds {self.overshoot:.3g} %")
+        if self.settling_time is not None and not (ts <= self.settling_time):
+            shown = "never (within the run)" if not math.isfinite(ts) else f"{ts * 1e3:.4g} ms"
+            out.append(f"settling time {shown} exceeds {self.settling_time * 1e3:.4g} ms")
+        return "; ".join(out)
+
+
+@dataclass(frozen=True)
 class DesignPoint:
-    """One evaluated stiffness: ``rise_time`` [s], ``max_disturbance_force`` [N]."""
+    """One evaluated stiffness.
+
+    ``rise_time`` [s], ``max_disturbance_force`` [N], ``overshoot`` [%], ``settling_time``
+    [s] (NaN where unknown), ``settled`` (at rest by the end of both experiments and stable
+    at rest; always True for analytic sources, which carry no dynamics), ``reason`` (why
+    not settled, or which behaviour limit failed) and ``violation``: the largest of
+    ``rise/limit - 1``, ``force/limit - 1`` and the same for the overshoot and settling-time
+    limits when given; ``inf`` for an unsettled design. ``<= 0`` means every limit holds.
+    """
 
     stiffness: float
     rise_time: float
     max_disturbance_force: float
-    violation: float  #: max(rise/limit - 1, force/limit - 1); <= 0 means both limits hold
+    violation: float
+    overshoot: float = math.nan
+    settling_time: float = math.nan
+    settled: bool = True
+    reason: str = ""
 
-    def to_dict(self) -> dict[str, float | None]:
-        return {k: (None if not math.isfinite(v) else float(v)) for k, v in asdict(self).items()}
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, v in asdict(self).items():
+            out[k] = v if isinstance(v, (bool, str)) else (None if not math.isfinite(v) else float(v))
+        return out
 
 
 @dataclass(frozen=True)
@@ -77,7 +130,10 @@ class DesignResult:
     boundaries refined; a bound at the grid edge is flagged in ``open_ends`` (the
     range may continue beyond the grid). ``optimum`` is a verified feasible point at
     the chosen end (``None`` when infeasible); ``closest`` is the smallest-violation
-    point (always set). ``rigid`` is the no-accumulator limit when it was evaluated.
+    point (always set; a settled one whenever any grid point settles). ``rigid`` is the
+    no-accumulator limit when it was evaluated. ``settled[i]`` says whether grid point
+    ``i`` came to rest and was stable at rest, ``reasons[i]`` which behaviour limit it
+    missed ("" if none).
     """
 
     feasible: bool
@@ -95,6 +151,10 @@ class DesignResult:
     evaluations: int
     monotone: bool
     refined: list[DesignPoint] = field(default_factory=list)
+    settled: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    reasons: list[str] = field(default_factory=list)
+    max_overshoot: float | None = None
+    max_settling_time: float | None = None
 
     @property
     def feasible_range(self) -> tuple[float, float] | None:
@@ -103,10 +163,18 @@ class DesignResult:
             return None
         return (min(a for a, _ in self.intervals), max(b for _, b in self.intervals))
 
+    def _limits_text(self) -> str:
+        parts = [f"rise time <= {self.max_rise_time * 1e3:.4g} ms",
+                 f"disturbance force <= {self.max_disturbance_force / 1e3:.4g} kN"]
+        if self.max_overshoot is not None:
+            parts.append(f"overshoot <= {self.max_overshoot:.4g} %")
+        if self.max_settling_time is not None:
+            parts.append(f"settling time <= {self.max_settling_time * 1e3:.4g} ms")
+        return ", ".join(parts)
+
     def message(self) -> str:
         """A readable summary, a few lines."""
-        lim = (f"rise time <= {self.max_rise_time * 1e3:.4g} ms, "
-               f"disturbance force <= {self.max_disturbance_force / 1e3:.4g} kN")
+        lim = self._limits_text()
         c = self.closest
         if not self.feasible:
             parts = []
@@ -117,9 +185,13 @@ class DesignResult:
                 parts.append(f"force {c.max_disturbance_force / 1e3:.4g} kN exceeds "
                              f"{self.max_disturbance_force / 1e3:.4g} kN by "
                              f"{100 * (c.max_disturbance_force / self.max_disturbance_force - 1):.1f} %")
-            lines = [(f"no design meets both constraints; closest: k = {c.stiffness:.4g} N/m with "
+            if c.reason:
+                parts.append(c.reason)
+            head = "no design meets every constraint" if c.settled else "no design settles"
+            viol = f"normalised violation {c.violation:.3g}" if math.isfinite(c.violation) else "does not settle"
+            lines = [(f"{head}; closest: k = {c.stiffness:.4g} N/m with "
                       f"rise time {_ms(c.rise_time)} and force {c.max_disturbance_force / 1e3:.4g} kN "
-                      f"(normalised violation {c.violation:.3g}: {'; '.join(parts)}; limits: {lim})")]
+                      f"({viol}: {'; '.join(parts)}; limits: {lim})")]
         else:
             lines = [f"feasible ({lim}):"]
             for (a, b), (oa, ob) in zip(self.intervals, self.open_ends):
@@ -131,12 +203,23 @@ class DesignResult:
             which = "stiffest feasible (fastest within the force limit)" if self.priority == "speed" else \
                 "softest feasible (most compliant within the speed limit)"
             lines.append(f"optimum for priority {self.priority!r}, the {which}: k = {o.stiffness:.4g} N/m, "
-                         f"rise time {_ms(o.rise_time)}, force {o.max_disturbance_force / 1e3:.4g} kN")
+                         f"rise time {_ms(o.rise_time)}, force {o.max_disturbance_force / 1e3:.4g} kN"
+                         + (f", overshoot {o.overshoot:.3g} %" if math.isfinite(o.overshoot) else "")
+                         + (f", settling time {o.settling_time * 1e3:.4g} ms" if math.isfinite(o.settling_time)
+                            else ""))
+        unsettled = [(k, why) for k, ok, why in zip(self.grid, self.settled, self.reasons) if not ok]
+        if unsettled:
+            k_lo, k_hi = min(k for k, _ in unsettled), max(k for k, _ in unsettled)
+            n = len(unsettled)
+            lines.append(f"excluded: {n} of {self.grid.size} grid {'point does' if n == 1 else 'points do'} not "
+                         f"settle (k = {k_lo:.3g} .. {k_hi:.3g} N/m), e.g. k = {unsettled[0][0]:.3g} N/m: "
+                         f"{unsettled[0][1]}")
         if self.rigid is not None:
             r = self.rigid
             ok = "meets" if r.violation <= 0 else "does not meet"
             lines.append(f"no accumulator (rigid): rise time {_ms(r.rise_time)}, force "
-                         f"{r.max_disturbance_force / 1e3:.4g} kN; {ok} both limits")
+                         f"{r.max_disturbance_force / 1e3:.4g} kN; {ok} every limit"
+                         + (f" ({r.reason})" if r.reason else ""))
         if not self.monotone:
             lines.append("note: the curves are not monotone in stiffness on this grid; the boundaries are where "
                          "feasibility changes")
@@ -158,10 +241,13 @@ class DesignResult:
             "optimum": None if self.optimum is None else self.optimum.to_dict(),
             "closest": self.closest.to_dict(),
             "no_accumulator": None if self.rigid is None else self.rigid.to_dict(),
+            "max_overshoot": None if self.max_overshoot is None else f(self.max_overshoot),
+            "max_settling_time": None if self.max_settling_time is None else f(self.max_settling_time),
             "monotone": self.monotone,
             "evaluations": self.evaluations,
             "grid": {"stiffness": [f(v) for v in self.grid], "rise_time": [f(v) for v in self.rise],
-                     "max_disturbance_force": [f(v) for v in self.force]},
+                     "max_disturbance_force": [f(v) for v in self.force],
+                     "settled": [bool(v) for v in self.settled], "unsettled_reason": list(self.reasons)},
             "message": self.message(),
         }
 
@@ -206,9 +292,13 @@ def curve_evaluator(stiffness: Sequence[float], rise: Sequence[float], force: Se
 def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None) -> tuple[Evaluator, bool]:
     """(evaluator, is_simulation)."""
     if isinstance(source, Actuator):
-        def ev(ks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            r, f, _ = evaluate_stiffnesses(source, list(ks), step, disturbance)
-            return r, f
+        def ev(ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+            r, f, extra = evaluate_stiffnesses(source, list(ks), step, disturbance)
+            aux = [{"settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
+                    "overshoot": extra["step_rows"][i].get("overshoot", math.nan),
+                    "settling_time": extra["step_rows"][i].get("settling_time", math.nan)}
+                   for i in range(len(ks))]
+            return r, f, aux
 
         return ev, True
     if isinstance(source, tuple) and len(source) == 2 and all(callable(s) for s in source):
@@ -232,16 +322,18 @@ def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | Non
 
 # --------------------------------------------------------------------------- design
 
-def _violation(r: np.ndarray, f: np.ndarray, rmax: float, fmax: float) -> np.ndarray:
-    r = np.asarray(r, float)
-    f = np.asarray(f, float)
-    v = np.maximum(r / rmax - 1.0, f / fmax - 1.0)
-    return np.where(np.isfinite(r) & np.isfinite(f), v, np.inf)
+def _evaluate(ev: Callable[[np.ndarray], Any], ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+    """Rise times, forces and per-point behaviour (empty for analytic sources) at ``ks``."""
+    out = ev(ks)
+    r, f = np.asarray(out[0], float), np.asarray(out[1], float)
+    aux = list(out[2]) if len(out) > 2 else [{} for _ in range(len(ks))]
+    return r, f, aux
 
 
-def _refine(ev: Evaluator, brackets: list[tuple[float, float]], pred: Callable[[float, float], float],
-            rounds: int, per_round: int, store: dict[float, tuple[float, float]]) -> list[tuple[float, float]]:
-    """Shrink each bracket (k_a, k_b), across which ``pred(r, f) > 0`` changes, by batched n-section.
+def _refine(ev: Evaluator, brackets: list[tuple[float, float]], pred: Callable[..., float],
+            rounds: int, per_round: int, store: dict[float, tuple[float, float, dict[str, Any]]]
+            ) -> list[tuple[float, float]]:
+    """Shrink each bracket (k_a, k_b), across which ``pred(r, f, aux) > 0`` changes, by batched n-section.
 
     Each round evaluates ``per_round`` geometrically spaced interior points of every
     bracket in one call. Returns the final brackets (same orientation as given).
@@ -256,9 +348,9 @@ def _refine(ev: Evaluator, brackets: list[tuple[float, float]], pred: Callable[[
             pts.extend(x.tolist())
         if not pts:
             break
-        r, f = ev(np.array(pts))
-        for k, ri, fi in zip(pts, r, f):
-            store[float(k)] = (float(ri), float(fi))
+        r, f, aux = _evaluate(ev, np.array(pts))
+        for k, ri, fi, ai in zip(pts, r, f, aux):
+            store[float(k)] = (float(ri), float(fi), ai)
         new = []
         for (a, b), x in zip(br, inner):
             seq = [a, *x.tolist(), b]
@@ -269,7 +361,8 @@ def _refine(ev: Evaluator, brackets: list[tuple[float, float]], pred: Callable[[
     return br
 
 
-def _cross(store: dict[float, tuple[float, float]], a: float, b: float, metric: int, limit: float) -> float:
+def _cross(store: dict[float, tuple[float, float, dict[str, Any]]], a: float, b: float, metric: int,
+           limit: float) -> float:
     """Where the metric crosses ``limit`` between a and b (linear in log k), clipped to [a, b]."""
     ya, yb = store[a][metric] - limit, store[b][metric] - limit
     if not (math.isfinite(ya) and math.isfinite(yb)) or ya == yb:
@@ -281,8 +374,16 @@ def _cross(store: dict[float, tuple[float, float]], a: float, b: float, metric: 
 def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_disturbance_force: float = math.nan,
                       priority: str = "speed", grid: Sequence[float] | None = None, *, step: Step | None = None,
                       disturbance: Disturbance | None = None, refine_rounds: int = 3, per_round: int = 3,
-                      include_rigid: bool = True) -> DesignResult:
+                      include_rigid: bool = True, max_overshoot: float | None = None,
+                      max_settling_time: float | None = None, require_settled: bool = True) -> DesignResult:
     """Choose the accumulator stiffness from speed and disturbance-force requirements.
+
+    A design is feasible when it meets the rise-time and force limits, and, for an
+    actuator source, when it comes to rest: in both experiments it ends inside its
+    settling band with no sustained oscillation (:func:`hydroact.metrics.settling`) and
+    its closed loop is stable at rest (:func:`hydroact.linear.stability_scan`). An
+    unsettled design is never feasible, never the optimum and never the closest design
+    while a settled one exists (``require_settled=False`` lifts this, on purpose).
 
     Parameters
     ----------
@@ -290,7 +391,8 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         An :class:`~hydroact.Actuator` (both accumulators set to each stiffness and
         simulated), a callable ``k -> (rise_time, force)``, a pair of callables
         ``(rise(k), force(k))``, or precomputed curves ``(stiffness, rise, force)``
-        (interpolated linearly in log k).
+        (interpolated linearly in log k). Analytic sources carry no dynamics: only the
+        rise-time and force limits apply to them.
     max_rise_time : float
         Largest acceptable 10-90 % rise time [s].
     max_disturbance_force : float
@@ -306,6 +408,12 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         shrinks it by ``per_round + 1`` (default 3 x 3: brackets 64 times finer than the grid).
     include_rigid : bool
         Also evaluate the no-accumulator limit (actuator sources only).
+    max_overshoot : float, optional
+        Largest acceptable step overshoot [%] (actuator sources only).
+    max_settling_time : float, optional
+        Largest acceptable 2 % settling time of the step [s] (actuator sources only).
+    require_settled : bool
+        Count only designs that come to rest and are stable at rest (default True).
 
     Returns
     -------
@@ -316,28 +424,42 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     for name, v in (("max_rise_time", max_rise_time), ("max_disturbance_force", max_disturbance_force)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f"{name} must be a positive finite number, got {v!r}")
+    for name, v in (("max_overshoot", max_overshoot), ("max_settling_time", max_settling_time)):
+        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must be a non-negative finite number or None, got {v!r}")
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
     ev, is_sim = _as_evaluator(source, step, disturbance)
-    rmax, fmax = float(max_rise_time), float(max_disturbance_force)
+    if not is_sim and (max_overshoot is not None or max_settling_time is not None):
+        raise ValueError("max_overshoot and max_settling_time need an Actuator source (simulated responses)")
+    lim = Limits(float(max_rise_time), float(max_disturbance_force), max_overshoot, max_settling_time,
+                 require_settled)
+    rmax, fmax = lim.rise_time, lim.force
+
+    def point(k: float) -> DesignPoint:
+        rr, ff, aux = store[k]
+        return DesignPoint(k, rr, ff, lim.violation(rr, ff, aux), aux.get("overshoot", math.nan),
+                           aux.get("settling_time", math.nan), bool(aux.get("settled", True)),
+                           lim.failed(rr, ff, aux))
 
     rigid_pt = None
+    store: dict[float, tuple[float, float, dict[str, Any]]] = {}
     if is_sim and include_rigid:
-        r_all, f_all = ev(np.append(ks, RIGID))
-        r, f = r_all[:-1], f_all[:-1]
-        vr = float(_violation(r_all[-1:], f_all[-1:], rmax, fmax)[0])
-        rigid_pt = DesignPoint(RIGID, float(r_all[-1]), float(f_all[-1]), vr)
+        r_all, f_all, aux_all = _evaluate(ev, np.append(ks, RIGID))
+        r, f, aux = r_all[:-1], f_all[:-1], aux_all[:-1]
+        store[RIGID] = (float(r_all[-1]), float(f_all[-1]), aux_all[-1])
+        rigid_pt = point(RIGID)
+        del store[RIGID]
     else:
-        r, f = ev(ks)
-    r, f = np.asarray(r, float), np.asarray(f, float)
-    store: dict[float, tuple[float, float]] = {float(k): (float(a), float(b)) for k, a, b in zip(ks, r, f)}
+        r, f, aux = _evaluate(ev, ks)
+    store.update({float(k): (float(a), float(b), c) for k, a, b, c in zip(ks, r, f, aux)})
     n_eval = ks.size + (1 if rigid_pt is not None else 0)
 
-    def feas(ri: float, fi: float) -> float:
-        return 1.0 if (ri <= rmax and fi <= fmax) else -1.0
+    def feas(ri: float, fi: float, ai: dict[str, Any]) -> float:
+        return 1.0 if lim.violation(ri, fi, ai) <= 0.0 else -1.0
 
-    ok = np.array([feas(a, b) > 0 for a, b in zip(r, f)])
+    ok = np.array([feas(a, b, c) > 0 for a, b, c in zip(r, f, aux)])
     fin = np.isfinite(r) & np.isfinite(f)
     monotone = bool(np.all(fin) and np.all(np.diff(r) <= 1e-9 * np.abs(r[:-1]))
                     and np.all(np.diff(f) >= -1e-9 * np.abs(f[:-1])))
@@ -368,8 +490,10 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     def boundary(br: tuple[float, float]) -> tuple[float, float]:
         """(boundary estimate, verified feasible stiffness) of a refined bracket."""
         kf, ki = ends[br]
-        rf_, _ = store[ki]
-        metric, limit = (0, rmax) if not (rf_ <= rmax) else (1, fmax)
+        ri_, fi_, ai_ = store[ki]
+        if lim.failed(ri_, fi_, ai_):  # a behaviour limit: no metric to interpolate, keep the feasible end
+            return kf, kf
+        metric, limit = (0, rmax) if not (ri_ <= rmax) else (1, fmax)
         return _cross(store, min(kf, ki), max(kf, ki), metric, limit), kf
 
     intervals, open_ends, feas_pts = [], [], []
@@ -386,40 +510,45 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         open_ends.append((a == 0, b == ks.size - 1))
         feas_pts.append((klo, khi))
 
-    def point(k: float) -> DesignPoint:
-        rr, ff = store[k]
-        return DesignPoint(k, rr, ff, float(_violation(np.array([rr]), np.array([ff]), rmax, fmax)[0]))
-
-    refined = [point(k) for k in sorted(store) if k not in set(ks.tolist())]
+    grid_set = set(ks.tolist())
+    refined = [point(k) for k in sorted(store) if k not in grid_set]
     optimum = None
     if runs:
         k_opt = max(khi for _, khi in feas_pts) if priority == "speed" else min(klo for klo, _ in feas_pts)
         optimum = point(k_opt)
 
     # closest design: smallest normalised violation; refine where the two normalised curves cross
-    v = _violation(r, f, rmax, fmax)
+    v = np.array([lim.violation(a, b, c) for a, b, c in zip(r, f, aux)])
     j = int(np.argmin(v))
     if not runs and np.isfinite(v[j]):
-        def bal(ri: float, fi: float) -> float:
+        def bal(ri: float, fi: float, ai: dict[str, Any]) -> float:
             return (ri / rmax) - (fi / fmax) if math.isfinite(ri) else math.inf
 
         cands = []
         for nb in (j - 1, j + 1):
-            if 0 <= nb < ks.size and np.sign(bal(r[j], f[j])) != np.sign(bal(r[nb], f[nb])):
+            if 0 <= nb < ks.size and np.sign(bal(r[j], f[j], aux[j])) != np.sign(bal(r[nb], f[nb], aux[nb])):
                 cands.append((float(ks[j]), float(ks[nb])))
         before = len(store)
         _refine(ev, cands, bal, refine_rounds, per_round, store)
         n_eval += len(store) - before
-        refined = [point(k) for k in sorted(store) if k not in set(ks.tolist())]
-    allk = sorted(store)
-    closest = min((point(k) for k in allk),
-                  key=lambda p: (p.violation, -p.stiffness if priority == "speed" else p.stiffness))
+        refined = [point(k) for k in sorted(store) if k not in grid_set]
+
+    def rank(pt: DesignPoint) -> tuple[float, float, float]:
+        # settled designs first; among unsettled ones (none settles) the rise/force violation
+        raw = max(pt.rise_time / rmax - 1, pt.max_disturbance_force / fmax - 1)
+        raw = raw if math.isfinite(raw) else math.inf
+        return (pt.violation, raw, -pt.stiffness if priority == "speed" else pt.stiffness)
+
+    closest = min((point(k) for k in sorted(store)), key=rank)
     if runs and optimum is not None:
         closest = optimum
     return DesignResult(
         feasible=bool(runs), priority=priority, max_rise_time=rmax, max_disturbance_force=fmax,
         intervals=intervals, open_ends=open_ends, optimum=optimum, closest=closest, rigid=rigid_pt,
         grid=ks, rise=r, force=f, evaluations=n_eval, monotone=monotone, refined=refined,
+        settled=np.array([bool(c.get("settled", True)) for c in aux], dtype=bool),
+        reasons=[lim.failed(a, b, c) for a, b, c in zip(r, f, aux)],
+        max_overshoot=max_overshoot, max_settling_time=max_settling_time,
     )
 
 
