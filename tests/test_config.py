@@ -60,7 +60,11 @@ def test_robot_joint_preset() -> None:
     assert act.piston.area_2 == pytest.approx(math.pi / 4 * (0.016**2 - 0.010**2), rel=1e-6)
     assert act.servovalve.order == 2
     assert act.servovalve.natural_frequency == pytest.approx(2 * math.pi * 250)
-    assert act.accumulator_1 is None and act.accumulator_2 is None
+    # small manifold accumulators sized for the joint: 5 mm bore pistons with 10 mm of travel
+    for acc in (act.accumulator_1, act.accumulator_2):
+        assert acc is not None
+        assert acc.area == pytest.approx(math.pi / 4 * 0.005**2, rel=0.02)
+        assert (acc.travel_min, acc.travel_max) == (0.0, pytest.approx(0.01))
     assert "not a datasheet" in read_config("robot_joint").source
 
 
@@ -119,11 +123,11 @@ def test_resolved_toml_is_readable() -> None:
     assert 'area_1 = "4.901 cm^2"' in text
     assert 'time_constant = "3 ms"' in text
     assert 'natural_frequency = "100 Hz"' in text
-    absent = read_config("robot_joint").to_toml()
+    absent = read_config("robot_joint", ["accumulator_1.present=false"]).to_toml()
     assert "[accumulator_1]\n# " in absent and "present = false" in absent
 
 
-def test_overrides() -> None:
+def test_overrides(tmp_path: Path) -> None:
     act, exps = load_config("default", ["accumulator_1.stiffness=2e5 N/m", "supply.supply_pressure_1=3000 psi",
                                         "experiment.step.amplitude=2 mm", "accumulator_2.present=false",
                                         "controller.type=independent_area", "controller.law=proportional",
@@ -136,7 +140,9 @@ def test_overrides() -> None:
     assert act.controller.law is IndependentLaw.PROPORTIONAL
     assert act.chamber_1.capacitance == 1e-14
     assert act.name == "tuned"
-    act2, _ = load_config("robot_joint", {"accumulator_1.present": True, "chamber_1.capacitance": "none"})
+    rigid = tmp_path / "rigid.toml"
+    rigid.write_text("[accumulator_1]\npresent = false\n", encoding="utf-8")
+    act2, _ = load_config(rigid, {"accumulator_1.present": True, "chamber_1.capacitance": "none"})
     assert act2.accumulator_1 == h.Accumulator()
     assert act2.chamber_1.capacitance is None
 

@@ -263,10 +263,10 @@ def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTL
     """
     act, exp = result.actuator, result.experiment
     t = result.t
-    t_end = float(t[-1])
+    keep = np.ones(t.size, dtype=bool)
     if isinstance(exp, SquareWave):
-        t_end = min(t_end, 0.5 / exp.frequency)
-    keep = t <= t_end
+        keep = t < 0.5 / exp.frequency  # the first half period, as in step_info
+    t_end = float(t[keep][-1])
     tail = keep & (t >= t_end - window * (t_end - float(t[0])))
     checks: list[tuple[str, np.ndarray, float, str]] = []
     s = act.supply

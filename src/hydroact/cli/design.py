@@ -53,6 +53,13 @@ def register(sub: Any) -> None:
     p.add_argument("--k-max", default="1e8 N/m", metavar="STIFFNESS",
                    help="stiffest stiffness of the grid (default 1e8 N/m)")
     p.add_argument("--points", default="30", metavar="N", help="grid points, log spaced (default 30)")
+    p.add_argument("--max-overshoot", default=None, metavar="PERCENT",
+                   help="largest acceptable step overshoot in %%, e.g. 5 (default: no limit)")
+    p.add_argument("--max-settling-time", default=None, metavar="TIME",
+                   help="largest acceptable 2 %% settling time of the step, e.g. '40 ms' (default: no limit)")
+    p.add_argument("--allow-unsettled", action="store_true",
+                   help="also accept designs that do not come to rest within the experiments or are unstable "
+                        "at rest (by default they are excluded)")
     add_set_argument(p)
     p.add_argument("--out", default=None, metavar="DIR", type=Path,
                    help="write design.json, design_curves.csv and design.png to DIR")
@@ -98,13 +105,23 @@ def cmd_design(args: argparse.Namespace) -> int:
         raise UserError(f"--points: expected an integer, got {args.points!r}") from None
     if not 2 <= points <= 2000:
         raise UserError(f"--points: must lie in 2..2000, got {points}")
+    max_os = None
+    if args.max_overshoot is not None:
+        from ..units import parse_value
+
+        # a percentage: "5" and "5 %" both mean five percent
+        max_os = parse_value(str(args.max_overshoot).strip().rstrip("%").strip(), "", "--max-overshoot")
+        if not max_os >= 0:
+            raise UserError(f"--max-overshoot: must be >= 0 (percent), got {args.max_overshoot!r}")
+    max_ts = None if args.max_settling_time is None else _positive(args.max_settling_time, "s", "--max-settling-time")
     if not kmax > kmin:
         raise UserError(f"--k-max ({kmax:g} N/m) must be above --k-min ({kmin:g} N/m)")
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
     grid = stiffness_grid(kmin, kmax, points)
     res = design_compliance(cfg.actuator, rmax, fmax, args.priority, grid,
-                            step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"])
+                            step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"],
+                            max_overshoot=max_os, max_settling_time=max_ts, require_settled=not args.allow_unsettled)
     if not np.isfinite(res.rise).any() and not np.isfinite(res.force).any():
         raise UserError(f"{cfg.actuator.name!r}: every simulation of the grid failed")
     report: dict[str, Any] = {"preset": preset, "config": config, "actuator": cfg.actuator.name,
@@ -118,7 +135,8 @@ def cmd_design(args: argparse.Namespace) -> int:
         import pandas as pd
 
         pd.DataFrame({"stiffness": res.grid, "rise_time": res.rise, "max_disturbance_force": res.force,
-                      "violation": np.maximum(res.rise / rmax - 1, res.force / fmax - 1)}
+                      "violation": np.maximum(res.rise / rmax - 1, res.force / fmax - 1),
+                      "settled": res.settled, "excluded_because": res.reasons}
                      ).to_csv(out / "design_curves.csv", index=False)
         from ..studies.compliance import plot_compliance
 

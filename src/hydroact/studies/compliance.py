@@ -111,7 +111,8 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
             continue
         st = settling(res)
         row = {"settled": st.settled, "oscillating": st.oscillating,
-               "settle_reason": f"{kind}: {st.reason}" if st.reason else ""}
+               "settle_reason": f"{kind}: {st.reason}" if st.reason else "",
+               "rest_on_stop": _rests_on_stop(res)}
         if kind == "step":
             si = step_info(res)
             row.update({"rise_time": si.rise_time, "overshoot": si.overshoot, "settling_time": si.settling_time,
@@ -122,6 +123,15 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
                         "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
         rows.append(row)
     return rows
+
+
+def _rests_on_stop(res: object) -> bool:
+    """Whether an accumulator sits on its upper travel stop at rest (t = 0): its spring then takes no part."""
+    act = res.actuator  # type: ignore[attr-defined]
+    for i, acc in ((1, act.accumulator_1), (2, act.accumulator_2)):
+        if acc is not None and acc.travel_max is not None and res[f"xa{i}"][0] > acc.travel_max:  # type: ignore[index]
+            return True
+    return False
 
 
 def behaviour(step_row: dict, dist_row: dict, stable: bool, max_real_part: float) -> tuple[bool, str]:

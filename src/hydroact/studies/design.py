@@ -35,7 +35,6 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
-from ..metrics import max_disturbance_force, step_info
 from ..simulate import simulate_batch
 from .compliance import RIGID, evaluate_stiffnesses, stiffness_grid, with_stiffness
 
@@ -114,6 +113,7 @@ class DesignPoint:
     settling_time: float = math.nan
     settled: bool = True
     reason: str = ""
+    on_stop: bool = False  #: an accumulator rests on its upper travel stop (its spring takes no part)
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -207,6 +207,11 @@ class DesignResult:
                          + (f", overshoot {o.overshoot:.3g} %" if math.isfinite(o.overshoot) else "")
                          + (f", settling time {o.settling_time * 1e3:.4g} ms" if math.isfinite(o.settling_time)
                             else ""))
+        o = self.optimum if self.feasible else self.closest
+        if o is not None and o.on_stop:
+            lines.append(f"note: at k = {o.stiffness:.4g} N/m the accumulators rest on their upper travel stops, so "
+                         f"their springs take no part; the compliance there comes from the stop contact and the "
+                         f"oil in the accumulators (give them more travel or a preload to use the spring)")
         unsettled = [(k, why) for k, ok, why in zip(self.grid, self.settled, self.reasons) if not ok]
         if unsettled:
             k_lo, k_hi = min(k for k, _ in unsettled), max(k for k, _ in unsettled)
@@ -295,6 +300,7 @@ def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | Non
         def ev(ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
             r, f, extra = evaluate_stiffnesses(source, list(ks), step, disturbance)
             aux = [{"settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
+                    "on_stop": bool(extra["step_rows"][i].get("rest_on_stop", False)),
                     "overshoot": extra["step_rows"][i].get("overshoot", math.nan),
                     "settling_time": extra["step_rows"][i].get("settling_time", math.nan)}
                    for i in range(len(ks))]
@@ -441,7 +447,7 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         rr, ff, aux = store[k]
         return DesignPoint(k, rr, ff, lim.violation(rr, ff, aux), aux.get("overshoot", math.nan),
                            aux.get("settling_time", math.nan), bool(aux.get("settled", True)),
-                           lim.failed(rr, ff, aux))
+                           lim.failed(rr, ff, aux), bool(aux.get("on_stop", False)))
 
     rigid_pt = None
     store: dict[float, tuple[float, float, dict[str, Any]]] = {}
@@ -586,13 +592,15 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 
 
 def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], step: Step | None = None,
-                 disturbance: Disturbance | None = None) -> pd.DataFrame:
+                 disturbance: Disturbance | None = None, require_settled: bool = True) -> pd.DataFrame:
     """Rise time and disturbance force over the full grid of two or more design parameters.
 
     ``parameters`` maps a dotted key (``"accumulators.area"``, ``"controller.kp"``, ...,
     or ``"stiffness"`` for both accumulator springs) to its values. Returns one row per
     combination with the parameter values, ``rise_time`` [s], ``max_disturbance_force``
-    [N], ``pareto`` (non-dominated) and ``error``.
+    [N], ``settled`` (at rest by the end of both experiments and stable at rest, see
+    :func:`hydroact.studies.compliance.behaviour`), ``unsettled_reason``, ``pareto``
+    (non-dominated among the settled designs, unless ``require_settled`` is False) and ``error``.
 
     Parameters
     ----------
@@ -605,6 +613,8 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         Step experiment for the rise time (default ``Step()``).
     disturbance : Disturbance, optional
         Disturbance experiment for the maximum force (default ``Disturbance()``).
+    require_settled : bool
+        Keep unsettled designs off the front (default True).
 
     Returns
     -------
@@ -612,6 +622,9 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         One row per combination, with the columns above.
     """
     import pandas as pd
+
+    from ..linear import stability_scan
+    from .compliance import _metrics_of, behaviour
 
     if len(parameters) < 2:
         raise ValueError("a Pareto study needs two or more design parameters")
@@ -628,15 +641,24 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         acts.append(act)
     bs = simulate_batch(acts, Step() if step is None else step)
     bd = simulate_batch(acts, Disturbance() if disturbance is None else disturbance)
+    srows = _metrics_of(bs.results, bs.errors, "step")
+    drows = _metrics_of(bd.results, bd.errors, "disturbance")
+    scan = stability_scan(acts)
     rows = []
-    for c, rs, es, rd, ed in zip(combos, bs.results, bs.errors, bd.results, bd.errors):
+    for i, (c, es, ed) in enumerate(zip(combos, bs.errors, bd.errors)):
         row: dict[str, Any] = dict(zip(keys, c))
-        row["rise_time"] = step_info(rs).rise_time if rs is not None else math.nan
-        row["max_disturbance_force"] = max_disturbance_force(rd) if rd is not None else math.nan
+        row["rise_time"] = srows[i].get("rise_time", math.nan)
+        row["max_disturbance_force"] = drows[i].get("max_disturbance_force", math.nan)
+        ok, why = behaviour(srows[i], drows[i], bool(scan.stable[i]), float(scan.max_real_part[i]))
+        row["settled"] = ok
+        row["unsettled_reason"] = why
         row["error"] = "; ".join(e for e in (es, ed) if e) or ""
         rows.append(row)
     df = pd.DataFrame(rows)
-    df["pareto"] = pareto_front(df[["rise_time", "max_disturbance_force"]].to_numpy())
+    pts = df[["rise_time", "max_disturbance_force"]].to_numpy(dtype=float)
+    if require_settled:
+        pts = np.where(df["settled"].to_numpy()[:, None], pts, np.nan)  # NaN rows are never on the front
+    df["pareto"] = pareto_front(pts)
     return df
 
 
