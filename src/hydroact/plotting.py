@@ -37,7 +37,7 @@ def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 13
     act = result.actuator
     exp = result.experiment
     t = result.t * 1e3
-    fig = Figure(figsize=(8.0, 9.5))
+    fig = Figure(figsize=(10.0, 9.5))
     FigureCanvasAgg(fig)
     axes = fig.subplots(4, 1, sharex=True)
 
@@ -62,10 +62,16 @@ def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 13
     ax.set_title("Chamber pressures (absolute) with supply and return levels")
 
     ax = axes[2]
-    # Supply edges solid, return edges dashed, so that edges opening together stay visible.
-    for name, color, ls, label in (("area_s1", "C3", "-", "supply→1 (s1)"), ("area_r1", "C1", "--", "1→return (r1)"),
-                                   ("area_s2", "C2", "-", "supply→2 (s2)"), ("area_r2", "C0", "--", "2→return (r2)")):
-        ax.plot(t, result[name] * 1e6, color=color, ls=ls, lw=1.5 if ls == "-" else 1.3, label=label)
+    # Four distinct dash patterns and markers, thick lines under thin ones, so that edges with equal
+    # areas (a spool opens s1 and r2 together) stay visible on top of each other.
+    every = max(1, t.size // 12)
+    for name, color, ls, lw, mk, label in (
+            ("area_s1", "C3", "-", 3.0, None, "supply→1 (s1)"),
+            ("area_r1", "C1", (0, (6, 3)), 2.0, "s", "1→return (r1)"),
+            ("area_s2", "C2", "-.", 2.2, None, "supply→2 (s2)"),
+            ("area_r2", "C0", (0, (1.5, 1.5)), 1.4, "o", "2→return (r2)")):
+        ax.plot(t, result[name] * 1e6, color=color, ls=ls, lw=lw, marker=mk, markevery=(every // 2, every),
+                ms=4, mfc="none", label=label)
     ax.set_ylabel("open area [mm$^2$]")
     ax.set_title("Valve areas")
 
@@ -78,7 +84,8 @@ def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 13
 
     for ax in axes:
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8, framealpha=0.85)
+        # legends beside the panels, never over the transient
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, framealpha=0.85, borderaxespad=0.0)
         ax.set_xlim(t[0], t[-1])
     fig.suptitle(f"{act.name}: {exp.name} experiment", fontsize=13, fontweight="bold")
     fig.tight_layout()

@@ -7,9 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..actuator import Actuator
+from ..experiments import Disturbance
 from ..studies.compliance import compliance_study, plot_compliance, stiffness_grid
 from .context import PaperContext
-from .html import esc, figure, fmt, table
+from .html import esc, figure, fmt, table, unsettled_note
 
 __all__ = ["TITLE", "PROGRESS", "build", "ComplianceCurve"]
 
@@ -51,6 +53,84 @@ def _monotone(y: np.ndarray, increasing: bool, rtol: float = 1e-4) -> bool:
     return bool(np.all(d >= -tol)) if increasing else bool(np.all(d <= tol))
 
 
+def _non_monotone(k: np.ndarray, y: np.ndarray, increasing: bool, rtol: float = 1e-4) -> tuple[float, float] | None:
+    """The stiffness span over which ``y`` breaks the expected direction, or ``None`` if it never does."""
+    d = np.diff(y)
+    tol = rtol * np.abs(y[:-1])
+    bad = np.nonzero(d < -tol if increasing else d > tol)[0]
+    if bad.size == 0:
+        return None
+    return float(k[bad[0]]), float(k[bad[-1] + 1])
+
+
+def _stop_text(ctx: PaperContext, with_acc: Actuator, cdf: pd.DataFrame) -> tuple[str, float]:
+    """Where the accumulators already rest on their upper stops at rest, from the rest pressures.
+
+    Returns the sentence and that stiffness [N/m] (0 when the stops play no part on the grid).
+    """
+    from ..model.assembly import assemble
+
+    acc = with_acc.accumulator_1
+    if acc is None or acc.travel_max is None:
+        return "", 0.0
+    try:
+        y0 = assemble(with_acc, ctx.step).y0
+    except Exception:  # no rest state: the table's error column says why
+        return "", 0.0
+    pa = with_acc.fluid.ambient_pressure
+    k_stop = max((y0[2] - pa) * acc.area, (y0[3] - pa) * acc.area) / acc.travel_max
+    k = cdf[~cdf.rigid].stiffness.to_numpy()
+    if not k[0] < k_stop:
+        return "", 0.0
+    return (f"Below k ≈ {k_stop:.3g} N/m an accumulator (travel {acc.travel_max * 1e3:g} mm, {acc.area * 1e4:.3g} cm²) "
+            f"rests on its upper stop already at rest, pressed there by the chamber pressure "
+            f"({max(y0[2], y0[3]) / 1e6:.3g} MPa): its spring then takes no part, the stop contact and the oil in "
+            f"the accumulator set the compliance, and the softest points of the curves describe that, not a soft "
+            f"spring."), float(k_stop)
+
+
+def _kink_text(act: Actuator, g: pd.DataFrame) -> str:
+    """Where the compressed chamber first passes the supply pressure in the disturbance, and what the curve does there."""
+    ps = max(act.supply.supply_pressure_1, act.supply.supply_pressure_2)
+    gg = g[np.isfinite(g.peak_pressure_disturbance) & np.isfinite(g.max_disturbance_force)]
+    above = gg.peak_pressure_disturbance.to_numpy() > ps
+    if not above.any() or above.all():
+        where = "above" if above.all() else "below"
+        return (f"In every disturbance run the compressed chamber stays {where} the supply pressure "
+                f"({ps / 1e6:.3g} MPa).")
+    i = int(np.argmax(above))
+    k, f = gg.stiffness.to_numpy(), gg.max_disturbance_force.to_numpy()
+    text = (f"From k ≈ {k[i]:.3g} N/m on, the compressed chamber passes the supply pressure ({ps / 1e6:.3g} MPa; "
+            f"{gg.peak_pressure_disturbance.iloc[i] / 1e6:.3g} MPa at that stiffness): its supply valve then passes "
+            f"oil back into the supply instead of feeding the chamber, which is where the force curve bends")
+    if 1 <= i <= k.size - 2:
+        lo = np.log(f[i] / f[i - 1]) / np.log(k[i] / k[i - 1])
+        hi = np.log(f[i + 1] / f[i]) / np.log(k[i + 1] / k[i])
+        text += (f" (its slope d log F / d log k is {lo:.2f} just below and {hi:.2f} just above, so the force "
+                 f"rises {'more slowly' if hi < lo else 'faster'} from there)")
+    return text + "."
+
+
+def _window_text(dist: Disturbance, g: pd.DataFrame) -> str:
+    """Which window the disturbance force is measured in, and how much the other window would give."""
+    t0, t1 = dist.start_time * 1e3, (dist.start_time + dist.pulse_duration) * 1e3
+    text = (f"The disturbance force is max |F(t) − F(t0)| while the pulse acts ({t0:g} .. {t1:g} ms; "
+            f"<code>max_disturbance_force(window=\"pulse\")</code>).")
+    gg = g[np.isfinite(g.max_disturbance_force) & np.isfinite(g.max_disturbance_force_all)]
+    if len(gg):
+        ratio = gg.max_disturbance_force_all.to_numpy() / gg.max_disturbance_force.to_numpy()
+        j = int(np.argmax(ratio))
+        if ratio[j] > 1.01:
+            r = gg.iloc[j]
+            text += (f" Measured to the end of the run instead (<code>window=\"all\"</code>, which adds the "
+                     f"controller pushing the load back afterwards), the largest difference is at k = "
+                     f"{r.stiffness:.3g} N/m: {r.max_disturbance_force_all / 1e3:.3g} kN instead of "
+                     f"{r.max_disturbance_force / 1e3:.3g} kN.")
+        else:
+            text += " Measured to the end of the run instead, no design's force changes by more than 1 %."
+    return text
+
+
 def build(ctx: PaperContext) -> str:
     """Compute the compliance curves, draw them, check the paper's trends and explain the knees.
 
@@ -81,14 +161,18 @@ def build(ctx: PaperContext) -> str:
     rise = g.rise_time.to_numpy()
     force = g.max_disturbance_force.to_numpy()
     fin = np.isfinite(rise) & np.isfinite(force)
-    sel = fin & (k >= 3e4)
+    stop_text, k_stop = _stop_text(ctx, with_acc, cdf)
+    # the paper's trend is about a spring-loaded accumulator: check it above the stops, on settled designs
+    k_from = max(float(k[0]), k_stop)
+    sel = fin & (k >= k_from) & g.settled.to_numpy()
     rise_mono = _monotone(rise[sel], increasing=False)
     force_mono = _monotone(force[sel], increasing=True)
     rise_mono_all = _monotone(rise[fin], increasing=False)
     force_mono_all = _monotone(force[fin], increasing=True)
-    rigid_fastest = bool(np.isfinite(rg.rise_time) and rg.rise_time <= np.nanmin(rise) * (1 + 1e-4))
-    rigid_stiffest = bool(np.isfinite(rg.max_disturbance_force)
-                          and rg.max_disturbance_force >= np.nanmax(force) * (1 - 1e-4))
+    judged = int(sel.sum()) >= 3
+    rigid_fastest = judged and bool(np.isfinite(rg.rise_time) and rg.rise_time <= np.min(rise[sel]) * (1 + 1e-4))
+    rigid_stiffest = judged and bool(np.isfinite(rg.max_disturbance_force)
+                                     and rg.max_disturbance_force >= np.max(force[sel]) * (1 - 1e-4))
     # the stiffness above which less than 10 % of the rise-time change is left
     def change90(y: np.ndarray) -> float:
         yy, kk = y[fin], k[fin]
@@ -119,18 +203,29 @@ def build(ctx: PaperContext) -> str:
         "rise_time_softest": float(rise[fin][0]), "rise_time_stiffest": float(rise[fin][-1]),
         "rise_time_rigid": float(rg.rise_time), "force_softest": float(force[fin][0]),
         "force_stiffest": float(force[fin][-1]), "force_rigid": float(rg.max_disturbance_force),
-        "rise_monotone_from_3e4": rise_mono, "force_monotone_from_3e4": force_mono,
+        "trend_checked_from": k_from, "rise_monotone": rise_mono, "force_monotone": force_mono,
     }
-    holds = rise_mono and force_mono and rigid_fastest and rigid_stiffest
+    holds = judged and rise_mono and force_mono and rigid_fastest and rigid_stiffest
     cls = "holds" if holds else "partly"
+    misses = [m for m, ok in (("fewer than three settled points to judge it by", judged),
+                              ("the rise time does not fall monotonically with stiffness", rise_mono),
+                              ("the force does not rise monotonically with stiffness", force_mono),
+                              ("the rigid actuator is not the fastest", rigid_fastest),
+                              ("the rigid actuator does not transmit the largest force", rigid_stiffest)) if not ok]
     verdict = ("The paper's finding holds in our model: stiffer is faster but transmits larger disturbance "
                "forces, and the rigid actuator is the fastest and the stiffest." if holds else
-               "The paper's finding holds only in part here (see the monotonicity notes).")
+               "The paper's finding holds only in part here: " + "; ".join(misses) + ".")
     mono_note = []
-    if not rise_mono_all:
-        mono_note.append("the rise time is not monotone below 3e4 N/m")
-    if not force_mono_all:
-        mono_note.append("the force is not monotone below 3e4 N/m")
+    for name, y, inc in (("rise time", rise, False), ("force", force, True)):
+        where = _non_monotone(k[fin], y[fin], increasing=inc)
+        if where is not None:
+            mono_note.append(f"the {name} is not monotone between {where[0]:.3g} and {where[1]:.3g} N/m")
+    kink_text = _kink_text(act, g)
+    window_text = _window_text(dist, g)
+    unsettled = cdf[~cdf.settled]
+    unsettled_html = unsettled_note(
+        [("no accumulator" if r.rigid else f"k = {r.stiffness:.3g} N/m") for r in unsettled.itertuples()],
+        list(unsettled.unsettled_reason), "the paper's trend checks and the design example")
     return f"""{figure(p_comp, "compliance curves")}
 <p>Both accumulators set to each of {len(k)} stiffnesses from {k[0]:.3g} to {k[-1]:.3g} N/m (log grid), plus the
 no-accumulator limit (the diamond at the right edge). Left: 10-90 % rise time of a {step.amplitude * 1e3:g} mm
@@ -141,17 +236,21 @@ position step; right: maximum change of the actuator force during a sin² veloci
 left above {change90(rise):.2g} N/m. {knee_text} The disturbance force rises from {force[fin][0] / 1e3:.3g} kN to {force[fin][-1] / 1e3:.4g} kN
 ({rg.max_disturbance_force / 1e3:.4g} kN without accumulators) and keeps rising to higher stiffnesses, because
 it depends on the total compliance the trapped oil sees: the accumulator's A²/k equals the oil's own V/β
-(mid-stroke chamber) at k ≈ {k_eq:.2g} N/m, and only well above that does the accumulator stop mattering. Monotone from 3e4 N/m up: rise time
-{'yes' if rise_mono else 'no'}, force {'yes' if force_mono else 'no'}{('; ' + '; '.join(mono_note)) if mono_note else ''}.</p>
+(mid-stroke chamber) at k ≈ {k_eq:.2g} N/m, and only well above that does the accumulator stop mattering. Monotone from {k_from:.3g} N/m up (settled designs{', above the stops' if k_stop else ''}): rise time
+{'yes' if rise_mono else 'no'}, force {'yes' if force_mono else 'no'}{('; ' + '; '.join(mono_note)) if mono_note else ''}. {stop_text}
+{kink_text} {window_text}</p>
+{unsettled_html}
 <div class="verdict {cls}">{esc(verdict)} The mechanism is the one the paper gives: a soft accumulator is
 another place for the fluid to go, so a disturbance does not compress trapped oil (smaller force), but the
 valve flow must first fill it before the piston moves against the load spring (slower rise). The trend of
 the rise time needs that load pressure: with a purely inertial load our model can give a
 <em>shorter</em> 10-90 % rise with soft accumulators (docs/model.md).</div>
-{table(cdf[["stiffness", "rise_time", "overshoot", "settling_time", "max_disturbance_force", "energy_supply_step"]],
+{table(cdf[["stiffness", "rise_time", "overshoot", "settling_time", "max_disturbance_force", "energy_supply_step",
+            "settled"]],
         {"stiffness": fmt(1, 4), "rise_time": fmt(1e3), "settling_time": fmt(1e3), "overshoot": fmt(1, 3),
-         "max_disturbance_force": fmt(1e-3), "energy_supply_step": fmt(1, 4)},
+         "max_disturbance_force": fmt(1e-3), "energy_supply_step": fmt(1, 4),
+         "settled": lambda v: "yes" if v else "no"},
         {"stiffness": "stiffness [N/m]", "rise_time": "rise time [ms]", "overshoot": "overshoot [%]",
          "settling_time": "settling (2 %) [ms]", "max_disturbance_force": "max dist. force [kN]",
-         "energy_supply_step": "step supply energy [J]"})}
+         "energy_supply_step": "step supply energy [J]", "settled": "at rest by the end"})}
 """

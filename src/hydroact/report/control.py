@@ -18,7 +18,7 @@ from ..studies.control import (
     plot_improvements,
 )
 from .context import PaperContext
-from .html import esc, figure, fmt, pct, table
+from .html import esc, figure, fmt, pct, plural, table, unsettled_note
 
 __all__ = ["TITLE", "PROGRESS", "build"]
 
@@ -114,16 +114,29 @@ def build(ctx: PaperContext) -> str:
     pc_gain = [float(pc.loc[c.label, "rise_time_improvement_pct"]) for c in by_force]
     f_ext = [c.overrides.get("piston.external_force", 0.0) for c in by_force]
     shrinking = len(pc_gain) >= 2 and bool(np.all(np.diff(pc_gain) < 0))
+    up_to = f"up to {hi_pc:.0f} %" if math.isfinite(hi_pc) else "no finite rise times"
+    force_rng = f"({lof:+.0f} .. {hif:+.0f} %)" if math.isfinite(lof) else "(no finite forces)"
+    other = imp[imp.law.isin(["flow_matched", "proportional"])]["force_improvement_pct"].to_numpy(float)
+    other = other[np.isfinite(other)]
+    if other.size:
+        worst_other = float(np.max(np.abs(other)))
+        other_force = (f"Flow matching and proportional control change the force by at most {worst_other:.1f} %."
+                       if worst_other < 5.0 else
+                       f"Flow matching and proportional control change the force by {float(other.min()):+.1f} .. "
+                       f"{float(other.max()):+.1f} %.")
+    else:
+        other_force = ""
     ctl_verdict = (
-        f"<b>Rise time.</b> Pressure-compensated independent control is faster in {b_pc} of the conditions "
-        f"(up to {hi_pc:.0f} %){', the more so the larger the opposing load' if shrinking else ''}: under an "
+        f"<b>Rise time.</b> Pressure-compensated independent control is faster in {b_pc} of "
+        f"{plural(len(cc.conditions), 'condition')} "
+        f"({up_to}){', the more so the larger the opposing load' if shrinking else ''}: under an "
         f"opposing load the fixed spool's flow falls with the square root of the drop left across its edges as the load pressure rises, while the compensated law "
         f"opens the valves wider (up to the same full-open areas) to keep the commanded flow. "
         + (f"It is <em>slower</em> under assisting loads ({', '.join(esc(c) for c in pc_assist_worse)}, "
            f"down to {lo_pc:.0f} %): there the drops exceed the nominal drop and the law throttles the flow back "
            f"to the commanded value, while the fixed spool lets the assisting load drive the piston faster. "
            if pc_assist_worse else "")
-        + f"The flow-matched reading is within ±1 % of the fixed valve in {s_fm} of {len(fm)} conditions: in "
+        + f"The flow-matched reading is within ±1 % of the fixed valve in {s_fm} of {plural(len(fm), 'condition')}: in "
         f"motion continuity already makes the flow out equal to the flow in, so with equal supplies and matched "
         f"areas the two drops are equal and its modulation factor stays near 1. "
         + ("".join(f"At <b>{esc(c)}</b> it is {-v:.0f} % slower: " for c, v in fm_worse.items())
@@ -131,15 +144,15 @@ def build(ctx: PaperContext) -> str:
            "drop to it throttles the outflow and holds a back-pressure in the exhaust chamber. "
            if fm_worse else "")
         + "The proportional law is the spool rebuilt from four valves and behaves like it."
-        f"<br><b>Disturbance force.</b> Pressure compensation lowers the maximum force in {bf_pc} conditions "
-        f"({lof:+.0f} .. {hif:+.0f} %). The time series show why: when the compressed chamber approaches the supply "
+        f"<br><b>Disturbance force.</b> Pressure compensation lowers the maximum force in "
+        f"{plural(bf_pc, 'condition')} "
+        f"{force_rng}. The time series show why: when the compressed chamber approaches the supply "
         f"pressure the drop across its supply valve vanishes, the compensated gain grows (bounded by the ratio "
         f"limit), and that wider-open valve becomes a relief path back into the supply once the chamber "
         f"pressure passes it; the fixed spool's smaller opening traps more oil and the pressure overshoots "
-        f"further above the supply. Flow matching and proportional control leave the force unchanged (within "
-        f"a few %)."
-        f"<br><b>Supply energy.</b> The independent laws draw {loe:+.1f} .. {hie:+.1f} % less supply energy in the "
-        f"step test, and within {e_spread:.1f} % of each other, because the same displaced volume passes the same "
+        f"further above the supply. {other_force}"
+        f"<br><b>Supply energy.</b> The independent laws save {loe:+.1f} .. {hie:+.1f} % of the fixed valve's supply "
+        f"energy in the step test (negative: they use more), and are within {e_spread:.1f} % of each other, because the same displaced volume passes the same "
         f"supply pressure. The difference to the spool is its null leakage: its edges are underlapped "
         f"(laps {', '.join(f'{v * 1e6:+.1g}' for v in laps)} µm) and leak from supply to return whenever it is "
         f"near centre, while a closed independent valve only leaks through its tiny leakage area. With a "
@@ -147,22 +160,38 @@ def build(ctx: PaperContext) -> str:
         f"{ez[2]:.2f} J with pressure compensation. So this is a hardware (lap) effect, not a control effect."
     )
     n_cond = len(cc.conditions)
+    n_gain = sum(g > 1.0 for g in pc_gain)
+    n_loss = sum(g < -1.0 for g in pc_gain)
+    if shrinking:
+        trend = (f"; its rise-time gain falls steadily from opposing to assisting loads "
+                 f"({', '.join(f'{g:+.0f}' for g in pc_gain)} % for external forces "
+                 f"{', '.join(f'{fx / 1e3:+.2g}' for fx in f_ext)} kN): a benefit in {plural(n_gain, 'condition')} "
+                 f"and a loss in {n_loss}")
+        if n_gain and pc_gain[0] > 1.0:
+            trend += (", which is the paper's shrinking benefit"
+                      + (", except that it turns into a loss under assisting loads, which the paper does not report"
+                         if n_loss else ""))
+    else:
+        trend = ""
+    fm_force_better = count("flow_matched", "force_improvement_pct")[0]
     paper_ctrl = (
         "<b>Against the paper.</b> The paper finds independent control better in both active and passive "
         "performance, with benefits that shrink near the load state the fixed valve suits best. In our model: "
-        f"the pressure-compensated reading is faster in {b_pc} and gentler in {bf_pc} of {n_cond} conditions"
-        + (f"; its rise-time gain falls steadily from opposing to assisting loads "
-           f"({', '.join(f'{g:+.0f}' for g in pc_gain)} % for external forces "
-           f"{', '.join(f'{fx / 1e3:+.2g}' for fx in f_ext)} kN), "
-           + ("which is the paper's shrinking benefit" if pc_gain and float(np.median(pc_gain)) > 1.0 else
-              "so where the paper sees a benefit our model mostly sees a loss") if shrinking else "")
-        + (", and it turns into a loss beyond that state, which the paper does not report" if pc_assist_worse else "")
+        f"the pressure-compensated reading is faster in {b_pc} and gentler in {bf_pc} of {plural(n_cond, 'condition')}"
+        + trend
         + f". The flow-matched reading, closest to the paper's wording, is within ±1 % of the fixed valve in "
-        f"{s_fm} of {n_cond} conditions for rise time"
-        + (" and does not reduce the disturbance force"
-           if count("flow_matched", "force_improvement_pct")[0] == 0 else "")
+        f"{s_fm} of {plural(n_cond, 'condition')} for rise time"
+        + (" and does not reduce the disturbance force" if fm_force_better == 0 else
+           f" and reduces the disturbance force in {fm_force_better}")
         + (": in our model the paper's finding holds only for the pressure-compensated reading, and only where the "
            "load opposes the motion or is small." if b_pc > 0 else ": in our model the paper's finding does not hold."))
+    from ..metrics import settling
+
+    not_at_rest = [(f"{c}, {n} ({kind})", settling(r).reason)
+                   for (c, n), pair in cc.results.items() for kind, r in zip(("step", "disturbance"), pair)
+                   if r is not None and not settling(r).settled]
+    unsettled_html = unsettled_note([a for a, _ in not_at_rest], [b for _, b in not_at_rest],
+                                    "nothing here (the comparison shows every run), but read their numbers with care")
     show = imp.copy()
     return f"""{figure(p_ctrl, "control responses")}
 <p>Step responses (Figs. 6-7) and disturbance forces (Figs. 8-9) of the fixed-area 4-way spool and of
@@ -175,6 +204,7 @@ limits). The lower panels show the chamber pressures of the same runs.</p>
 smaller maximum disturbance force, less supply energy in the step test) at every load condition.
 Conditions: {'; '.join(esc(c.label + ': ' + c.description) for c in cc.conditions)}. {opp_text}
 "n/a" = the step never reaches 90 % of the command.</p>
+{unsettled_html}
 <div class="verdict partly">{ctl_verdict}</div>
 <div class="verdict partly">{paper_ctrl}</div>
 <h3>Summary per law (better / same / worse than fixed area, threshold ±1 %)</h3>

@@ -10,7 +10,7 @@ from ..studies.compliance import plot_compliance
 from ..studies.design import design_compliance
 from .compliance import ComplianceCurve
 from .context import PaperContext
-from .html import esc, figure, fmt, table
+from .html import esc, figure, fmt, table, unsettled_note
 
 __all__ = ["TITLE", "PROGRESS", "build"]
 
@@ -70,6 +70,11 @@ def build(ctx: PaperContext) -> str:
                       "speed limit (soft end) and the force limit (stiff end)." if design_ok else
                       "The curves are not monotone (or the feasible set is not one interval) on this preset, so "
                       "the paper's two-ended procedure needs care: the result lists every feasible interval.")
+    unsettled_html = ""
+    if first is not None:
+        bad = [(k, why) for k, ok, why in zip(first.grid, first.settled, first.reasons) if not ok]
+        unsettled_html = unsettled_note([f"k = {k:.3g} N/m" for k, _ in bad], [w for _, w in bad],
+                                        "the feasible ranges, the optima and the closest designs")
     ddf = pd.DataFrame(design_rows)
     p = out / "design_example.csv"
     ddf.to_csv(p, index=False)
@@ -82,8 +87,11 @@ above, refines each boundary of the feasible range with a few batched bisection-
 finer than the grid) and checks the chosen point by simulation. The requirements are stated relative to the
 rigid actuator of this preset, so the example is meaningful for any preset; the second is deliberately too
 tight and shows the infeasible answer with the closest design (smallest normalised violation
-max(rise/limit − 1, force/limit − 1)). The shaded band in the figure is the feasible range of the first
+max(rise/limit − 1, force/limit − 1)). A design counts only if it comes to rest: in both experiments it must
+end within 2 % of its commanded change (step) or of the supply-return range (pressures, disturbance) with no
+sustained oscillation in the last quarter of the run, and its closed loop must be stable at rest. The shaded band in the figure is the feasible range of the first
 requirement.</p>
+{unsettled_html}
 <ul>{''.join(design_text)}</ul>
 {table(ddf, {"max rise [ms]": fmt(1, 4), "max force [kN]": fmt(1, 4), "chosen / closest k [N/m]": fmt(1, 4),
               "rise [ms]": fmt(1, 4), "force [kN]": fmt(1, 4), "violation": fmt(1, 3)})}

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["esc", "figure", "table", "fmt", "pct", "ms_text", "CSS"]
+__all__ = ["esc", "figure", "table", "fmt", "pct", "ms_text", "plural", "unsettled_note", "CSS"]
 
 
 def esc(s: Any) -> str:
@@ -147,6 +147,51 @@ def ms_text(t: float) -> str:
     return f"{t * 1e3:.3g} ms" if math.isfinite(t) else "n/a"
 
 
+def plural(n: int, word: str, many: str | None = None) -> str:
+    """``"1 condition"``, ``"3 conditions"``: a count with its noun in the right number.
+
+    Parameters
+    ----------
+    n : int
+        The count.
+    word : str
+        The noun in the singular.
+    many : str, optional
+        The plural when it is not ``word + "s"``.
+
+    Returns
+    -------
+    str
+        The count and the noun.
+    """
+    return f"{n} {word if n == 1 else (many or word + 's')}"
+
+
+def unsettled_note(labels: list[str], reasons: list[str], what: str) -> str:
+    """One sentence naming the points that did not come to rest and why they are excluded ("" if none).
+
+    Parameters
+    ----------
+    labels : list of str
+        The unsettled points, e.g. ``"k = 2e+04 N/m"``.
+    reasons : list of str
+        Why each did not settle (same order).
+    what : str
+        What they are excluded from, e.g. ``"the feasible range"``.
+
+    Returns
+    -------
+    str
+        HTML text.
+    """
+    if not labels:
+        return ""
+    shown = "; ".join(f"{esc(lab)}: {esc(why)}" for lab, why in list(zip(labels, reasons))[:3])
+    more = f" (and {plural(len(labels) - 3, 'more point')})" if len(labels) > 3 else ""
+    return (f"<p class='unsettled'><b>Not at rest:</b> {plural(len(labels), 'point')} did not come to rest by the end "
+            f"of the experiments or were unstable at rest, and are excluded from {esc(what)}: {shown}{more}.</p>")
+
+
 CSS = """
 body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1180px;margin:24px auto;padding:0 16px;
 color:#222;line-height:1.45}
@@ -160,4 +205,5 @@ img{max-width:100%;border:1px solid #ddd;margin:8px 0}
 .verdict{padding:6px 10px;border-left:4px solid #888;background:#f7f7f7;margin:8px 0}
 .holds{border-color:#2a8a2a} .partly{border-color:#c98a00} .differs{border-color:#b22}
 code{background:#f3f3f3;padding:0 3px}
+.unsettled{color:#7a4a00;font-size:.92em}
 """

@@ -13,7 +13,7 @@ from ..studies.compliance import stiffness_grid, with_stiffness
 from ..studies.design import pareto_study, plot_pareto
 from .compliance import ComplianceCurve
 from .context import PaperContext
-from .html import figure, fmt, table
+from .html import figure, fmt, table, unsettled_note
 
 __all__ = ["TITLE", "PROGRESS", "build"]
 
@@ -49,14 +49,14 @@ def build(ctx: PaperContext) -> str:
     files.append(p)
     p_par = out / "pareto_front.png"
     plot_pareto(pdf.assign(area_cm2=pdf["accumulators.area"] * 1e4), "stiffness", "area_cm2", p_par,
-                labels={"area_cm2": "accumulator area [cm²]", "stiffness": "stiffness"},
+                labels={"area_cm2": "accumulator area [cm²]", "stiffness": "stiffness", "stiffness_unit": "N/m"},
                 title="Rise time vs disturbance force over accumulator stiffness x accumulator area")
     files.append(p_par)
     front = pdf[pdf.pareto].sort_values("rise_time")
     # does the second parameter buy anything? compare with the base-area curve alone
-    okp = pdf[np.isfinite(pdf.rise_time) & np.isfinite(pdf.max_disturbance_force)]
+    okp = pdf[np.isfinite(pdf.rise_time) & np.isfinite(pdf.max_disturbance_force) & pdf.settled]
     # reference: the finer compliance curve of section 2 (same actuator, same base area)
-    basec = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force)].sort_values("rise_time")
+    basec = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force) & g.settled].sort_values("rise_time")
     gain = math.nan
     dev_r = dev_f = math.nan
     eq_check: dict[str, tuple[float, float]] = {}
@@ -113,24 +113,40 @@ def build(ctx: PaperContext) -> str:
                    f"{a_w * 1e4:.3g} cm² design {'faster' if rd_ < re_ else 'slower'} and "
                    f"{'gentler' if fd_ < fe_ else 'harsher'} than its twin. A designer choosing the compliance "
                    f"should state the damper with it.")
+    unsettled = pdf[~pdf.settled]
+    unsettled_html = unsettled_note(
+        [f"k = {r['stiffness']:.3g} N/m, area {r['accumulators.area'] * 1e4:.3g} cm²" for _, r in unsettled.iterrows()],
+        list(unsettled.unsettled_reason), "the front")
     n_nan = int((~np.isfinite(pdf.rise_time) | ~np.isfinite(pdf.max_disturbance_force)).sum())
     nan_txt = (f"; {n_nan} design{'s' if n_nan > 1 else ''} never reach{'' if n_nan > 1 else 'es'} 90 % of the step "
                f"within {step.duration * 1e3:g} ms and {'are' if n_nan > 1 else 'is'} left out" if n_nan else "")
     gain_note = ("" if math.isfinite(gain) else "(The compliance curves are not monotone here, so designs cannot "
                  "be compared with them at equal rise time; the numbers below that need it are n/a.) ")
+    if math.isfinite(dev_r) and math.isfinite(dev_f):
+        collapse_text = (f"Against the {len(basec)} settled points of the compliance curve of section 2 "
+                         f"({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the other areas differ by up to "
+                         f"{dev_r:.1f} % in rise time and {dev_f:.1f} % in force")
+        if math.isfinite(gain):
+            collapse_text += (f", and at equal rise time the best combination lowers the disturbance force by up "
+                              f"to {gain:.1f} % below that curve. "
+                              + ("So the second parameter buys little here: one compliance number is the design "
+                                 "freedom." if gain < 5 else "So the second parameter does matter in our model: the "
+                                 "trade-off is not set by A²/k alone."))
+        else:
+            collapse_text += "."
+    else:
+        collapse_text = ("Too few settled designs share a range of A²/k with the compliance curve to compare them "
+                         "at equal compliance.")
     numbers["pareto"] = {"designs": len(pdf), "non_dominated": len(front), "max_force_gain_pct": gain,
                          "collapse_dev_rise_pct": dev_r, "collapse_dev_force_pct": dev_f}
     return f"""{figure(p_par, "Pareto front")}
 <p>{len(pdf)} designs: {len(pk)} stiffnesses ({pk[0]:.3g} .. {pk[-1]:.3g} N/m) times {len(areas)} accumulator
 piston areas ({', '.join(f'{a * 1e4:.3g}' for a in areas)} cm²), each simulated in both experiments. Each coloured
 line is one area swept over stiffness; the black line joins the {len(front)} non-dominated designs (no other
-design is both faster and gentler){nan_txt}.</p>
-<div class="verdict {'holds' if gain < 5 else 'partly'}">{gain_note}If area and stiffness acted only through the accumulator's
-hydraulic compliance A²/k, all coloured curves would coincide. Against the {len(g)}-point compliance curve of
-section 2 ({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the other areas differ by up to {dev_r:.1f} % in rise
-time and {dev_f:.1f} % in force, and at equal rise time the best combination lowers the disturbance force by up to
-{gain:.1f} % below that curve. {"So the second parameter buys little here: one compliance number is the design freedom." if gain < 5 else
-"So the second parameter does matter in our model: the trade-off is not set by A²/k alone."} {eq_text}
+settled design is both faster and gentler), each labelled with its stiffness{nan_txt}.</p>
+{unsettled_html}
+<div class="verdict {'holds' if math.isfinite(gain) and gain < 5 else 'partly'}">{gain_note}If area and stiffness acted only through the accumulator's
+hydraulic compliance A²/k, all coloured curves would coincide. {collapse_text} {eq_text}
 The paper varied only the stiffness, so it has no counterpart to compare with.</div>
 {table(front[["stiffness", "accumulators.area", "rise_time", "max_disturbance_force"]],
         {"stiffness": fmt(1, 4), "accumulators.area": fmt(1e4, 3), "rise_time": fmt(1e3),

@@ -120,6 +120,7 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
                         "energy_supply_step": energy(res)["energy_supply"]})
         else:
             row.update({"max_disturbance_force": max_disturbance_force(res),
+                        "max_disturbance_force_all": max_disturbance_force(res, window="all"),
                         "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
         rows.append(row)
     return rows
@@ -221,7 +222,8 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
 
     Columns: ``stiffness`` [N/m] (``inf`` for no accumulator), ``rigid`` (bool),
     ``rise_time`` [s], ``overshoot`` [%], ``settling_time`` [s], ``steady_state_error`` [m],
-    ``energy_supply_step`` [J], ``max_disturbance_force`` [N],
+    ``energy_supply_step`` [J], ``max_disturbance_force`` [N] (during the pulse),
+    ``max_disturbance_force_all`` [N] (from the pulse start to the end of the run),
     ``peak_pressure_disturbance`` [Pa], ``stable`` (closed loop at rest),
     ``min_damping_ratio`` [-], ``settled`` (at rest by the end of both experiments and
     stable: :func:`behaviour`), ``unsettled_reason``, ``error`` (empty unless a run failed).
@@ -257,7 +259,8 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
         row = {"stiffness": float(k), "rigid": math.isinf(k)}
         row.update({c: s.get(c, math.nan) for c in ("rise_time", "overshoot", "settling_time",
                                                    "steady_state_error", "energy_supply_step")})
-        row.update({c: d.get(c, math.nan) for c in ("max_disturbance_force", "peak_pressure_disturbance")})
+        row.update({c: d.get(c, math.nan) for c in ("max_disturbance_force", "max_disturbance_force_all",
+                                                   "peak_pressure_disturbance")})
         row["stable"] = bool(scan.stable[i])
         row["min_damping_ratio"] = float(scan.min_damping_ratio[i])
         row["settled"] = bool(extra["settled"][i])
@@ -285,7 +288,8 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     ----------
     df : pandas.DataFrame
         A table from :func:`compliance_study` (columns ``stiffness``, ``rigid``,
-        ``rise_time``, ``max_disturbance_force``); the rigid row, if any, gives the marker.
+        ``rise_time``, ``max_disturbance_force``, optionally ``settled``: unsettled points
+        get a red cross); the rigid row, if any, gives the marker.
     path : str or Path, optional
         Where to save the figure as PNG (default: not saved).
     title : str
@@ -323,15 +327,20 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     )
     for ax, col, fac, ylab, ttl, limit, color in panels:
         y = grid[col].to_numpy() * fac
+        unit = "ms" if col == "rise_time" else "kN"
         ax.semilogx(k, y, "o-", color=color, ms=3.5, lw=1.5, label="both accumulators at stiffness k")
+        if "settled" in grid.columns and not grid["settled"].all():
+            bad = ~grid["settled"].to_numpy(dtype=bool)
+            ax.plot(k[bad], y[bad], "x", color="C3", ms=8, mew=1.6, zorder=5,
+                    label=f"not at rest by the end ({int(bad.sum())})")
         if len(rigid):
             yr = float(rigid[col].iloc[0]) * fac
             ax.axhline(yr, color="0.35", ls=":", lw=1.0)
-            ax.plot([xr], [yr], "D", color="k", ms=7, label=f"no accumulator: {yr:.3g}")
+            ax.plot([xr], [yr], "D", color="k", ms=7, label=f"no accumulator: {yr:.3g} {unit}")
             ax.annotate("no\naccumulator", (xr, yr), xytext=(0, 12 if col == "rise_time" else -30),
                         textcoords="offset points", ha="center", fontsize=8)
         if limit is not None:
-            ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g}")
+            ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g} {unit}")
         if feasible is not None and all(np.isfinite(feasible)):
             ax.axvspan(feasible[0], feasible[1], color="C2", alpha=0.12, label="meets both limits")
         ax.set_xlim(float(k.min()) / 1.6, xr * 1.8)

@@ -332,8 +332,9 @@ def plot_control_responses(comp: ControlComparison, condition: str, path: str | 
         for ax in axes[1]:
             for val in {sup.supply_pressure_1, sup.supply_pressure_2}:
                 ax.axhline(val * 1e-6, color="0.5", ls="-.", lw=0.9)
-            ax.text(0.99, sup.supply_pressure_1 * 1e-6, "supply", transform=ax.get_yaxis_transform(),
-                    ha="right", va="bottom", fontsize=8, color="0.4")
+            ax.text(0.02, sup.supply_pressure_1 * 1e-6, f" supply {sup.supply_pressure_1 * 1e-6:.3g} MPa",
+                    transform=ax.get_yaxis_transform(), ha="left", va="bottom", fontsize=8, color="0.3",
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.7, "pad": 1.0}, clip_on=False)
     axes[0, 0].set_title("Step response (Figs. 6-7 analogue)", fontsize=10)
     axes[0, 0].set_ylabel("position change [mm]")
     axes[0, 1].set_title("Disturbance force (Figs. 8-9 analogue)", fontsize=10)

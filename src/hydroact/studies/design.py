@@ -680,7 +680,8 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
     path : str or Path, optional
         Where to save the figure as PNG (default: not saved).
     labels : mapping of str to str, optional
-        Display names of ``x_key`` and ``color_key`` in the legend and title (default: the keys).
+        Display names of ``x_key`` and ``color_key`` in the legend and title (default: the keys);
+        ``labels[x_key + "_unit"]`` is the unit written beside each front point's ``x_key`` value.
     title : str
         Axes title (default: "Trade-off over X x Y" from the two keys' labels).
     dpi : int
@@ -706,11 +707,22 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
         col = cmap(n / max(1, len(groups) - 1))
         ax.plot(sub["rise_time"] * 1e3, sub["max_disturbance_force"] * 1e-3, "o-", color=col, ms=3.5, lw=1.0,
                 alpha=0.85, label=labels.get(color_key, color_key) + f" = {g:.3g}")
+    if "settled" in df.columns and not df["settled"].all():
+        bad = df[~df["settled"]]
+        ax.plot(bad["rise_time"] * 1e3, bad["max_disturbance_force"] * 1e-3, "x", color="C3", ms=7, zorder=5,
+                label=f"not at rest by the end ({len(bad)}, excluded from the front)")
     front = df[df["pareto"]].sort_values("rise_time")
     ax.plot(front["rise_time"] * 1e3, front["max_disturbance_force"] * 1e-3, "-", color="k", lw=2.0, zorder=3,
             label=f"Pareto front ({len(front)} non-dominated designs)")
     ax.plot(front["rise_time"] * 1e3, front["max_disturbance_force"] * 1e-3, "o", mfc="none", mec="k", ms=8,
             zorder=4)
+    # label the front points with their value of the line parameter (e.g. the stiffness)
+    unit = labels.get(x_key + "_unit", "")
+    for _, row in front.iterrows():
+        if math.isfinite(row["rise_time"]) and math.isfinite(row["max_disturbance_force"]):
+            ax.annotate(f"{row[x_key]:.2g}{(' ' + unit) if unit else ''}",
+                        (row["rise_time"] * 1e3, row["max_disturbance_force"] * 1e-3),
+                        xytext=(5, 4), textcoords="offset points", fontsize=7, color="0.2")
     ax.set_xscale("log")
     from matplotlib.ticker import FuncFormatter
 

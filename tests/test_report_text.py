@@ -1,0 +1,85 @@
+"""The paper report says only what its numbers say: no nan/inf, right plurals, consistent sentences.
+
+Rendered (quick grids) for both presets and for swept extremes that push the texts
+into their other branches: an inertial load, a slow controller, a strong opposing
+load, and accumulators too soft for their travel.
+"""
+
+from __future__ import annotations
+
+import html
+import re
+from pathlib import Path
+
+import pytest
+
+from hydroact.config import read_config
+from hydroact.report import run_paper
+
+CASES = {
+    "default": ("default", []),
+    "robot_joint": ("robot_joint", []),
+    "inertial_load": ("default", ["load.stiffness=0 N/m"]),
+    "slow_controller": ("default", ["controller.kp=40 1/m"]),
+    "opposing_load": ("default", ["piston.external_force=-3 kN"]),
+}
+
+PLURAL_NOUNS = ("conditions", "points", "designs", "runs", "stiffnesses", "laws", "areas")
+
+
+def _text(report: Path) -> str:
+    """The report's visible text: images, styles and tags removed, entities decoded."""
+    raw = report.read_text(encoding="utf-8")
+    raw = re.sub(r"<style>.*?</style>", " ", raw, flags=re.S)
+    raw = re.sub(r'src="data:image/png;base64,[^"]*"', "", raw)
+    raw = re.sub(r"<[^>]+>", " ", raw)
+    return re.sub(r"\s+", " ", html.unescape(raw))
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def report_text(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> str:
+    source, overrides = CASES[request.param]
+    folder = tmp_path_factory.mktemp(request.param)
+    if overrides:
+        cfg = folder / "config.toml"
+        cfg.write_text(read_config(source, overrides).to_toml(), encoding="utf-8")
+        source = str(cfg)
+    rep = run_paper(folder / "out", source, quick=True)
+    return _text(rep.report)
+
+
+def test_no_nan_or_inf_in_the_text(report_text: str) -> None:
+    for word in ("nan", "inf", "NaN", "Inf", "None"):
+        hits = [m.start() for m in re.finditer(rf"\b{word}\b", report_text)]
+        assert not hits, f"{word!r} in the report: ...{report_text[max(hits[0] - 80, 0):hits[0] + 40]}..."
+
+
+def test_plurals_agree_with_their_counts(report_text: str) -> None:
+    for noun in PLURAL_NOUNS:
+        m = re.search(rf"(?<![\d.,])\b1 {noun}\b", report_text)
+        assert m is None, f"'1 {noun}': ...{report_text[max(m.start() - 80, 0):m.end() + 20]}..."
+
+
+def test_falls_and_rises_say_what_their_numbers_say(report_text: str) -> None:
+    num = r"([-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?)"
+    for m in re.finditer(rf"falls from {num} (ms|kN)\b.*? to {num} \2", report_text):
+        assert float(m.group(1)) > float(m.group(3)), m.group(0)
+    for m in re.finditer(rf"rises from {num} (ms|kN)\b.*? to {num} \2", report_text):
+        assert float(m.group(1)) < float(m.group(3)), m.group(0)
+
+
+def test_no_self_contradicting_sentences(report_text: str) -> None:
+    for sentence in re.split(r"(?<=[.!?])\s", report_text):
+        assert not ("mostly sees a loss" in sentence and "turns into a loss" in sentence), sentence
+        assert not ("holds in our model" in sentence and "does not hold" in sentence), sentence
+    # a summary's better/same/worse counts cover the same conditions for every law
+    totals = {int(a) + int(b) + int(c) for a, b, c in
+              re.findall(r"better (\d+), same (\d+), worse (\d+)", report_text)}
+    assert len(totals) <= 1, totals
+
+
+def test_unsettled_points_are_named_with_a_reason(report_text: str) -> None:
+    for m in re.finditer(r"Not at rest: (\d+) points? did not come to rest", report_text):
+        assert int(m.group(1)) >= 1
+        tail = report_text[m.end():m.end() + 400]
+        assert "excluded from" in tail and ":" in tail
