@@ -82,4 +82,4 @@ def test_unsettled_points_are_named_with_a_reason(report_text: str) -> None:
     for m in re.finditer(r"Not at rest: (\d+) points? did not come to rest", report_text):
         assert int(m.group(1)) >= 1
         tail = report_text[m.end():m.end() + 400]
-        assert "excluded from" in tail and ":" in tail
+        assert ":" in tail

@@ -225,7 +225,7 @@ def build(ctx: PaperContext) -> str:
     unsettled = cdf[~cdf.settled]
     unsettled_html = unsettled_note(
         [("no accumulator" if r.rigid else f"k = {r.stiffness:.3g} N/m") for r in unsettled.itertuples()],
-        list(unsettled.unsettled_reason), "the paper's trend checks and the design example")
+        list(unsettled.unsettled_reason), "are excluded from the paper's trend checks and the design example")
     return f"""{figure(p_comp, "compliance curves")}
 <p>Both accumulators set to each of {len(k)} stiffnesses from {k[0]:.3g} to {k[-1]:.3g} N/m (log grid), plus the
 no-accumulator limit (the diamond at the right edge). Left: 10-90 % rise time of a {step.amplitude * 1e3:g} mm

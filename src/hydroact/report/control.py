@@ -191,7 +191,7 @@ def build(ctx: PaperContext) -> str:
                    for (c, n), pair in cc.results.items() for kind, r in zip(("step", "disturbance"), pair)
                    if r is not None and not settling(r).settled]
     unsettled_html = unsettled_note([a for a, _ in not_at_rest], [b for _, b in not_at_rest],
-                                    "nothing here (the comparison shows every run), but read their numbers with care")
+                                    "are shown all the same; read their numbers as those of responses still moving")
     show = imp.copy()
     return f"""{figure(p_ctrl, "control responses")}
 <p>Step responses (Figs. 6-7) and disturbance forces (Figs. 8-9) of the fixed-area 4-way spool and of

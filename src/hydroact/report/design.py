@@ -74,7 +74,7 @@ def build(ctx: PaperContext) -> str:
     if first is not None:
         bad = [(k, why) for k, ok, why in zip(first.grid, first.settled, first.reasons) if not ok]
         unsettled_html = unsettled_note([f"k = {k:.3g} N/m" for k, _ in bad], [w for _, w in bad],
-                                        "the feasible ranges, the optima and the closest designs")
+                                        "are excluded from the feasible ranges, the optima and the closest designs")
     ddf = pd.DataFrame(design_rows)
     p = out / "design_example.csv"
     ddf.to_csv(p, index=False)

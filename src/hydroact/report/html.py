@@ -167,7 +167,7 @@ def plural(n: int, word: str, many: str | None = None) -> str:
     return f"{n} {word if n == 1 else (many or word + 's')}"
 
 
-def unsettled_note(labels: list[str], reasons: list[str], what: str) -> str:
+def unsettled_note(labels: list[str], reasons: list[str], consequence: str) -> str:
     """One sentence naming the points that did not come to rest and why they are excluded ("" if none).
 
     Parameters
@@ -176,8 +176,8 @@ def unsettled_note(labels: list[str], reasons: list[str], what: str) -> str:
         The unsettled points, e.g. ``"k = 2e+04 N/m"``.
     reasons : list of str
         Why each did not settle (same order).
-    what : str
-        What they are excluded from, e.g. ``"the feasible range"``.
+    consequence : str
+        What follows for them, e.g. ``"are excluded from the front"``.
 
     Returns
     -------
@@ -189,7 +189,7 @@ def unsettled_note(labels: list[str], reasons: list[str], what: str) -> str:
     shown = "; ".join(f"{esc(lab)}: {esc(why)}" for lab, why in list(zip(labels, reasons))[:3])
     more = f" (and {plural(len(labels) - 3, 'more point')})" if len(labels) > 3 else ""
     return (f"<p class='unsettled'><b>Not at rest:</b> {plural(len(labels), 'point')} did not come to rest by the end "
-            f"of the experiments or were unstable at rest, and are excluded from {esc(what)}: {shown}{more}.</p>")
+            f"of the experiments or were unstable at rest, and {esc(consequence)}: {shown}{more}.</p>")
 
 
 CSS = """

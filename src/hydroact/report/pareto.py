@@ -116,7 +116,7 @@ def build(ctx: PaperContext) -> str:
     unsettled = pdf[~pdf.settled]
     unsettled_html = unsettled_note(
         [f"k = {r['stiffness']:.3g} N/m, area {r['accumulators.area'] * 1e4:.3g} cm²" for _, r in unsettled.iterrows()],
-        list(unsettled.unsettled_reason), "the front")
+        list(unsettled.unsettled_reason), "are excluded from the front")
     n_nan = int((~np.isfinite(pdf.rise_time) | ~np.isfinite(pdf.max_disturbance_force)).sum())
     nan_txt = (f"; {n_nan} design{'s' if n_nan > 1 else ''} never reach{'' if n_nan > 1 else 'es'} 90 % of the step "
                f"within {step.duration * 1e3:g} ms and {'are' if n_nan > 1 else 'is'} left out" if n_nan else "")

@@ -9,10 +9,10 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from ..metrics import step_info
+from ..metrics import settling, step_info
 from ..simulate import simulate_batch
 from .context import PaperContext
-from .html import esc, figure, fmt, ms_text, table
+from .html import esc, figure, fmt, ms_text, table, unsettled_note
 
 __all__ = ["TITLE", "PROGRESS", "build"]
 
@@ -87,6 +87,10 @@ def build(ctx: PaperContext) -> str:
     p = out / "validation_responses.csv"
     val_df.to_csv(p, index=False)
     files.append(p)
+    not_at_rest = [(lab, settling(res).reason) for res, lab in zip(bsq.results, ("no accumulator", "with accumulators"))
+                   if res is not None and not settling(res).settled]
+    unsettled_html = unsettled_note([a for a, _ in not_at_rest], [b for _, b in not_at_rest],
+                                    "are drawn all the same; their numbers describe responses still moving")
     r_rig = val_rows[0].get("rise_time", math.nan)
     r_acc = val_rows[1].get("rise_time", math.nan)
     fail_txt = "".join(f" The run {esc(r['case'])} failed: {esc(r['error'])}." for r in val_rows if r.get("error"))
@@ -103,6 +107,7 @@ only the model's side of that two-point validation: the position response to the
 {esc(acc_note)}. The 10-90 % rise time of the first edge is {ms_text(r_rig)} without and
 {ms_text(r_acc)} with accumulators.{fail_txt} This figure cannot confirm or refute the paper's validation (that
 needs test data); it shows the qualitative point of Figs. 2-3: {val_note}.</p>
+{unsettled_html}
 {table(val_df.drop(columns=["error"]), {"rise_time": fmt(1e3), "settling_time": fmt(1e3), "overshoot": fmt(1, 3)},
         {"rise_time": "rise time [ms]", "settling_time": "settling time (2 %) [ms]", "overshoot": "overshoot [%]"})}
 """
