@@ -100,7 +100,8 @@ def _kink_text(act: Actuator, g: pd.DataFrame) -> str:
                 f"({ps / 1e6:.3g} MPa).")
     i = int(np.argmax(above))
     k, f = gg.stiffness.to_numpy(), gg.max_disturbance_force.to_numpy()
-    text = (f"From k ≈ {k[i]:.3g} N/m on, the compressed chamber passes the supply pressure ({ps / 1e6:.3g} MPa; "
+    lead = f"From k ≈ {k[i]:.3g} N/m on" if above[i:].all() else f"At some stiffnesses, first at k ≈ {k[i]:.3g} N/m"
+    text = (f"{lead}, the compressed chamber passes the supply pressure ({ps / 1e6:.3g} MPa; "
             f"{gg.peak_pressure_disturbance.iloc[i] / 1e6:.3g} MPa at that stiffness): its supply valve then passes "
             f"oil back into the supply instead of feeding the chamber, which is where the force curve bends")
     if 1 <= i <= k.size - 2:
