@@ -30,6 +30,7 @@ class SolverStats:
     jacobians: int
     termination: str
     wall_time: float
+    domain_rejections: int = 0  # steps rejected for leaving the physical domain (among rejected_steps)
 
 
 class Result:

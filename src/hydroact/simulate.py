@@ -159,7 +159,7 @@ def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
     if int(st[4]) != asm.times.size:
         raise SimulationError(f"only {int(st[4])} of {asm.times.size} output times were reached",
                               float(t_last), _named(y_last))
-    stats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[status], wall)
+    stats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[status], wall, int(st[5]))
     return y_out, stats
 
 
@@ -317,7 +317,7 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
         statuses = np.zeros(m, dtype=np.int64)
         t_lasts = np.zeros(m)
         y_lasts = np.zeros((m, L.N_STATES))
-        stats = np.zeros((m, 5), dtype=np.int64)
+        stats = np.zeros((m, rodas.N_STATS), dtype=np.int64)
         order = np.random.default_rng(seed).permutation(m).astype(np.int64)
         # small chunks: run costs differ several-fold (stiff accumulators take more steps)
         old_chunk = numba.get_parallel_chunksize()
@@ -336,6 +336,7 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
                 errors[i] = str(err)
                 continue
             st = stats[r]
-            sstats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[0], math.nan)
+            sstats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[0], math.nan,
+                                 int(st[5]))
             results[i] = _result(asm, y_outs[r], sstats, actuators[i], experiment)
     return BatchResult(results=results, errors=errors, wall_time=t_wall if ok else 0.0)

@@ -14,6 +14,7 @@ from numba import njit
 
 from ..model.jacobian import actuator_jacobian, actuator_time_derivative
 from ..model.rhs import rhs as actuator_rhs
+from .domain import actuator_atol, actuator_in_domain
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
@@ -57,3 +58,23 @@ def problem_time_derivative(t, y, p, tab, t_seg, ft):
     if k == ACTUATOR:
         return actuator_time_derivative(t, y, p, tab, t_seg, ft)
     return False
+
+
+@njit(**_JIT)
+def problem_in_domain(y, p, stage):
+    """Whether ``y`` lies in the physical domain of problem ``int(p[0])`` (a trial
+    stage if ``stage``, else a step's result); the reference problems have no bounds."""
+    if int(p[0]) == ACTUATOR:
+        return actuator_in_domain(y, p, stage)
+    return True
+
+
+@njit(**_JIT)
+def problem_atol(y, ynew, p, atol, out):
+    """Absolute tolerances of the error test of step ``y -> ynew`` of problem ``int(p[0])``
+    into ``out``: ``atol``, tightened where the problem says its states need it."""
+    if int(p[0]) == ACTUATOR:
+        actuator_atol(y, ynew, p, atol, out)
+    else:
+        for i in range(atol.size):
+            out[i] = atol[i]

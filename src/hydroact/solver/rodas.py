@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit, prange
 
 from .linalg import invert_scaled
-from .problems import problem_jacobian, problem_rhs, problem_time_derivative
+from .problems import problem_atol, problem_in_domain, problem_jacobian, problem_rhs, problem_time_derivative
 
 # error_model "numpy": no zero-division check on every division (inf/nan instead,
 # caught by the error test)
@@ -52,12 +52,16 @@ SUCCESS = 0
 MAX_STEPS = 1
 STEP_TOO_SMALL = 2
 SINGULAR = 3
+OUT_OF_DOMAIN = 4
 STATUS_TEXT = {
     SUCCESS: "reached the end time",
     MAX_STEPS: "maximum number of steps reached",
     STEP_TOO_SMALL: "step size fell below the minimum (error test kept failing or the state became non-finite)",
     SINGULAR: "iteration matrix singular at every step size tried",
+    OUT_OF_DOMAIN: ("every step size tried left the physical domain (a pressure below the cavitation floor, "
+                    "or the piston or an accumulator far past its stops)"),
 }
+N_STATS = 6
 
 # Rodas4 coefficients (Hairer & Wanner), A and C stored row-wise below the diagonal
 _GAMMA = 0.25
@@ -80,6 +84,7 @@ _M = np.array([0.1221224509226641e01, 0.6019134481288629e01, 0.1253708332932087e
                -0.6878860361058950, 1.0, 1.0])
 
 _FAC_MIN = 0.2
+_FAC_DOMAIN = 0.25  # step cut after a step left the physical domain (no error estimate to go by)
 _FAC_MAX = 6.0
 _SAFETY = 0.9
 _H_MIN = 1e-13
@@ -186,8 +191,10 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         Time reached.
     y_last : ndarray
         State at ``t_last``.
-    stats : ndarray of int
-        accepted steps, rejected steps, RHS evaluations, Jacobians, outputs written.
+    stats : ndarray of int, length :data:`N_STATS`
+        accepted steps, rejected steps, RHS evaluations, Jacobians, outputs written,
+        steps rejected because a stage or the result left the physical domain
+        (:func:`hydroact.solver.domain.actuator_in_domain`; counted among the rejected).
     """
     n = y0.size
     ni = imp.size
@@ -206,6 +213,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     fs = np.zeros(n)
     fdt = np.zeros(n)
     rv = np.zeros(n)
+    atol_s = atol.copy()  # the step's absolute tolerances (problem_atol)
     k = np.zeros((6, n))
     jfull = np.zeros((n, n))
     # d f_explicit / d y_implicit, transposed so that the stage update runs down
@@ -224,7 +232,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         dsc[a] = scale[imp[a]]
         rdsc[a] = 1.0 / dsc[a]
     ki = np.empty(ni)
-    stats = np.zeros(5, dtype=np.int64)
+    stats = np.zeros(N_STATS, dtype=np.int64)
     work = np.zeros(max(32, 2 * n))
 
     n_out = t_out.size
@@ -319,6 +327,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     g[a, a] += inv_hg
                 ok = invert_scaled(g, dsc, rdsc, ginv, piv, dinv)
                 err = math.inf
+                inside = True
                 if ok:
                     inv_h = 1.0 / h
                     for st in range(6):
@@ -333,6 +342,9 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                                 aj = _A[base + j]
                                 for i in range(n):
                                     ytmp[i] += aj * k[j, i]
+                            if not problem_in_domain(ytmp, p, True):
+                                inside = False
+                                break
                             problem_rhs(t + _ALPHA[st] * h, ytmp, p, tab, tseg, fs)
                             stats[2] += 1
                         hgi = h * _GAMMAI[st]
@@ -359,6 +371,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                                 ke[e] += jeit[c, e] * ka
                         for e in range(ne):
                             k[st, exl[e]] = ke[e] * hg
+                if ok and inside:
                     for i in range(n):
                         ytmp[i] = y[i]
                         ynew[i] = y[i]
@@ -366,14 +379,21 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         mst = _M[st]
                         for i in range(n):
                             ynew[i] += mst * k[st, i]
+                    inside = problem_in_domain(ynew, p, False)
+                if ok and inside:
+                    problem_atol(y, ynew, p, atol, atol_s)
                     err = 0.0
                     for i in range(n):
-                        sc = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+                        sc = atol_s[i] + rtol * max(abs(y[i]), abs(ynew[i]))
                         e = k[5, i] / sc
                         err += e * e
                     err = math.sqrt(err / n_err)
                     if not math.isfinite(err):
                         err = math.inf
+                if not inside:
+                    for i in range(n):
+                        ytmp[i] = y[i]
+                    err = math.inf
                 if err <= 1.0:
                     accepted = True
                     tnew = t + h if t + h < tb else tb
@@ -403,14 +423,17 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     last_rejected = False
                 else:
                     stats[1] += 1
-                    if ok and math.isfinite(err):
+                    if not inside:
+                        stats[5] += 1
+                        fac = _FAC_DOMAIN
+                    elif ok and math.isfinite(err):
                         fac = max(_FAC_MIN, _SAFETY * err ** -0.25)
                     else:
                         fac = 0.1
                     h *= fac
                     last_rejected = True
                     if h < _H_MIN:
-                        status = STEP_TOO_SMALL if ok else SINGULAR
+                        status = SINGULAR if not ok else (OUT_OF_DOMAIN if not inside else STEP_TOO_SMALL)
                         break
                     if stats[0] + stats[1] >= max_steps:
                         status = MAX_STEPS

@@ -1,0 +1,119 @@
+"""The physical domain of the actuator's states, checked by the integrator at every stage.
+
+An error estimate only sees how much two embedded solutions differ; it cannot see a
+stage that left the region where the model means anything. At loose tolerances a
+Rosenbrock stage can put a chamber pressure below the cavitation floor, where the
+fluid is all compliance (:func:`hydroact.physics.cavitation_factor` holds the bulk
+modulus at 1e-9 of its value) and the pressure then barely moves: the step looks
+smooth to the error test and the run continues on a wrong branch (a piston that ends
+at the stroke end, exit 0). The integrator therefore rejects and retries smaller any
+step whose stages or result fail :func:`actuator_in_domain`, whatever its error
+estimate says.
+
+The domain (``y`` finite everywhere is checked separately by the error test):
+
+- a stage may reach at most :data:`STAGE_WIDTHS` transition widths below the
+  vapour pressure (the exact solution never crosses it; a stage is a trial point
+  whose derivative the method only samples), an accepted state not at all: at or
+  below the floor the chamber is a frozen vapour cavity in the model, from which no
+  error estimate brings it back;
+- the piston may be past an end stop by at most ``max(STOP_FORCE_FACTOR *
+  F_max / K_stop, STOP_TRAVEL_FRACTION * stroke)``, with ``F_max`` the largest
+  hydraulic force the supplies can produce (both chambers between the vapour
+  pressure and the higher supply); an accumulator likewise past its travel limits,
+  with its own contact stiffness, its pressure force and its travel range (no check
+  where a limit is unset). Penetrations allowed are about ten times what the
+  contact model reaches under the largest static force, plus the fraction of the
+  travel a heavy load's impact needs (a 1000 kg load hitting a 1e8 N/m stop at 1 m/s
+  penetrates 3 mm); beyond it the state is not a contact but a solver excursion.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ..model.layout import (
+    A_AREA, A_KSTOP, A_MAX, A_MIN, A_PRESENT, K_A1, K_A2, K_ACC1, K_ACC2, K_KSTOP, K_PAMB, K_PCAVW, K_PS1,
+    K_PS2, K_PVAP, K_STROKE, P1, P2, X, XA1, XA2,
+)
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+STAGE_WIDTHS = 3.0           # a stage may dip this many cavitation widths below the vapour pressure
+STOP_FORCE_FACTOR = 10.0     # penetration allowed: this many times the largest static one ...
+STOP_TRAVEL_FRACTION = 0.05  # ... or this fraction of the travel, whichever is larger
+FLOOR_ZONE_WIDTHS = 3.0     # within this many widths of the floor a pressure's tolerance follows its distance
+
+
+@njit(inline="always", **_JIT)
+def _past_stop(x, lo, hi, allowed):
+    return x > hi + allowed or x < lo - allowed
+
+
+@njit(**_JIT)
+def actuator_in_domain(y, p, stage):
+    """Whether state ``y`` lies in the physical domain of the actuator model.
+
+    Parameters
+    ----------
+    y : ndarray
+        State vector (:mod:`hydroact.model.layout`).
+    p : ndarray
+        Packed parameters.
+    stage : bool
+        True for a trial stage (pressures may dip :data:`STAGE_WIDTHS` widths below
+        the vapour pressure), False for a step's result (they must stay above it).
+
+    Returns
+    -------
+    bool
+        False if a pressure is below the cavitation floor or the piston or an
+        accumulator is past its stops by more than the contact model allows.
+    """
+    pv = p[K_PVAP]
+    floor = pv - STAGE_WIDTHS * p[K_PCAVW] if stage else pv
+    # "not >" so that a NaN is out of the domain too
+    if not (y[P1] > floor and y[P2] > floor):
+        return False
+    pamb = p[K_PAMB]
+    dp_max = max(p[K_PS1], p[K_PS2]) - min(pv, pamb)
+    half = 0.5 * p[K_STROKE]
+    f_max = dp_max * (p[K_A1] + p[K_A2])
+    allowed = max(STOP_FORCE_FACTOR * f_max / p[K_KSTOP], STOP_TRAVEL_FRACTION * p[K_STROKE])
+    if _past_stop(y[X], -half, half, allowed):
+        return False
+    for k, ix in ((K_ACC1, XA1), (K_ACC2, XA2)):
+        if p[k + A_PRESENT] > 0.5:
+            lo = p[k + A_MIN]
+            hi = p[k + A_MAX]
+            if math.isfinite(lo) or math.isfinite(hi):
+                span = hi - lo if (math.isfinite(lo) and math.isfinite(hi)) else 0.0
+                allowed = max(STOP_FORCE_FACTOR * dp_max * p[k + A_AREA] / p[k + A_KSTOP],
+                              STOP_TRAVEL_FRACTION * span)
+                if _past_stop(y[ix], lo, hi, allowed):
+                    return False
+    return True
+
+
+@njit(**_JIT)
+def actuator_atol(y, ynew, p, atol, out):
+    """Absolute tolerances for the error test of the step ``y -> ynew`` into ``out``.
+
+    ``atol`` except for a chamber pressure within :data:`FLOOR_ZONE_WIDTHS`
+    cavitation widths of the vapour pressure, whose tolerance shrinks in proportion
+    to its distance ``d`` from the floor. There the bulk modulus factor goes as
+    ``(d/w)^2`` and the time the chamber takes to refill goes as ``1/d``: an error of
+    a fixed number of pascals, harmless at 1 MPa, changes how long the chamber stays
+    cavitated (and so the energies and forces that follow) by an amount that grows
+    without bound as ``d -> 0``. Relative to ``d`` it does not.
+    """
+    for i in range(atol.size):
+        out[i] = atol[i]
+    pv = p[K_PVAP]
+    zone = FLOOR_ZONE_WIDTHS * p[K_PCAVW]
+    for k in (P1, P2):
+        d = min(y[k], ynew[k]) - pv
+        if d < zone:
+            out[k] = atol[k] * max(d, 0.0) / zone
