@@ -135,21 +135,35 @@ def test_tolerance_proportionality() -> None:
     assert ratio.max() < 10.0
 
 
-def test_dense_output_hermite() -> None:
-    """Outputs between steps come from cubic Hermite interpolation: error O(h^4).
+def test_dense_output_order() -> None:
+    """Outputs between steps come from Rodas4's continuous extension (order 3): error O(h^4).
 
-    With fixed steps h the interpolation error is at most h^4/384 max|y''''| (= 2.6e-7 for
-    y = sin t, h = 0.1) plus the step error; linear interpolation would give h^2/8 = 1.2e-3.
+    Halving a fixed step must divide the error between steps by about 2^4 = 16 (an
+    extension of order 2 would give 8); at h = 0.1 the error (4e-7 measured) is far below
+    linear interpolation's h^2/8 max|y''| = 1.2e-3 for y = sin t.
     """
     t_end = 2.0
     errs = []
-    for h in (0.1, 0.05):
+    for h in (0.1, 0.05, 0.025):
         t_out = np.arange(0.0, t_end, h) + 0.37 * h  # never on a step
         status, _, _, _, y_out = run([1.0, -1.0], [0.0], t_end, h=h, t_out=t_out)
         assert status == rodas.SUCCESS
         errs.append(np.max(np.abs(y_out[:, 0] - np.sin(t_out))))
-    assert errs[0] < 3e-7
-    assert 10.0 < errs[0] / errs[1] < 22.0  # ~ 2^4
+    assert errs[0] < 1e-6
+    orders = observed_orders(errs)
+    assert np.all((orders > 3.5) & (orders < 4.5)), orders
+
+
+def test_dense_output_stiff_within_tolerance() -> None:
+    """Stiff Prothero-Robinson (lam = -1e4), rtol 1e-6: the steps grow to ~0.1 s while the
+    solution (sin t) still bends; without control of the extension's own error the outputs
+    between steps were 560x the tolerance off (a Hermite interpolant: 670x) while every
+    step end was within it. The extension's start slope is now checked against the end slope
+    of the step before."""
+    t_out = np.linspace(0.0, 2.0, 401)
+    status, _, _, _, y = run([1.0, -1e4], [0.0], 2.0, rtol=1e-6, t_out=t_out)
+    assert status == rodas.SUCCESS
+    assert np.max(np.abs(y[:, 0] - np.sin(t_out)) / (1e-6 * (1.0 + np.abs(np.sin(t_out))))) < 10.0
 
 
 def test_failure_reports_time_and_state() -> None:

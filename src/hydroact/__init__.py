@@ -19,7 +19,7 @@ from .components import (
 from .controllers import FixedAreaController, IndependentAreaController, IndependentLaw
 from .experiments import CommandSeries, Disturbance, SquareWave, Step
 from .result import Result, SimulationError, SolverStats
-from .simulate import BatchResult, Rodas4, ScipyReference, simulate, simulate_batch
+from .simulate import BatchResult, Convergence, Rodas4, ScipyReference, check_convergence, simulate, simulate_batch
 from .config import ConfigError, load_config
 from .linear import closed_loop_stability, linearize
 
@@ -31,5 +31,6 @@ __all__ = [
     "IndependentValves", "Load", "ParameterError", "Piston", "Result", "Rodas4",
     "ScipyReference", "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave",
     "Step", "Supply", "Valves", "simulate", "simulate_batch", "__version__",
-    "ConfigError", "load_config", "closed_loop_stability", "linearize",
+    "ConfigError", "load_config", "closed_loop_stability", "linearize", "Convergence",
+    "check_convergence",
 ]

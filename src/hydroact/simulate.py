@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import numbers
 import time
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numba
 import numpy as np
@@ -24,7 +24,8 @@ from .model.rhs import evaluate_light, evaluate_outputs, rhs
 from .result import Result, SimulationError, SolverStats
 from .solver import rodas
 
-__all__ = ["Rodas4", "ScipyReference", "simulate", "simulate_batch", "BatchResult"]
+__all__ = ["Rodas4", "ScipyReference", "simulate", "simulate_batch", "BatchResult", "Convergence",
+           "check_convergence", "metric_changes", "STUDY_RTOL"]
 
 
 def _check_options(opt: object, ints: tuple[str, ...], positive: tuple[str, ...], infinite: tuple[str, ...]) -> None:
@@ -112,6 +113,11 @@ class ScipyReference:
 
 
 _DEFAULT_SOLVER = Rodas4()
+
+# The loosest tolerance at which every metric of the presets and of a random sample of
+# configurations stays within 1e-3 relative of its converged value (docs/model.md,
+# tests/test_solver_tolerance.py): the default of sweeps and design studies.
+STUDY_RTOL = 1e-4
 
 
 def _segment_mid(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
@@ -340,3 +346,147 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
                                  int(st[5]))
             results[i] = _result(asm, y_outs[r], sstats, actuators[i], experiment)
     return BatchResult(results=results, errors=errors, wall_time=t_wall if ok else 0.0)
+
+
+# read off the output grid (the first sample inside the band): a change of one sample
+# is the grid's resolution, not a solver error
+_GRID_TIMES = ("settling_time",)
+
+
+def metric_changes(metrics: dict[str, float], reference: dict[str, float], result: Result) -> dict[str, float]:
+    """Relative change of each metric from its reference value.
+
+    Each change is ``|m - m_ref| / scale`` with a scale that makes it meaningful for
+    values near zero: the overshoot (in %) relative to at least 1 %, the steady-state
+    error relative to the commanded change, every energy relative to the largest
+    energy of the run; all others relative to themselves. The settling time is read
+    off the output grid and changes by whole samples: one sample is discounted. The
+    time of the peak is ill-conditioned where the peak is flat (no overshoot: any
+    time on the plateau is "the peak"), so its change is measured by what matters,
+    how far below the reference peak the reference response is at the other peak
+    time, relative to the commanded change. A metric that is ``nan`` in both agrees
+    (0), in one only differs (``inf``).
+
+    Parameters
+    ----------
+    metrics, reference : dict
+        Metrics of the same experiment (:meth:`Result.metrics`), the second the reference.
+    result : Result
+        The run of ``reference`` (its experiment gives the sample time and amplitude).
+
+    Returns
+    -------
+    dict
+        Metric name -> relative change [-].
+    """
+    exp = result.experiment
+    amplitude = abs(float(getattr(exp, "amplitude", 0.0)))
+    e_scale = max((abs(v) for k, v in reference.items() if k.startswith("energy_")), default=0.0)
+    out: dict[str, float] = {}
+    for name, ref in reference.items():
+        val = metrics[name]
+        if math.isnan(ref) or math.isnan(val):
+            out[name] = 0.0 if (math.isnan(ref) and math.isnan(val)) else math.inf
+            continue
+        diff = abs(val - ref)
+        scale = abs(ref)
+        if name in _GRID_TIMES:
+            diff = max(0.0, diff - exp.sample_time * (1.0 + 1e-9))
+        elif name == "peak_time" and amplitude > 0.0:
+            t0 = float(getattr(exp, "start_time", 0.0))
+            x = result["x"]
+            diff = abs(float(np.interp(t0 + ref, result.t, x) - np.interp(t0 + val, result.t, x)))
+            scale = amplitude
+        elif name == "overshoot":
+            scale = max(scale, 1.0)
+        elif name == "steady_state_error" and amplitude > 0.0:
+            scale = amplitude
+        elif name.startswith("energy_"):
+            scale = e_scale
+        out[name] = diff / scale if scale > 0.0 else (0.0 if diff == 0.0 else math.inf)
+    return out
+
+
+@dataclass(frozen=True)
+class Convergence:
+    """Result of :func:`check_convergence`: metrics at two tolerances and their relative changes.
+
+    Attributes
+    ----------
+    rtol, reference_rtol : float
+        The run's tolerance and the tighter one of the rerun.
+    metrics, reference_metrics : dict
+        Metrics of the two runs (SI).
+    changes : dict
+        Relative change of each metric (:func:`metric_changes`).
+    """
+
+    rtol: float
+    reference_rtol: float
+    metrics: dict[str, float]
+    reference_metrics: dict[str, float]
+    changes: dict[str, float]
+
+    @property
+    def max_change(self) -> float:
+        """Largest relative change over all metrics [-]."""
+        return max(self.changes.values(), default=0.0)
+
+    @property
+    def worst(self) -> str:
+        """Name of the metric that changed most."""
+        return max(self.changes, key=lambda k: self.changes[k]) if self.changes else ""
+
+    def converged(self, threshold: float = 1e-3) -> bool:
+        """Whether every metric changed by at most ``threshold`` (relative).
+
+        Parameters
+        ----------
+        threshold : float
+            Largest relative change accepted [-].
+
+        Returns
+        -------
+        bool
+        """
+        return self.max_change <= threshold
+
+
+def check_convergence(actuator: Actuator, experiment: Experiment, solver: Rodas4 | None = None,
+                      factor: float = 0.1) -> Convergence:
+    """Run at ``solver``'s tolerance and again at ``factor`` times it; compare the metrics.
+
+    A small change says the metrics are converged at the run's tolerance (the tighter
+    run's error is about ``factor`` times smaller for a method of the integrator's
+    order); a large one says the tolerance is too loose for this configuration.
+
+    Parameters
+    ----------
+    actuator : Actuator
+        What to simulate.
+    experiment : Experiment
+        The experiment.
+    solver : Rodas4, optional
+        Tolerances of the run checked; default ``Rodas4()``.
+    factor : float
+        Tolerance of the rerun relative to the run's, in (0, 1).
+
+    Returns
+    -------
+    Convergence
+
+    Raises
+    ------
+    SimulationError
+        If either run fails.
+    """
+    solver = _DEFAULT_SOLVER if solver is None else solver
+    if not isinstance(solver, Rodas4):
+        raise TypeError(f"check_convergence checks the Rodas4 solver, got {type(solver).__name__}")
+    if not 0.0 < factor < 1.0:
+        raise ValueError(f"factor must lie in (0, 1), got {factor}")
+    tight = replace(solver, rtol=solver.rtol * factor)
+    m = simulate(actuator, experiment, solver).metrics()
+    r_ref = simulate(actuator, experiment, tight)
+    m_ref = r_ref.metrics()
+    return Convergence(solver.rtol, tight.rtol, m, m_ref, metric_changes(m, m_ref, r_ref))

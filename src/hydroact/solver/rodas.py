@@ -25,8 +25,9 @@ are then six matrix-vector products (measured in isolation for 9 unknowns: about
 
 Integration runs segment by segment between breakpoints (command switches, the
 start and end of a disturbance pulse), so no step straddles a discontinuity.
-Outputs on the requested grid come from cubic Hermite interpolation between
-accepted steps (error O(h^4), consistent with the local error of the method).
+Outputs on the requested grid come from the method's own continuous extension
+(order 3, from the stages; no derivative at the step ends, which stiff states make
+unreliable).
 """
 
 from __future__ import annotations
@@ -80,9 +81,15 @@ _C = np.array([
     0.8083246795921522e01, -0.7981132988064893e01, -0.3152159432874371e02,
     0.1631930543123136e02, -0.6058818238834054e01,
 ])
+# continuous extension (dense output) of Hairer & Wanner's RODAS
+_D2 = np.array([0.1012623508344586e02, -0.7487995877610167e01, -0.3480091861555747e02,
+                -0.7992771707568823e01, 0.1025137723295662e01])
+_D3 = np.array([-0.6762803392801253, 0.6087714651680015e01, 0.1643084320892478e02,
+                0.2476722511418386e02, -0.6594389125716872e01])
 _M = np.array([0.1221224509226641e01, 0.6019134481288629e01, 0.1253708332932087e02,
                -0.6878860361058950, 1.0, 1.0])
 
+_DENSE_CONTROL = True
 _FAC_MIN = 0.2
 _FAC_DOMAIN = 0.25  # step cut after a step left the physical domain (no error estimate to go by)
 _FAC_MAX = 6.0
@@ -92,28 +99,26 @@ _SQRT_EPS = math.sqrt(np.finfo(np.float64).eps)
 
 
 @njit(**_JIT)
-def _emit(io, t_out, t0, h, y0, f0, y1, f1, t_end, y_out, cf):
+def _emit(io, t_out, t0, h, y0, y1, cf, t_end, y_out):
     """Write the outputs in ``(t0, t_end]`` of the step ``t0 -> t0 + h``; next output index.
 
-    Cubic Hermite interpolation through both ends and their derivatives, evaluated
-    as ``y0 + s (h f0 + s (c2 + s c3))`` with the coefficients (``cf``, scratch of
-    shape (2, n)) formed once per step.
+    Rodas4's own continuous extension (Hairer & Wanner's RODAS, order 3, built from
+    the stages): ``y(t0 + s h) = (1-s) y0 + s (y1 + (1-s) (w2 + s w3))`` with ``w2``,
+    ``w3`` fixed combinations of the first five stages (``cf``, scratch of shape (2,
+    n)). Unlike a cubic Hermite interpolant it uses no derivative at the step's ends:
+    for a stiff state a tolerance-sized error in ``y`` makes ``f`` wrong by ``|lambda|``
+    times as much, which a Hermite interpolant carries into the middle of the step
+    multiplied by ``h |lambda|`` (measured: 600x the tolerance on a stiff
+    Prothero-Robinson problem, chamber pressures far below the vapour pressure).
     """
     n_out = t_out.size
-    if io >= n_out or t_out[io] > t_end:
-        return io
     n = y0.size
-    for i in range(n):
-        d = y1[i] - y0[i]
-        a = h * f0[i]
-        b = h * f1[i]
-        cf[0, i] = 3.0 * d - 2.0 * a - b
-        cf[1, i] = a + b - 2.0 * d
     while io < n_out and t_out[io] <= t_end:
         s = (t_out[io] - t0) / h
+        s1 = 1.0 - s
         row = y_out[io]
         for i in range(n):
-            row[i] = y0[i] + s * (h * f0[i] + s * (cf[0, i] + s * cf[1, i]))
+            row[i] = s1 * y0[i] + s * (y1[i] + s1 * (cf[0, i] + s * cf[1, i]))
         io += 1
     return io
 
@@ -206,9 +211,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     y = y0.copy()
     ynew = y0.copy()
     ytmp = y0.copy()
-    y_prev = y0.copy()
-    f_prev = np.zeros(n)
     cf = np.zeros((2, n))
+    slope = np.zeros(n)  # derivative of the previous step's continuous extension at its end
     f0 = np.zeros(n)
     fs = np.zeros(n)
     fdt = np.zeros(n)
@@ -245,12 +249,6 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     h_prev = 0.0  # last accepted step and its error, for the predictive controller
     err_prev = 1.0
     status = SUCCESS
-    # The derivative at the end of an accepted step comes with the next step's
-    # Jacobian (one evaluation of the problem instead of two), so the outputs inside
-    # an accepted step are interpolated once that derivative is known: ``pending``.
-    pending = False
-    t_prev = 0.0
-    h_last = 0.0
     tseg = 0.0
     nseg = bounds.size - 1
     for s in range(nseg):
@@ -262,6 +260,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         t = ta
         last_rejected = False
         restart = s > 0
+        seg_start = True
         while t < tb:
             if stats[0] + stats[1] >= max_steps:
                 status = MAX_STEPS
@@ -304,9 +303,11 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                     fdt[i] = (fs[i] - f0[i]) * inv_dt
                 stats[2] += 1
             stats[3] += 1
-            if pending:
-                io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, f0, t, y_out, cf)
-                pending = False
+            if seg_start:
+                # no step before in this segment: the extension must start along f
+                for i in range(n):
+                    slope[i] = f0[i]
+                seg_start = False
             if restart:
                 # past a breakpoint the step carried over from before it is no guide to
                 # the new dynamics: estimate one rather than reject down from it
@@ -383,10 +384,21 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                 if ok and inside:
                     problem_atol(y, ynew, p, atol, atol_s)
                     err = 0.0
+                    err_d = 0.0
                     for i in range(n):
+                        cf[0, i] = (_D2[0] * k[0, i] + _D2[1] * k[1, i] + _D2[2] * k[2, i] + _D2[3] * k[3, i]
+                                    + _D2[4] * k[4, i])
+                        cf[1, i] = (_D3[0] * k[0, i] + _D3[1] * k[1, i] + _D3[2] * k[2, i] + _D3[3] * k[3, i]
+                                    + _D3[4] * k[4, i])
                         sc = atol_s[i] + rtol * max(abs(y[i]), abs(ynew[i]))
                         e = k[5, i] / sc
                         err += e * e
+                        # the continuous extension's start slope against the one the step
+                        # before ended with: a mismatch d moves the middle of the cubic by h d / 8
+                        e = (ynew[i] - y[i] + cf[0, i] - h * slope[i]) / (8.0 * sc)
+                        err_d += e * e
+                    if _DENSE_CONTROL:
+                        err = max(err, err_d)
                     err = math.sqrt(err / n_err)
                     if not math.isfinite(err):
                         err = math.inf
@@ -397,15 +409,14 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                 if err <= 1.0:
                     accepted = True
                     tnew = t + h if t + h < tb else tb
+                    io = _emit(io, t_out, t, h, y, ynew, cf, tnew, y_out)
+                    inv_h = 1.0 / h
                     for i in range(n):
-                        y_prev[i] = y[i]
-                        f_prev[i] = f0[i]
+                        slope[i] = (ynew[i] - y[i] - cf[0, i] - cf[1, i]) * inv_h
+                    for i in range(n):
                         y[i] = ynew[i]
                         ytmp[i] = ynew[i]
-                    t_prev = t
-                    h_last = h
                     t = tnew
-                    pending = True
                     stats[0] += 1
                     # step control with Gustafsson's predictive correction, as in Hairer's RODAS
                     e_c = max(err, 1e-10)
@@ -440,13 +451,6 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         break
             if status != SUCCESS:
                 break
-        if pending:
-            # the segment's last step (or the last one before a failure): its end
-            # derivative with this segment's commands
-            problem_rhs(t, y, p, tab, tseg, fs)
-            stats[2] += 1
-            io = _emit(io, t_out, t_prev, h_last, y_prev, f_prev, y, fs, t, y_out, cf)
-            pending = False
         if status != SUCCESS:
             break
     stats[4] = io
