@@ -24,8 +24,17 @@ from .model.rhs import evaluate_light, evaluate_outputs, rhs
 from .result import Result, SimulationError, SolverStats
 from .solver import rodas
 
-__all__ = ["Rodas4", "ScipyReference", "simulate", "simulate_batch", "BatchResult", "Convergence",
-           "check_convergence", "metric_changes", "STUDY_RTOL"]
+__all__ = [
+    "STUDY_RTOL",
+    "BatchResult",
+    "Convergence",
+    "Rodas4",
+    "ScipyReference",
+    "check_convergence",
+    "metric_changes",
+    "simulate",
+    "simulate_batch",
+]
 
 
 def _check_options(opt: object, ints: tuple[str, ...], positive: tuple[str, ...], infinite: tuple[str, ...]) -> None:
@@ -117,7 +126,7 @@ _DEFAULT_SOLVER = Rodas4()
 # The loosest tolerance at which every metric of the presets and of a random sample of
 # configurations stays within 1e-3 relative of its converged value (docs/model.md,
 # tests/test_solver_tolerance.py): the default of sweeps and design studies.
-STUDY_RTOL = 1e-4
+STUDY_RTOL = 3e-5
 
 
 def _segment_mid(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
@@ -453,7 +462,7 @@ class Convergence:
 
 
 def check_convergence(actuator: Actuator, experiment: Experiment, solver: Rodas4 | None = None,
-                      factor: float = 0.1) -> Convergence:
+                      factor: float = 0.1, result: Result | None = None) -> Convergence:
     """Run at ``solver``'s tolerance and again at ``factor`` times it; compare the metrics.
 
     A small change says the metrics are converged at the run's tolerance (the tighter
@@ -470,6 +479,8 @@ def check_convergence(actuator: Actuator, experiment: Experiment, solver: Rodas4
         Tolerances of the run checked; default ``Rodas4()``.
     factor : float
         Tolerance of the rerun relative to the run's, in (0, 1).
+    result : Result, optional
+        The run at ``solver``'s tolerance if already done (it is not repeated).
 
     Returns
     -------
@@ -486,7 +497,7 @@ def check_convergence(actuator: Actuator, experiment: Experiment, solver: Rodas4
     if not 0.0 < factor < 1.0:
         raise ValueError(f"factor must lie in (0, 1), got {factor}")
     tight = replace(solver, rtol=solver.rtol * factor)
-    m = simulate(actuator, experiment, solver).metrics()
+    m = (simulate(actuator, experiment, solver) if result is None else result).metrics()
     r_ref = simulate(actuator, experiment, tight)
     m_ref = r_ref.metrics()
     return Convergence(solver.rtol, tight.rtol, m, m_ref, metric_changes(m, m_ref, r_ref))

@@ -12,7 +12,7 @@ from typing import Any
 from ..errors import UserError
 from .common import add_set_argument, add_source_arguments, positive_int, resolve_source
 
-__all__ = ["register", "cmd_simulate", "metrics_table", "METRIC_UNITS"]
+__all__ = ["METRIC_UNITS", "cmd_simulate", "metrics_table", "register"]
 
 #: Display of each metric in the table: (label, unit, factor applied to the SI value).
 _METRIC_DISPLAY: dict[str, tuple[str, str, float]] = {
@@ -69,7 +69,24 @@ def register(sub: Any) -> None:
     p.add_argument("--max-steps", type=positive_int("--max-steps"), default=None, metavar="N",
                    help="the solver's step budget (default 200000); raise it for long runs, e.g. a 1000 s "
                         "square wave")
+    p.add_argument("--rtol", default=None, metavar="TOL", help="relative tolerance of the solver (default 1e-6)")
+    p.add_argument("--check-convergence", action="store_true",
+                   help="rerun at a tenth of the tolerance and report how much each metric changed")
     p.set_defaults(func=cmd_simulate)
+
+
+def _rtol(text: str | None) -> float:
+    from ..simulate import Rodas4
+
+    if text is None:
+        return Rodas4().rtol
+    try:
+        value = float(text)
+    except ValueError:
+        raise UserError(f"--rtol: {text!r} is not a number") from None
+    if not 1e-13 <= value < 1.0:
+        raise UserError(f"--rtol: {text} must lie in [1e-13, 1)")
+    return value
 
 
 def _fmt(value: float, factor: float) -> str:
@@ -139,13 +156,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """
     from ..config import read_config
     from ..errors import RunError
-    from ..simulate import Rodas4, simulate
+    from ..simulate import Rodas4, check_convergence, simulate
 
+    solver = Rodas4(rtol=_rtol(args.rtol), **({} if args.max_steps is None else {"max_steps": args.max_steps}))
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
     exp = cfg.experiments[args.experiment]
     try:
-        result = simulate(cfg.actuator, exp, None if args.max_steps is None else Rodas4(max_steps=args.max_steps))
+        result = simulate(cfg.actuator, exp, solver)
+        conv = check_convergence(cfg.actuator, exp, solver, result=result) if args.check_convergence else None
     except RunError as exc:
         raise UserError(f"{cfg.actuator.name!r}, {args.experiment} experiment: {exc}") from None
     metrics = result.metrics()
@@ -157,7 +176,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "overrides": list(args.overrides),
         "metrics": _jsonable(metrics),
         "units": {k: _si_unit(k) for k in metrics},
+        "rtol": solver.rtol,
     }
+    if conv is not None:
+        report["convergence"] = {"reference_rtol": conv.reference_rtol, "max_change": conv.max_change,
+                                 "worst": conv.worst, "changes": _jsonable(conv.changes)}
     written: list[Path] = []
     if args.out is not None:
         out: Path = args.out
@@ -173,6 +196,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     label = preset if preset is not None else config
     print(f"{cfg.actuator.name} ({label}), {args.experiment} experiment, {exp.duration * 1e3:g} ms simulated")
     print(metrics_table(metrics))
+    if conv is not None:
+        verdict = "converged" if conv.converged() else "NOT converged: tighten --rtol"
+        print(f"convergence: rerun at rtol {conv.reference_rtol:g} changed the metrics by at most "
+              f"{conv.max_change:.2g} (relative, {conv.worst}): {verdict} (threshold 1e-3)")
     for p in written:
         print(f"wrote {p}")
     return 0

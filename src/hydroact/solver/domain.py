@@ -35,8 +35,27 @@ import math
 from numba import njit
 
 from ..model.layout import (
-    A_AREA, A_KSTOP, A_MAX, A_MIN, A_PRESENT, K_A1, K_A2, K_ACC1, K_ACC2, K_KSTOP, K_PAMB, K_PCAVW, K_PS1,
-    K_PS2, K_PVAP, K_STROKE, P1, P2, X, XA1, XA2,
+    A_AREA,
+    A_KSTOP,
+    A_MAX,
+    A_MIN,
+    A_PRESENT,
+    K_A1,
+    K_A2,
+    K_ACC1,
+    K_ACC2,
+    K_KSTOP,
+    K_PAMB,
+    K_PCAVW,
+    K_PS1,
+    K_PS2,
+    K_PVAP,
+    K_STROKE,
+    P1,
+    P2,
+    XA1,
+    XA2,
+    X,
 )
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
