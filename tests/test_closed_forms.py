@@ -488,7 +488,9 @@ def test_disturbance_imposed_motion() -> None:
     assert r["x"][-1] - r["x"][0] == pytest.approx(exp.peak_velocity * exp.pulse_duration / 2, rel=1e-6)
     v_th = np.where((r.t > exp.start_time) & (r.t < exp.start_time + exp.pulse_duration),
                     exp.peak_velocity * np.sin(math.pi * tau / exp.pulse_duration) ** 2, 0.0)
-    assert np.max(np.abs(r["v"] - v_th)) < 1e-6 * exp.peak_velocity
+    # v's absolute tolerance is rtol x 0.1 m/s = 1e-7 m/s; outputs between steps come from the solver's
+    # continuous extension, whose error is controlled to about that tolerance (1.3e-7 measured), not below it
+    assert np.max(np.abs(r["v"] - v_th)) < 2e-6 * exp.peak_velocity
 
 
 # ============================================================================ initial steady state, cavitation floor
