@@ -26,8 +26,9 @@ and writing the same output grid:
   step sizes dividing the output spacing.
 
 For each workload it prints every run (time, max position error, and the rise-time or
-disturbance-force error), then, for each error level from 1 mm to 1e-6 mm, the fastest
-solver that reaches it and how much slower every other solver family's fastest run is.
+disturbance-force error), then, for each error level from 1 mm to 1e-6 mm (for the
+disturbance, whose load motion is prescribed: relative force error 1e-2 .. 1e-8), the
+fastest solver that reaches it and how much slower every other solver family's fastest run is.
 Times are medians over interleaved rounds (every configuration once per round). A
 missing optional package (``pip install hydroact[bench]``) is reported and skipped.
 """
@@ -63,6 +64,7 @@ except ImportError:
     CVODE = None
 
 LEVELS_MM = (1.0, 1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
+LEVELS_REL = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
 
 
 # --------------------------------------------------------------------------------------- workloads
@@ -131,7 +133,10 @@ class Reduced:
 
 
 # numbalsoda: data = [t_seg, n_act, n_par, n_tab, idx(n_act), scale(n_act), y0(25), params, table(3 x n_tab)]
-@cfunc(numbalsoda.lsoda_sig if numbalsoda is not None else "void(float64, CPointer(float64), CPointer(float64), CPointer(float64))")
+_LSODA_SIG = "void(float64, CPointer(float64), CPointer(float64), CPointer(float64))"
+
+
+@cfunc(numbalsoda.lsoda_sig if numbalsoda is not None else _LSODA_SIG)
 def _lsoda_rhs(t, u_, du_, data_):
     head = carray(data_, (4,))
     na, npar, ntab = int(head[1]), int(head[2]), int(head[3])
@@ -291,7 +296,8 @@ def configurations(act: h.Actuator, exp: h.Experiment, asm: Assembled, quick: bo
     return cfg
 
 
-def bench_workload(name: str, act: h.Actuator, exp: h.Experiment, rounds: int, quick: bool) -> None:
+def bench_workload(name: str, act: h.Actuator, exp: h.Experiment, rounds: int, quick: bool,
+                   families: set[str] | None = None) -> None:
     asm = assemble(act, exp)
     ref = h.simulate(act, exp, h.Rodas4(rtol=1e-10))
     ref11 = h.simulate(act, exp, h.Rodas4(rtol=1e-11))
@@ -300,7 +306,7 @@ def bench_workload(name: str, act: h.Actuator, exp: h.Experiment, rounds: int, q
     mname = "force" if isinstance(exp, h.Disturbance) else "rise time"
     print(f"\n=== {name}: {exp.duration:g} s, reference rtol 1e-10 ({ref.stats.accepted_steps} steps); "
           f"its max |x| change against rtol 1e-11: {np.max(np.abs(ref11['x'] - ref_x)) * 1e3:.2g} mm")
-    cfgs = configurations(act, exp, asm, quick)
+    cfgs = [c for c in configurations(act, exp, asm, quick) if families is None or c[0] in families]
     times: dict[int, list[float]] = {i: [] for i in range(len(cfgs))}
     errs: dict[int, tuple[float, float]] = {}
     for i, (_, _, fn) in enumerate(cfgs):  # warm-up (compilation), and the errors
@@ -320,12 +326,18 @@ def bench_workload(name: str, act: h.Actuator, exp: h.Experiment, rounds: int, q
         ex, em = errs[i]
         print(f"{fam:<14}{setting:<14}{med[i] * 1e3:>10.3f}{ex * 1e3:>13.3g}{em:>20.3g}")
     fams = list(dict.fromkeys(f for f, _, _ in cfgs))
-    print(f"\nfastest per error level (max position error), {name}:")
-    print(f"{'level mm':>9}  {'fastest':<26}{'time ms':>9}   ratio of every other solver's fastest run to hydroact's")
-    for lev in LEVELS_MM:
+    # under the disturbance the load motion is prescribed: the position error says nothing,
+    # the force the actuator develops is what the experiment measures
+    by_force = isinstance(exp, h.Disturbance)
+    what, levels, unit = (("relative max-force error", LEVELS_REL, "rel") if by_force
+                          else ("max position error", LEVELS_MM, "mm"))
+    print(f"\nfastest per error level ({what}), {name}:")
+    print(f"{'level ' + unit:>9}  {'fastest':<26}{'time ms':>9}   every other solver's fastest run / hydroact's")
+    for lev in levels:
         best: dict[str, tuple[float, str]] = {}
         for i, (fam, setting, _) in enumerate(cfgs):
-            if errs[i][0] * 1e3 <= lev and math.isfinite(med[i]):
+            e = errs[i][1] if by_force else errs[i][0] * 1e3
+            if e <= lev and math.isfinite(med[i]):
                 if fam not in best or med[i] < best[fam][0]:
                     best[fam] = (med[i], setting)
         if not best:
@@ -343,6 +355,9 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer rounds and tolerances")
     ap.add_argument("--rounds", type=int, default=None, help="interleaved timing rounds (default 9, quick 3)")
     ap.add_argument("--only", default=None, help="comma-separated workloads (step,disturbance,servo,square5)")
+    ap.add_argument("--solvers", default=None,
+                    help="comma-separated solver families (hydroact,numbalsoda,cvode,scipy-lsoda,scipy-radau,"
+                         "rk4-fixed,rodas4-fixed); default all")
     args = ap.parse_args()
     rounds = args.rounds or (3 if args.quick else 9)
     print(f"hydroact work-precision benchmark, python {sys.version.split()[0]}, {rounds} interleaved rounds")
@@ -352,7 +367,7 @@ def main() -> None:
     wl = workloads()
     for name in (args.only.split(",") if args.only else wl):
         act, exp = wl[name]
-        bench_workload(name, act, exp, rounds, args.quick)
+        bench_workload(name, act, exp, rounds, args.quick, set(args.solvers.split(",")) if args.solvers else None)
 
 
 if __name__ == "__main__":

@@ -35,7 +35,8 @@ def step_result():
 
 def test_metric_changes_by_hand(step_result) -> None:
     ref = {"rise_time": 0.028, "overshoot": 0.0, "settling_time": 0.0550, "steady_state_error": 1e-5,
-           "peak_pressure_1": 1.3e7, "energy_supply": 90.0, "energy_throttle_r1": 2.0, "max_disturbance_force": math.nan}
+           "peak_pressure_1": 1.3e7, "energy_supply": 90.0, "energy_throttle_r1": 2.0,
+           "max_disturbance_force": math.nan}
     val = {"rise_time": 0.02803, "overshoot": 0.005, "settling_time": 0.0552, "steady_state_error": 2e-5,
            "peak_pressure_1": 1.3e7 * (1 + 2e-4), "energy_supply": 90.09, "energy_throttle_r1": 2.009,
            "max_disturbance_force": math.nan}

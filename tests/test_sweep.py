@@ -21,11 +21,14 @@ import pytest
 import hydroact
 from hydroact.cli import main
 from hydroact.config import read_config
+from hydroact.simulate import STUDY_RTOL
 from hydroact.studies import SweepError, generate_points, parse_param, plan_sweep, resolve_params, run_sweep
 
 #: Short experiments keep the sweeps fast.
 SHORT = ("experiment.step.duration=50 ms", "experiment.disturbance.duration=80 ms")
 STIFF = "accumulators.stiffness=log:1e4 N/m:1e8 N/m:{n}"
+
+STUDY_SOLVER = hydroact.Rodas4(rtol=STUDY_RTOL)  # what sweeps run at by default
 
 
 def _values(spec: str, source: str = "default") -> np.ndarray:
@@ -138,7 +141,7 @@ def test_sweep_equals_a_loop_of_simulate(tmp_path: Path) -> None:
         act = cfg.actuator.with_values(**{"accumulators.stiffness": row["accumulators.stiffness"],
                                           "piston.mass": row["piston.mass"]})
         for exp in ("step", "disturbance"):
-            ref = hydroact.simulate(act, cfg.experiments[exp]).metrics()
+            ref = hydroact.simulate(act, cfg.experiments[exp], STUDY_SOLVER).metrics()
             for k, v in ref.items():
                 got = row[f"{exp}.{k}"]
                 if math.isnan(v):
@@ -387,6 +390,6 @@ def test_experiment_keys_and_initial_position_can_be_swept(tmp_path: Path) -> No
         exp = hydroact.Step(**{**{f: getattr(cfg.experiments["step"], f) for f in ("duration", "sample_time",
                                                                                     "start_time")},
                                "amplitude": row["experiment.step.amplitude"]})
-        ref = hydroact.simulate(act, exp).metrics()
+        ref = hydroact.simulate(act, exp, STUDY_SOLVER).metrics()
         assert row["step.rise_time"] == pytest.approx(ref["rise_time"], rel=1e-12)
         assert row["step.peak_pressure_1"] == pytest.approx(ref["peak_pressure_1"], rel=1e-12)

@@ -22,7 +22,7 @@ from .model import layout as L
 from .model.assembly import Assembled, assemble
 from .model.rhs import evaluate_light, evaluate_outputs, rhs
 from .result import Result, SimulationError, SolverStats
-from .solver import rodas
+from .solver import rodas, tolerances
 
 __all__ = [
     "STUDY_RTOL",
@@ -82,7 +82,7 @@ class Rodas4:
         Largest step [s].
     """
 
-    rtol: float = 1e-6
+    rtol: float = tolerances.SIMULATION_RTOL
     atol_factor: float = 1.0
     max_steps: int = 200_000
     first_step: float = 1e-6
@@ -123,10 +123,8 @@ class ScipyReference:
 
 _DEFAULT_SOLVER = Rodas4()
 
-# The loosest tolerance at which every metric of the presets and of a random sample of
-# configurations stays within 1e-3 relative of its converged value (docs/model.md,
-# tests/test_solver_tolerance.py): the default of sweeps and design studies.
-STUDY_RTOL = 3e-5
+# the default of sweeps and design studies (its evidence: hydroact.solver.tolerances)
+STUDY_RTOL = tolerances.STUDY_RTOL
 
 
 def _segment_mid(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:

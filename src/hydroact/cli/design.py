@@ -53,6 +53,9 @@ def register(sub: Any) -> None:
     p.add_argument("--k-max", default="1e8 N/m", metavar="STIFFNESS",
                    help="stiffest stiffness of the grid (default 1e8 N/m)")
     p.add_argument("--points", default="30", metavar="N", help="grid points, log spaced (default 30)")
+    p.add_argument("--rtol", type=float, default=None, metavar="TOL",
+                   help="relative tolerance of the solver (default 3e-5, the study tolerance: every metric "
+                        "within 1e-3 of its converged value on the presets and a random sample)")
     add_set_argument(p)
     p.add_argument("--out", default=None, metavar="DIR", type=Path,
                    help="write design.json, design_curves.csv and design.png to DIR")
@@ -104,7 +107,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     cfg = read_config(source, args.overrides)
     grid = stiffness_grid(kmin, kmax, points)
     res = design_compliance(cfg.actuator, rmax, fmax, args.priority, grid,
-                            step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"])
+                            step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"], rtol=args.rtol)
     if not np.isfinite(res.rise).any() and not np.isfinite(res.force).any():
         raise UserError(f"{cfg.actuator.name!r}: every simulation of the grid failed")
     report: dict[str, Any] = {"preset": preset, "config": config, "actuator": cfg.actuator.name,

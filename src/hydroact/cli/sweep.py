@@ -71,6 +71,9 @@ def register(sub: Any) -> None:
                    help="lhs: Latin hypercube (default); random: independent draws")
     p.add_argument("--seed", type=int, default=0, metavar="S",
                    help="seed of the sampling and of the shuffle of points into chunks (default 0)")
+    p.add_argument("--rtol", type=float, default=None, metavar="TOL",
+                   help="relative tolerance of the solver (default 3e-5, the study tolerance: every metric "
+                        "within 1e-3 of its converged value on the presets and a random sample)")
     p.add_argument("--experiment", "-e", choices=EXPERIMENT_CHOICES, default="both",
                    help="experiments to run at each point (default: both = step and disturbance)")
     add_set_argument(p)
@@ -116,7 +119,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         chunk_size = (stored_chunk_size(args.out) if args.resume else None) or DEFAULT_CHUNK_SIZE
     try:
         plan = plan_sweep(source, args.params, overrides=args.overrides, experiments=args.experiment,
-                          samples=args.samples, sampling=args.sampling, seed=args.seed, chunk_size=chunk_size)
+                          samples=args.samples, sampling=args.sampling, seed=args.seed, chunk_size=chunk_size,
+                          rtol=args.rtol)
         summary = run_sweep(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
                             quiet=args.quiet)
     except KeyboardInterrupt:

@@ -23,7 +23,7 @@ import numpy as np
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
 from ..metrics import energy, max_disturbance_force, step_info
-from ..simulate import simulate_batch
+from ..simulate import Rodas4, simulate_batch
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -119,8 +119,8 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
 
 
 def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step: Step | None = None,
-                         disturbance: Disturbance | None = None, keep_results: bool = False
-                         ) -> tuple[np.ndarray, np.ndarray, dict]:
+                         disturbance: Disturbance | None = None, keep_results: bool = False,
+                         rtol: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
     """Rise time [s] and maximum disturbance force [N] at each stiffness (``inf`` = rigid).
 
     Two :func:`~hydroact.simulate_batch` calls (one per experiment). Failed runs give NaN.
@@ -137,6 +137,8 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
         Disturbance experiment for the maximum force (default ``Disturbance()``).
     keep_results : bool
         Also return the simulation results in ``extra`` (default False).
+    rtol : float, optional
+        Relative tolerance of the solver (default: that of :class:`~hydroact.Rodas4`).
 
     Returns
     -------
@@ -150,8 +152,9 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
     step = Step() if step is None else step
     disturbance = Disturbance() if disturbance is None else disturbance
     acts = [with_stiffness(actuator, float(k)) for k in stiffnesses]
-    bs = simulate_batch(acts, step)
-    bd = simulate_batch(acts, disturbance)
+    solver = Rodas4() if rtol is None else Rodas4(rtol=rtol)
+    bs = simulate_batch(acts, step, solver)
+    bd = simulate_batch(acts, disturbance, solver)
     srows = _metrics_of(bs.results, bs.errors, "step")
     drows = _metrics_of(bd.results, bd.errors, "disturbance")
     rise = np.array([r.get("rise_time", math.nan) for r in srows], dtype=float)

@@ -36,7 +36,7 @@ import numpy as np
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
 from ..metrics import max_disturbance_force, step_info
-from ..simulate import simulate_batch
+from ..simulate import STUDY_RTOL, Rodas4, simulate_batch
 from .compliance import RIGID, evaluate_stiffnesses, stiffness_grid, with_stiffness
 
 if TYPE_CHECKING:
@@ -203,11 +203,12 @@ def curve_evaluator(stiffness: Sequence[float], rise: Sequence[float], force: Se
     return ev
 
 
-def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None) -> tuple[Evaluator, bool]:
+def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None,
+                  rtol: float) -> tuple[Evaluator, bool]:
     """(evaluator, is_simulation)."""
     if isinstance(source, Actuator):
         def ev(ks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-            r, f, _ = evaluate_stiffnesses(source, list(ks), step, disturbance)
+            r, f, _ = evaluate_stiffnesses(source, list(ks), step, disturbance, rtol=rtol)
             return r, f
 
         return ev, True
@@ -281,7 +282,7 @@ def _cross(store: dict[float, tuple[float, float]], a: float, b: float, metric: 
 def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_disturbance_force: float = math.nan,
                       priority: str = "speed", grid: Sequence[float] | None = None, *, step: Step | None = None,
                       disturbance: Disturbance | None = None, refine_rounds: int = 3, per_round: int = 3,
-                      include_rigid: bool = True) -> DesignResult:
+                      include_rigid: bool = True, rtol: float | None = None) -> DesignResult:
     """Choose the accumulator stiffness from speed and disturbance-force requirements.
 
     Parameters
@@ -306,6 +307,9 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         shrinks it by ``per_round + 1`` (default 3 x 3: brackets 64 times finer than the grid).
     include_rigid : bool
         Also evaluate the no-accumulator limit (actuator sources only).
+    rtol : float, optional
+        Solver tolerance for an actuator source; default ``hydroact.simulate.STUDY_RTOL``,
+        the loosest at which every metric stays within 1e-3 of its converged value.
 
     Returns
     -------
@@ -319,7 +323,7 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
-    ev, is_sim = _as_evaluator(source, step, disturbance)
+    ev, is_sim = _as_evaluator(source, step, disturbance, STUDY_RTOL if rtol is None else rtol)
     rmax, fmax = float(max_rise_time), float(max_disturbance_force)
 
     rigid_pt = None
@@ -457,7 +461,7 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 
 
 def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], step: Step | None = None,
-                 disturbance: Disturbance | None = None) -> pd.DataFrame:
+                 disturbance: Disturbance | None = None, rtol: float | None = None) -> pd.DataFrame:
     """Rise time and disturbance force over the full grid of two or more design parameters.
 
     ``parameters`` maps a dotted key (``"accumulators.area"``, ``"controller.kp"``, ...,
@@ -476,6 +480,8 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         Step experiment for the rise time (default ``Step()``).
     disturbance : Disturbance, optional
         Disturbance experiment for the maximum force (default ``Disturbance()``).
+    rtol : float, optional
+        Solver tolerance; default ``hydroact.simulate.STUDY_RTOL``.
 
     Returns
     -------
@@ -497,8 +503,9 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         if vals:
             act = act.with_values(**vals)
         acts.append(act)
-    bs = simulate_batch(acts, Step() if step is None else step)
-    bd = simulate_batch(acts, Disturbance() if disturbance is None else disturbance)
+    solver = Rodas4(rtol=STUDY_RTOL if rtol is None else rtol)
+    bs = simulate_batch(acts, Step() if step is None else step, solver)
+    bd = simulate_batch(acts, Disturbance() if disturbance is None else disturbance, solver)
     rows = []
     for c, rs, es, rd, ed in zip(combos, bs.results, bs.errors, bd.results, bd.errors):
         row: dict[str, Any] = dict(zip(keys, c))

@@ -56,9 +56,11 @@ class ChunkTask(dict):  # a plain mapping: pickles small and stable
 
 
 def make_task(cfg: Config, keys: Sequence[str], integer_keys: Sequence[str], experiments: Sequence[str],
-              seed: int) -> ChunkTask:
+              seed: int, rtol: float | None = None) -> ChunkTask:
+    from ..solver.tolerances import STUDY_RTOL
+
     return ChunkTask(cfg=cfg, keys=tuple(keys), integer_keys=tuple(integer_keys),
-                     experiments=tuple(experiments), seed=int(seed))
+                     experiments=tuple(experiments), seed=int(seed), rtol=STUDY_RTOL if rtol is None else float(rtol))
 
 
 def _launch_guard() -> contextlib.AbstractContextManager[Any]:
@@ -120,9 +122,10 @@ def run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.nd
 
 
 def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.ndarray) -> pd.DataFrame:
-    from ..simulate import simulate_batch
+    from ..simulate import Rodas4, simulate_batch
 
     cfg: Config = task["cfg"]
+    solver = Rodas4(rtol=task["rtol"])
     keys: tuple[str, ...] = task["keys"]
     n = len(indices)
     reasons: list[list[str]] = [[] for _ in range(n)]
@@ -147,13 +150,13 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
             acts = [points[r][0] for r in rows]  # type: ignore[index]
             exp = points[rows[0]][1][name]  # type: ignore[index]
             try:
-                batch = simulate_batch(acts, exp, seed=int(task["seed"]) + int(chunk_id))
+                batch = simulate_batch(acts, exp, solver, seed=int(task["seed"]) + int(chunk_id))
                 outcomes = list(zip(batch.results, batch.errors))
             except Exception:  # unexpected: run the points one by one so only the culprit fails
                 outcomes = []
                 for a in acts:
                     try:
-                        b = simulate_batch([a], exp)
+                        b = simulate_batch([a], exp, solver)
                         outcomes.append((b.results[0], b.errors[0]))
                     except Exception as exc:
                         outcomes.append((None, _message(exc)))

@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 
 from ..config import Config
+from ..solver.tolerances import STUDY_RTOL
 from . import store
 from .executors import ChunkFailure, DaskExecutor, LocalExecutor, WorkerProblem, make_task
 from .grid import SAMPLING_METHODS, ParamSpec, SweepError, generate_points, resolve_params
@@ -62,6 +63,7 @@ class SweepPlan:
     seed: int
     chunk_size: int
     chunks: tuple[tuple[int, ...], ...]
+    rtol: float = STUDY_RTOL  # the solver's relative tolerance
 
     @property
     def keys(self) -> tuple[str, ...]:
@@ -85,6 +87,7 @@ class SweepPlan:
             "samples": self.samples,
             "sampling": self.sampling,
             "seed": self.seed,
+            "rtol": self.rtol,
             "experiments": list(self.experiments),
             "n_points": self.n_points,
             "point_columns": list(self.keys),
@@ -144,7 +147,7 @@ def _chunks(n: int, chunk_size: int, seed: int) -> tuple[tuple[int, ...], ...]:
 def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec] = (),
                overrides: Sequence[str] = (), experiments: str | Sequence[str] = "both",
                samples: int | None = None, sampling: str = "lhs", seed: int = 0,
-               chunk_size: int = DEFAULT_CHUNK_SIZE) -> SweepPlan:
+               chunk_size: int = DEFAULT_CHUNK_SIZE, rtol: float | None = None) -> SweepPlan:
     """Validate a sweep and generate its points and chunks.
 
     Parameters
@@ -161,12 +164,17 @@ def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec]
         shuffle of points into chunks.
     chunk_size : int
         Points per chunk.
+    rtol : float, optional
+        Relative tolerance of the solver; default ``hydroact.simulate.STUDY_RTOL``, the
+        loosest at which every metric stays within 1e-3 of its converged value.
 
     Raises
     ------
     SweepError, ConfigError
         Invalid specs, keys, values or options (one-line messages).
     """
+    if rtol is not None and not (isinstance(rtol, (int, float)) and 1e-13 <= rtol < 1.0):
+        raise SweepError(f"--rtol must lie in [1e-13, 1), got {rtol!r}")
     if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) or chunk_size < 1:
         raise SweepError(f"--chunk-size must be an integer >= 1, got {chunk_size!r}")
     if sampling not in SAMPLING_METHODS:
@@ -177,12 +185,13 @@ def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec]
     points = generate_points(specs, samples, sampling, seed)
     return SweepPlan(config=cfg, source=source, overrides=tuple(overrides), specs=tuple(specs), points=points,
                      experiments=exps, samples=samples, sampling=sampling, seed=int(seed),
-                     chunk_size=int(chunk_size), chunks=_chunks(points.shape[0], int(chunk_size), int(seed)))
+                     chunk_size=int(chunk_size), chunks=_chunks(points.shape[0], int(chunk_size), int(seed)),
+                     rtol=STUDY_RTOL if rtol is None else float(rtol))
 
 
 # --------------------------------------------------------------------------- resume
 
-_MATCH_FIELDS = ("format", "hydroact_version", "config_toml", "params", "samples", "sampling", "seed",
+_MATCH_FIELDS = ("format", "hydroact_version", "config_toml", "params", "samples", "sampling", "seed", "rtol",
                  "experiments", "n_points", "point_columns", "points", "chunk_size", "chunks")
 _LABELS = {"config_toml": "resolved configuration", "params": "--param specs", "points": "points",
            "hydroact_version": "hydroact version", "chunk_size": "--chunk-size", "chunks": "chunks",
@@ -202,7 +211,7 @@ def _check_resume(out: Path, plan: SweepPlan) -> None:
         if old.get(k) != new.get(k):
             what = _LABELS.get(k, f"--{k}")
             detail = ""
-            if k in ("samples", "sampling", "seed", "experiments", "chunk_size", "hydroact_version"):
+            if k in ("samples", "sampling", "seed", "rtol", "experiments", "chunk_size", "hydroact_version"):
                 detail = f" (stored {old.get(k)!r}, requested {new.get(k)!r})"
             raise SweepError(f"--resume: {out} holds a different sweep: its {what} differs{detail}; "
                              f"run the same command as before, or choose another --out")
@@ -281,7 +290,8 @@ def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler:
     done = store.completed_chunks(out, chunks)
     todo = [cid for cid in range(len(chunks)) if cid not in done]
     n_done = sum(len(chunks[c]) for c in done)
-    task = make_task(plan.config, plan.keys, [s.key for s in plan.specs if s.integer], plan.experiments, plan.seed)
+    task = make_task(plan.config, plan.keys, [s.key for s in plan.specs if s.integer], plan.experiments, plan.seed,
+                     plan.rtol)
     computed = 0
     failures: list[tuple[int, str]] = []
     t_start = time.perf_counter()
