@@ -309,8 +309,11 @@ def bench_workload(name: str, act: h.Actuator, exp: h.Experiment, rounds: int, q
     cfgs = [c for c in configurations(act, exp, asm, quick) if families is None or c[0] in families]
     times: dict[int, list[float]] = {i: [] for i in range(len(cfgs))}
     errs: dict[int, tuple[float, float]] = {}
-    for i, (_, _, fn) in enumerate(cfgs):  # warm-up (compilation), and the errors
+    for i, (fam, setting, fn) in enumerate(cfgs):  # warm-up (compilation), and the errors
         wall, states = fn()
+        if states.shape[0] != asm.times.size:  # a solver that lost output rows is reported, not judged
+            print(f"note: {fam} {setting} returned {states.shape[0]} of {asm.times.size} output rows")
+            states = np.full((asm.times.size, L.N_STATES), np.nan)
         errs[i] = metric_error(states[:, L.X], key_metric(exp, asm.times, states, asm) if np.all(
             np.isfinite(states[:, L.X])) else math.nan, ref_x, ref_m)
     for rnd in range(rounds):
