@@ -238,7 +238,8 @@ def _rk4(p, tab, y0, times, bounds, m, y_out):
     s = 0
     for i in range(1, times.size):
         ta, tb = times[i - 1], times[i]
-        while s < bounds.size - 2 and ta >= bounds[s + 1]:
+        # a breakpoint and its output time may differ in the last bits: compare with a margin
+        while s < bounds.size - 2 and ta >= bounds[s + 1] - 1e-9 * (tb - ta):
             s += 1
         mid = 0.5 * (bounds[s] + bounds[s + 1])
         hh = (tb - ta) / m
