@@ -53,6 +53,9 @@ def register(sub: Any) -> None:
     p.add_argument("--k-max", default="1e8 N/m", metavar="STIFFNESS",
                    help="stiffest stiffness of the grid (default 1e8 N/m)")
     p.add_argument("--points", default="30", metavar="N", help="grid points, log spaced (default 30)")
+    p.add_argument("--rtol", type=float, default=None, metavar="TOL",
+                   help="relative tolerance of the solver (default 3e-5, the study tolerance: every metric "
+                        "within 1e-3 of its converged value on the presets and a random sample)")
     p.add_argument("--max-overshoot", default=None, metavar="PERCENT",
                    help="largest acceptable step overshoot in %%, e.g. 5 (default: no limit)")
     p.add_argument("--max-settling-time", default=None, metavar="TIME",
@@ -121,7 +124,8 @@ def cmd_design(args: argparse.Namespace) -> int:
     grid = stiffness_grid(kmin, kmax, points)
     res = design_compliance(cfg.actuator, rmax, fmax, args.priority, grid,
                             step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"],
-                            max_overshoot=max_os, max_settling_time=max_ts, require_settled=not args.allow_unsettled)
+                            max_overshoot=max_os, max_settling_time=max_ts, require_settled=not args.allow_unsettled,
+                            rtol=args.rtol)
     if not np.isfinite(res.rise).any() and not np.isfinite(res.force).any():
         raise UserError(f"{cfg.actuator.name!r}: every simulation of the grid failed")
     report: dict[str, Any] = {"preset": preset, "config": config, "actuator": cfg.actuator.name,

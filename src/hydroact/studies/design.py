@@ -35,7 +35,7 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
-from ..simulate import simulate_batch
+from ..simulate import STUDY_RTOL, Rodas4, simulate_batch
 from .compliance import RIGID, evaluate_stiffnesses, stiffness_grid, with_stiffness
 
 if TYPE_CHECKING:
@@ -294,11 +294,12 @@ def curve_evaluator(stiffness: Sequence[float], rise: Sequence[float], force: Se
     return ev
 
 
-def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None) -> tuple[Evaluator, bool]:
+def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None,
+                  rtol: float) -> tuple[Evaluator, bool]:
     """(evaluator, is_simulation)."""
     if isinstance(source, Actuator):
         def ev(ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
-            r, f, extra = evaluate_stiffnesses(source, list(ks), step, disturbance)
+            r, f, extra = evaluate_stiffnesses(source, list(ks), step, disturbance, rtol=rtol)
             aux = [{"settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
                     "on_stop": bool(extra["step_rows"][i].get("rest_on_stop", False)),
                     "overshoot": extra["step_rows"][i].get("overshoot", math.nan),
@@ -381,7 +382,8 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
                       priority: str = "speed", grid: Sequence[float] | None = None, *, step: Step | None = None,
                       disturbance: Disturbance | None = None, refine_rounds: int = 3, per_round: int = 3,
                       include_rigid: bool = True, max_overshoot: float | None = None,
-                      max_settling_time: float | None = None, require_settled: bool = True) -> DesignResult:
+                      max_settling_time: float | None = None, require_settled: bool = True,
+                      rtol: float | None = None) -> DesignResult:
     """Choose the accumulator stiffness from speed and disturbance-force requirements.
 
     A design is feasible when it meets the rise-time and force limits, and, for an
@@ -420,6 +422,9 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         Largest acceptable 2 % settling time of the step [s] (actuator sources only).
     require_settled : bool
         Count only designs that come to rest and are stable at rest (default True).
+    rtol : float, optional
+        Solver tolerance for an actuator source; default ``hydroact.simulate.STUDY_RTOL``,
+        the loosest at which every metric stays within 1e-3 of its converged value.
 
     Returns
     -------
@@ -436,7 +441,7 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
-    ev, is_sim = _as_evaluator(source, step, disturbance)
+    ev, is_sim = _as_evaluator(source, step, disturbance, STUDY_RTOL if rtol is None else rtol)
     if not is_sim and (max_overshoot is not None or max_settling_time is not None):
         raise ValueError("max_overshoot and max_settling_time need an Actuator source (simulated responses)")
     lim = Limits(float(max_rise_time), float(max_disturbance_force), max_overshoot, max_settling_time,
@@ -592,7 +597,8 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 
 
 def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], step: Step | None = None,
-                 disturbance: Disturbance | None = None, require_settled: bool = True) -> pd.DataFrame:
+                 disturbance: Disturbance | None = None, require_settled: bool = True,
+                 rtol: float | None = None) -> pd.DataFrame:
     """Rise time and disturbance force over the full grid of two or more design parameters.
 
     ``parameters`` maps a dotted key (``"accumulators.area"``, ``"controller.kp"``, ...,
@@ -615,6 +621,8 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         Disturbance experiment for the maximum force (default ``Disturbance()``).
     require_settled : bool
         Keep unsettled designs off the front (default True).
+    rtol : float, optional
+        Solver tolerance; default ``hydroact.simulate.STUDY_RTOL``.
 
     Returns
     -------
@@ -639,8 +647,9 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         if vals:
             act = act.with_values(**vals)
         acts.append(act)
-    bs = simulate_batch(acts, Step() if step is None else step)
-    bd = simulate_batch(acts, Disturbance() if disturbance is None else disturbance)
+    solver = Rodas4(rtol=STUDY_RTOL if rtol is None else rtol)
+    bs = simulate_batch(acts, Step() if step is None else step, solver)
+    bd = simulate_batch(acts, Disturbance() if disturbance is None else disturbance, solver)
     srows = _metrics_of(bs.results, bs.errors, "step")
     drows = _metrics_of(bd.results, bd.errors, "disturbance")
     scan = stability_scan(acts)
