@@ -73,8 +73,8 @@ def test_no_self_contradicting_sentences(report_text: str) -> None:
         assert not ("mostly sees a loss" in sentence and "turns into a loss" in sentence), sentence
         assert not ("holds in our model" in sentence and "does not hold" in sentence), sentence
     # a summary's better/same/worse counts cover the same conditions for every law
-    totals = {int(a) + int(b) + int(c) for a, b, c in
-              re.findall(r"better (\d+), same (\d+), worse (\d+)", report_text)}
+    totals = {int(a) + int(b) + int(c) + int(d or 0) for a, b, c, d in
+              re.findall(r"better (\d+), same (\d+), worse (\d+)(?:, n/a (\d+))?", report_text)}
     assert len(totals) <= 1, totals
 
 

@@ -54,7 +54,13 @@ def test_a_sustained_oscillation_is_neither_settled_nor_a_drift() -> None:
 def test_a_slow_creep_is_not_settled_but_not_oscillating() -> None:
     x = 0.01 * (1 - np.exp(-T / 0.01)) + 0.003 * (T / 0.3)  # still creeping 3 mm at the end
     s = settling(_fake(x))
-    assert not s.settled and not s.oscillating and "ends" in s.reason
+    assert not s.settled and not s.oscillating and "position still moves" in s.reason
+
+
+def test_a_steady_error_at_rest_is_settled() -> None:
+    """A proportional loop that stops 0.5 mm short of its command has come to rest."""
+    x = 0.0095 * (1 - np.exp(-T / 0.01))
+    assert settling(_fake(x)).settled
 
 
 def test_a_valve_limit_cycle_inside_the_position_band_is_caught() -> None:

@@ -208,8 +208,7 @@ def energy(result: Signals) -> dict[str, float]:
 class SettlingInfo:
     """Whether a response has come to rest by the end of its experiment.
 
-    ``settled`` is True when the response ends inside its band and nothing still moves
-    in the final window; ``oscillating`` when, in that window, a signal swings beyond
+    ``settled`` is True when nothing still moves beyond its band in the final window; ``oscillating`` when, in that window, a signal swings beyond
     its band back and forth (a limit cycle, e.g. at the valve limits) rather than
     drifting one way; ``reason`` says which signal failed and by how much ("" when settled).
     """
@@ -240,13 +239,14 @@ def _swing(y: np.ndarray, limit: float) -> tuple[float, bool]:
 
 
 def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTLING_WINDOW) -> SettlingInfo:
-    """Settled or not by the end of the run: band, residual motion and sustained oscillation.
+    """Settled or not by the end of the run: residual motion and sustained oscillation.
 
-    Inspected over the final ``window`` of the run: the position (a step must end
-    within ``band`` of its commanded change and move less than that band), both chamber
-    pressures (peak-to-peak within ``band`` of the supply-return range) and every valve
-    channel's opening (within ``band`` of its full range). A square wave is judged on
-    its first half period, like :func:`step_info`.
+    Inspected over the final ``window`` of the run, each signal's peak-to-peak must stay
+    within its band: the position within ``band`` of the commanded change (at rest, not
+    necessarily at the command: the steady-state error and the command-based settling
+    time of :func:`step_info` measure that), both chamber pressures within ``band`` of the
+    supply-return range, and every valve channel's opening within ``band`` of its full
+    range. A square wave is judged on its first half period, like :func:`step_info`.
 
     Parameters
     ----------
@@ -274,14 +274,10 @@ def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTL
     reasons: list[str] = []
     x = result["x"]
     if not isinstance(exp, Disturbance):
-        xd = result["x_command"][keep]
-        change = float(xd[-1] - x[0])
+        # at rest, not necessarily at the command: a steady-state error is its own metric
+        change = float(result["x_command"][keep][-1] - x[0])
         if change != 0.0:
-            lim = band * abs(change)
-            err = abs(float(x[keep][-1] - xd[-1]))
-            if err > lim:
-                reasons.append(f"ends {err * 1e3:.3g} mm from its command (band {lim * 1e3:.3g} mm)")
-            checks.append(("position", x[tail], lim, "mm"))
+            checks.append(("position", x[tail], band * abs(change), "mm"))
     checks.append(("p1", result["p1"][tail], band * dp, "MPa"))
     checks.append(("p2", result["p2"][tail], band * dp, "MPa"))
     if act.controller.uses_spool:

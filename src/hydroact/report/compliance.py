@@ -53,6 +53,14 @@ def _monotone(y: np.ndarray, increasing: bool, rtol: float = 1e-4) -> bool:
     return bool(np.all(d >= -tol)) if increasing else bool(np.all(d <= tol))
 
 
+def _change(name: str, first: float, last: float, scale: float, unit: str, k0: float, k1: float) -> str:
+    """"The NAME falls/rises from A at k0 to B at k1", both numbers shown alike; "stays at" when within 0.1 %."""
+    if abs(last - first) <= 1e-3 * max(abs(first), abs(last)):
+        return f"The {name} stays at about {first * scale:.4g} {unit} from {k0:.3g} to {k1:.3g} N/m"
+    verb = "rises" if last > first else "falls"
+    return f"The {name} {verb} from {first * scale:.4g} {unit} at {k0:.3g} N/m to {last * scale:.4g} {unit} at {k1:.3g} N/m"
+
+
 def _non_monotone(k: np.ndarray, y: np.ndarray, increasing: bool, rtol: float = 1e-4) -> tuple[float, float] | None:
     """The stiffness span over which ``y`` breaks the expected direction, or ``None`` if it never does."""
     d = np.diff(y)
@@ -232,10 +240,9 @@ def build(ctx: PaperContext) -> str:
 no-accumulator limit (the diamond at the right edge). Left: 10-90 % rise time of a {step.amplitude * 1e3:g} mm
 position step; right: maximum change of the actuator force during a sin² velocity pulse of
 {dist.peak_velocity:g} m/s peak over {dist.pulse_duration * 1e3:g} ms.</p>
-<p>The rise time {'falls' if rise[fin][0] > rise[fin][-1] else 'changes'} from {rise[fin][0] * 1e3:.3g} ms at {k[fin][0]:.3g} N/m to {rise[fin][-1] * 1e3:.4g} ms at
-{k[fin][-1]:.3g} N/m ({rg.rise_time * 1e3:.4g} ms without accumulators); less than 10 % of that change is
-left above {change90(rise):.2g} N/m. {knee_text} The disturbance force rises from {force[fin][0] / 1e3:.3g} kN to {force[fin][-1] / 1e3:.4g} kN
-({rg.max_disturbance_force / 1e3:.4g} kN without accumulators) and keeps rising to higher stiffnesses, because
+<p>{_change("rise time", rise[fin][0], rise[fin][-1], 1e3, "ms", k[fin][0], k[fin][-1])} ({rg.rise_time * 1e3:.4g} ms
+without accumulators); less than 10 % of that change is left above {change90(rise):.2g} N/m. {knee_text} {_change("disturbance force", force[fin][0], force[fin][-1], 1e-3, "kN", k[fin][0], k[fin][-1])}
+({rg.max_disturbance_force / 1e3:.4g} kN without accumulators) and {'keeps rising' if force_mono else 'changes'} towards the stiffest designs, because
 it depends on the total compliance the trapped oil sees: the accumulator's A²/k equals the oil's own V/β
 (mid-stroke chamber) at k ≈ {k_eq:.2g} N/m, and only well above that does the accumulator stop mattering. Monotone from {k_from:.3g} N/m up (settled designs{', above the stops' if k_stop else ''}): rise time
 {'yes' if rise_mono else 'no'}, force {'yes' if force_mono else 'no'}{('; ' + '; '.join(mono_note)) if mono_note else ''}. {stop_text}

@@ -90,7 +90,9 @@ def build(ctx: PaperContext) -> str:
         for col, name in (("rise_time_improvement_pct", "rise time"), ("force_improvement_pct", "max force"),
                           ("energy_improvement_pct", "supply energy")):
             better, same, worse, lo, hi = count(law, col)
-            row[name] = f"better {better}, same {same}, worse {worse} (range {lo:+.1f} .. {hi:+.1f} %)"
+            n_na = int((imp.law == law).sum()) - better - same - worse
+            rng = f" (range {lo:+.1f} .. {hi:+.1f} %)" if math.isfinite(lo) else ""
+            row[name] = f"better {better}, same {same}, worse {worse}" + (f", n/a {n_na}" if n_na else "") + rng
         summary_rows.append(row)
     summ_df = pd.DataFrame(summary_rows)
     numbers["control"] = {r["law"]: {k2: v for k2, v in r.items() if k2 != "law"} for r in summary_rows}

@@ -706,7 +706,7 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
     from matplotlib.figure import Figure
 
     labels = dict(labels or {})
-    fig = Figure(figsize=(8.0, 5.2))
+    fig = Figure(figsize=(10.5, 5.2))
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     groups = sorted(df[color_key].unique())
@@ -746,7 +746,7 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
     ax.set_title(title or f"Trade-off over {labels.get(x_key, x_key)} x {labels.get(color_key, color_key)}",
                  fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right", framealpha=0.85)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.85, borderaxespad=0.0)
     fig.tight_layout()
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
