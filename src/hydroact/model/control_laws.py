@@ -16,7 +16,7 @@ from .layout import K_A1, K_A2, K_AMAX0, K_CTRL, K_PR1, K_PR2, K_PS1, K_PS2, K_X
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 KIND_FIXED_AREA = 0
 KIND_INDEPENDENT_AREA = 1

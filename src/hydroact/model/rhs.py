@@ -54,7 +54,7 @@ from .layout import (
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 
 @njit(inline="always", **_JIT)

@@ -26,13 +26,14 @@ from numba import njit
 
 from ..solver.linalg import lu_factor, lu_solve
 from .layout import K_ML, K_MP, K_PR1, K_PR2, K_PS1, K_PS2, K_SVORDER, K_SVTAU, K_SVWN, N_OUTPUTS, O_Q0, O_QLEAK, P1, P2, U0, UD0, V, Z
+from .jacobian import actuator_jacobian
 from .rhs import chamber_capacitances, evaluate, rhs
 
 # error_model "numpy": a division by zero gives inf/nan, caught by the finiteness checks.
 # Only non-inlined model functions are called from here: inlining rhs.py's
 # inline="always" helpers into this module changed how numba later compiled the
 # analytic Jacobian (its derivative then differed from rhs() in the last bit).
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 CONVERGED = 0
 STALLED = 1
@@ -82,22 +83,20 @@ def _shifted_norm(r, shift, lam_rest):
 
 
 @njit(**_JIT)
-def _jacobian_fd(y, p, tab, free, row, scale, r0, dy, r_try, y_try, js):
-    """Forward differences of the scaled residual in the scaled free states.
+def _jacobian(y, p, tab, free, row, scale, jac, work, dy, js):
+    """Jacobian of the scaled residual in the scaled free states, from the analytic model Jacobian.
 
-    Differences rather than the analytic Jacobian because the chamber rows carry the
-    capacitance factor; one residual costs about 0.1 us, so this is cheap.
+    Chamber rows carry the capacitance factor of :func:`rest_residual`; the term from
+    the capacitance's own change, ``dC/dy dp/dt``, vanishes at the root and is left out.
     """
+    actuator_jacobian(-1.0, y, p, tab, -1.0, jac, work, dy)
+    c1, c2 = chamber_capacitances(y, p)
     m = free.size
-    for b in range(m):
-        k = free[b]
-        for i in range(y.size):
-            y_try[i] = y[i]
-        h = 1e-7 * max(abs(y[k]) / scale[k], 1.0)
-        y_try[k] = y[k] + h * scale[k]
-        rest_residual(y_try, p, tab, free, row, dy, r_try)
-        for a in range(m):
-            js[a, b] = (r_try[a] - r0[a]) / h
+    for a in range(m):
+        k = free[a]
+        f = row[a] * (c1 if k == P1 else (c2 if k == P2 else 1.0))
+        for b in range(m):
+            js[a, b] = f * jac[k, free[b]] * scale[free[b]]
 
 
 @njit(**_JIT)
@@ -113,6 +112,9 @@ def newton(y, p, tab, free, row, scale, lo, hi, shift, lam_rest, tol, max_iter):
     r_try = np.empty(m)
     y_try = y.copy()
     js = np.empty((m, m))
+    jac = np.zeros((n, n))
+    work = np.zeros(max(64, 2 * n))
+    dyj = np.empty(n)
     piv = np.zeros(m, dtype=np.int64)
     dinv = np.empty(m)
     dz = np.empty(m)
@@ -125,7 +127,7 @@ def newton(y, p, tab, free, row, scale, lo, hi, shift, lam_rest, tol, max_iter):
             worst = max(worst, abs(r[a] - lam_rest * shift[a]))
         if worst <= tol:
             return CONVERGED, worst, it
-        _jacobian_fd(y, p, tab, free, row, scale, r, dy, r_try, y_try, js)
+        _jacobian(y, p, tab, free, row, scale, jac, work, dyj, js)
         # small dense system: our own LU, no BLAS call (its thread pool would then
         # spin beside a parallel sweep)
         if not lu_factor(js, piv, dinv):
