@@ -1,6 +1,6 @@
 """Core performance benchmark of hydroact, side by side with plain SciPy.
 
-Run:  /work/venv/bin/python bench/bench_core.py [--quick]
+Run:  python bench/bench_core.py [--quick]   (from the repository root, in the project's venv)
 
 Prints, in one run:
 

@@ -108,7 +108,8 @@ def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixtu
     out, err = capsys.readouterr()
     assert "Traceback" not in err, (args, err)
     if code == 0:
-        assert all(line.startswith("warning: ") for line in err.strip().splitlines()), (args, err)
+        notes = ("warning: ", "compiling the model")
+        assert all(line.startswith(notes) for line in err.strip().splitlines()), (args, err)
         if args[0] == "simulate":
             metrics = json.loads(out)["metrics"]
             assert metrics, args

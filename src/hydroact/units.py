@@ -26,17 +26,17 @@ a field is ambiguous and rejected.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 import re
+import sys
 from fractions import Fraction
 from typing import Any
 
-import pint
-
 from .errors import UnitError, shorten
 
-__all__ = ["UnitError", "ureg", "parse_value", "format_value", "display_unit", "MAX_NUMBER_CHARS", "MAX_UNIT_CHARS",
+__all__ = ["UnitError", "parse_value", "format_value", "display_unit", "MAX_NUMBER_CHARS", "MAX_UNIT_CHARS",
            "MAX_UNIT_NUMBER"]
 
 #: Longest number accepted in a value string [characters] (a double has 17 significant digits).
@@ -48,9 +48,32 @@ MAX_UNIT_NUMBER = 1000
 _NESTED_POWER = re.compile(r"(\^|\*\*)[\s()+\-\d.eE]*(\^|\*\*)")  # a power of a power: 10^10^10
 _UNIT_NUMBER = re.compile(r"\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?")
 
-#: The one unit registry of hydroact. Exact rational conversion factors make
-#: "5 cm^3" exactly the float nearest to 5e-6, so written values read back identically.
-ureg = pint.UnitRegistry(non_int_type=Fraction)
+@functools.cache
+def _registry() -> Any:
+    """The one unit registry of hydroact (``hydroact.units.ureg``), made on first use.
+
+    Exact rational conversion factors make "5 cm^3" exactly the float nearest to 5e-6, so
+    written values read back identically. Importing pint and building the registry is most
+    of a command's start-up, hence the laziness and pint's on-disk cache of its definitions.
+    """
+    blocked = "dask" not in sys.modules
+    if blocked:  # pint.compat imports dask (about 1 s) for dask-array support hydroact never uses
+        sys.modules["dask"] = None  # type: ignore[assignment]
+    try:
+        import pint
+    finally:
+        if blocked:
+            del sys.modules["dask"]
+    try:
+        return pint.UnitRegistry(non_int_type=Fraction, cache_folder=":auto:")
+    except OSError:  # no writable cache folder: build it from the definitions every time
+        return pint.UnitRegistry(non_int_type=Fraction)
+
+
+def __getattr__(name: str) -> Any:
+    if name == "ureg":
+        return _registry()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 _NUMBER = re.compile(
     r"^\s*(?P<num>[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:nan|inf|infinity))(?P<unit>.*?)\s*$",
@@ -68,9 +91,12 @@ def _units(text: str, key: str) -> Any:
                                  f"expression (at most {MAX_UNIT_NUMBER})")
     if _NESTED_POWER.search(text):
         raise UnitError(key, f"unit {shorten(text)!r}: a power of a power is not accepted; write one exponent")
+    ureg = _registry()
+    from pint.errors import UndefinedUnitError
+
     try:
         return ureg.parse_units(text)
-    except pint.errors.UndefinedUnitError as exc:
+    except UndefinedUnitError as exc:
         raise UnitError(key, f"unknown unit {shorten(text)!r} ({shorten(exc, 120)})") from None
     except Exception as exc:  # pint raises assorted errors on malformed unit text
         raise UnitError(key, f"cannot parse unit {shorten(text)!r} ({type(exc).__name__})") from None
@@ -96,9 +122,11 @@ def _name(u: Any) -> str:
 
 
 def _factor(src: Any, tgt: Any, key: str) -> Fraction:
+    from pint.errors import DimensionalityError
+
     try:
-        return Fraction(ureg.Quantity(Fraction(1), src).to(tgt).magnitude)
-    except pint.errors.DimensionalityError:
+        return Fraction(_registry().Quantity(Fraction(1), src).to(tgt).magnitude)
+    except DimensionalityError:
         raise UnitError(
             key, f"wrong dimension: {_name(src)} ({_dims(src)}) cannot be converted to {_name(tgt)} ({_dims(tgt)})"
         ) from None
@@ -113,10 +141,10 @@ def _convert(mag: Fraction, src: Any, target: str, key: str) -> float:
         tgt_angular = any(n in s_tgt for n in _ANGULAR_NAMES)
         src_angular = any(n in s_src for n in _ANGULAR_NAMES)
         if "hertz" in s_src and tgt_angular:
-            return 2.0 * math.pi * float(mag * _factor(src, ureg.parse_units("Hz"), key))
+            return 2.0 * math.pi * float(mag * _factor(src, _registry().parse_units("Hz"), key))
         if src_angular and not tgt_angular:
-            omega = float(mag * _factor(src, ureg.parse_units("rad/s"), key))
-            return omega / (2.0 * math.pi) * float(_factor(ureg.parse_units("Hz"), tgt, key))
+            omega = float(mag * _factor(src, _registry().parse_units("rad/s"), key))
+            return omega / (2.0 * math.pi) * float(_factor(_registry().parse_units("Hz"), tgt, key))
         if not ("hertz" in s_src or src_angular):
             raise UnitError(key, f"{_name(src)} is ambiguous for a frequency; write Hz (cycles/s) or rad/s")
     return float(mag * _factor(src, tgt, key))

@@ -12,7 +12,8 @@ from typing import Callable, NoReturn
 
 from ..errors import UserError, shorten
 
-__all__ = ["Parser", "fail", "one_line", "positive_int", "add_source_arguments", "add_set_argument", "resolve_source",
+__all__ = ["Parser", "fail", "one_line", "positive_int", "add_out_arguments", "prepare_out", "announce_compilation",
+           "compiled_code_cached", "add_source_arguments", "add_set_argument", "resolve_source",
            "SET_HELP"]
 
 SET_HELP = ("change one parameter, e.g. --set accumulator_1.stiffness='2e5 N/m' or "
@@ -89,6 +90,78 @@ def positive_int(name: str) -> Callable[[str], int]:
         return v
 
     return conv
+
+
+def add_out_arguments(p: argparse.ArgumentParser, what: str, default: Path | None = None) -> None:
+    """Add ``--out DIR`` and ``--overwrite`` (the one output-folder policy of every command).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The parser of one command.
+    what : str
+        What the command writes there, for the help text.
+    default : Path, optional
+        The default folder (default: no output unless ``--out`` is given).
+    """
+    where = f" (default: {default})" if default is not None else ""
+    p.add_argument("--out", default=default, metavar="DIR", type=Path,
+                   help=f"write {what} to DIR{where}; DIR must be new or empty unless --overwrite")
+    p.add_argument("--overwrite", action="store_true",
+                   help="write into a non-empty --out folder, replacing the files this command writes")
+
+
+def prepare_out(out: Path | None, overwrite: bool) -> None:
+    """Check the ``--out`` folder before any work: new or empty, or ``overwrite``; then create it.
+
+    Parameters
+    ----------
+    out : Path or None
+        The folder (None: the command writes no files).
+    overwrite : bool
+        Allow a non-empty folder (the command's files in it are replaced, others are kept).
+
+    Raises
+    ------
+    UserError
+        ``out`` is a file, or a non-empty folder without ``overwrite``.
+    """
+    if out is None:
+        return
+    if out.exists() and not out.is_dir():
+        raise UserError(f"cannot write output {str(out)!r}: it is a file, not a folder")
+    if out.is_dir() and not overwrite:
+        entries = sorted(p.name for p in out.iterdir())
+        if entries:
+            shown = ", ".join(entries[:3]) + (", ..." if len(entries) > 3 else "")
+            raise UserError(f"--out {str(out)!r} is not empty ({len(entries)} entr{'y' if len(entries) == 1 else 'ies'}"
+                            f": {shown}); choose a new folder, or add --overwrite to replace its files")
+    out.mkdir(parents=True, exist_ok=True)
+
+
+def compiled_code_cached() -> bool:
+    """Whether numba's on-disk cache holds the compiled solver and model (False: the next run compiles).
+
+    Returns
+    -------
+    bool
+        True when every main compiled function has a valid cache index (or when that cannot be told).
+    """
+    from ..model import jacobian, rhs
+    from ..solver import rodas
+
+    try:
+        return all(bool(fn._cache._cache_file._load_index())  # empty when absent or stale (source changed)
+                   for fn in (rodas.integrate, rhs.rhs, jacobian.actuator_jacobian))
+    except Exception:  # numba internals changed: do not guess
+        return True
+
+
+def announce_compilation() -> None:
+    """Say on stderr, once, that the model is about to be compiled, when numba's cache is cold."""
+    if not compiled_code_cached():
+        sys.stderr.write("compiling the model (first run only, about a minute)...\n")
+        sys.stderr.flush()
 
 
 def add_source_arguments(p: argparse.ArgumentParser) -> None:

@@ -14,7 +14,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from .common import add_set_argument, add_source_arguments, resolve_source
+from .common import (
+    add_out_arguments,
+    add_set_argument,
+    add_source_arguments,
+    announce_compilation,
+    prepare_out,
+    resolve_source,
+)
 
 __all__ = ["register", "cmd_design"]
 
@@ -57,8 +64,7 @@ def register(sub: Any) -> None:
                    help="relative tolerance of the solver (default 3e-5, the study tolerance: every metric "
                         "within 1e-3 of its converged value on the presets and a random sample)")
     add_set_argument(p)
-    p.add_argument("--out", default=None, metavar="DIR", type=Path,
-                   help="write design.json, design_curves.csv and design.png to DIR")
+    add_out_arguments(p, "design.json, design_curves.csv and design.png")
     p.add_argument("--json", action="store_true", help="print the result (SI units) as one JSON object, nothing else")
     p.set_defaults(func=cmd_design)
 
@@ -105,6 +111,8 @@ def cmd_design(args: argparse.Namespace) -> int:
         raise UserError(f"--k-max ({kmax:g} N/m) must be above --k-min ({kmin:g} N/m)")
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
+    prepare_out(args.out, args.overwrite)
+    announce_compilation()
     grid = stiffness_grid(kmin, kmax, points)
     res = design_compliance(cfg.actuator, rmax, fmax, args.priority, grid,
                             step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"], rtol=args.rtol)
@@ -116,7 +124,6 @@ def cmd_design(args: argparse.Namespace) -> int:
     written = []
     if args.out is not None:
         out: Path = args.out
-        out.mkdir(parents=True, exist_ok=True)
         (out / "design.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
         import pandas as pd
 

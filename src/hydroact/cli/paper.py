@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
+from .common import add_out_arguments, add_set_argument, announce_compilation, prepare_out
 
 __all__ = ["register", "cmd_paper"]
 
@@ -30,8 +31,8 @@ def register(sub: Any) -> None:
     p.add_argument("config", nargs="?", default=None, metavar="FILE", help="a TOML configuration file")
     p.add_argument("--preset", default=None, metavar="NAME",
                    help="a bundled preset (see 'hydroact presets'; a FILE is accepted here too)")
-    p.add_argument("--out", default=Path("out/paper"), metavar="DIR", type=Path,
-                   help="output folder (default: out/paper)")
+    add_set_argument(p)
+    add_out_arguments(p, "the figures, tables and report.html", default=Path("out/paper"))
     p.add_argument("--quick", action="store_true", help="coarser grids (a few seconds; for tests and previews)")
     p.set_defaults(func=cmd_paper)
 
@@ -55,8 +56,11 @@ def cmd_paper(args: argparse.Namespace) -> int:
     if args.config is not None and args.preset is not None:
         raise UserError("give either FILE or --preset, not both")
     source = args.config or args.preset or "default"
-    read_config(source)  # validate before any work: one-line unknown-preset / missing-file / bad-key error
-    rep = run_paper(args.out, source, quick=args.quick, log=lambda s: print(s, file=sys.stderr, flush=True))
+    read_config(source, args.overrides)  # validate before any work: one-line unknown-preset / file / key error
+    prepare_out(args.out, args.overwrite)
+    announce_compilation()
+    rep = run_paper(args.out, source, quick=args.quick, log=lambda s: print(s, file=sys.stderr, flush=True),
+                    overrides=args.overrides)
     print(f"wrote {len(rep.files)} files to {args.out} in {rep.runtime:.1f} s")
     print(f"report: {rep.report}")
     return 0

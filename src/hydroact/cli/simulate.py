@@ -10,7 +10,15 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from .common import add_set_argument, add_source_arguments, positive_int, resolve_source
+from .common import (
+    add_out_arguments,
+    add_set_argument,
+    add_source_arguments,
+    announce_compilation,
+    positive_int,
+    prepare_out,
+    resolve_source,
+)
 
 __all__ = ["METRIC_UNITS", "cmd_simulate", "metrics_table", "register"]
 
@@ -62,8 +70,7 @@ def register(sub: Any) -> None:
     p.add_argument("--experiment", "-e", default="step", choices=_EXPERIMENT_CHOICES,
                    help="the experiment to run (default: step)")
     add_set_argument(p)
-    p.add_argument("--out", default=None, metavar="DIR", type=Path,
-                   help="write timeseries.csv, metrics.json, config.toml and figure.png to DIR")
+    add_out_arguments(p, "timeseries.csv, metrics.json, config.toml and figure.png")
     p.add_argument("--json", action="store_true",
                    help="print the metrics (SI units) as one JSON object on stdout, and nothing else")
     p.add_argument("--max-steps", type=positive_int("--max-steps"), default=None, metavar="N",
@@ -162,6 +169,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
     exp = cfg.experiments[args.experiment]
+    prepare_out(args.out, args.overwrite)
+    announce_compilation()
     try:
         result = simulate(cfg.actuator, exp, solver)
         conv = check_convergence(cfg.actuator, exp, solver, result=result) if args.check_convergence else None
@@ -184,7 +193,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     written: list[Path] = []
     if args.out is not None:
         out: Path = args.out
-        out.mkdir(parents=True, exist_ok=True)
         result.to_dataframe().to_csv(out / "timeseries.csv", index=False)
         (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
         (out / "config.toml").write_text(cfg.to_toml(), encoding="utf-8")

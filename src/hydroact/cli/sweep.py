@@ -9,7 +9,7 @@ from typing import Any
 
 from ..errors import UserError
 from ..studies.options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES, SAMPLING_METHODS
-from .common import add_set_argument, add_source_arguments, positive_int, resolve_source
+from .common import add_set_argument, add_source_arguments, announce_compilation, positive_int, resolve_source
 
 __all__ = ["register", "cmd_sweep"]
 
@@ -78,7 +78,9 @@ def register(sub: Any) -> None:
                    help="experiments to run at each point (default: both = step and disturbance)")
     add_set_argument(p)
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
-                   help="output folder (must be new or empty, unless --resume)")
+                   help="output folder (must be new or empty, unless --resume or --overwrite)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="start over in DIR: remove the stored sweep there (meta.json, parts/, results.*) first")
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep stored in DIR: only chunks without a part file are computed; "
                         "the sweep must be the same")
@@ -91,6 +93,25 @@ def register(sub: Any) -> None:
                        help="start a local Dask cluster of N single-threaded worker processes")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar (shown only on a terminal anyway)")
     p.set_defaults(func=cmd_sweep)
+
+
+def _remove_stored_sweep(out: Path) -> None:
+    """Remove what a sweep wrote in ``out`` (refusing a folder that is not a sweep's, or holds other files)."""
+    import shutil
+
+    from ..studies.store import META, PARTS, RESULTS
+
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    if not (out / META).is_file():
+        raise UserError(f"--overwrite: {str(out)!r} holds no stored sweep ({META}); choose a new folder")
+    ours = {META, PARTS, f"{RESULTS}.parquet", f"{RESULTS}.csv"}
+    other = sorted(p.name for p in out.iterdir() if p.name not in ours and not p.name.startswith("."))
+    if other:
+        raise UserError(f"--overwrite: {str(out)!r} holds files a sweep did not write ({', '.join(other[:3])}); "
+                        f"choose a new folder")
+    for p in out.iterdir():
+        shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -114,9 +135,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.params:
         raise UserError("give at least one --param KEY=SPEC, e.g. --param accumulators.stiffness=log:1e4:1e8:20 "
                         "(see 'hydroact sweep --help')")
+    if args.overwrite:
+        if args.resume:
+            raise UserError("give either --overwrite (start over) or --resume (continue), not both")
+        _remove_stored_sweep(args.out)
     chunk_size = args.chunk_size
     if chunk_size is None:
         chunk_size = (stored_chunk_size(args.out) if args.resume else None) or DEFAULT_CHUNK_SIZE
+    announce_compilation()
     try:
         plan = plan_sweep(source, args.params, overrides=args.overrides, experiments=args.experiment,
                           samples=args.samples, sampling=args.sampling, seed=args.seed, chunk_size=chunk_size,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -36,7 +36,7 @@ class PaperReport:
 
 
 def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
-              log: Callable[[str], None] | None = None) -> PaperReport:
+              log: Callable[[str], None] | None = None, overrides: Sequence[str] = ()) -> PaperReport:
     """Run every study on ``preset`` (a bundled preset or a TOML file) and write the report.
 
     Parameters
@@ -49,6 +49,8 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
         Coarser grids (for tests): same figures and tables, fewer points.
     log : callable, optional
         Progress messages (default: none).
+    overrides : sequence of str
+        ``"KEY=VALUE"`` changes to the configuration, as ``--set``.
 
     Returns
     -------
@@ -60,7 +62,7 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
     t_start = time.perf_counter()
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cfg = read_config(preset)
+    cfg = read_config(preset, list(overrides))
     ctx = PaperContext(config=cfg, out=out, quick=quick, say=log or (lambda s: None))
     sections: list[str] = []
     for number, section in enumerate(SECTIONS, start=1):
@@ -73,6 +75,8 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
     now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     src = cfg.source or "(no source note)"
     origin = f"bundled preset <code>{esc(preset)}</code>" if is_preset else f"file <code>{esc(preset)}</code>"
+    changes = ("" if not overrides else
+               "\n<tr><td>changed with --set</td><td>" + esc(", ".join(overrides)) + "</td></tr>")
     head = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>hydroact: Wells et al. (1990) reproduced on {esc(act.name)}</title>
 <style>{CSS}</style></head><body>
@@ -81,7 +85,7 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
 <tr><td>hydroact version</td><td>{esc(__version__)}</td></tr>
 <tr><td>date</td><td>{now}</td></tr>
 <tr><td>actuator</td><td>{esc(act.name)} ({origin})</td></tr>
-<tr><td>source of the numbers</td><td>{esc(src)}</td></tr>
+<tr><td>source of the numbers</td><td>{esc(src)}</td></tr>{changes}
 <tr><td>stall force</td><td>{act.stall_force / 1e3:.3g} kN</td></tr>
 <tr><td>grids</td><td>{'quick (reduced)' if quick else 'full'}</td></tr>
 <tr><td>runtime</td><td>{runtime:.1f} s</td></tr>

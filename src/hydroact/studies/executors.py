@@ -218,7 +218,8 @@ class LocalExecutor:
     name = "local"
 
     def __init__(self) -> None:
-        self.description = f"local ({os.cpu_count()} cores)"
+        cores = os.cpu_count() or 1
+        self.description = f"local ({cores} core{'s' if cores != 1 else ''})"
 
     def __enter__(self) -> "LocalExecutor":
         warm_up()
@@ -299,7 +300,9 @@ class DaskExecutor:
                                 f"install the same version everywhere")
         threads = sum(int(w.get("nthreads", 1)) for w in workers.values())
         where = self.address or f"local cluster {self.client.scheduler.address}"
-        self.description = f"dask, {where} ({len(workers)} workers, {threads} threads)"
+        n = len(workers)
+        self.description = (f"dask, {where} ({n} worker{'s' if n != 1 else ''}, "
+                            f"{threads} thread{'s' if threads != 1 else ''})")
         return self
 
     def __exit__(self, *exc: object) -> None:
