@@ -198,3 +198,16 @@ def test_robot_joint_step_is_well_damped() -> None:
     assert m["settling_time"] < 0.025
     tail = r.t > 0.07
     assert float(r["p1"][tail].max() - r["p1"][tail].min()) < 0.01e6  # the hydraulic ripple has died out
+
+
+def test_config_show_keeps_the_users_spelling_and_reloads_exactly(tmp_path: Path) -> None:
+    path = tmp_path / "psi.toml"
+    path.write_text('[supply]\nsupply_pressure_1 = "3000 psi"\n[load]\nmass = "3.30 kg"\n[piston]\nstroke = 0.08\n',
+                    encoding="utf-8")
+    cfg = read_config(str(path), ["accumulators.stiffness=2.5e5 N/m"])
+    text = cfg.to_toml()
+    assert 'supply_pressure_1 = "3000 psi"' in text           # the user's unit, not 20.684271879505083 MPa
+    assert 'mass = "3.30 kg"' in text and 'stroke = "80 mm"' in text   # plain SI numbers: a readable unit
+    assert text.count('stiffness = "2.5e5 N/m"') == 2
+    again = config_from_dict(tomllib.loads(text))
+    assert again.actuator == cfg.actuator and again.experiments == cfg.experiments

@@ -99,10 +99,18 @@ class Config:
     source: str = ""
     origin: str = ""
     overrides: tuple[str, ...] = field(default=())
+    #: The user's own text of each value given with a unit ("3000 psi"), by dotted key.
+    spelled: Mapping[str, str] = field(default_factory=dict, compare=False, repr=False)
 
     def to_toml(self) -> str:
-        """The complete configuration as TOML text with readable units (reloads identically)."""
-        return to_toml(self.actuator, self.experiments, self.source)
+        """The complete configuration as TOML text: each value as the user wrote it, or in a readable unit.
+
+        Returns
+        -------
+        str
+            TOML that reloads to the same actuator and experiments.
+        """
+        return to_toml(self.actuator, self.experiments, self.source, self.spelled)
 
 
 # --------------------------------------------------------------------------- presets
@@ -261,7 +269,20 @@ def config_from_dict(doc: Mapping[str, Any], origin: str = "") -> Config:
             experiments[k].check_reachable(actuator.piston.initial_position, actuator.piston.stroke)
         except ParameterError as exc:
             raise ConfigError(f"{sec}.{exc.key.rsplit('.', 1)[-1]}: {exc.message}") from None
-    return Config(actuator=actuator, experiments=experiments, source=source, origin=origin)
+    return Config(actuator=actuator, experiments=experiments, source=source, origin=origin,
+                  spelled=_spelled(doc))
+
+
+def _spelled(doc: Mapping[str, Any]) -> dict[str, str]:
+    """Every value the document gives as a string (e.g. ``"3000 psi"``), by dotted key."""
+    out: dict[str, str] = {}
+    tables = [(sec, tab) for sec, tab in doc.items() if sec in SECTIONS and isinstance(tab, dict)]
+    exp = doc.get("experiment")
+    if isinstance(exp, dict):
+        tables += [(f"experiment.{k}", tab) for k, tab in exp.items() if isinstance(tab, dict)]
+    for sec, tab in tables:
+        out.update({f"{sec}.{k}": v for k, v in tab.items() if isinstance(v, str)})
+    return out
 
 
 def _read_doc(path_or_name: str | Path) -> tuple[dict[str, Any], str]:
@@ -435,7 +456,7 @@ def _toml_value(v: Any) -> str:
     raise TypeError(f"cannot write {v!r}")
 
 
-def _field_lines(obj: Any, section: str) -> list[str]:
+def _field_lines(obj: Any, section: str, spelled: Mapping[str, str]) -> list[str]:
     lines = []
     for f in _init_fields(type(obj)):
         v = getattr(obj, f.name)
@@ -447,21 +468,51 @@ def _field_lines(obj: Any, section: str) -> list[str]:
         if unit is None or isinstance(v, (bool, enum.Enum, str)) or _is_int(f):
             shown: Any = v
         else:
-            shown = format_value(float(v), unit, f"{section}.{f.name}")
+            shown = _as_spelled(spelled.get(f"{section}.{f.name}"), float(v), unit, f"{section}.{f.name}")
         lines.append(f"{f.name} = {_toml_value(shown)}  # {doc}")
     return lines
+
+
+def _as_spelled(text: str | None, value: float, unit: str, key: str) -> str | float:
+    """The user's text for ``value`` if it reads back to exactly ``value``, else the shortest readable form."""
+    if text is not None:
+        try:
+            if parse_value(text, unit, key) == value:
+                return " ".join(text.split())
+        except UnitError:
+            pass
+    return format_value(value, unit, key)
 
 
 def _doc_line(cls: type) -> str:
     return _plain((cls.__doc__ or "").strip().splitlines()[0])
 
 
-def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = None, source: str = "") -> str:
+def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = None, source: str = "",
+            spelled: Mapping[str, str] | None = None) -> str:
     """The complete configuration as TOML with readable units; it reloads to an equal actuator.
 
     Every parameter is written (unset optional ones as comments), so the output
     documents the whole resolved actuator.
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The actuator.
+    experiments : mapping, optional
+        Experiments by table name (``step``, ``disturbance``, ``square``).
+    source : str
+        The source note.
+    spelled : mapping, optional
+        The user's text per dotted key (``"3000 psi"``): used where it reads back exactly;
+        other values are written in the shortest form that reads back exactly, in a readable unit.
+
+    Returns
+    -------
+    str
+        The TOML text.
     """
+    spelled = spelled or {}
     out = [
         "# hydroact configuration (complete, resolved). Strings carry units; plain numbers are SI.",
         f"name = {_toml_value(actuator.name)}",
@@ -479,14 +530,14 @@ def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = N
         if sec == "controller":
             kind = next(k for k, c in CONTROLLER_KINDS.items() if type(comp) is c)
             out.append(f"type = {_toml_value(kind)}  # {', '.join(CONTROLLER_KINDS)}")
-        out.extend(_field_lines(comp, sec))
+        out.extend(_field_lines(comp, sec, spelled))
     for name, exp in (experiments or {}).items():
         if name not in CONFIG_EXPERIMENTS:
             continue
         out.append("")
         out.append(f"[experiment.{name}]")
         out.append("# " + _doc_line(type(exp)))
-        out.extend(_field_lines(exp, f"experiment.{name}"))
+        out.extend(_field_lines(exp, f"experiment.{name}", spelled))
     return "\n".join(out) + "\n"
 
 

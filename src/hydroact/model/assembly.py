@@ -8,7 +8,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize
 
 from ..actuator import Actuator
 from ..components import Accumulator
@@ -204,6 +203,8 @@ def steady_state(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.nda
         y[free] = guess[free] + z * scale[free]
         evaluate(-1.0, y, p, tab, -1.0, dy, out, False)
         return dy[free] / rate_scale
+
+    from scipy import optimize  # only when the compiled Newton fails: keeps scipy out of start-up
 
     sol = optimize.root(resid, np.zeros(free.size), method="hybr", options={"xtol": 1e-12})
     r = resid(sol.x)
