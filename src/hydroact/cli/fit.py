@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from .common import add_set_argument, add_source_arguments, resolve_source
+from .common import add_out_arguments, add_set_argument, add_source_arguments, prepare_out, resolve_source
 
 __all__ = ["cmd_fit", "register"]
 
@@ -67,8 +67,7 @@ def register(sub: Any) -> None:
                    help="empty cells inside a column: refuse (default) or interpolate in time")
     p.add_argument("--jacobian", choices=("serial", "batch"), default="serial",
                    help="finite-difference runs in sequence (default) or in parallel")
-    p.add_argument("--out", default=None, metavar="DIR", type=Path,
-                   help="write fit.json, fitted_N.toml, overlay/residual figures and report.html to DIR")
+    add_out_arguments(p, "fit.json, fitted_N.toml, overlay/residual figures and report.html")
     p.add_argument("--json", action="store_true", help="print fit.json on stdout and nothing else")
     p.set_defaults(func=cmd_fit)
 
@@ -162,6 +161,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     )
 
     source, _, _ = resolve_source(args.config, args.preset)
+    prepare_out(args.out, args.overwrite)
     files = list(args.data) + list(args.validate)
     per_set = _set_overrides(args.set_for, len(files))
     configs = [read_config(source, list(args.overrides) + per_set.get(i, [])) for i in range(len(files))]
