@@ -72,7 +72,7 @@ BAD: dict[str, tuple[dict[str, str], list[str], list[str]]] = {
     "overflowing_area": ({}, ["simulate", "--set", "accumulator_1.area=1e300"], ["simulation failed"]),
     "step_beyond_stroke": ({}, ["simulate", "--set", "experiment.step.amplitude=5 m"],
                            ["experiment.step.amplitude", "stroke", "0.05 m"]),
-    "tiny_stroke": ({}, ["simulate", "--set", "piston.stroke=1 um"], ["experiment.step.amplitude", "stroke"]),
+    "tiny_stroke": ({}, ["simulate", "--set", "piston.stroke=1 um"], ["--set experiment.step.amplitude", "stroke"]),
     "square_beyond_stroke": ({}, ["simulate", "-e", "square", "--set", "experiment.square.amplitude=-60 mm"],
                              ["experiment.square.amplitude", "stroke"]),
     "ambient_above_supply": ({}, ["simulate", "--set", "fluid.ambient_pressure=30 MPa"],

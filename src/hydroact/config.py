@@ -268,7 +268,9 @@ def config_from_dict(doc: Mapping[str, Any], origin: str = "") -> Config:
         try:  # a configured command the piston cannot reach is a mistake (the API allows it, e.g. to saturate)
             experiments[k].check_reachable(actuator.piston.initial_position, actuator.piston.stroke)
         except ParameterError as exc:
-            raise ConfigError(f"{sec}.{exc.key.rsplit('.', 1)[-1]}: {exc.message}") from None
+            err = ConfigError(f"{sec}.{exc.key.rsplit('.', 1)[-1]}: {exc.message}")
+            err.keys = (f"{sec}.{exc.key.rsplit('.', 1)[-1]}", "piston.stroke", "piston.initial_position")
+            raise err from None
     return Config(actuator=actuator, experiments=experiments, source=source, origin=origin,
                   spelled=_spelled(doc))
 
@@ -405,8 +407,8 @@ def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] |
     try:
         cfg = config_from_dict(doc, origin)
     except ConfigError as exc:
-        key = str(exc).split(":", 1)[0]
-        if key in set_keys or any(k.startswith(key + ".") for k in set_keys):
+        keys = getattr(exc, "keys", (str(exc).split(":", 1)[0],))  # every key the problem involves
+        if any(k in set_keys or any(s.startswith(k + ".") for s in set_keys) for k in keys):
             where = "--set "  # the offending value came from the command line
         raise ConfigError(f"{where}{exc}") from None
     return dataclasses.replace(cfg, overrides=ov)
