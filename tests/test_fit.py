@@ -64,7 +64,7 @@ def test_example_rig_data_recover_the_documented_truth() -> None:
         p = res.parameter(key)
         assert p.ci_low <= true <= p.ci_high, (key, p.value, p.ci_low, p.ci_high)
         assert abs(p.value / true - 1) < 0.05
-    assert res.warnings == []
+    assert res.warnings == [] and not res.intervals_in_doubt
     assert 0.5 < res.residual_variance < 1.5  # the residuals are the noise
     assert all(q.fit_percent > 95 for q in res.quality)
     # the held-out 8 mm step is predicted to within the noise as well
@@ -80,6 +80,7 @@ def test_without_the_sensor_lag_the_misfit_is_reported() -> None:
     assert res.residual_variance > 4
     assert any("residuals of x are correlated" in w for w in res.warnings)
     assert any("times the noise level" in w for w in res.warnings)
+    assert res.intervals_in_doubt
 
 
 def test_intervals_cover_the_truth_over_20_noise_seeds() -> None:

@@ -234,6 +234,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     print(f"fitted {len(free)} parameter(s) to {n_fit} data set(s) in {result.wall_time:.1f} s "
           f"({result.evaluations} evaluations; {result.message})")
     print()
+    if result.intervals_in_doubt:
+        print("the intervals below are in doubt: the residuals are not like the noise (see the warnings)")
     print(parameter_table(result, act))
     print()
     print(quality_table(result.quality))

@@ -133,6 +133,7 @@ class FitResult:
     sets: list[PreparedSet]
     singular_values: np.ndarray
     wall_time: float = math.nan
+    intervals_in_doubt: bool = False
 
     @property
     def values(self) -> dict[str, float]:
@@ -170,6 +171,7 @@ class FitResult:
             "degrees_of_freedom": self.degrees_of_freedom, "evaluations": self.evaluations,
             "message": self.message, "start_costs": self.start_costs,
             "singular_values": [float(s) for s in self.singular_values], "wall_time": num(self.wall_time),
+            "intervals_in_doubt": self.intervals_in_doubt,
         }
 
 
@@ -356,6 +358,8 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
     if options.weighting == "noise" and s2 > 4.0:
         warnings.append(f"the residuals are {math.sqrt(s2):.1f} times the noise level: the model misses part of "
                         "the response (or the noise is underestimated); the intervals include this factor")
+    # the intervals assume the model right and the errors independent: say when the residuals deny it
+    in_doubt = any(q.autocorrelation > 0.5 for q in quality) or (options.weighting == "noise" and s2 > 4.0)
     good = [c for c in start_costs if math.isfinite(c)]
     if len(good) > 1 and max(good) > 1.01 * min(good) + 1e-12:
         n_best = sum(1 for c in good if c <= 1.01 * min(good) + 1e-12)
@@ -370,7 +374,7 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
                      warnings=warnings, cost=float(sol.cost), residual_variance=s2, degrees_of_freedom=dof,
                      evaluations=problem.evaluations, message=str(sol.message), start_costs=start_costs,
                      actuators=acts, lags=lags, results=results, sets=problem.sets, singular_values=sv,
-                     wall_time=wall)
+                     wall_time=wall, intervals_in_doubt=in_doubt)
 
 
 @dataclass(frozen=True)

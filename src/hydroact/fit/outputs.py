@@ -306,7 +306,10 @@ def write_report(path: str | Path, result: FitResult, actuator: Actuator, valida
         f"{result.degrees_of_freedom} degrees of freedom, {result.evaluations} model evaluations, "
         f"{result.wall_time:.1f} s. Residual variance per degree of freedom {result.residual_variance:.3g} "
         "(1 when the residuals are the noise). Optimiser: " + esc(result.message) + "</p>",
-        "<h2>Estimates</h2>", _html_table(parameter_table(result, actuator)),
+        "<h2>Estimates</h2>",
+        ("<p class='verdict differs'>The intervals are in doubt: the residuals are not like the noise "
+         "(see the warnings).</p>" if result.intervals_in_doubt else ""),
+        _html_table(parameter_table(result, actuator)),
         ("<p>Intervals are linearised 95 % intervals (Student t) in the fitted coordinate: multiplicative for "
         "log-scaled parameters. They assume the model is right and the residuals independent; the warnings "
         "below say when that is in doubt.</p>"),
