@@ -172,12 +172,86 @@ def test_failing_point_is_recorded_and_the_sweep_completes(tmp_path: Path) -> No
     assert pd.isna(df.loc[0, "reason"])
 
 
-def test_local_and_dask_local_cluster_give_identical_tables(tmp_path: Path) -> None:
-    plan = _plan(n=12, chunk_size=2)
-    local = run_sweep(plan, tmp_path / "local").table
-    dask = run_sweep(plan, tmp_path / "dask", workers=2)
-    assert dask.executor.startswith("dask") and "2 workers" in dask.executor
-    pd.testing.assert_frame_equal(local, dask.table, check_exact=True)
+# --------------------------------------------------------------------------- faults: a deterministic hook
+
+#: Imported by sweep processes and Dask workers under test: every chunk writes a marker
+#: ``start-CHUNK-PID`` when it starts and then waits while the file ``hold`` exists (after the
+#: first HYDROACT_TEST_HOLD_AFTER chunks of its process), so a test kills a process at a known
+#: point: while it holds a chunk it has not finished.
+HOOK = '''
+import os, pathlib, time
+from hydroact.studies import executors
+
+_dir = pathlib.Path(os.environ["HYDROACT_TEST_MARKERS"])
+_after = int(os.environ.get("HYDROACT_TEST_HOLD_AFTER", "0"))
+_real = getattr(executors.run_chunk, "real", executors.run_chunk)  # once, even if imported twice
+_started = [0]
+
+
+def run_chunk(task, chunk_id, indices, values):
+    (_dir / f"start-{chunk_id:05d}-{os.getpid()}").touch()
+    _started[0] += 1
+    while _started[0] > _after and (_dir / "hold").exists():
+        time.sleep(0.005)
+    return _real(task, chunk_id, indices, values)
+
+
+run_chunk.real = _real
+executors.run_chunk = run_chunk
+'''
+
+
+@contextlib.contextmanager
+def _hook(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, hold_after: int = 0):  # type: ignore[no-untyped-def]
+    """The marker folder (held: chunks wait) and the hook module's path, also for subprocesses."""
+    markers = tmp_path / "markers"
+    markers.mkdir()
+    (markers / "hold").touch()
+    hook = tmp_path / "hydroact_test_hook.py"
+    hook.write_text(HOOK)
+    monkeypatch.setenv("HYDROACT_TEST_MARKERS", str(markers))
+    monkeypatch.setenv("HYDROACT_TEST_HOLD_AFTER", str(hold_after))
+    yield markers, hook
+
+
+def _started(markers: Path) -> list[tuple[int, int]]:
+    """(chunk, pid) of every chunk start so far, in the order the markers were written."""
+    found = sorted(markers.glob("start-*"), key=lambda p: p.stat().st_mtime_ns)
+    return [(int(p.name.split("-")[1]), int(p.name.split("-")[2])) for p in found]
+
+
+def _wait_until(cond, what: str, timeout: float = 120.0) -> None:  # type: ignore[no-untyped-def]
+    # waits for a state the processes reach and then hold (blocked in the hook): no race on timing
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.01)
+
+
+def _parts(out: Path) -> set[int]:
+    return {int(p.stem.split("-")[1]) for p in (out / "parts").glob("chunk-*.parquet")}
+
+
+class _Background:
+    """``run_sweep`` in a thread; ``result()`` returns its summary or raises its exception."""
+
+    def __init__(self, *args: object, **kw: object) -> None:
+        self.box: dict[str, object] = {}
+        self.thread = threading.Thread(target=self._go, args=args, kwargs=kw)
+        self.thread.start()
+
+    def _go(self, *args: object, **kw: object) -> None:
+        try:
+            self.box["summary"] = run_sweep(*args, **kw)  # type: ignore[arg-type]
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+            self.box["error"] = exc
+
+    def result(self, timeout: float = 300.0):  # type: ignore[no-untyped-def]
+        self.thread.join(timeout)
+        assert not self.thread.is_alive(), "the sweep did not finish"
+        if "error" in self.box:
+            raise self.box["error"]  # type: ignore[misc]
+        return self.box["summary"]
 
 
 def _free_port() -> int:
@@ -186,27 +260,36 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def _start_worker(tmp_path: Path, address: str, hook: Path, log) -> subprocess.Popen:  # type: ignore[no-untyped-def,type-arg]
+    dask_exe = str(Path(sys.executable).with_name("dask"))
+    return subprocess.Popen([dask_exe, "worker", address, "--nthreads", "1", "--no-dashboard", "--preload",
+                             str(hook)], stdout=log, stderr=log, env=dict(os.environ, NUMBA_NUM_THREADS="1"),
+                            cwd=tmp_path, start_new_session=True)
+
+
 @contextlib.contextmanager
-def _dask_cluster(tmp_path: Path, n_workers: int = 2):  # type: ignore[no-untyped-def]
-    """``dask scheduler`` and ``dask worker`` processes on 127.0.0.1, as users start them."""
+def _dask_cluster(tmp_path: Path, hook: Path, n_workers: int = 2):  # type: ignore[no-untyped-def]
+    """``dask scheduler`` and ``dask worker`` processes on 127.0.0.1, as users start them (plus the hook)."""
     dask_exe = str(Path(sys.executable).with_name("dask"))
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = dict(os.environ, NUMBA_NUM_THREADS="1")
     procs: list[subprocess.Popen] = []  # type: ignore[type-arg]
-    log = open(tmp_path / "cluster.log", "wb")
+    log = open(tmp_path / "cluster.log", "wb")  # noqa: SIM115 - closed below
     try:
         procs.append(subprocess.Popen([dask_exe, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                                       "--no-dashboard"], stdout=log, stderr=log, env=env, cwd=tmp_path,
+                                       "--no-dashboard"], stdout=log, stderr=log, cwd=tmp_path,
                                       start_new_session=True))
-        for _ in range(n_workers):
-            procs.append(subprocess.Popen([dask_exe, "worker", address, "--nthreads", "1", "--no-dashboard"],
-                                          stdout=log, stderr=log, env=env, cwd=tmp_path, start_new_session=True))
+        procs += [_start_worker(tmp_path, address, hook, log) for _ in range(n_workers)]
         from distributed import Client
+
+        def add() -> None:  # one more worker, once it has joined
+            n = len(client.nthreads())
+            procs.append(_start_worker(tmp_path, address, hook, log))
+            client.wait_for_workers(n + 1, timeout=60)
 
         with Client(address, timeout="60s") as client:
             client.wait_for_workers(n_workers, timeout=60)
-        yield address, procs
+            yield address, procs, add
     finally:
         for p in reversed(procs):
             with contextlib.suppress(ProcessLookupError):
@@ -221,83 +304,215 @@ def _dask_cluster(tmp_path: Path, n_workers: int = 2):  # type: ignore[no-untype
         log.close()
 
 
-def test_sweep_on_a_dask_cluster_started_like_users_do(tmp_path: Path) -> None:
-    with _dask_cluster(tmp_path) as (address, _):
-        plan = _plan(n=8, chunk_size=2)
-        got = run_sweep(plan, tmp_path / "remote", scheduler=address)
+def test_local_cluster_survives_losing_all_its_workers(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                       capfd: pytest.CaptureFixture) -> None:
+    import dask
+
+    plan = _plan(n=12, chunk_size=2)  # 6 chunks
+    local = run_sweep(plan, tmp_path / "local").table
+    out = tmp_path / "dask"
+    with _hook(tmp_path, monkeypatch) as (markers, hook), dask.config.set({"distributed.worker.preload": [str(hook)]}):
+        run = _Background(plan, out, workers=2)
+        _wait_until(lambda: len({pid for _, pid in _started(markers)}) == 2, "both workers to start a chunk")
+        held = _started(markers)
+        for pid in {pid for _, pid in held}:
+            os.kill(pid, signal.SIGKILL)  # both workers at once, each in the middle of a chunk
+        assert not _parts(out) & {c for c, _ in held}  # they really held unfinished chunks
+        (markers / "hold").unlink()
+        summary = run.result()  # the cluster restarts its workers, which run the lost chunks again
+    assert summary.executor.startswith("dask") and "2 workers" in summary.executor
+    pd.testing.assert_frame_equal(local, summary.table, check_exact=True)
+    rerun = {c for c, pid in _started(markers)[len(held):] if pid not in {p for _, p in held}}
+    assert {c for c, _ in held} <= rerun
+    err = capfd.readouterr().err
+    assert "ERROR" not in err and "Traceback" not in err, err
+
+
+def test_cluster_workers_lost_one_then_all(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                           capfd: pytest.CaptureFixture) -> None:
+    plan = _plan(n=12, chunk_size=2)  # 6 chunks
+    local = run_sweep(plan, tmp_path / "local").table
+    with _hook(tmp_path, monkeypatch) as (markers, hook), _dask_cluster(tmp_path, hook) as (address, procs, add):
+        # one worker killed (with its nanny) in the middle of a chunk: the other one computes it
+        run = _Background(plan, tmp_path / "one", scheduler=address)
+        _wait_until(lambda: len({pid for _, pid in _started(markers)}) == 2, "both workers to start a chunk")
+        victim_chunk, victim = _started(markers)[0]
+        os.killpg(os.getpgid(victim), signal.SIGKILL)
+        assert victim_chunk not in _parts(tmp_path / "one")
+        (markers / "hold").unlink()
+        got = run.result()
         assert address in got.executor and "2 workers" in got.executor
-        pd.testing.assert_frame_equal(run_sweep(plan, tmp_path / "local").table, got.table, check_exact=True)
+        pd.testing.assert_frame_equal(local, got.table, check_exact=True)
+        assert any(c == victim_chunk and pid != victim for c, pid in _started(markers))
+
+        # the last worker killed too, and none comes back: the sweep stops after the timeout
+        for p in markers.glob("start-*"):
+            p.unlink()
+        (markers / "hold").touch()
+        out = tmp_path / "all"
+        run = _Background(plan, out, scheduler=address, worker_timeout=2.0)
+        _wait_until(lambda: len(_started(markers)) == 1, "the last worker to start a chunk")
+        [(held_chunk, last)] = _started(markers)
+        os.killpg(os.getpgid(last), signal.SIGKILL)
+        (markers / "hold").unlink()
+        with pytest.raises(SweepError, match=r"all Dask workers were lost and none came back within 2 s.*--resume"):
+            run.result()
+        assert held_chunk not in _parts(out) and len(_parts(out)) < len(plan.chunks)
+        add()  # a worker comes back: the same sweep resumes and completes
+        resumed = run_sweep(plan, out, scheduler=address, resume=True)
+    pd.testing.assert_frame_equal(local, resumed.table, check_exact=True)
+    err = capfd.readouterr().err
+    assert "ERROR" not in err and "Traceback" not in err, err
 
 
-def test_a_lost_worker_loses_no_points(tmp_path: Path) -> None:
-    plan = plan_sweep("default", [STIFF.format(n=600)], chunk_size=3)  # full-length experiments, 200 chunks
-    parts = tmp_path / "remote" / "parts"
-    with _dask_cluster(tmp_path) as (address, procs):
-        box: dict[str, object] = {}
-
-        def go() -> None:
-            try:
-                box["summary"] = run_sweep(plan, tmp_path / "remote", scheduler=address)
-            except BaseException as exc:  # reported by the main thread
-                box["error"] = exc
-
-        th = threading.Thread(target=go)
-        th.start()
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and th.is_alive():
-            if parts.is_dir() and sum(1 for _ in parts.glob("chunk-*.parquet")) >= 2:
-                break
-            time.sleep(0.002)
-        n_at_kill = sum(1 for _ in parts.glob("chunk-*.parquet"))
-        os.killpg(procs[-1].pid, signal.SIGKILL)  # the worker and its nanny, abruptly
-        th.join(timeout=300)
-        assert not th.is_alive()
-        from distributed import Client
-
-        with Client(address, timeout="30s") as client:
-            assert len(client.scheduler_info()["workers"]) == 1  # the killed worker is gone
-    assert "error" not in box, box.get("error")
-    assert n_at_kill < len(plan.chunks)
-    got = box["summary"].table  # type: ignore[attr-defined]
-    pd.testing.assert_frame_equal(run_sweep(plan, tmp_path / "local").table, got, check_exact=True)
-
-
-# --------------------------------------------------------------------------- resume
+# --------------------------------------------------------------------------- resume and the store
 
 def _sweep_args(out: Path, n: int, chunk: int) -> list[str]:
-    return ["sweep", "--preset", "default", "--param", STIFF.format(n=n), "--chunk-size", str(chunk),
+    args = ["sweep", "--preset", "default", "--param", STIFF.format(n=n), "--chunk-size", str(chunk),
             "--out", str(out), "--quiet"]
+    for s in SHORT:
+        args += ["--set", s]
+    return args
 
 
-def test_resume_after_a_kill_gives_the_uninterrupted_table(tmp_path: Path) -> None:
-    n, chunk = 300, 3  # full-length experiments, 100 chunks: a few seconds
+def test_resume_after_a_kill_gives_the_uninterrupted_table(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    n, chunk = 12, 2  # 6 chunks; the process is killed while it computes its third
     out = tmp_path / "killed"
-    parts = out / "parts"
-    with open(tmp_path / "stderr.txt", "wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "hydroact", *_sweep_args(out, n, chunk)],
-                                stdout=subprocess.DEVNULL, stderr=err)
+    with _hook(tmp_path, monkeypatch, hold_after=2) as (markers, hook):
+        code = (f"import runpy, sys; runpy.run_path({str(hook)!r}); from hydroact.cli import main; "
+                f"sys.exit(main({_sweep_args(out, n, chunk)!r}))")
+        with open(tmp_path / "stderr.txt", "wb") as err:
+            proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=err)
         try:
-            deadline = time.monotonic() + 120
-            while time.monotonic() < deadline and proc.poll() is None:
-                if parts.is_dir() and any(parts.glob("chunk-*.parquet")):
-                    break
-                time.sleep(0.002)
+            _wait_until(lambda: len(_started(markers)) == 3 or proc.poll() is not None, "the third chunk")
+            assert proc.poll() is None, (tmp_path / "stderr.txt").read_text()
+            started = [c for c, _ in _started(markers)]
+            # a second sweep into the same folder is refused while the first one runs
+            with pytest.raises(SweepError, match=f"in use by another sweep \\(process {proc.pid}\\)"):
+                run_sweep(plan_sweep("default", [STIFF.format(n=n)], overrides=list(SHORT), chunk_size=chunk), out,
+                          resume=True)
             proc.send_signal(signal.SIGKILL)
         finally:
             proc.wait()
-    assert proc.returncode == -signal.SIGKILL, (tmp_path / "stderr.txt").read_text()
-    done_at_kill = len(list(parts.glob("chunk-*.parquet")))
-    assert 1 <= done_at_kill < n // chunk
+    assert proc.returncode == -signal.SIGKILL
+    assert _parts(out) == set(started[:2])  # the first two chunks were stored, the third was not
     assert not (out / "results.parquet").exists()
-    (parts / ".chunk-00099.parquet.12345.tmp").write_bytes(b"partial")  # as if killed mid-write
-    assert main(_sweep_args(out, n, chunk)[:-1] + ["--quiet", "--resume"]) == 0
-    assert not list(parts.glob(".*.tmp"))
+    (out / "parts" / ".chunk-00005.parquet.12345.tmp").write_bytes(b"partial")  # as if killed mid-write
+    assert main(_sweep_args(out, n, chunk) + ["--resume"]) == 0
+    assert not list((out / "parts").glob(".*.tmp"))
     resumed = pd.read_parquet(out / "results.parquet")
     assert main(_sweep_args(tmp_path / "straight", n, chunk)) == 0
     straight = pd.read_parquet(tmp_path / "straight" / "results.parquet")
     pd.testing.assert_frame_equal(resumed, straight, check_exact=True)
     assert list(resumed["point"]) == list(range(n))
     assert (out / "results.csv").read_bytes() == (tmp_path / "straight" / "results.csv").read_bytes()
+
+
+def _silent_flip(path: Path) -> bytes:
+    """``path``'s bytes with one byte flipped such that pyarrow still reads the table, with other values."""
+    import io
+
+    import pyarrow.parquet as pq
+
+    data = path.read_bytes()
+    original = pq.read_table(io.BytesIO(data)).to_pandas()
+    for i in range(4, len(data) - 8):
+        changed = bytearray(data)
+        changed[i] ^= 0x10
+        try:
+            df = pq.read_table(io.BytesIO(bytes(changed))).to_pandas()
+        except Exception:  # noqa: BLE001 - that flip is caught by the reader already
+            continue
+        if df.shape == original.shape and list(df["point"]) == list(original["point"]) and not df.equals(original):
+            return bytes(changed)
+    raise AssertionError("no silent flip found")
+
+
+def test_a_part_with_a_flipped_byte_is_computed_again(tmp_path: Path) -> None:
+    plan = _plan(n=6, chunk_size=2)
+    out = tmp_path / "o"
+    first = run_sweep(plan, out).table
+    part = out / "parts" / "chunk-00001.parquet"
+    size = part.stat().st_size
+    part.write_bytes(_silent_flip(part))  # same size, still a valid table: only the checksum can tell
+    assert part.stat().st_size == size
+    (out / "parts" / "chunk-00002.sha256").unlink()  # as if killed between a part and its checksum
+    again = run_sweep(plan, out, resume=True)
+    assert again.rejected_parts == (1, 2) and again.n_computed == 4
+    assert "failed" in again.text() and "computed again" in again.text()
+    pd.testing.assert_frame_equal(first, again.table, check_exact=True)
+    # and one flipped after the parts were checked is refused when the tables are assembled
+    part.write_bytes(_silent_flip(part))
+    from hydroact.studies import store
+
+    with pytest.raises(SweepError, match=r"chunk-00001.parquet is missing or changed.*--resume"):
+        store.assemble_results(out, len(plan.chunks), plan.keys, plan.n_points, plan.experiments)
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "results.parquet"), first, check_exact=True)  # untouched
+
+
+def test_a_sweep_killed_during_start_up_can_be_run_again_or_resumed(tmp_path: Path) -> None:
+    plan = _plan(n=4, chunk_size=2)
+    straight = run_sweep(plan, tmp_path / "straight").table
+    for name, resume in (("fresh", False), ("resumed", True)):
+        out = tmp_path / name
+        (out / "parts").mkdir(parents=True)  # what a kill before meta.json leaves
+        (out / ".lock").touch()
+        (out / ".meta.json.999.tmp").write_text("{")
+        pd.testing.assert_frame_equal(run_sweep(plan, out, resume=resume).table, straight, check_exact=True)
+
+
+def test_disk_full_names_the_file_and_leaves_no_half_results(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import errno
+
+    from hydroact.studies import store
+
+    plan = _plan(n=6, chunk_size=2)
+    out = tmp_path / "o"
+    real_csv = pd.DataFrame.to_csv
+
+    def full(self, path, *a, **kw):  # type: ignore[no-untyped-def]
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", full)
+    with pytest.raises(SweepError, match=r"cannot write .*results\.csv: No space left on device; neither"):
+        run_sweep(plan, out)
+    assert not (out / "results.parquet").exists() and not (out / "results.csv").exists()
+    assert not list(out.glob(".*.tmp")) and len(_parts(out)) == 3
+    monkeypatch.setattr(pd.DataFrame, "to_csv", real_csv)
+    # and a part that cannot be written: the ones before it stay, resume completes
+    real_write = store.write_atomic
+
+    def full_part(path, write):  # type: ignore[no-untyped-def]
+        if path.name == "chunk-00001.parquet":
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_write(path, write)
+
+    monkeypatch.setattr(store, "write_atomic", full_part)
+    with pytest.raises(SweepError, match=r"cannot write .*chunk-00001\.parquet: No space left on device.*--resume"):
+        run_sweep(plan, tmp_path / "p")
+    assert _parts(tmp_path / "p") == {0}
+    monkeypatch.setattr(store, "write_atomic", real_write)
+    table = run_sweep(plan, out, resume=True).table
+    pd.testing.assert_frame_equal(table, run_sweep(plan, tmp_path / "p", resume=True).table, check_exact=True)
+    assert (out / "results.parquet").exists() and (out / "results.csv").exists()
+
+
+def test_huge_sweeps_are_refused_from_the_spec_counts(monkeypatch: pytest.MonkeyPatch) -> None:
+    from hydroact.studies import grid
+
+    def never(*a: object, **kw: object) -> None:
+        raise AssertionError("a value was converted or validated")
+
+    monkeypatch.setattr(grid, "read_config", never)
+    monkeypatch.setattr(grid, "_to_si", never)
+    with pytest.raises(SweepError, match=r"has 1000000000 points .*limit of 1000000.*--max-points"):
+        plan_sweep("default", ["piston.mass=lin:0.1:1:1000000000"])
+    with pytest.raises(SweepError, match=r"has 2000000 points \(2 x 1000000\)"):
+        plan_sweep("default", ["piston.mass=[1, 2]", "load.mass=uniform:1:2"], samples=1_000_000)
+    with pytest.raises(SweepError, match=r"has 6 points .*limit of 5"):
+        plan_sweep("default", ["piston.mass=[1, 2]", "load.mass=lin:1:2:3"], max_points=5)
+    monkeypatch.undo()
+    assert plan_sweep("default", ["piston.mass=[1, 2]", "load.mass=lin:1:2:3"], max_points=6).n_points == 6
 
 
 def test_resume_of_a_finished_sweep_and_of_a_different_sweep(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -339,6 +554,11 @@ def test_cli_errors_are_one_line_with_exit_code_2(tmp_path: Path, capsys: pytest
     msg = _cli_error(["sweep", "--param", "piston.mass=1", "--out", out], capsys)
     assert "exists and is not empty" in msg and "--resume" in msg
     assert "no meta.json" in _cli_error(["sweep", "--param", "piston.mass=1", "--out", out, "--resume"], capsys)
+    msg = _cli_error(["sweep", "--param", "piston.mass=1", "--out", out + "3", "--scheduler", "nonsense"], capsys)
+    assert "cannot use the Dask scheduler 'nonsense'" in msg and "tcp://HOST:PORT" in msg
+    msg = _cli_error(["sweep", "--param", "piston.mass=lin:0.1:1:1000000000", "--out", out + "4"], capsys)
+    assert "1000000000 points" in msg and "--max-points" in msg
+    assert not (tmp_path / "o3").exists() and not (tmp_path / "o4").exists()
     assert "not allowed with" in _cli_error(["sweep", "--param", "piston.mass=1", "--out", out + "2", "--workers", "2",
                                      "--scheduler", "tcp://127.0.0.1:1"], capsys)
 

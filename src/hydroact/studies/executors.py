@@ -23,9 +23,13 @@ machine; the environment variable ``NUMBA_NUM_THREADS`` of the worker caps it.
 from __future__ import annotations
 
 import contextlib
+import functools
+import logging
 import math
 import os
+import pickle
 import threading
+import time
 from typing import Any, Iterator, Sequence
 
 import numpy as np
@@ -41,7 +45,14 @@ _LAUNCH_LOCK = threading.Lock()
 
 
 class WorkerProblem(RuntimeError):
-    """The cluster cannot run the sweep (no workers, hydroact missing or another version)."""
+    """The cluster cannot run the sweep (no workers, hydroact missing or another version, workers lost).
+
+    ``resumable`` is True when chunks may have been stored before the problem (continue with resume).
+    """
+
+    def __init__(self, message: str, resumable: bool = False) -> None:
+        super().__init__(message)
+        self.resumable = resumable
 
 
 class ChunkFailure:
@@ -237,8 +248,61 @@ class LocalExecutor:
             yield cid, out
 
 
+#: Seconds between checks of the cluster while no chunk finishes.
+_POLL = 0.5
+
+
+def _run_remote(payload: bytes, chunk_id: int, indices: np.ndarray, values: np.ndarray) -> pd.DataFrame:
+    """A Dask task: the chunk's task travels with it (pickled once by the client), nothing is scattered."""
+    return run_chunk(_task_from(payload), chunk_id, indices, values)
+
+
+@functools.lru_cache(maxsize=4)
+def _task_from(payload: bytes) -> ChunkTask:
+    task: ChunkTask = pickle.loads(payload)
+    return task
+
+
+@contextlib.contextmanager
+def _quiet_dask_logs() -> Iterator[None]:
+    """Keep Dask's own log lines (worker deaths, reconnections) off stderr: the sweep reports what matters."""
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for lg, lvl in zip(loggers, levels):
+            lg.setLevel(lvl)
+
+
+def _bad_address(address: str, exc: BaseException) -> WorkerProblem:
+    return WorkerProblem(f"cannot use the Dask scheduler {address!r}: {_message(exc)} (give its address as "
+                         f"tcp://HOST:PORT, as 'dask scheduler' prints it)")
+
+
+def _check_address(address: str) -> None:
+    """Raise :class:`WorkerProblem` for an address Dask cannot parse (before connecting)."""
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    try:
+        _, location = parse_address(str(address))
+        parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise _bad_address(address, exc) from None
+
+
 class DaskExecutor:
     """One task per chunk on a dask.distributed cluster (existing, or a local one).
+
+    Each task carries the chunk's points and the (pickled) base configuration, so no
+    task depends on data held by a worker: when workers are lost, their tasks run
+    again on the workers that remain or come back (a local cluster restarts its
+    workers itself). If no worker is left for ``worker_timeout`` seconds, :meth:`run`
+    raises :class:`WorkerProblem`; the chunks finished until then are kept.
 
     Parameters
     ----------
@@ -248,42 +312,63 @@ class DaskExecutor:
         Start a LocalCluster of this many single-threaded worker processes on
         127.0.0.1 instead (numba limited to one thread per worker).
     retries : int
-        Times a task is retried (e.g. after its worker died).
+        Times a task that raised is retried.
+    connect_timeout : float
+        Seconds to wait for the scheduler and its first worker [s].
+    worker_timeout : float
+        Seconds to wait for a worker to (re)appear while there is none [s].
     """
 
     name = "dask"
 
     def __init__(self, address: str | None = None, n_workers: int | None = None, retries: int = 2,
-                 connect_timeout: float = 10.0) -> None:
+                 connect_timeout: float = 10.0, worker_timeout: float = 60.0) -> None:
         if (address is None) == (n_workers is None):
             raise ValueError("give either address or n_workers")
         self.address = address
         self.n_workers = n_workers
         self.retries = retries
         self.connect_timeout = connect_timeout
+        self.worker_timeout = worker_timeout
         self.client: Any = None
         self.cluster: Any = None
         self.description = ""
+        self._quiet: contextlib.ExitStack | None = None
+        if address is not None:
+            _check_address(address)
 
     def __enter__(self) -> "DaskExecutor":
-        import logging
+        self._quiet = contextlib.ExitStack()
+        self._quiet.enter_context(_quiet_dask_logs())
+        try:
+            self._start()
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
 
+    def _connect(self) -> None:
         from distributed import Client, LocalCluster
 
-        if self.address is not None:
-            self.client = Client(self.address, timeout=f"{self.connect_timeout}s")
-        else:
+        if self.address is None:
             self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                                        host="127.0.0.1", dashboard_address=None,
+                                        silence_logs=logging.CRITICAL + 1,
                                         env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
             self.client = Client(self.cluster)
-        info = self.client.scheduler_info()
-        workers = info.get("workers", {})
+            return
+        try:
+            self.client = Client(self.address, timeout=f"{self.connect_timeout}s")
+        except (ValueError, TypeError, OSError) as exc:
+            raise _bad_address(self.address, exc) from None
+
+    def _start(self) -> None:
+        self._connect()
+        workers = self.client.nthreads()
         if not workers:
             with contextlib.suppress(Exception):
                 self.client.wait_for_workers(1, timeout=self.connect_timeout)
-            info = self.client.scheduler_info()
-            workers = info.get("workers", {})
+            workers = self.client.nthreads()
         if not workers:
             raise WorkerProblem(f"the Dask scheduler {self.address} has no workers (start some with "
                                 f"'dask worker {self.address}')")
@@ -298,12 +383,11 @@ class DaskExecutor:
         if other:
             raise WorkerProblem(f"the Dask workers run hydroact {', '.join(other)}, this is {__version__}; "
                                 f"install the same version everywhere")
-        threads = sum(int(w.get("nthreads", 1)) for w in workers.values())
+        threads = sum(int(n) for n in workers.values())
         where = self.address or f"local cluster {self.client.scheduler.address}"
         n = len(workers)
         self.description = (f"dask, {where} ({n} worker{'s' if n != 1 else ''}, "
                             f"{threads} thread{'s' if threads != 1 else ''})")
-        return self
 
     def __exit__(self, *exc: object) -> None:
         with contextlib.suppress(Exception):
@@ -313,29 +397,50 @@ class DaskExecutor:
             if self.cluster is not None:
                 self.cluster.close()
         self.client = self.cluster = None
+        if self._quiet is not None:
+            self._quiet.close()
+            self._quiet = None
+
+    def _n_workers(self) -> int:
+        try:
+            return len(self.client.nthreads())
+        except Exception as exc:
+            raise WorkerProblem(f"lost the Dask scheduler: {_message(exc)}", resumable=True) from None
 
     def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, "pd.DataFrame | ChunkFailure"]]:
-        from distributed import as_completed
+        from distributed import wait
 
         client = self.client
-        [task_future] = client.scatter([task], broadcast=True, hash=False)
-        futures = []
+        payload = pickle.dumps(task, protocol=pickle.HIGHEST_PROTOCOL)
         ids = {}
         for cid, idx, vals in work:
-            fut = client.submit(run_chunk, task_future, cid, idx, vals, pure=False, retries=self.retries,
+            fut = client.submit(_run_remote, payload, cid, idx, vals, pure=False, retries=self.retries,
                                 key=f"hydroact-chunk-{cid:05d}-{os.getpid()}-{id(work)}")
-            ids[fut.key] = cid
-            futures.append(fut)
+            ids[fut] = cid
+        pending = set(ids)
+        alone_since: float | None = None  # since when no worker is left
         try:
-            for fut in as_completed(futures):
-                cid = ids[fut.key]
+            while pending:
                 try:
-                    out: pd.DataFrame | ChunkFailure = fut.result()
-                except Exception as exc:  # e.g. KilledWorker: retried, still failing; the others go on
-                    out = ChunkFailure(exc)
-                fut.release()
-                yield cid, out
+                    done, pending = wait(pending, timeout=_POLL, return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    done = set()
+                for fut in sorted(done, key=lambda f: ids[f]):
+                    try:
+                        out: pd.DataFrame | ChunkFailure = fut.result()
+                    except Exception as exc:  # e.g. KilledWorker: its point kills every worker; others go on
+                        out = ChunkFailure(exc)
+                    fut.release()
+                    yield ids[fut], out
+                if done or self._n_workers():
+                    alone_since = None
+                elif alone_since is None:
+                    alone_since = time.monotonic()
+                elif time.monotonic() - alone_since > self.worker_timeout:
+                    raise WorkerProblem(f"all Dask workers were lost and none came back within "
+                                        f"{self.worker_timeout:g} s ({len(pending)} chunk(s) not computed)",
+                                        resumable=True)
         finally:
-            for fut in futures:
+            for fut in pending:
                 with contextlib.suppress(Exception):
                     fut.cancel()

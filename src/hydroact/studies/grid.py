@@ -26,7 +26,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import itertools
-import math
 import re
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
@@ -40,12 +39,15 @@ from .options import SAMPLING_METHODS
 from ..units import UnitError, parse_value
 
 __all__ = ["SweepError", "ParamSpec", "parse_param", "resolve_params", "generate_points", "apply_point",
-           "GRID_KINDS", "DISTRIBUTION_KINDS", "SAMPLING_METHODS"]
+           "count_points", "GRID_KINDS", "DISTRIBUTION_KINDS", "SAMPLING_METHODS", "MAX_POINTS"]
 
 GRID_KINDS = ("lin", "log", "list")
 DISTRIBUTION_KINDS = ("uniform", "normal")
 _PREFIXED = ("lin", "log", "uniform", "normal")
 _NARGS = {"lin": 3, "log": 3, "uniform": 2, "normal": 2}
+#: Default cap on the points of one sweep (raise it with ``max_points`` / ``--max-points``): the
+#: plan holds every point in memory and in ``meta.json`` (about 100 bytes per point and key).
+MAX_POINTS = 1_000_000
 _FORMS = {"lin": "lin:START:STOP:N", "log": "log:START:STOP:N", "uniform": "uniform:LO:HI",
           "normal": "normal:MEAN:SD"}
 
@@ -222,7 +224,7 @@ def _to_si(spec: ParamSpec, item: str, unit: str, is_int: bool) -> float:
 
 
 def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamSpec | str],
-                   cfg: Config | None = None) -> tuple[Config, list[ParamSpec]]:
+                   cfg: Config | None = None, max_points: int = MAX_POINTS) -> tuple[Config, list[ParamSpec]]:
     """Validate the specs against the configuration and convert their values to SI.
 
     Parameters
@@ -237,6 +239,9 @@ def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamS
         The base configuration already read from ``source`` and ``overrides``, to avoid
         reading it again (default: read here). Keys and first values are still validated
         by reading ``source`` with the overrides.
+    max_points : int
+        Refuse grids of more points, counted from the specs before any value is converted
+        (default :data:`MAX_POINTS`).
 
     Returns
     -------
@@ -247,14 +252,15 @@ def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamS
     ------
     SweepError
         For an unknown or unsweepable key, a key swept twice, a wrong unit, a non-physical
-        or non-integer value, invalid bounds, or no specs at all.
+        or non-integer value, invalid bounds, too many points, or no specs at all.
     """
+    parsed = [parse_param(s) if isinstance(s, str) else s for s in specs]
+    check_point_count(parsed, None, max_points)
     if cfg is None:
         cfg = read_config(source, list(overrides))
     out: list[ParamSpec] = []
     seen: dict[str, str] = {}
-    for s in specs:
-        spec = parse_param(s) if isinstance(s, str) else s
+    for spec in parsed:
         why = _unsweepable(spec.key)
         if why:
             raise SweepError(f"{_where(spec.text)}: {why}")
@@ -310,8 +316,42 @@ def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamS
 
 # --------------------------------------------------------------------------- points
 
+def count_points(specs: Sequence[ParamSpec], samples: int | None = None) -> int:
+    """Number of points the specs give, from their counts alone (no value is converted or built).
+
+    Parameters
+    ----------
+    specs : sequence of ParamSpec
+        Parsed (:func:`parse_param`) or resolved specs.
+    samples : int, optional
+        Joint draws of the distribution specs (counted only if there is one).
+
+    Returns
+    -------
+    int
+        The product of the grid sizes (N of lin/log, the length of a list) times
+        ``samples`` if there is a distribution.
+    """
+    n = 1
+    for s in specs:
+        if s.is_grid:
+            n *= len(s.values) if s.values is not None else (s.count if s.count is not None else len(s.items))
+    if samples is not None and any(not s.is_grid for s in specs):
+        n *= samples
+    return n
+
+
+def check_point_count(specs: Sequence[ParamSpec], samples: int | None, max_points: int) -> None:
+    """Raise :class:`SweepError` if the specs give more than ``max_points`` points."""
+    n = count_points(specs, samples)
+    if n > max_points:
+        sizes = " x ".join(str(count_points([s], samples)) for s in specs)
+        raise SweepError(f"the sweep has {n} points ({sizes}), more than the limit of {max_points}; "
+                         f"give fewer values, or raise the limit on purpose with --max-points N")
+
+
 def generate_points(specs: Sequence[ParamSpec], samples: int | None = None, sampling: str = "lhs",
-                    seed: int = 0) -> np.ndarray:
+                    seed: int = 0, max_points: int = MAX_POINTS) -> np.ndarray:
     """All points of the sweep, one row per point, one column per spec (SI values).
 
     Grid specs give the full grid (first spec slowest). Distributions are sampled
@@ -331,6 +371,8 @@ def generate_points(specs: Sequence[ParamSpec], samples: int | None = None, samp
         Latin hypercube or independent random draws (default ``"lhs"``).
     seed : int
         Seed of the random generator (default 0).
+    max_points : int
+        Refuse sweeps with more points (default :data:`MAX_POINTS`).
 
     Returns
     -------
@@ -342,7 +384,7 @@ def generate_points(specs: Sequence[ParamSpec], samples: int | None = None, samp
     ------
     SweepError
         For a missing or misplaced ``samples``, an unknown ``sampling`` or more than
-        10 million points.
+        ``max_points`` points.
     """
     grid = [s for s in specs if s.is_grid]
     dist = [s for s in specs if not s.is_grid]
@@ -355,10 +397,7 @@ def generate_points(specs: Sequence[ParamSpec], samples: int | None = None, samp
         raise SweepError(f"--samples must be >= 1, got {samples}")
     if sampling not in SAMPLING_METHODS:
         raise SweepError(f"--sampling must be one of {', '.join(SAMPLING_METHODS)}, got {sampling!r}")
-    n_grid = math.prod(len(s.values or ()) for s in grid)
-    n_total = n_grid * (samples or 1)
-    if n_total > 10_000_000:
-        raise SweepError(f"the sweep has {n_total} points; more than 10 million is not supported")
+    check_point_count(specs, samples, max_points)
     if grid:
         combos = np.array(list(itertools.product(*[s.values for s in grid])), dtype=float)
     else:

@@ -39,7 +39,16 @@ from ..config import Config
 from ..solver.tolerances import STUDY_RTOL
 from . import store
 from .executors import ChunkFailure, DaskExecutor, LocalExecutor, WorkerProblem, make_task
-from .grid import SAMPLING_METHODS, ParamSpec, SweepError, generate_points, resolve_params
+from .grid import (
+    MAX_POINTS,
+    SAMPLING_METHODS,
+    ParamSpec,
+    SweepError,
+    check_point_count,
+    generate_points,
+    parse_param,
+    resolve_params,
+)
 from .options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES  # shared with the CLI
 
 __all__ = ["SweepPlan", "SweepSummary", "plan_sweep", "run_sweep", "sweep", "EXPERIMENT_CHOICES",
@@ -110,6 +119,7 @@ class SweepSummary:
     executor: str
     table: pd.DataFrame = field(repr=False)
     startup_time: float = 0.0
+    rejected_parts: tuple[int, ...] = ()
 
     @property
     def points_per_second(self) -> float:
@@ -118,6 +128,10 @@ class SweepSummary:
     def text(self) -> str:
         start = f" (+ {self.startup_time:.1f} s start-up)" if self.startup_time >= 0.05 else ""
         resumed = "" if self.n_computed == self.n_points else f" ({self.n_computed} computed now, the rest resumed)"
+        if self.rejected_parts:
+            n = len(self.rejected_parts)
+            resumed += (f"; {n} stored part{'s' if n > 1 else ''} failed {'their' if n > 1 else 'its'} checksum "
+                        f"or points check and {'were' if n > 1 else 'was'} computed again")
         rate = (f"wall time {self.wall_time:.1f} s, {self.points_per_second:.1f} points/s on {self.executor}{start}"
                 if self.n_computed else "nothing left to compute: every chunk was stored already")
         return (f"{self.n_points} points: {self.n_ok} ok, {self.n_failed} failed{resumed}\n"
@@ -147,7 +161,8 @@ def _chunks(n: int, chunk_size: int, seed: int) -> tuple[tuple[int, ...], ...]:
 def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec] = (),
                overrides: Sequence[str] = (), experiments: str | Sequence[str] = "both",
                samples: int | None = None, sampling: str = "lhs", seed: int = 0,
-               chunk_size: int = DEFAULT_CHUNK_SIZE, rtol: float | None = None) -> SweepPlan:
+               chunk_size: int = DEFAULT_CHUNK_SIZE, rtol: float | None = None,
+               max_points: int = MAX_POINTS) -> SweepPlan:
     """Validate a sweep and generate its points and chunks.
 
     Parameters
@@ -167,11 +182,16 @@ def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec]
     rtol : float, optional
         Relative tolerance of the solver; default ``hydroact.simulate.STUDY_RTOL``, the
         loosest at which every metric stays within 1e-3 of its converged value.
+    max_points : int
+        Refuse sweeps of more points (default :data:`~hydroact.studies.grid.MAX_POINTS`,
+        one million), counted from the specs before any value is converted or validated.
+        Every point is held in memory and in ``meta.json`` (about 100 bytes per point and
+        key); raise the limit on purpose for bigger sweeps.
 
     Raises
     ------
     SweepError, ConfigError
-        Invalid specs, keys, values or options (one-line messages).
+        Invalid specs, keys, values or options, or too many points (one-line messages).
     """
     if rtol is not None and not (isinstance(rtol, (int, float)) and 1e-13 <= rtol < 1.0):
         raise SweepError(f"--rtol must lie in [1e-13, 1), got {rtol!r}")
@@ -179,10 +199,14 @@ def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec]
         raise SweepError(f"--chunk-size must be an integer >= 1, got {chunk_size!r}")
     if sampling not in SAMPLING_METHODS:
         raise SweepError(f"--sampling must be one of {', '.join(SAMPLING_METHODS)}, got {sampling!r}")
+    if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 1:
+        raise SweepError(f"--max-points must be an integer >= 1, got {max_points!r}")
     exps = _experiments(experiments)
     source = str(config)
-    cfg, specs = resolve_params(source, list(overrides), params)
-    points = generate_points(specs, samples, sampling, seed)
+    parsed = [parse_param(p) if isinstance(p, str) else p for p in params]
+    check_point_count(parsed, samples, int(max_points))  # before any value is built
+    cfg, specs = resolve_params(source, list(overrides), parsed, max_points=int(max_points))
+    points = generate_points(specs, samples, sampling, seed, max_points=int(max_points))
     return SweepPlan(config=cfg, source=source, overrides=tuple(overrides), specs=tuple(specs), points=points,
                      experiments=exps, samples=samples, sampling=sampling, seed=int(seed),
                      chunk_size=int(chunk_size), chunks=_chunks(points.shape[0], int(chunk_size), int(seed)),
@@ -227,15 +251,20 @@ def stored_chunk_size(out: Path) -> int | None:
 
 # --------------------------------------------------------------------------- running
 
-def _executor(scheduler: str | None, workers: int | None) -> Any:
+def _executor(scheduler: str | None, workers: int | None, worker_timeout: float) -> Any:
     if scheduler is not None and workers is not None:
         raise SweepError("give either --scheduler ADDRESS or --workers N, not both")
+    if not (isinstance(worker_timeout, (int, float)) and worker_timeout > 0 and math.isfinite(worker_timeout)):
+        raise SweepError(f"--worker-timeout must be a number of seconds > 0, got {worker_timeout!r}")
     if workers is not None:
-        if workers < 1:
-            raise SweepError(f"--workers must be >= 1, got {workers}")
-        return DaskExecutor(n_workers=workers)
+        if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+            raise SweepError(f"--workers must be an integer >= 1, got {workers!r}")
+        return DaskExecutor(n_workers=int(workers), worker_timeout=float(worker_timeout))
     if scheduler is not None:
-        return DaskExecutor(address=scheduler)
+        try:
+            return DaskExecutor(address=scheduler, worker_timeout=float(worker_timeout))
+        except WorkerProblem as exc:
+            raise SweepError(str(exc)) from None
     return LocalExecutor()
 
 
@@ -247,8 +276,27 @@ def _progress(total: int, initial: int, quiet: bool) -> Any:
                 smoothing=0.1, dynamic_ncols=True)
 
 
+def _check_folder(out: Path, plan: SweepPlan, resume: bool) -> None:
+    """Check (under the lock) that ``out`` may take this sweep."""
+    if store.is_blank(out):  # new, empty, or killed during start-up: begin afresh
+        return
+    if not resume:
+        raise SweepError(f"--out {str(out)!r} exists and is not empty; add --resume to continue the sweep "
+                         f"stored there, or choose another folder")
+    _check_resume(out, plan)
+
+
+def _prepare(out: Path, plan: SweepPlan) -> None:
+    """Remove leftovers of interrupted writes; in a blank folder, write ``meta.json`` first."""
+    blank = store.is_blank(out)
+    store.clean_temporaries(out)
+    if blank:
+        store.write_meta(out, plan.meta())
+    (out / store.PARTS).mkdir(parents=True, exist_ok=True)
+
+
 def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler: str | None = None,
-              workers: int | None = None, quiet: bool = True) -> SweepSummary:
+              workers: int | None = None, quiet: bool = True, worker_timeout: float = 60.0) -> SweepSummary:
     """Run (or continue) a sweep into the folder ``out``.
 
     Parameters
@@ -256,50 +304,70 @@ def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler:
     plan : SweepPlan
         From :func:`plan_sweep`.
     out : path
-        Output folder; must be missing or empty unless ``resume``.
+        Output folder; must be missing or empty (or hold only an empty ``parts/``, as a
+        sweep killed during start-up leaves it) unless ``resume``. Locked while the
+        sweep runs: a second sweep into the same folder is refused.
     resume : bool
-        Continue the sweep stored in ``out`` (it must be the same sweep).
+        Continue the sweep stored in ``out`` (it must be the same sweep). Part files
+        whose checksum or points do not match are computed again.
     scheduler : str, optional
         Address of a Dask scheduler (``tcp://HOST:8786``) to run the chunks on.
     workers : int, optional
         Start a local Dask cluster with this many single-threaded workers.
     quiet : bool
         No progress bar (it is shown on a terminal only anyway).
+    worker_timeout : float
+        On Dask: seconds to wait for a worker when all are lost before stopping (the
+        finished chunks are kept for ``resume``) [s].
 
     Returns
     -------
     SweepSummary
         Counts, timing and the final table (sorted by point).
+
+    Raises
+    ------
+    SweepError
+        Invalid options, a folder that is in use, not empty or holds another sweep,
+        chunks that could not be computed, workers that did not come back, or a file
+        that could not be written (the message names it).
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise SweepError(f"--out {str(out)!r} is a file, not a folder")
-    nonempty = out.is_dir() and any(out.iterdir())
-    if nonempty and not resume:
+    executor = _executor(scheduler, workers, worker_timeout)
+    blank = store.is_blank(out)
+    if not blank and not resume:  # refused before anything (even the lock) is written there
         raise SweepError(f"--out {str(out)!r} exists and is not empty; add --resume to continue the sweep "
                          f"stored there, or choose another folder")
-    executor = _executor(scheduler, workers)
-    if resume and nonempty:
-        _check_resume(out, plan)
-        store.clean_temporaries(out)
-    else:
-        (out / store.PARTS).mkdir(parents=True, exist_ok=True)
-        store.write_meta(out, plan.meta())
-    (out / store.PARTS).mkdir(parents=True, exist_ok=True)
+    if not blank and not (out / store.META).exists():
+        raise SweepError(f"{out}: no {store.META}; nothing to resume (remove the folder or choose "
+                         f"another --out)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SweepError(f"cannot create --out {str(out)!r}: {exc.strerror or exc}") from None
+    with store.lock(out):
+        _check_folder(out, plan, resume)
+        return _run_locked(plan, out, executor, quiet)
+
+
+def _run_locked(plan: SweepPlan, out: Path, executor: Any, quiet: bool) -> SweepSummary:
     chunks = [list(c) for c in plan.chunks]
-    done = store.completed_chunks(out, chunks)
-    todo = [cid for cid in range(len(chunks)) if cid not in done]
-    n_done = sum(len(chunks[c]) for c in done)
     task = make_task(plan.config, plan.keys, [s.key for s in plan.specs if s.integer], plan.experiments, plan.seed,
                      plan.rtol)
     computed = 0
     failures: list[tuple[int, str]] = []
     t_start = time.perf_counter()
-    bar = _progress(plan.n_points, n_done, quiet)
+    bar = None
     try:
-        with executor:
-            t0 = time.perf_counter()  # after the cluster start-up
+        with executor:  # started before the folder is written: a cluster that fails leaves it blank
+            _prepare(out, plan)
+            done, rejected = store.completed_chunks(out, chunks)
+            todo = [cid for cid in range(len(chunks)) if cid not in done]
+            bar = _progress(plan.n_points, sum(len(chunks[c]) for c in done), quiet)
             work = [(cid, np.asarray(chunks[cid], dtype=np.int64), plan.points[chunks[cid]]) for cid in todo]
+            t0 = time.perf_counter()  # after the cluster start-up and the check of stored parts
             for cid, df in executor.run(task, work):
                 if isinstance(df, ChunkFailure):
                     failures.append((cid, df.message))
@@ -309,9 +377,12 @@ def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler:
                 bar.update(len(df))
                 del df
     except WorkerProblem as exc:
-        raise SweepError(str(exc)) from None
+        hint = (f"; the finished chunks are stored in {out}/{store.PARTS}: run the same command with --resume "
+                f"to continue" if exc.resumable else "")
+        raise SweepError(f"{exc}{hint}") from None
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
     if failures:
         cid, msg = failures[0]
         n_lost = sum(len(chunks[c]) for c, _ in failures)
@@ -324,20 +395,21 @@ def run_sweep(plan: SweepPlan, out: str | Path, resume: bool = False, scheduler:
     n_ok = int((table["status"] == "ok").sum())
     return SweepSummary(out=out, n_points=plan.n_points, n_ok=n_ok, n_failed=plan.n_points - n_ok,
                         n_computed=computed, wall_time=wall, executor=executor.description, table=table,
-                        startup_time=startup)
+                        startup_time=startup, rejected_parts=tuple(rejected))
 
 
 def sweep(config: str | Path, params: Sequence[str | ParamSpec], out: str | Path, overrides: Sequence[str] = (),
           experiments: str | Sequence[str] = "both", samples: int | None = None, sampling: str = "lhs",
           seed: int = 0, chunk_size: int = DEFAULT_CHUNK_SIZE, resume: bool = False, scheduler: str | None = None,
-          workers: int | None = None, quiet: bool = True) -> SweepSummary:
+          workers: int | None = None, quiet: bool = True, max_points: int = MAX_POINTS,
+          worker_timeout: float = 60.0) -> SweepSummary:
     """Plan and run a sweep in one call: ``sweep("default", ["piston.mass=lin:0.1:1:10"], "out/mass")``.
 
     Parameters
     ----------
-    config, params, overrides, experiments, samples, sampling, seed, chunk_size
+    config, params, overrides, experiments, samples, sampling, seed, chunk_size, max_points
         As for :func:`plan_sweep`.
-    out, resume, scheduler, workers, quiet
+    out, resume, scheduler, workers, quiet, worker_timeout
         As for :func:`run_sweep`.
 
     Returns
@@ -345,5 +417,6 @@ def sweep(config: str | Path, params: Sequence[str | ParamSpec], out: str | Path
     SweepSummary
     """
     plan = plan_sweep(config, params, overrides=overrides, experiments=experiments, samples=samples,
-                      sampling=sampling, seed=seed, chunk_size=chunk_size)
-    return run_sweep(plan, out, resume=resume, scheduler=scheduler, workers=workers, quiet=quiet)
+                      sampling=sampling, seed=seed, chunk_size=chunk_size, max_points=max_points)
+    return run_sweep(plan, out, resume=resume, scheduler=scheduler, workers=workers, quiet=quiet,
+                     worker_timeout=worker_timeout)
