@@ -558,7 +558,11 @@ def test_cli_errors_are_one_line_with_exit_code_2(tmp_path: Path, capsys: pytest
     assert "cannot use the Dask scheduler 'nonsense'" in msg and "tcp://HOST:PORT" in msg
     msg = _cli_error(["sweep", "--param", "piston.mass=lin:0.1:1:1000000000", "--out", out + "4"], capsys)
     assert "1000000000 points" in msg and "--max-points" in msg
-    assert not (tmp_path / "o3").exists() and not (tmp_path / "o4").exists()
+    msg = _cli_error(["sweep", "--param", "piston.mass=lin:1:2:6", "--max-points", "5", "--out", out + "5"], capsys)
+    assert "6 points" in msg and "limit of 5" in msg
+    assert "--worker-timeout" in _cli_error(["sweep", "--param", "piston.mass=1", "--worker-timeout", "0",
+                                             "--out", out + "6"], capsys)
+    assert not any((tmp_path / f"o{i}").exists() for i in (3, 4, 5, 6))
     assert "not allowed with" in _cli_error(["sweep", "--param", "piston.mass=1", "--out", out + "2", "--workers", "2",
                                      "--scheduler", "tcp://127.0.0.1:1"], capsys)
 

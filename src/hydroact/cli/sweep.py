@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from ..studies.options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES, SAMPLING_METHODS
+from ..studies.options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES, MAX_POINTS, SAMPLING_METHODS
 from .common import add_set_argument, add_source_arguments, announce_compilation, positive_int, resolve_source
 
 __all__ = ["register", "cmd_sweep"]
@@ -51,6 +51,19 @@ examples:
 """
 
 
+def _positive_seconds(name: str) -> Any:
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number of seconds, got {text!r}") from None
+        if not 0 < v < float("inf"):
+            raise argparse.ArgumentTypeError(f"{name} must be > 0 and finite, got {text}")
+        return v
+
+    return conv
+
+
 def register(sub: Any) -> None:
     """Register ``sweep`` on the sub-command parser ``sub``.
 
@@ -91,6 +104,12 @@ def register(sub: Any) -> None:
                        help="run the chunks on an existing Dask cluster, e.g. tcp://HOST:8786")
     where.add_argument("--workers", type=positive_int("--workers"), default=None, metavar="N",
                        help="start a local Dask cluster of N single-threaded worker processes")
+    p.add_argument("--worker-timeout", type=_positive_seconds("--worker-timeout"), default=60.0, metavar="S",
+                   help="with Dask: when every worker is lost, wait this long for one to (re)join before stopping "
+                        "(finished chunks are kept for --resume; default 60)")
+    p.add_argument("--max-points", type=positive_int("--max-points"), default=MAX_POINTS, metavar="N",
+                   help=f"refuse sweeps of more points (default {MAX_POINTS}; every point is held in memory and "
+                        f"in meta.json: a million points take about 1 GiB to plan); raise it on purpose")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar (shown only on a terminal anyway)")
     p.set_defaults(func=cmd_sweep)
 
@@ -146,9 +165,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         plan = plan_sweep(source, args.params, overrides=args.overrides, experiments=args.experiment,
                           samples=args.samples, sampling=args.sampling, seed=args.seed, chunk_size=chunk_size,
-                          rtol=args.rtol)
+                          rtol=args.rtol, max_points=args.max_points)
         summary = run_sweep(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
-                            quiet=args.quiet)
+                            quiet=args.quiet, worker_timeout=args.worker_timeout)
     except KeyboardInterrupt:
         sys.stderr.write(f"error: interrupted; the finished chunks are in {args.out}/parts; "
                          f"run the same command with --resume to continue\n")

@@ -35,7 +35,7 @@ import numpy as np
 from ..components import ParameterError
 from ..config import Config, ConfigError, read_config
 from ..errors import SweepError
-from .options import SAMPLING_METHODS
+from .options import MAX_POINTS, SAMPLING_METHODS
 from ..units import UnitError, parse_value
 
 __all__ = ["SweepError", "ParamSpec", "parse_param", "resolve_params", "generate_points", "apply_point",
@@ -45,9 +45,6 @@ GRID_KINDS = ("lin", "log", "list")
 DISTRIBUTION_KINDS = ("uniform", "normal")
 _PREFIXED = ("lin", "log", "uniform", "normal")
 _NARGS = {"lin": 3, "log": 3, "uniform": 2, "normal": 2}
-#: Default cap on the points of one sweep (raise it with ``max_points`` / ``--max-points``): the
-#: plan holds every point in memory and in ``meta.json`` (about 100 bytes per point and key).
-MAX_POINTS = 1_000_000
 _FORMS = {"lin": "lin:START:STOP:N", "log": "log:START:STOP:N", "uniform": "uniform:LO:HI",
           "normal": "normal:MEAN:SD"}
 

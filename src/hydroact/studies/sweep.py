@@ -185,8 +185,8 @@ def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec]
     max_points : int
         Refuse sweeps of more points (default :data:`~hydroact.studies.grid.MAX_POINTS`,
         one million), counted from the specs before any value is converted or validated.
-        Every point is held in memory and in ``meta.json`` (about 100 bytes per point and
-        key); raise the limit on purpose for bigger sweeps.
+        Every point is held in memory and in ``meta.json`` (a million points of two keys
+        take about 0.8 GiB to plan and a 65 MB ``meta.json``); raise the limit on purpose.
 
     Raises
     ------
