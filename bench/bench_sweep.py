@@ -1,24 +1,28 @@
-"""Sweep throughput and memory: local executor vs a Dask LocalCluster with 2 workers.
+"""Sweep throughput: ``hydroact sweep`` points/s before/after a change, and local vs a Dask LocalCluster.
 
-Run:  python bench/bench_sweep.py [--points 1000 10000] [--workers 2] [--chunk-size 128] [--repeat 2]
+Run:  python bench/bench_sweep.py [--points 1000] [--repeat 3] [--baseline REV] [--dask] [--workers 2]
 
-For each number of points, an accumulator-stiffness sweep (log-spaced 1e4..1e8 N/m on
-both accumulators, the step and the disturbance experiment at every point, default
-durations) is run twice, each time in a fresh subprocess:
+The sweep is an accumulator-stiffness sweep (log-spaced 1e4..1e8 N/m on both
+accumulators, the step and the disturbance experiment at every point, default
+durations and the default solver tolerance), run by the command line in a fresh
+subprocess each time, as users run it:
 
-- local: ``run_sweep`` in-process, chunks one after another, each parallel over all
-  cores with numba threads;
-- dask: a ``LocalCluster`` of N single-threaded worker processes (numba limited to
-  one thread each, as ``hydroact sweep --workers N`` does), chunks as tasks.
+    hydroact sweep --preset default --param "accumulators.stiffness=log:1e4 N/m:1e8 N/m:N" --out DIR
 
-Each case runs ``--repeat`` times (local and dask alternating) and the fastest run is
-reported, since other load on the machine slows single runs. Reported: wall time of
-the sweep (after warm-up / cluster start-up, which is shown separately), points per
-second, points per second per core, and peak resident memory (``ru_maxrss``) of the
-process running the sweep and, for Dask, of each worker.
+Reported per source tree (this one, and with ``--baseline REV`` that git revision,
+checked out into a temporary worktree): the sweep's own points/s (after start-up, as
+it prints it), and, measured in the same rounds, ``simulate_batch`` alone on the same
+points and its compiled integration alone (``BatchResult.wall_time``), which bound what
+a sweep can reach. Runs are interleaved (one of each per round, ``--repeat`` rounds) and
+medians reported, since other load on the machine slows single runs. Each tree gets one
+untimed warm-up run first (a fresh checkout compiles its numba cache).
 
-Targets: Dask within 10 % of the local per-core throughput at 10000 points; peak
-memory < 1 GiB for 10000 points.
+With ``--dask``, the sweep also runs on a ``LocalCluster`` of ``--workers`` single-threaded
+workers (``hydroact sweep --workers N``) and the per-core throughput ratio to the local
+run is printed.
+
+Target (issue 10): ``hydroact sweep`` of both experiments >= 1500 points/s on 2 cores at
+the study tolerance; the integration should dominate the sweep's time.
 """
 
 from __future__ import annotations
@@ -26,7 +30,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
+import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -34,106 +39,111 @@ import time
 from pathlib import Path
 
 SPEC = "accumulators.stiffness=log:1e4 N/m:1e8 N/m:{n}"
+REPO = Path(__file__).resolve().parents[1]
 
 
-def _maxrss_mib() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
+def batch_child(n: int) -> None:
+    """simulate_batch alone over the sweep's points, both experiments (prints JSON)."""
+    import numpy as np
+
+    import hydroact as h
+
+    act, exps = h.load_config("default")
+    acts = [act.with_values(**{"accumulators.stiffness": k}) for k in np.geomspace(1e4, 1e8, n)]
+    h.simulate_batch(acts[:2], exps["step"])  # load the compiled code
+    t = time.perf_counter()
+    integ = 0.0
+    for name in ("step", "disturbance"):
+        integ += h.simulate_batch(acts, exps[name]).wall_time
+    wall = time.perf_counter() - t
+    print(json.dumps({"batch_pps": n / wall, "integration_pps": n / integ}))
 
 
-def child(mode: str, n: int, workers: int, chunk_size: int, out: str) -> None:
-    from hydroact.studies import plan_sweep, run_sweep
-    from hydroact.studies.executors import DaskExecutor
-
-    plan = plan_sweep("default", [SPEC.format(n=n)], experiments="both", chunk_size=chunk_size)
-    rss_before = _maxrss_mib()
-    report: dict[str, object] = {"mode": mode, "points": n}
-    if mode == "local":
-        s = run_sweep(plan, out)
-        cores = os.cpu_count() or 1
-        report.update(cores=cores, worker_rss_mib=[])
-    else:
-        t = time.perf_counter()
-        with DaskExecutor(n_workers=workers) as ex:
-            start = time.perf_counter() - t
-            s = run_sweep(plan, out, scheduler=ex.cluster.scheduler_address)
-            rss = ex.client.run(_maxrss_mib)
-        report.update(cores=workers, worker_rss_mib=sorted(rss.values()), cluster_start_s=start)
-    report.update(wall_s=s.wall_time, startup_s=s.startup_time, ok=s.n_ok, failed=s.n_failed,
-                  pps=s.points_per_second, rss_mib=_maxrss_mib(), rss_before_sweep_mib=rss_before,
-                  executor=s.executor)
-    print(json.dumps(report))
+def _env(src: Path) -> dict[str, str]:
+    return dict(os.environ, PYTHONPATH=str(src))
 
 
-def run(mode: str, n: int, workers: int, chunk_size: int) -> dict:
+def sweep_run(src: Path, n: int, workers: int | None = None) -> float:
+    """Points/s that ``hydroact sweep`` prints for ``n`` points with the package in ``src``."""
     with tempfile.TemporaryDirectory(prefix="hydroact-bench-sweep-") as tmp:
-        cmd = [sys.executable, __file__, "--child", mode, "--points", str(n), "--workers", str(workers),
-               "--chunk-size", str(chunk_size), "--out", str(Path(tmp) / "out")]
-        t = time.perf_counter()
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        total = time.perf_counter() - t
+        cmd = [sys.executable, "-m", "hydroact", "sweep", "--preset", "default", "--param", SPEC.format(n=n),
+               "--out", str(Path(tmp) / "out"), "--quiet"]
+        if workers:
+            cmd += ["--workers", str(workers)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, env=_env(src), cwd=tmp)
+    m = re.search(r"([0-9.]+) points/s", proc.stdout)
+    if proc.returncode != 0 or m is None:
+        raise SystemExit(f"sweep with {src} failed:\n{proc.stdout}\n{proc.stderr}")
+    return float(m.group(1))
+
+
+def batch_run(src: Path, n: int) -> dict[str, float]:
+    proc = subprocess.run([sys.executable, __file__, "--child", "--points", str(n)], capture_output=True,
+                          text=True, check=False, env=_env(src))
     if proc.returncode != 0:
-        raise SystemExit(f"{mode} {n}: failed\n{proc.stderr}")
-    rep = json.loads(proc.stdout.strip().splitlines()[-1])
-    rep["process_s"] = total
-    return rep
+        raise SystemExit(f"simulate_batch with {src} failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--points", type=int, nargs="+", default=[1000, 10000])
+    ap.add_argument("--points", type=int, default=1000)
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved rounds; medians are reported (default 3)")
+    ap.add_argument("--baseline", default=None, metavar="REV", help="also run this git revision (before/after)")
+    ap.add_argument("--dask", action="store_true", help="also run on a local Dask cluster")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--chunk-size", type=int, default=128)
-    ap.add_argument("--repeat", type=int, default=2,
-                    help="runs of each case, alternating local and dask; the fastest is reported (default 2)")
-    ap.add_argument("--child", default=None, help=argparse.SUPPRESS)
-    ap.add_argument("--out", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
-        child(a.child, a.points[0], a.workers, a.chunk_size, a.out)
+        batch_child(a.points)
         return
-    import numba
+    trees: dict[str, Path] = {"this tree": REPO / "src"}
+    tmp_tree = None
+    if a.baseline:
+        tmp_tree = Path(tempfile.mkdtemp(prefix="hydroact-bench-baseline-")) / "tree"
+        subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-q", str(tmp_tree), a.baseline],
+                       check=True)
+        trees = {f"baseline {a.baseline}": tmp_tree / "src", **trees}
+    try:
+        import numba
 
-    import hydroact
-
-    print(f"hydroact {hydroact.__version__}, {os.cpu_count()} cores, numba {numba.__version__} "
-          f"({numba.config.NUMBA_NUM_THREADS} threads), python {sys.version.split()[0]}")
-    print(f"sweep: {SPEC.format(n='N')}, step + disturbance (default durations), chunk size {a.chunk_size}")
-    print()
-    head = (f"{'points':>7} {'executor':<22} {'wall s':>7} {'start s':>7} {'pts/s':>7} {'pts/s/core':>10} "
-            f"{'peak MiB (sweep proc)':>21} {'workers MiB':>14}")
-    print(head)
-    print("-" * len(head))
-    results: dict[tuple[int, str], dict] = {}
-    for n in a.points:
-        runs: dict[str, list[dict]] = {"local": [], "dask": []}
-        for _ in range(a.repeat):  # alternate, so a busy moment on the machine hits both
-            for mode in ("local", "dask"):
-                runs[mode].append(run(mode, n, a.workers, a.chunk_size))
-        for mode in ("local", "dask"):
-            r = min(runs[mode], key=lambda x: x["wall_s"])
-            r["all_pps"] = [x["pps"] for x in runs[mode]]
-            results[(n, mode)] = r
-            label = "local" if mode == "local" else f"dask LocalCluster x{a.workers}"
-            start = r.get("cluster_start_s", r["startup_s"])
-            wrk = "/".join(f"{v:.0f}" for v in r["worker_rss_mib"]) or "-"
-            print(f"{n:>7} {label:<22} {r['wall_s']:>7.1f} {start:>7.1f} {r['pps']:>7.1f} "
-                  f"{r['pps'] / r['cores']:>10.1f} {r['rss_mib']:>21.0f} {wrk:>14}", flush=True)
-            if a.repeat > 1:
-                print(f"        (points/s of the {a.repeat} runs: {', '.join(f'{v:.1f}' for v in r['all_pps'])})")
-            if r["failed"]:
-                print(f"        ({r['failed']} points failed)")
-    print()
-    print("targets:")
-    for n in a.points:
-        loc, dsk = results[(n, "local")], results[(n, "dask")]
-        ratio = (dsk["pps"] / dsk["cores"]) / (loc["pps"] / loc["cores"])
-        mark = "" if n != 10000 else ("  [target: >= 0.90] " + ("met" if ratio >= 0.9 else "NOT met"))
-        print(f"  {n:>6} points: dask / local per-core throughput = {ratio:.3f}{mark}")
-        total_dask = dsk["rss_mib"] + sum(dsk["worker_rss_mib"])
-        mem_mark = "" if n != 10000 else ("  [target: < 1024 MiB] " + ("met" if loc["rss_mib"] < 1024 else
-                                                                         "NOT met"))
-        print(f"  {n:>6} points: peak memory local {loc['rss_mib']:.0f} MiB{mem_mark}; dask client "
-              f"{dsk['rss_mib']:.0f} MiB + workers {sum(dsk['worker_rss_mib']):.0f} MiB = {total_dask:.0f} MiB")
+        print(f"{os.cpu_count()} cores, numba {numba.__version__}, python {sys.version.split()[0]}; "
+              f"sweep {SPEC.format(n=a.points)}, step + disturbance, {a.repeat} interleaved rounds, medians")
+        for src in trees.values():  # untimed: compiles a cold numba cache
+            sweep_run(src, 8)
+        runs: dict[tuple[str, str], list[float]] = {}
+        for _ in range(a.repeat):
+            for label, src in trees.items():
+                runs.setdefault((label, "sweep"), []).append(sweep_run(src, a.points))
+                b = batch_run(src, a.points)
+                runs.setdefault((label, "batch"), []).append(b["batch_pps"])
+                runs.setdefault((label, "integration"), []).append(b["integration_pps"])
+                if a.dask:
+                    runs.setdefault((label, "dask"), []).append(sweep_run(src, a.points, a.workers))
+        med = {k: statistics.median(v) for k, v in runs.items()}
+        print()
+        print(f"{'points/s (median)':<34}" + "".join(f"{label:>22}" for label in trees))
+        rows = [("hydroact sweep (local)", "sweep"), ("simulate_batch alone", "batch"),
+                ("compiled integration alone", "integration")]
+        if a.dask:
+            rows.append((f"hydroact sweep --workers {a.workers}", "dask"))
+        for title, key in rows:
+            print(f"{title:<34}" + "".join(f"{med[(label, key)]:>22.0f}" for label in trees))
+        print()
+        for label in trees:
+            share = med[(label, "sweep")] / med[(label, "integration")]
+            print(f"{label}: the sweep runs at {share:.0%} of the integration-only rate "
+                  f"(all runs: {', '.join(f'{v:.0f}' for v in runs[(label, 'sweep')])} points/s)")
+            if a.dask:
+                print(f"{label}: dask / local per-core throughput = "
+                      f"{med[(label, 'dask')] / a.workers / (med[(label, 'sweep')] / (os.cpu_count() or 1)):.2f}")
+        if a.baseline:
+            before, after = (med[(label, "sweep")] for label in trees)
+            print(f"\nhydroact sweep: {before:.0f} -> {after:.0f} points/s ({after / before:.2f}x); "
+                  f"target >= 1500 points/s: {'met' if after >= 1500 else 'NOT met'}")
+    finally:
+        if tmp_tree is not None:
+            subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(tmp_tree)], check=False)
 
 
 if __name__ == "__main__":

@@ -220,7 +220,7 @@ def _started(markers: Path) -> list[tuple[int, int]]:
     return [(int(p.name.split("-")[1]), int(p.name.split("-")[2])) for p in found]
 
 
-def _wait_until(cond, what: str, timeout: float = 120.0) -> None:  # type: ignore[no-untyped-def]
+def _wait_until(cond, what: str, timeout: float = 600.0) -> None:  # type: ignore[no-untyped-def]
     # waits for a state the processes reach and then hold (blocked in the hook): no race on timing
     deadline = time.monotonic() + timeout
     while not cond():
@@ -312,7 +312,7 @@ def test_local_cluster_survives_losing_all_its_workers(tmp_path: Path, monkeypat
     local = run_sweep(plan, tmp_path / "local").table
     out = tmp_path / "dask"
     with _hook(tmp_path, monkeypatch) as (markers, hook), dask.config.set({"distributed.worker.preload": [str(hook)]}):
-        run = _Background(plan, out, workers=2)
+        run = _Background(plan, out, workers=2, worker_timeout=600.0)  # restarts are slow on a loaded machine
         _wait_until(lambda: len({pid for _, pid in _started(markers)}) == 2, "both workers to start a chunk")
         held = _started(markers)
         for pid in {pid for _, pid in held}:
@@ -617,3 +617,23 @@ def test_experiment_keys_and_initial_position_can_be_swept(tmp_path: Path) -> No
         ref = hydroact.simulate(act, exp, STUDY_SOLVER).metrics()
         assert row["step.rise_time"] == pytest.approx(ref["rise_time"], rel=1e-12)
         assert row["step.peak_pressure_1"] == pytest.approx(ref["peak_pressure_1"], rel=1e-12)
+
+
+def test_batch_metrics_equal_the_single_result_metrics_bit_for_bit() -> None:
+    from hydroact.metrics import summaries, summary
+    from hydroact.studies.executors import _Stacked
+
+    cfg = read_config("default", list(SHORT))
+    acts = [cfg.actuator.with_values(**{"accumulators.stiffness": k}) for k in (1e4, 1e6, 1e8)]
+    cases = [(acts, cfg.experiments["step"]), (acts, cfg.experiments["disturbance"]),
+             ([a.with_values(**{"piston.initial_position": 2e-3}) for a in acts],
+              hydroact.Step(amplitude=-3e-3, start_time=5e-3, duration=0.05)),
+             (acts, hydroact.SquareWave(duration=0.05, frequency=20.0, amplitude=5e-3))]
+    for batch_acts, exp in cases:
+        results = hydroact.simulate_batch(batch_acts, exp).results
+        batch = summaries(_Stacked(results))
+        for i, res in enumerate(results):
+            single = summary(res)
+            assert list(single) == list(batch)
+            for k, v in single.items():
+                assert v == batch[k][i] or (math.isnan(v) and math.isnan(batch[k][i])), (exp, k)

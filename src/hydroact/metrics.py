@@ -2,12 +2,18 @@
 
 Times come from linear interpolation between output samples, so their resolution
 is well below the output spacing for smooth responses.
+
+Every metric is computed by one array function that works on a batch of runs at
+once: signals of shape ``(n_runs, n_times)`` sharing one time grid and one
+experiment (a sweep's chunk). A single result is the batch of one, so the
+single-result functions (:func:`step_info`, :func:`summary`, ...) and the batch
+function :func:`summaries` go through the same code and give the same numbers.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -22,20 +28,30 @@ __all__ = [
     "peak_pressures",
     "energy",
     "summary",
+    "summaries",
 ]
 
 
-def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> float:
-    """First time after index ``start`` at which ``y`` reaches ``level`` (linear interpolation)."""
-    above = y[start:] >= level
-    if not above.any():
-        return math.nan
-    i = int(np.argmax(above)) + start
-    if i == 0:
-        return float(t[0])
-    y0, y1 = y[i - 1], y[i]
-    w = 0.0 if y1 == y0 else (level - y0) / (y1 - y0)
-    return float(t[i - 1] + w * (t[i] - t[i - 1]))
+def _rows(result: Signals, name: str) -> np.ndarray:
+    """Signal ``name`` as a 2-D array, one row per run (a single result is one row)."""
+    return np.atleast_2d(np.asarray(result[name], dtype=float))
+
+
+def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> np.ndarray:
+    """Per row of ``y``: first time after index ``start`` at which it reaches ``level`` (linear interpolation).
+
+    ``nan`` for rows that never reach it.
+    """
+    above = y[:, start:] >= level
+    hit = above.any(axis=1)
+    i = np.argmax(above, axis=1) + start
+    prev = np.maximum(i - 1, 0)
+    rows = np.arange(y.shape[0])
+    y0, y1 = y[rows, prev], y[rows, i]
+    flat = y1 == y0
+    w = np.where(flat, 0.0, (level - y0) / np.where(flat, 1.0, y1 - y0))
+    at = t[prev] + w * (t[i] - t[prev])
+    return np.where(hit, np.where(i == 0, t[0], at), math.nan)
 
 
 @dataclass(frozen=True)
@@ -49,7 +65,11 @@ class StepInfo:
     peak_time: float
 
 
-def step_info(result: Signals, low: float = 0.1, high: float = 0.9, band: float = 0.02) -> StepInfo:
+#: Rise between 10 % and 90 % of the commanded change, settling into a 2 % band (the defaults).
+_LOW, _HIGH, _BAND = 0.1, 0.9, 0.02
+
+
+def step_info(result: Signals, low: float = _LOW, high: float = _HIGH, band: float = _BAND) -> StepInfo:
     """Rise time (``low``-``high`` of the commanded change), overshoot, settling time, error.
 
     Parameters
@@ -68,36 +88,40 @@ def step_info(result: Signals, low: float = 0.1, high: float = 0.9, band: float 
     StepInfo
         ``nan`` where the response never reaches a level (e.g. no rise).
     """
+    return StepInfo(*(float(v[0]) for v in _step_arrays(result, low, high, band)))
+
+
+def _step_arrays(result: Signals, low: float, high: float, band: float) -> tuple[np.ndarray, ...]:
+    """:class:`StepInfo` fields, one array each with one entry per run."""
     t = result.t
-    x = result["x"]
-    xd = result["x_command"]
+    x = _rows(result, "x")
+    xd = _rows(result, "x_command")
     if isinstance(result.experiment, SquareWave):
         # the first half period is the step the paper's validation looked at
         keep = t < 0.5 / result.experiment.frequency
-        t, x, xd = t[keep], x[keep], xd[keep]
-    x0 = x[0]
+        t, x, xd = t[keep], x[:, keep], xd[:, keep]
+    x0 = x[:, :1]
     # the change asked for, from where the actuator started (the command at t = 0 may
     # already be the stepped value when the step is at t = 0)
-    step = float(xd[-1] - x0)
+    step = xd[:, -1:] - x0
+    error = xd[:, -1] - x[:, -1]
     t_step = float(result.experiment.start_time) if isinstance(result.experiment, Step) else 0.0
-    if step == 0.0:
-        return StepInfo(math.nan, math.nan, math.nan, float(xd[-1] - x[-1]), math.nan)
-    s = np.sign(step)
-    y = s * (x - x0) / abs(step)  # normalised progress, 0 -> 1
+    moves = step[:, 0] != 0.0
+    size = np.where(step == 0.0, 1.0, np.abs(step))
+    y = np.sign(step) * (x - x0) / size  # normalised progress, 0 -> 1
     k0 = int(np.searchsorted(t, t_step))
-    t_lo = _crossing(t, y, low, k0)
-    t_hi = _crossing(t, y, high, k0)
-    rise = t_hi - t_lo
-    ipk = int(np.argmax(y[k0:])) + k0
-    overshoot = max(0.0, float(y[ipk] - 1.0)) * 100.0
-    outside = np.nonzero(np.abs(y[k0:] - 1.0) > band)[0]
-    if outside.size == 0:
-        settling = 0.0
-    elif outside[-1] + k0 == y.size - 1:
-        settling = math.nan  # still outside the band at the end
-    else:
-        settling = float(t[outside[-1] + k0 + 1] - t_step)
-    return StepInfo(float(rise), overshoot, settling, float(xd[-1] - x[-1]), float(t[ipk] - t_step))
+    rise = _crossing(t, y, high, k0) - _crossing(t, y, low, k0)
+    ipk = np.argmax(y[:, k0:], axis=1) + k0
+    rows = np.arange(y.shape[0])
+    overshoot = np.fmax(0.0, y[rows, ipk] - 1.0) * 100.0
+    outside = np.abs(y[:, k0:] - 1.0) > band
+    last = outside.shape[1] - 1 - np.argmax(outside[:, ::-1], axis=1) + k0  # last sample outside the band
+    after = t[np.minimum(last + 1, t.size - 1)] - t_step
+    # inside the band throughout: 0; still outside at the end: nan
+    settling = np.where(~outside.any(axis=1), 0.0, np.where(last == y.shape[1] - 1, math.nan, after))
+    nan = np.full(y.shape[0], math.nan)
+    return (np.where(moves, rise, nan), np.where(moves, overshoot, nan), np.where(moves, settling, nan), error,
+            np.where(moves, t[ipk] - t_step, nan))
 
 
 def rise_time(result: Signals) -> float:
@@ -141,18 +165,23 @@ def max_disturbance_force(result: Signals, signal: str = "force_actuator", windo
     float
         Force [N].
     """
+    return float(_disturbance_array(result, signal, window)[0])
+
+
+def _disturbance_array(result: Signals, signal: str, window: str) -> np.ndarray:
+    """:func:`max_disturbance_force` of each run."""
     exp = result.experiment
     if not isinstance(exp, Disturbance):
         raise ValueError("max_disturbance_force needs a Disturbance result")
     t = result.t
-    f = result[signal]
+    f = _rows(result, signal)
     if window not in ("pulse", "all"):
         raise ValueError(f"window must be 'pulse' or 'all', got {window!r}")
-    f0 = float(np.interp(exp.start_time, t, f))
+    f0 = np.array([np.interp(exp.start_time, t, row) for row in f])
     sel = t >= exp.start_time
     if window == "pulse":
         sel &= t <= exp.start_time + exp.pulse_duration
-    return float(np.max(np.abs(f[sel] - f0)))
+    return np.max(np.abs(f[:, sel] - f0[:, None]), axis=1)
 
 
 def peak_pressures(result: Signals) -> tuple[float, float]:
@@ -168,7 +197,12 @@ def peak_pressures(result: Signals) -> tuple[float, float]:
     tuple of float
         ``(max p1, max p2)`` [Pa].
     """
-    return float(np.max(result["p1"])), float(np.max(result["p2"]))
+    p1, p2 = _peak_arrays(result)
+    return float(p1[0]), float(p2[0])
+
+
+def _peak_arrays(result: Signals) -> tuple[np.ndarray, np.ndarray]:
+    return np.max(_rows(result, "p1"), axis=1), np.max(_rows(result, "p2"), axis=1)
 
 
 def energy(result: Signals) -> dict[str, float]:
@@ -187,10 +221,15 @@ def energy(result: Signals) -> dict[str, float]:
     dict
         ``energy_supply``, ``energy_throttle_s1`` .. ``_r2`` and ``energy_throttle_total`` [J].
     """
-    out = {"energy_supply": float(result["energy_supply"][-1] - result["energy_supply"][0])}
-    for v in ("s1", "r1", "s2", "r2"):
-        key = f"energy_throttle_{v}"
-        out[key] = float(result[key][-1] - result[key][0])
+    return {k: float(v[0]) for k, v in _energy_arrays(result).items()}
+
+
+def _energy_arrays(result: Signals) -> dict[str, np.ndarray]:
+    out = {}
+    for key in ("energy_supply", "energy_throttle_s1", "energy_throttle_r1", "energy_throttle_s2",
+                "energy_throttle_r2"):
+        e = _rows(result, key)
+        out[key] = e[:, -1] - e[:, 0]
     out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
     return out
 
@@ -209,15 +248,31 @@ def summary(result: Signals) -> dict[str, float]:
         Step metrics (:class:`StepInfo` fields) or disturbance forces, plus peak
         pressures and energies.
     """
-    out: dict[str, float] = {}
-    if isinstance(result.experiment, Disturbance):
-        out["max_disturbance_force"] = max_disturbance_force(result)
-        out["max_disturbance_force_load"] = max_disturbance_force(result, "force_load")
-        out["max_force_change_after_start"] = max_disturbance_force(result, window="all")
+    return {k: float(v[0]) for k, v in summaries(result).items()}
+
+
+def summaries(batch: Signals) -> dict[str, np.ndarray]:
+    """:func:`summary` of many runs at once: the same metrics, one array entry per run.
+
+    Parameters
+    ----------
+    batch : Signals
+        Runs on one time grid under one experiment: ``batch.t`` of shape ``(n_times,)``,
+        ``batch[name]`` of shape ``(n_runs, n_times)`` (or ``(n_times,)`` for one run,
+        e.g. a :class:`~hydroact.result.Result`), ``batch.experiment`` shared.
+
+    Returns
+    -------
+    dict of ndarray
+        The keys of :func:`summary`, each with shape ``(n_runs,)``, in SI units.
+    """
+    out: dict[str, np.ndarray] = {}
+    if isinstance(batch.experiment, Disturbance):
+        out["max_disturbance_force"] = _disturbance_array(batch, "force_actuator", "pulse")
+        out["max_disturbance_force_load"] = _disturbance_array(batch, "force_load", "pulse")
+        out["max_force_change_after_start"] = _disturbance_array(batch, "force_actuator", "all")
     else:
-        out.update(asdict(step_info(result)))
-    p1, p2 = peak_pressures(result)
-    out["peak_pressure_1"] = p1
-    out["peak_pressure_2"] = p2
-    out.update(energy(result))
+        out.update(zip((f.name for f in fields(StepInfo)), _step_arrays(batch, _LOW, _HIGH, _BAND)))
+    out["peak_pressure_1"], out["peak_pressure_2"] = _peak_arrays(batch)
+    out.update(_energy_arrays(batch))
     return out

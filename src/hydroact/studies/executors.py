@@ -171,20 +171,14 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
                         outcomes.append((b.results[0], b.errors[0]))
                     except Exception as exc:
                         outcomes.append((None, _message(exc)))
+            good = []
             for r, (res, err) in zip(rows, outcomes):
                 if res is None:
                     reasons[r].append(f"{name}: {' '.join(str(err or 'failed').split())}")
-                    continue
-                try:
-                    m = res.metrics()
-                except Exception as exc:
-                    reasons[r].append(f"{name}: metrics: {_message(exc)}")
-                    continue
-                for k, v in m.items():
-                    if k not in cols:
-                        cols[k] = np.full(n, math.nan)
-                    cols[k][r] = float(v)
-            del outcomes
+                else:
+                    good.append((r, res))
+            _metrics_into(cols, n, good, reasons, name)
+            del outcomes, good
         for k, v in cols.items():
             metrics[f"{name}.{k}"] = v
     data: dict[str, Any] = {"point": indices.astype(np.int64)}
@@ -196,6 +190,66 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
     df = pd.DataFrame(data)
     df["status"] = df["status"].astype("string")
     return df
+
+
+#: States the metrics read, gathered from each run in one pass while its states are in cache.
+_METRIC_STATES = ("x", "p1", "p2", "energy_supply", "energy_throttle_s1", "energy_throttle_r1",
+                  "energy_throttle_s2", "energy_throttle_r2")
+
+
+class _Stacked:
+    """Results of one batch (one time grid, one experiment) as the signal rows :func:`summaries` reads."""
+
+    def __init__(self, results: Sequence[Any]) -> None:
+        self.t = results[0].t
+        self.experiment = results[0].experiment
+        self.actuator = results[0].actuator
+        self._results = results
+        self._rows: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._rows:
+            if name in _METRIC_STATES:
+                self._gather_states()
+            else:
+                self._rows[name] = np.stack([r[name] for r in self._results])
+        return self._rows[name]
+
+    def _gather_states(self) -> None:
+        from ..model.layout import STATE_NAMES
+
+        cols = [STATE_NAMES.index(n) for n in _METRIC_STATES]
+        buf = np.empty((len(cols), len(self._results), self.t.size))
+        for b, r in enumerate(self._results):
+            buf[:, b, :] = r.states[:, cols].T
+        self._rows.update(zip(_METRIC_STATES, buf))
+
+
+def _metrics_into(cols: dict[str, np.ndarray], n: int, good: list[tuple[int, Any]], reasons: list[list[str]],
+                  name: str) -> None:
+    """Metrics of the successful runs ``good`` (row, result) into ``cols``: all at once, or one by one."""
+    from ..metrics import summaries, summary
+
+    if not good:
+        return
+    try:
+        batch = summaries(_Stacked([res for _, res in good]))
+        per_row = None
+    except Exception:  # unexpected: one by one, so only the culprit fails
+        batch = None
+        per_row = []
+        for r, res in good:
+            try:
+                per_row.append((r, summary(res)))
+            except Exception as exc:
+                reasons[r].append(f"{name}: metrics: {_message(exc)}")
+    idx = np.array([r for r, _ in good], dtype=np.int64)
+    items = batch.items() if batch is not None else []
+    for k, v in items:
+        cols.setdefault(k, np.full(n, math.nan))[idx] = v
+    for r, m in per_row or ():
+        for k, v in m.items():
+            cols.setdefault(k, np.full(n, math.nan))[r] = float(v)
 
 
 # --------------------------------------------------------------------------- executors
@@ -408,7 +462,7 @@ class DaskExecutor:
             raise WorkerProblem(f"lost the Dask scheduler: {_message(exc)}", resumable=True) from None
 
     def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, "pd.DataFrame | ChunkFailure"]]:
-        from distributed import wait
+        from distributed import as_completed
 
         client = self.client
         payload = pickle.dumps(task, protocol=pickle.HIGHEST_PROTOCOL)
@@ -418,29 +472,37 @@ class DaskExecutor:
                                 key=f"hydroact-chunk-{cid:05d}-{os.getpid()}-{id(work)}")
             ids[fut] = cid
         pending = set(ids)
+        finished = as_completed(list(ids))
+        checked = time.monotonic()
         alone_since: float | None = None  # since when no worker is left
         try:
             while pending:
-                try:
-                    done, pending = wait(pending, timeout=_POLL, return_when="FIRST_COMPLETED")
-                except TimeoutError:
-                    done = set()
-                for fut in sorted(done, key=lambda f: ids[f]):
+                ready = finished.next_batch(block=False)
+                if not ready:
+                    time.sleep(0.01)
+                    if time.monotonic() - checked < _POLL:
+                        continue
+                    checked = time.monotonic()
+                    if self._n_workers():
+                        alone_since = None
+                    elif alone_since is None:
+                        alone_since = checked
+                    elif checked - alone_since > self.worker_timeout:
+                        raise WorkerProblem(f"all Dask workers were lost and none came back within "
+                                            f"{self.worker_timeout:g} s ({len(pending)} chunk(s) not computed)",
+                                            resumable=True)
+                    continue
+                alone_since = None
+                for fut in sorted(ready, key=lambda f: ids[f]):
+                    pending.discard(fut)
                     try:
                         out: pd.DataFrame | ChunkFailure = fut.result()
                     except Exception as exc:  # e.g. KilledWorker: its point kills every worker; others go on
                         out = ChunkFailure(exc)
                     fut.release()
                     yield ids[fut], out
-                if done or self._n_workers():
-                    alone_since = None
-                elif alone_since is None:
-                    alone_since = time.monotonic()
-                elif time.monotonic() - alone_since > self.worker_timeout:
-                    raise WorkerProblem(f"all Dask workers were lost and none came back within "
-                                        f"{self.worker_timeout:g} s ({len(pending)} chunk(s) not computed)",
-                                        resumable=True)
         finally:
+            finished.clear()
             for fut in pending:
                 with contextlib.suppress(Exception):
                     fut.cancel()
