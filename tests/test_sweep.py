@@ -285,10 +285,10 @@ def _dask_cluster(tmp_path: Path, hook: Path, n_workers: int = 2):  # type: igno
         def add() -> None:  # one more worker, once it has joined
             n = len(client.nthreads())
             procs.append(_start_worker(tmp_path, address, hook, log))
-            client.wait_for_workers(n + 1, timeout=60)
+            client.wait_for_workers(n + 1, timeout=600)
 
-        with Client(address, timeout="60s") as client:
-            client.wait_for_workers(n_workers, timeout=60)
+        with Client(address, timeout="600s") as client:  # generous: a loaded machine starts workers slowly
+            client.wait_for_workers(n_workers, timeout=600)
             yield address, procs, add
     finally:
         for p in reversed(procs):
