@@ -118,7 +118,7 @@ def _remove_stored_sweep(out: Path) -> None:
     """Remove what a sweep wrote in ``out`` (refusing a folder that is not a sweep's, or holds other files)."""
     import shutil
 
-    from ..studies.store import META, PARTS, RESULTS
+    from ..studies.store import LOCK, META, PARTS, RESULTS, lock
 
     if not out.is_dir() or not any(out.iterdir()):
         return
@@ -129,8 +129,10 @@ def _remove_stored_sweep(out: Path) -> None:
     if other:
         raise UserError(f"--overwrite: {str(out)!r} holds files a sweep did not write ({', '.join(other[:3])}); "
                         f"choose a new folder")
-    for p in out.iterdir():
-        shutil.rmtree(p) if p.is_dir() else p.unlink()
+    with lock(out):  # not under a sweep that runs there; its lock file stays (it is the lock)
+        for p in out.iterdir():
+            if p.name != LOCK:
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
