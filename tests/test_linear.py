@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hydroact as h
+from hydroact.errors import SteadyStateError
 from hydroact.linear import (
     frequency_analysis,
     hydraulic_mode,
@@ -24,7 +25,6 @@ from hydroact.linear import (
     stability_scan,
     valve_coefficients,
 )
-from hydroact.errors import SteadyStateError
 from hydroact.model import layout as L
 from hydroact.model.rhs import rhs
 

@@ -18,7 +18,8 @@ from scipy import linalg, optimize
 from .modes import hydraulic_mode
 from .statespace import LinearModel
 
-__all__ = ["FrequencyAnalysis", "Response", "default_frequencies", "frequency_analysis", "frequency_response"]
+__all__ = ["FrequencyAnalysis", "Response", "default_frequencies", "frequency_analysis", "frequency_response",
+           "output_impedance"]
 
 _COND_LIMIT = 1e8
 
@@ -102,6 +103,37 @@ def _channel(model: LinearModel, input: str, output: str, loop: str, load: str) 
         raise ValueError(f"unknown output {output!r}; known: {', '.join(outs)}")
     i, j = ins.index(input), outs.index(output)
     return Response(a, b[:, i], c[j], d[j, i])
+
+
+def output_impedance(model: LinearModel, omega: np.ndarray) -> np.ndarray:
+    """Output impedance ``F_load / v`` of the closed loop with the load's motion imposed [N s/m].
+
+    Computed with the load velocity as the input (the imposed model without its ``v``
+    state, so that no double integrator makes the modal form defective):
+    ``Z(s) = C (sI - A)^-1 (b_v + s b_a) + d_v + s d_a``, where the ``s`` terms carry the
+    imposed acceleration (the piston's inertia ``-m_p``, and a force feedback's sensing of it).
+
+    Parameters
+    ----------
+    model : LinearModel
+        From :func:`hydroact.linear.linear_model`.
+    omega : ndarray
+        Angular frequencies [rad/s].
+
+    Returns
+    -------
+    ndarray of complex
+        One value per frequency.
+    """
+    a, b, c, d, ins, outs = model.matrices("closed", "imposed")
+    iv = model.state_names.index("v")
+    keep = [k for k in range(a.shape[0]) if k != iv]
+    j, ia = outs.index("force_load"), ins.index("load_acceleration")
+    ar = a[np.ix_(keep, keep)]
+    w = np.asarray(omega, dtype=float)
+    zv = Response(ar, a[keep, iv], c[j, keep], c[j, iv])(w)
+    za = Response(ar, b[keep, ia], c[j, keep], d[j, ia])(w)
+    return zv + 1j * w * za
 
 
 def default_frequencies(model: LinearModel, n: int = 500) -> np.ndarray:
@@ -292,8 +324,7 @@ def frequency_analysis(model: LinearModel, omega: np.ndarray | None = None) -> F
     g_plant = frequency_response(model, "valve_command", "x", w, "plant")
     lg = _loop_gain(model)
     gm, pm, wc, wp = _margins(lg, w)
-    g_fa = frequency_response(model, "load_acceleration", "force_load", w, "closed", "imposed")
-    z = 1j * w * g_fa
+    z = output_impedance(model, w)
     hm = hydraulic_mode(model)
     return FrequencyAnalysis(
         omega=w, closed_loop=g_cl, plant=g_plant, loop_gain=lg(w), impedance=z, stiffness=np.abs(z) * w,

@@ -8,7 +8,10 @@ import numpy as np
 
 from .statespace import LinearModel
 
-__all__ = ["STATE_GROUPS", "Mode", "hydraulic_mode", "modes"]
+#: Least participation of the piston (x, v) in a mode called the hydraulic resonance.
+PISTON_SHARE_MIN = 0.25
+
+__all__ = ["PISTON_SHARE_MIN", "STATE_GROUPS", "Mode", "hydraulic_mode", "modes"]
 
 #: Which physical part each model state belongs to (mode labels).
 STATE_GROUPS = {
@@ -122,10 +125,13 @@ def hydraulic_mode(model: LinearModel, loop: str = "plant") -> Mode | None:
     Returns
     -------
     Mode or None
-        ``None`` when no oscillatory mode involves the piston (an overdamped actuator).
+        ``None`` when no oscillatory mode has at least :data:`PISTON_SHARE_MIN` piston
+        participation (an overdamped piston, e.g. behind soft accumulators).
     """
     cands = [m for m in modes(model, loop) if m.oscillatory]
     if not cands:
         return None
     best = max(cands, key=lambda m: m.participation.get("piston", 0.0))
-    return best if best.participation.get("piston", 0.0) > 0.0 else None
+    # an accumulator resonance the piston barely joins is not the hydraulic resonance: with soft
+    # accumulators the piston's own modes are overdamped (real) and there is none
+    return best if best.participation.get("piston", 0.0) >= PISTON_SHARE_MIN else None

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import compliance, control, design, pareto, validation
+from . import compliance, control, design, frequency, pareto, validation
 from .context import PaperContext
 from .html import CSS, esc
 
@@ -22,6 +22,7 @@ SECTIONS = (
     control,
     design,
     pareto,
+    frequency,
 )
 
 

@@ -1,0 +1,131 @@
+"""The ``hydroact stability`` command: a closed-loop stability map over two configuration keys."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from ..errors import SweepError, UserError
+from .common import add_set_argument, add_source_arguments, resolve_source
+
+__all__ = ["cmd_stability", "register"]
+
+_DESCRIPTION = """\
+Closed-loop stability about the steady operating point over a 2-D grid of two
+configuration keys, for several controllers side by side: at each point the steady state
+holding the initial set point, the exact closed-loop Jacobian and its eigenvalues (the
+largest real part, and the damping ratio of the least damped mode). Keys and specs are
+those of 'hydroact sweep' (lin:START:STOP:N, log:START:STOP:N or a list; values take
+units), e.g. --x controller.kp=lin:50:2000:100 --y "accumulators.stiffness=log:1e4 N/m:1e8 N/m:100".
+--out DIR writes stability_map.png, stability.csv (one row per controller and point) and
+summary.json. A point without a physical steady state is kept, with the reason, and
+drawn hatched.
+"""
+
+
+def register(sub: Any) -> None:
+    """Register ``stability`` on the sub-command parser ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-commands of the ``hydroact`` parser.
+    """
+    from ..linear.stability import CONTROLLER_CHOICES
+
+    p = sub.add_parser("stability", help="closed-loop stability map over two keys, controllers side by side",
+                       description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_source_arguments(p)
+    p.add_argument("--x", required=True, metavar="KEY=SPEC", help="horizontal axis: a key and a grid spec")
+    p.add_argument("--y", required=True, metavar="KEY=SPEC", help="vertical axis: a key and a grid spec")
+    p.add_argument("--controllers", default="fixed_area,pressure_compensated", metavar="NAMES",
+                   help=f"comma-separated, from {', '.join(CONTROLLER_CHOICES)} (default fixed_area,"
+                        "pressure_compensated); the gains of the configuration are kept")
+    add_set_argument(p)
+    p.add_argument("--out", default=None, metavar="DIR", type=Path,
+                   help="write stability_map.png, stability.csv and summary.json to DIR")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object, nothing else")
+    p.set_defaults(func=cmd_stability)
+
+
+def cmd_stability(args: argparse.Namespace) -> int:
+    """Run ``hydroact stability``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit code.
+    """
+    import numpy as np
+
+    from ..config import read_config
+    from ..linear import stability_map
+    from ..linear.stability import CONTROLLER_CHOICES
+    from ..studies.grid import resolve_params
+
+    names = tuple(n.strip() for n in str(args.controllers).split(",") if n.strip())
+    if not names:
+        raise UserError("--controllers: give at least one controller")
+    for n in names:
+        if n not in CONTROLLER_CHOICES:
+            raise UserError(f"--controllers: unknown controller {n!r}; choose from {', '.join(CONTROLLER_CHOICES)}")
+    source, preset, config = resolve_source(args.config, args.preset)
+    cfg = read_config(source, args.overrides)
+    try:
+        cfg, specs = resolve_params(source, args.overrides, [args.x, args.y], cfg)
+    except SweepError as exc:  # the sweep's wording names --param; here the flags are --x and --y
+        msg = str(exc)
+        for flag, text in (("--x", args.x), ("--y", args.y)):
+            msg = msg.replace(f"--param {text!r}", f"{flag} {text!r}")
+        raise UserError(msg) from None
+    for flag, s in zip(("--x", "--y"), specs):
+        if not s.is_grid:
+            raise UserError(f"{flag} {s.text!r}: a stability map needs a grid (lin, log or a list), not {s.kind}")
+        if s.key.startswith("experiment."):
+            raise UserError(f"{flag} {s.text!r}: the linear model does not depend on the experiments")
+    sx, sy = specs
+    if len(sx.values or ()) * len(sy.values or ()) > 1_000_000:
+        raise UserError("the map has more than a million points per controller")
+    smap = stability_map(cfg.actuator, sx.key, sx.values, sy.key, sy.values, names)
+    import dataclasses
+
+    smap = dataclasses.replace(smap, x_unit=sx.unit, y_unit=sy.unit)
+    frac = smap.stable_fraction()
+    failed = int(np.sum(~np.isfinite(smap.max_real_part)))
+    summary = {"preset": preset, "config": config, "actuator": cfg.actuator.name, "overrides": list(args.overrides),
+               "x": sx.to_json(), "y": sy.to_json(), "controllers": list(names),
+               "stable_fraction": {k: (None if math.isnan(v) else v) for k, v in frac.items()},
+               "points_without_steady_state": failed}
+    written = []
+    if args.out is not None:
+        from ..linear.plots import plot_stability_map
+
+        out: Path = args.out
+        out.mkdir(parents=True, exist_ok=True)
+        plot_stability_map(smap, out / "stability_map.png", title=f"{cfg.actuator.name}: closed-loop stability")
+        smap.to_dataframe().to_csv(out / "stability.csv", index=False)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        written = [out / n for n in ("stability_map.png", "stability.csv", "summary.json")]
+    if args.json:
+        sys.stdout.write(json.dumps(summary) + "\n")
+        return 0
+    nx, ny = smap.x.size, smap.y.size
+    print(f"{cfg.actuator.name}: closed-loop stability over {sx.key} ({nx} values) x {sy.key} ({ny} values)")
+    for name in names:
+        v = frac[name]
+        print(f"  {name:22s} {'n/a' if math.isnan(v) else format(100 * v, '.1f') + ' %'} of the points stable")
+    if failed:
+        first = next(r for r in smap.reason.ravel() if r)
+        print(f"  {failed} points without a steady state (e.g. {first})")
+    for p in written:
+        print(f"wrote {p}")
+    return 0

@@ -1,0 +1,216 @@
+"""Section: the frequency-domain view (Bode, output impedance vs stiffness, stability map)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from ..errors import ParameterError, SteadyStateError
+from ..linear import frequency_analysis, linear_model, stability_map
+from ..linear.plots import plot_bode, plot_impedance, plot_stability_map
+from ..studies.compliance import with_stiffness
+from .context import PaperContext
+from .html import esc, figure, fmt, table
+
+__all__ = ["PROGRESS", "TITLE", "build", "impedance_vs_stiffness"]
+
+#: The section's heading (the assembler numbers it).
+TITLE = "Frequency domain: bandwidth, output impedance, stability"
+#: The progress line printed when the section starts.
+PROGRESS = "linear analysis: Bode, impedance, stability map ..."
+
+_HZ = 1.0 / (2.0 * math.pi)
+
+
+def impedance_vs_stiffness(ctx: PaperContext, grid: np.ndarray) -> pd.DataFrame:
+    """Linear output impedance at the disturbance pulse's frequency for each accumulator stiffness.
+
+    Parameters
+    ----------
+    ctx : PaperContext
+        The report run.
+    grid : ndarray
+        Accumulator stiffnesses [N/m].
+
+    Returns
+    -------
+    pandas.DataFrame
+        ``stiffness``, ``impedance`` (``|F_load / v|`` at ``omega_d = 2 pi / T_pulse`` [N s/m]),
+        ``linear_force`` (that times the pulse's peak velocity [N]) and ``static_stiffness``.
+    """
+    dist = ctx.disturbance
+    wd = 2.0 * math.pi / dist.pulse_duration
+    rows = []
+    for k in grid:
+        try:
+            fa = frequency_analysis(linear_model(with_stiffness(ctx.actuator, float(k))), np.array([wd]))
+            z = float(abs(fa.impedance[0]))
+            rows.append({"stiffness": float(k), "impedance": z, "linear_force": z * abs(dist.peak_velocity),
+                         "static_stiffness": fa.static_stiffness})
+        except (SteadyStateError, ParameterError) as exc:  # a point without a steady state stays, empty
+            rows.append({"stiffness": float(k), "impedance": math.nan, "linear_force": math.nan,
+                         "static_stiffness": math.nan, "error": str(exc)})
+    return pd.DataFrame(rows)
+
+
+def _plot_force(df: pd.DataFrame, sim: pd.DataFrame, path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    ax.loglog(df["stiffness"], df["linear_force"] / 1e3, "o-", ms=3, label="linear: |Z(j omega_d)| v_peak")
+    ax.loglog(sim["stiffness"], sim["max_disturbance_force"] / 1e3, "s--", ms=3,
+              label="simulated max disturbance force")
+    ax.set_xlabel("accumulator stiffness [N/m]")
+    ax.set_ylabel("force [kN]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def build(ctx: PaperContext) -> str:
+    """Linearise the configuration's actuator, draw its Bode and impedance, its impedance against
+    accumulator stiffness and its stability map (fixed vs independent area control), and describe them.
+
+    Parameters
+    ----------
+    ctx : PaperContext
+        The report run: configuration, output folder, files and numbers so far.
+
+    Returns
+    -------
+    str
+        The section's HTML after its heading.
+    """
+    out, files = ctx.out, ctx.files
+    act, note = ctx.with_accumulators()
+    model = linear_model(act)
+    fa = frequency_analysis(model)
+    p_bode, p_imp = out / "bode.png", out / "impedance.png"
+    plot_bode(fa, p_bode, title=f"{act.name}: linear model about the set point")
+    plot_impedance(fa, p_imp, title=f"{act.name}: output impedance")
+    files += [p_bode, p_imp]
+    summ = fa.summary()
+    # impedance against stiffness, next to the simulated disturbance force of the compliance study
+    curve = ctx.parts.get("compliance")
+    imp_html = ""
+    if curve is not None:
+        grid = curve.grid[:: max(1, curve.grid.size // (10 if ctx.quick else 30))]
+        idf = impedance_vs_stiffness(ctx, grid)
+        sim = curve.table[~curve.table["rigid"]]
+        p_f = out / "impedance_vs_stiffness.png"
+        _plot_force(idf, sim, p_f, "disturbance force: linear impedance vs simulation")
+        p_csv = out / "impedance_vs_stiffness.csv"
+        idf.to_csv(p_csv, index=False)
+        files += [p_f, p_csv]
+        merged = np.interp(np.log(idf["stiffness"]), np.log(sim["stiffness"]), sim["max_disturbance_force"])
+        ratio = idf["linear_force"].to_numpy() / merged
+        ok = np.isfinite(ratio)
+        corr = (float(np.corrcoef(np.log(idf["linear_force"][ok]), np.log(merged[ok]))[0, 1]) if ok.sum() > 2
+                else math.nan)
+        same_trend = bool(corr > 0.9)
+        ctx.numbers["impedance_ratio_range"] = [float(np.nanmin(ratio)), float(np.nanmax(ratio))]
+        imp_html = f"""{figure(p_f, "impedance vs stiffness")}
+<p>The output impedance |F_load / v| of the linear model at the disturbance pulse's frequency
+(omega_d = 2 pi / T_pulse = {2 * math.pi / ctx.disturbance.pulse_duration * _HZ:.1f} Hz) times the pulse's peak
+velocity is a frequency-domain estimate of the maximum disturbance force. Over the stiffness grid it is
+{np.nanmin(ratio):.2f} to {np.nanmax(ratio):.2f} times the simulated maximum force;
+the log-log correlation of the two curves is {corr:.2f}:
+{"the linear estimate follows the simulated trend with stiffness, so the paper's passive trend is already a "
+ "property of the linearised actuator" if same_trend else
+ "the linear estimate does not follow the simulated trend closely; the simulation is the reference (a 0.1 m/s "
+ "pulse is far outside the valve's linear range, which the underlap sets: see docs/linear.md)"}.
+The sin² pulse is not a single frequency and the valve is not linear over the pulse, so this is a check of
+orders and trends, not a replacement for the simulation.</p>"""
+    # stability map: controller gain x accumulator stiffness, fixed vs independent area control
+    n = 24 if ctx.quick else 60
+    kp0 = act.controller.kp
+    kps = np.geomspace(kp0 / 10.0, kp0 * 10.0, n)
+    ks = np.geomspace(1e4, 1e8, n)
+    laws = ("fixed_area", "pressure_compensated", "flow_matched", "proportional")
+    smap = stability_map(act, "controller.kp", kps, "accumulators.stiffness", ks, laws)
+    import dataclasses
+
+    smap = dataclasses.replace(smap, x_unit="1/m", y_unit="N/m")
+    p_map = out / "stability_map.png"
+    plot_stability_map(smap, p_map, title=f"{act.name}: closed-loop stability, kp x accumulator stiffness")
+    p_mcsv = out / "stability_map.csv"
+    smap.to_dataframe().to_csv(p_mcsv, index=False)
+    files += [p_map, p_mcsv]
+    frac = smap.stable_fraction()
+    ctx.numbers["stable_fraction"] = frac
+
+    def kp_limit(c: int) -> np.ndarray:
+        """Largest stable kp at each stiffness (the first unstable one bounds it)."""
+        st = smap.stable[c]
+        lim = np.full(ks.size, np.nan)
+        for j in range(ks.size):
+            bad = np.nonzero(~st[:, j])[0]
+            lim[j] = kps[bad[0] - 1] if bad.size and bad[0] > 0 else (kps[-1] if not bad.size else np.nan)
+        return lim
+
+    rows = []
+    limits = np.array([kp_limit(c) for c in range(len(laws))])
+    for j in (0, ks.size // 2, ks.size - 1):
+        row = {"accumulator stiffness [N/m]": f"{ks[j]:.3g}"}
+        for c, name in enumerate(laws):
+            v = limits[c, j]
+            row[f"{name}: largest stable kp [1/m]"] = (f"> {kps[-1]:.4g}" if v >= kps[-1] else
+                                                       "none" if not np.isfinite(v) else f"{v:.4g}")
+        rows.append(row)
+    kdf = pd.DataFrame(rows)
+    fixed = frac["fixed_area"]
+    best = max(laws[1:], key=lambda n: frac[n])
+    grows = frac[best] > fixed
+    # why: the loop gain at the null is the valves' flow gain; compare the two hardware readings
+    from ..linear import controller_variant, valve_coefficients
+
+    op = model.point
+    kq = {name: valve_coefficients(controller_variant(act, name), 0.0, float(op.state[2]), float(op.state[3])).kq
+          for name in ("fixed_area", best)}
+    both = np.isfinite(limits[0]) & np.isfinite(limits[laws.index(best)]) & (limits[0] < kps[-1]) & (
+        limits[laws.index(best)] < kps[-1])
+    lim_ratio = float(np.median(limits[laws.index(best)][both] / limits[0][both])) if both.any() else math.nan
+    why = ("At the unloaded set point the loop gain is set by the valves' flow gain at null: "
+           f"Kq = {kq['fixed_area']:.3g} "
+           f"m^2/s for the spool against {kq[best]:.3g} m^2/s for the independent valves (ratio "
+           f"{kq['fixed_area'] / kq[best]:.2f}); the median ratio of the largest stable kp is {lim_ratio:.2f}.")
+    verdict = (f"Independent area control ({best.replace('_', ' ')}) {'grows' if grows else 'does not grow'} the "
+               f"stable region of this map: {100 * frac[best]:.0f} % of the points against {100 * fixed:.0f} % "
+               f"for the fixed-area spool. {why}")
+    ctx.numbers["null_flow_gain"] = kq
+    rows_fa = pd.DataFrame([
+        {"quantity": "hydraulic natural frequency omega_h [Hz]", "value": summ["omega_h"] * _HZ},
+        {"quantity": "hydraulic damping ratio zeta_h", "value": summ["zeta_h"]},
+        {"quantity": "bandwidth at -3 dB [Hz]", "value": summ["bandwidth_3db"] * _HZ},
+        {"quantity": "bandwidth at -90 deg [Hz]", "value": summ["bandwidth_90deg"] * _HZ},
+        {"quantity": "gain margin [dB]", "value": 20 * math.log10(summ["gain_margin"])},
+        {"quantity": "phase margin [deg]", "value": summ["phase_margin"]},
+        {"quantity": "static stiffness [N/m]", "value": summ["static_stiffness"]},
+    ])
+    return f"""<p>The actuator ({esc(note)}) linearised on its exact analytic Jacobian about the steady state
+that holds its set point. Hydraulic natural frequency omega_h = {summ['omega_h'] * _HZ:.1f} Hz with damping
+ratio {summ['zeta_h']:.2f} (plant, valve command held); closed-loop bandwidth
+{summ['bandwidth_3db'] * _HZ:.1f} Hz at -3 dB and {summ['bandwidth_90deg'] * _HZ:.1f} Hz at -90 deg; gain margin
+{20 * math.log10(summ['gain_margin']) if math.isfinite(summ['gain_margin']) else math.inf:.1f} dB and phase margin
+{summ['phase_margin']:.0f} deg with the loop broken at the valve command; static stiffness
+{summ['static_stiffness']:.3g} N/m (the valve's pressure gain behind the position loop).</p>
+{figure(p_bode, "Bode")}
+{figure(p_imp, "output impedance")}
+{table(rows_fa, {"value": fmt(1, 4)})}
+{imp_html}
+{figure(p_map, "stability map")}
+<p>Damping ratio of the least damped closed-loop mode over the proportional gain kp and the stiffness of
+both accumulators, for the fixed-area spool and each independent-area law with the same gains and valve limits
+({n} x {n} points; black line: the stability boundary). Stable fractions: {", ".join(
+    f"{esc(k)} {100 * v:.0f} %" for k, v in frac.items())}. The largest stable kp at three stiffnesses:</p>
+{table(kdf)}
+<div class="verdict {'holds' if grows else 'partly'}">{verdict} See docs/linear.md for why.</div>
+"""
