@@ -75,7 +75,8 @@ def test_no_steady_state_is_reported_not_a_number(tmp_path: Path, capsys: pytest
     (["stability", "--preset", "default", "--x", "controller.kp=bogus", "--y", "load.mass=[1, 2]"], "--x"),
     (["stability", "--preset", "default", "--x", "controller.kp=[1, 2]", "--y", "load.mass=[1, 2]",
       "--controllers", "spool"], "--controllers"),
-    (["stability", "--preset", "default", "--x", "controller.kp=[1, 2]", "--y", "experiment.step.amplitude=[1 mm, 2 mm]"],
+    (["stability", "--preset", "default", "--x", "controller.kp=[1, 2]",
+      "--y", "experiment.step.amplitude=[1 mm, 2 mm]"],
      "experiments"),
 ])
 def test_errors_are_one_line_exit_2(args: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
