@@ -85,3 +85,14 @@ def test_errors_are_one_line_exit_2(args: list[str], message: str, capsys: pytes
     assert exc.value.code == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], lines
+
+
+def test_cli_controller_names_are_the_library_ones(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from hydroact.cli.stability import CONTROLLER_CHOICES as CLI_NAMES
+    from hydroact.linear.stability import CONTROLLER_CHOICES
+
+    assert CLI_NAMES == CONTROLLER_CHOICES
+    (tmp_path / "keep.txt").write_text("x")
+    with pytest.raises(SystemExit):  # the one --out policy: a non-empty folder needs --overwrite
+        main(["linearize", "--preset", "default", "--out", str(tmp_path)])
+    assert "--overwrite" in capsys.readouterr().err

@@ -10,7 +10,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from .common import add_set_argument, add_source_arguments, resolve_source
+from .common import (
+    add_out_arguments,
+    add_set_argument,
+    add_source_arguments,
+    announce_compilation,
+    prepare_out,
+    resolve_source,
+)
 
 __all__ = ["cmd_linearize", "linear_report", "register"]
 
@@ -44,8 +51,7 @@ def register(sub: Any) -> None:
     p.add_argument("--experiment", default="step", choices=("step", "disturbance", "square"),
                    help="the simulation for --at-time (default step)")
     add_set_argument(p)
-    p.add_argument("--out", default=None, metavar="DIR", type=Path,
-                   help="write bode.png, impedance.png, poles.csv, summary.json, matrices to DIR")
+    add_out_arguments(p, "bode.png, impedance.png, poles.csv, summary.json and the matrices")
     p.add_argument("--json", action="store_true", help="print the summary (SI units) as one JSON object, nothing else")
     p.set_defaults(func=cmd_linearize)
 
@@ -131,7 +137,6 @@ def _write(out: Path, model: Any, rep: dict[str, Any], name: str) -> list[Path]:
     from ..linear import frequency_analysis
     from ..linear.plots import plot_bode, plot_impedance
 
-    out.mkdir(parents=True, exist_ok=True)
     fa = frequency_analysis(model)
     plot_bode(fa, out / "bode.png", title=f"{name}: Bode")
     plot_impedance(fa, out / "impedance.png", title=f"{name}: output impedance")
@@ -171,6 +176,8 @@ def cmd_linearize(args: argparse.Namespace) -> int:
 
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
+    prepare_out(args.out, args.overwrite)
+    announce_compilation()
     act = cfg.actuator
     if args.at_time is not None:
         t = parse_value(args.at_time, "s", "--at-time")

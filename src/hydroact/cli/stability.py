@@ -10,9 +10,19 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import SweepError, UserError
-from .common import add_set_argument, add_source_arguments, resolve_source
+from .common import (
+    add_out_arguments,
+    add_set_argument,
+    add_source_arguments,
+    announce_compilation,
+    prepare_out,
+    resolve_source,
+)
 
 __all__ = ["cmd_stability", "register"]
+
+# the names of hydroact.linear.stability.CONTROLLER_CHOICES, here so that building the parser imports nothing heavy
+CONTROLLER_CHOICES = ("fixed_area", "pressure_compensated", "flow_matched", "proportional")
 
 _DESCRIPTION = """\
 Closed-loop stability about the steady operating point over a 2-D grid of two
@@ -35,8 +45,6 @@ def register(sub: Any) -> None:
     sub : argparse._SubParsersAction
         The sub-commands of the ``hydroact`` parser.
     """
-    from ..linear.stability import CONTROLLER_CHOICES
-
     p = sub.add_parser("stability", help="closed-loop stability map over two keys, controllers side by side",
                        description=_DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_source_arguments(p)
@@ -46,8 +54,7 @@ def register(sub: Any) -> None:
                    help=f"comma-separated, from {', '.join(CONTROLLER_CHOICES)} (default fixed_area,"
                         "pressure_compensated); the gains of the configuration are kept")
     add_set_argument(p)
-    p.add_argument("--out", default=None, metavar="DIR", type=Path,
-                   help="write stability_map.png, stability.csv and summary.json to DIR")
+    add_out_arguments(p, "stability_map.png, stability.csv and summary.json")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object, nothing else")
     p.set_defaults(func=cmd_stability)
 
@@ -69,7 +76,6 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
     from ..config import read_config
     from ..linear import stability_map
-    from ..linear.stability import CONTROLLER_CHOICES
     from ..studies.grid import resolve_params
 
     names = tuple(n.strip() for n in str(args.controllers).split(",") if n.strip())
@@ -93,6 +99,8 @@ def cmd_stability(args: argparse.Namespace) -> int:
         if s.key.startswith("experiment."):
             raise UserError(f"{flag} {s.text!r}: the linear model does not depend on the experiments")
     sx, sy = specs
+    prepare_out(args.out, args.overwrite)
+    announce_compilation()
     if len(sx.values or ()) * len(sy.values or ()) > 1_000_000:
         raise UserError("the map has more than a million points per controller")
     smap = stability_map(cfg.actuator, sx.key, sx.values, sy.key, sy.values, names)
@@ -110,7 +118,6 @@ def cmd_stability(args: argparse.Namespace) -> int:
         from ..linear.plots import plot_stability_map
 
         out: Path = args.out
-        out.mkdir(parents=True, exist_ok=True)
         plot_stability_map(smap, out / "stability_map.png", title=f"{cfg.actuator.name}: closed-loop stability")
         smap.to_dataframe().to_csv(out / "stability.csv", index=False)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
