@@ -520,3 +520,28 @@ def test_absolute_pressure_never_negative_under_cavitation() -> None:
         assert min(r["p1"].min(), r["p2"].min()) < act.fluid.vapour_pressure + act.fluid.cavitation_width
         # ... but never goes below it (a hair of integration error allowed)
         assert min(r["p1"].min(), r["p2"].min()) >= act.fluid.vapour_pressure - 1.0
+
+
+# ============================================================================ independent-area gain bound
+
+
+@pytest.mark.parametrize("dps", [2.8, 2.8e5])
+def test_flow_matched_gain_bound_does_not_depend_on_units(dps: float) -> None:
+    """Flow matching a_r = a_s r g(dp_s/dp_r), g = min(sqrt(q), limit): with the return drop
+    reversed (p1 below the return pressure) the ratio is unbounded and g is the limit,
+    however small the supply drop is in pascals (a 1 Pa floor once gave sqrt(2.8) here)."""
+    from hydroact import IndependentAreaController
+    from hydroact.model.control_laws import independent_areas
+
+    act = Actuator(controller=IndependentAreaController(law="flow_matched", ratio_limit=4.0))
+    p = assembly.pack(act)
+    s = act.supply
+    u = -0.2  # retract: supply 2 in, return 1 out
+    p2 = s.supply_pressure_2 - dps
+    p1 = s.return_pressure_1 - 2e5
+    a_s1, a_r1, a_s2, a_r2 = independent_areas(u, p1, p2, p)
+    amax = act.independent_valves.resolved(act.spool)
+    assert a_s1 == 0.0 and a_r2 == 0.0
+    assert a_s2 == pytest.approx(abs(u) * amax[2], rel=1e-12)
+    r = act.piston.area_1 / act.piston.area_2
+    assert a_r1 == pytest.approx(min(a_s2 * r * 4.0, amax[1]), rel=1e-12)

@@ -1,97 +1,234 @@
-"""hydroact against an independent plain-Python/SciPy-LSODA implementation of the model.
+"""hydroact against an independent implementation of the same documented model.
 
-The reference (bench/reference_numpy.py) re-implements every equation without
-importing hydroact.model.rhs or hydroact.physics; it only uses hydroact's
-assembly (packed parameters, command table, breakpoints, steady initial state).
-Metrics from both must agree to 0.1 %.
+The reference (bench/reference/) reads only the public Actuator and experiment
+fields, builds its own parameters, finds its own steady state (SciPy root), integrates
+with SciPy (LSODA) and computes its own outputs and metrics. The sample of
+configurations (bench/reference_sample.py) has asymmetric areas, unequal supplies and
+returns per side, both controllers and every independent-area law, accumulators on
+one side only, non-zero initial positions and external forces, second-order
+servovalves.
+
+Tolerances. Both integrators run at rtol 1e-10 with absolute tolerances rtol times
+each state's typical size, so local errors are ~1e-10 of those sizes; the global error
+of either is measured at 1e-8 of them or below (bench/reference_agreement.py prints the
+table; hydroact's own change from rtol 1e-10 to 1e-12 is of the same order). We assert
+1e-6 (relative for metrics): ten times the worst measured, ~1e5 below what any
+change of the model shows. One exception is physics, not numerics: once a chamber
+has cavitated (pressure at the vapour floor, where the fluid is all compliance), the
+time at which the vapour cavity collapses is ill-conditioned, and pressures after it
+agree to ~5e-4 MPa only; there the pressures are compared to 2e-3 MPa.
 """
 
 from __future__ import annotations
 
+import ast
 import math
+import subprocess
 import sys
+import textwrap
+import zlib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+sys.path.insert(0, str(BENCH))
 
-import reference_numpy as ref
+from reference import ReferenceModel, simulate_reference  # noqa: E402
+from reference.steady import steady_state  # noqa: E402
+from reference_sample import CONFIGS, cases  # noqa: E402
 
-import hydroact as h
-from hydroact import metrics
-from hydroact.model import layout as L
+import hydroact as h  # noqa: E402
+from hydroact.model import layout as L  # noqa: E402
+from hydroact.model.assembly import assemble  # noqa: E402
+from hydroact.model.rhs import rhs  # noqa: E402
 
-REL = 1e-3  # 0.1 %
+RTOL = 1e-10
+TOL = 1e-6
+TOL_AFTER_CAVITATION = 2e-3
+CAVITATION_MARGIN = 2e5  # Pa absolute: below this a chamber counts as (near) cavitating
+FORBIDDEN = ("hydroact.model", "hydroact.physics", "hydroact.metrics", "hydroact.simulate", "hydroact.solver")
 
-ACTUATORS = {
-    "fixed_area": h.Actuator(),
-    "independent_area": h.Actuator(controller=h.IndependentAreaController()),
-}
-
-
-def _close(a: float, b: float, rel: float = REL) -> bool:
-    return math.isfinite(a) and math.isfinite(b) and abs(a - b) <= rel * max(abs(a), abs(b))
-
-
-@pytest.fixture(scope="module", params=list(ACTUATORS))
-def actuator(request: pytest.FixtureRequest) -> h.Actuator:
-    return ACTUATORS[request.param]
-
-
-@pytest.mark.parametrize("experiment", [h.Step(), h.Step(start_time=0.01)], ids=["step_t0", "step_t10ms"])
-def test_step_metrics_agree(actuator: h.Actuator, experiment: h.Step) -> None:
-    hy = h.simulate(actuator, experiment)
-    rf = ref.simulate_reference(actuator, experiment)
-    a, b = metrics.step_info(hy).rise_time, metrics.step_info(rf).rise_time
-    assert _close(a, b), f"rise time hydroact {a} vs reference {b}"
-    assert 1e-3 < a < 0.2
-    for pa, pb in zip(metrics.peak_pressures(hy), metrics.peak_pressures(rf)):
-        assert _close(pa, pb), f"peak pressure hydroact {pa} vs reference {pb}"
+# hydroact's steady state for this case lands on a spurious root with p2 28 Pa above the
+# vapour pressure (the cavitation factor ~1e-5 makes dp2/dt ~ 0 although flow enters the
+# chamber); the reference finds the physical equilibrium (p1 13.0 MPa, p2 3.8 MPa)
+SPURIOUS_STEADY = "independent pressure-compensated, unequal returns, 2nd-order valve, own max areas, preload"
+CASES = cases()
+IDS = [c[0] for c in CASES]
 
 
-def test_disturbance_metrics_agree(actuator: h.Actuator) -> None:
-    exp = h.Disturbance()
-    hy = h.simulate(actuator, exp)
-    rf = ref.simulate_reference(actuator, exp)
-    for sig in ("force_actuator", "force_load"):
-        a, b = metrics.max_disturbance_force(hy, sig), metrics.max_disturbance_force(rf, sig)
-        assert _close(a, b), f"max disturbance {sig}: hydroact {a} vs reference {b}"
-    for pa, pb in zip(metrics.peak_pressures(hy), metrics.peak_pressures(rf)):
-        assert _close(pa, pb), f"peak pressure hydroact {pa} vs reference {pb}"
-    # the reference's own force from its states, not hydroact's outputs_of
-    model, _ = ref.reference_rhs(actuator, exp)
-    f_own = model.force_actuator(rf.states)
-    assert np.allclose(f_own, rf["force_actuator"], rtol=1e-12, atol=1e-6)
+def _mark(label: str):  # type: ignore[no-untyped-def]
+    if label.startswith(SPURIOUS_STEADY):
+        return pytest.mark.xfail(strict=True, reason="hydroact's steady state is a cavitating spurious root")
+    return ()
 
 
-def test_rhs_agrees_pointwise() -> None:
-    """The two right-hand sides agree to rounding at random states (all model branches)."""
-    from hydroact.model.rhs import rhs  # only here, to compare against
+PARAMS = [pytest.param(*c, id=c[0], marks=_mark(c[0])) for c in CASES]
 
-    rng = np.random.default_rng(0)
-    configs = [
-        h.Actuator(),
-        h.Actuator(controller=h.IndependentAreaController(ki=5.0, kd=0.01, force_gain=1e-5)),
-        h.Actuator(controller=h.IndependentAreaController(law="flow_matched")),
-        h.Actuator(controller=h.IndependentAreaController(law="proportional"), servovalve=h.Servovalve(order=2)),
-        h.Actuator(servovalve=h.Servovalve(order=2), piston=h.Piston(stribeck_friction=40.0, leakage_coefficient=1e-13)),
-        h.Actuator(accumulator_1=None, chamber_2=h.Chamber(capacitance=1e-13),
-                   accumulator_2=h.Accumulator(travel_min=-1e-4, travel_max=1e-4)),
-    ]
-    for act in configs:
-        for exp in (h.Step(start_time=0.01), h.Disturbance()):
-            model, asm = ref.reference_rhs(act, exp)
-            for k in range(100):
-                y = asm.y0 + rng.normal(size=L.N_STATES) * asm.scale * rng.choice([0.1, 1.0, 5.0])
-                if k % 3 == 0:
-                    y[L.X] = rng.choice([-1.0, 1.0]) * 0.0502  # on an end stop
-                t = rng.uniform(0.0, exp.duration)
-                b = asm.bounds
-                s = min(max(int(np.searchsorted(b, t, side="right")) - 1, 0), b.size - 2)
-                mid = 0.5 * (b[s] + b[s + 1])
-                d_hy = np.empty(L.N_STATES)
-                rhs(t, y, asm.params, asm.table, mid, d_hy)
-                d_rf = np.array(model.rhs(t, y, mid))
-                np.testing.assert_allclose(d_rf, d_hy, rtol=1e-12, atol=1e-300)
+
+# ------------------------------------------------------------------------------ independence
+
+
+def test_reference_imports_nothing_of_the_core() -> None:
+    """Only the public parameter objects of hydroact are imported by the reference."""
+    allowed = {"hydroact.actuator", "hydroact.controllers", "hydroact.experiments", "hydroact.components"}
+    files = sorted((BENCH / "reference").glob("*.py"))
+    assert len(files) >= 4
+    for path in files:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                mods = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                mods = [node.module or ""]
+            else:
+                continue
+            for m in mods:
+                if m.split(".")[0] == "hydroact":
+                    assert m in allowed, f"{path.name} imports {m}"
+
+
+def test_reference_runs_with_the_core_unimportable() -> None:
+    """In a fresh interpreter where hydroact's model, physics, metrics, simulate and solver
+    cannot be imported at all, the reference still simulates and measures."""
+    src = Path(h.__file__).resolve().parent
+    code = textwrap.dedent(f"""
+        import importlib.abc, sys, types
+        FORBIDDEN = {FORBIDDEN!r}
+        class Block(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.startswith(FORBIDDEN):
+                    raise ImportError("blocked: " + name)
+        sys.meta_path.insert(0, Block())
+        pkg = types.ModuleType("hydroact")  # the package without its __init__ (which imports everything)
+        pkg.__path__ = [{str(src)!r}]
+        sys.modules["hydroact"] = pkg
+        sys.path.insert(0, {str(BENCH)!r})
+        from hydroact.actuator import Actuator
+        from hydroact.controllers import IndependentAreaController
+        from hydroact.experiments import Disturbance, Step
+        from reference import simulate_reference
+        m1 = simulate_reference(Actuator(), Step(duration=0.1)).metrics()
+        m2 = simulate_reference(Actuator(controller=IndependentAreaController()), Disturbance()).metrics()
+        assert not any(k.startswith(FORBIDDEN) for k in sys.modules), sorted(sys.modules)
+        print(m1["rise_time"], m2["max_disturbance_force"])
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    rise, force = map(float, out.stdout.split())
+    assert 0.02 < rise < 0.04 and 5e3 < force < 1.2e4
+
+
+# ------------------------------------------------------------------------------ pointwise
+
+
+def _scaled_rhs_difference(act: h.Actuator, exp, states: np.ndarray, times: np.ndarray) -> float:  # type: ignore[no-untyped-def]
+    """Largest difference of the two right-hand sides, relative to the larger of the two or
+    to the state's scale per millisecond / 1e6 (whichever is larger)."""
+    asm = assemble(act, exp)
+    model = ReferenceModel(act, exp)
+    mids = 0.5 * (asm.bounds[1:] + asm.bounds[:-1])
+    floor = asm.scale / 1e-3 * 1e-6
+    worst = 0.0
+    d_hy = np.empty(L.N_STATES)
+    for t, y in zip(times, states):
+        k = model.inputs.segment(float(t))
+        rhs(float(t), y, asm.params, asm.table, mids[k], d_hy)
+        d_rf = np.array(model.evaluate(float(t), list(y), k, exp.prescribed_motion)[0])
+        worst = max(worst, float(np.max(np.abs(d_hy - d_rf) / np.maximum(np.maximum(abs(d_hy), abs(d_rf)), floor))))
+    return worst
+
+
+@pytest.mark.parametrize("name", list(CONFIGS))
+def test_rhs_agrees_pointwise_at_random_states(name: str) -> None:
+    """Both right-hand sides at random states around the initial one (every branch: end
+    stops, saturated and reversed valves, both signs of the command), to rounding."""
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    act = CONFIGS[name]
+    for exp in (h.Step(start_time=0.01), h.Disturbance()):
+        asm = assemble(act, exp)
+        n = 150
+        ys = asm.y0 + rng.normal(size=(n, L.N_STATES)) * asm.scale * rng.choice([0.1, 1.0, 5.0], size=(n, 1))
+        ys[::4, L.X] = rng.choice([-1.0, 1.0], size=ys[::4].shape[0]) * 0.0502  # on an end stop
+        ys[:, [L.P1, L.P2]] = np.abs(ys[:, [L.P1, L.P2]])
+        times = rng.uniform(0.0, exp.duration, n)
+        assert _scaled_rhs_difference(act, exp, ys, times) < 1e-9
+
+
+def test_same_state_names() -> None:
+    from reference import OUTPUT_NAMES, STATE_NAMES
+
+    assert STATE_NAMES == L.STATE_NAMES and OUTPUT_NAMES == L.OUTPUT_NAMES
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=_mark(n)) for n in CONFIGS])
+def test_steady_states_agree(name: str) -> None:
+    act = CONFIGS[name]
+    exp = h.Step()
+    asm = assemble(act, exp)
+    y_ref = np.array(steady_state(ReferenceModel(act, exp)))
+    used = np.concatenate([asm.implicit, [L.Z]])
+    err = np.max(np.abs(asm.y0[used] - y_ref[used]) / asm.scale[used])
+    assert err < TOL, f"steady states differ by {err:.3g} scales"
+
+
+# ------------------------------------------------------------------------------ whole runs
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict:  # type: ignore[type-arg]
+    return {}
+
+
+def _pair(runs: dict, label: str, act: h.Actuator, exp):  # type: ignore[no-untyped-def, type-arg]
+    if label not in runs:
+        runs[label] = (h.simulate(act, exp, h.Rodas4(rtol=RTOL)), simulate_reference(act, exp, rtol=RTOL))
+    return runs[label]
+
+
+@pytest.mark.parametrize("label, act, exp", PARAMS)
+def test_metrics_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  # type: ignore[no-untyped-def, type-arg]
+    hy, rf = _pair(runs, label, act, exp)
+    a, b = hy.metrics(), rf.metrics()
+    assert a.keys() == b.keys()
+    for k, va in a.items():
+        vb = b[k]
+        assert math.isfinite(vb) == math.isfinite(va), k
+        if not math.isfinite(va):
+            continue
+        if k == "settling_time":  # first sample after the last one outside the band: grid-quantised
+            assert abs(va - vb) <= 1.0001 * exp.sample_time, k
+        elif k == "peak_time":  # the argmax of a flat top is ill-conditioned: only with a real overshoot
+            if a["overshoot"] > 0.5:
+                assert abs(va - vb) <= 1.0001 * exp.sample_time, k
+        elif k == "overshoot":
+            assert va == pytest.approx(vb, rel=TOL, abs=1e-4), k  # percent
+        elif k == "steady_state_error":
+            assert va == pytest.approx(vb, rel=TOL, abs=1e-9), k  # m
+        elif k.startswith("energy"):
+            assert va == pytest.approx(vb, rel=1e-5, abs=1e-4), k  # J; throttle energies are small
+        else:
+            assert va == pytest.approx(vb, rel=TOL), f"{k}: hydroact {va!r}, reference {vb!r}"
+    if isinstance(exp, h.Step):
+        assert 1e-3 < a["rise_time"] < 0.2
+    else:
+        assert a["max_disturbance_force"] > 100.0
+
+
+@pytest.mark.parametrize("label, act, exp", PARAMS)
+def test_trajectories_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  # type: ignore[no-untyped-def, type-arg]
+    hy, rf = _pair(runs, label, act, exp)
+    scale = ReferenceModel(act, exp).scales()
+    near_cav = np.minimum(rf["p1"], rf["p2"]) < CAVITATION_MARGIN
+    before = np.arange(hy.t.size) < (int(np.argmax(near_cav)) if near_cav.any() else hy.t.size)
+    for n in rf.active:
+        d = np.abs(hy[n] - rf[n]) / scale[n]
+        assert d[before].max() < TOL, f"{n}: {d[before].max():.3g} scales before any cavitation"
+        if n in ("x", "v", "integral_error"):  # the rest (valves too, under pressure-modulated laws) see p
+            assert d.max() < TOL, f"{n}: {d.max():.3g} scales"
+        else:
+            assert d.max() < TOL_AFTER_CAVITATION, f"{n}: {d.max():.3g} scales"
+    for n in ("force_actuator", "force_load", "flow_s1", "flow_r2", "area_s1", "valve_command"):
+        ref_out = rf[n][before]
+        size = max(float(np.max(np.abs(ref_out))), 1e-300)
+        assert np.max(np.abs(hy[n][before] - ref_out)) <= TOL * size, n

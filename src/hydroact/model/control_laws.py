@@ -49,9 +49,14 @@ def _gain(q, limit):
 
 @njit(inline="always", **_JIT)
 def _ratio(num, den, limit):
-    """Drop ratio num/den with the denominator kept off zero so the gain stays bounded."""
-    floor = max(num, 0.0) / (limit * limit)
-    return num / max(den, floor, 1.0)
+    """Drop ratio num/den with the denominator kept at or above ``num / limit^2``.
+
+    So the gain reaches its bound continuously as ``den`` falls to zero and stays there
+    for a reversed drop. (No floor in pascals: the ratio must not depend on units.)
+    """
+    if not num > 0.0:
+        return 0.0
+    return num / max(den, num / (limit * limit))
 
 
 @njit(inline="always", **_JIT)

@@ -1,0 +1,96 @@
+"""The reference's own metrics, from its own trajectories.
+
+Definitions, as documented by hydroact (``hydroact.metrics`` docstrings, README):
+
+- **step** (``Step``; a ``SquareWave``'s first half period): the commanded change is
+  the final position command minus the initial position ``x(0)``; progress
+  ``y = (x - x(0)) / change`` (so a negative step counts the same way). Rise time:
+  from the first time ``y`` reaches 10 % to the first time it reaches 90 %, both
+  searched from the step time on and located by linear interpolation between
+  samples. Overshoot: ``max(y) - 1`` after the step, in %, 0 if none. Peak time: the
+  time of that maximum after the step time. Settling time: 2 % band, the first
+  output sample after the last one outside the band, from the step time (0 if never
+  outside, NaN if still outside at the end). Steady-state error: final command minus
+  final position. NaN where a level is never reached.
+- **disturbance** (``Disturbance``): ``max |F(t) - F(t0)|`` over the pulse
+  ``t0 <= t <= t0 + T`` (``F(t0)`` by linear interpolation), for the hydraulic force on
+  the piston (``max_disturbance_force``) and the rod force on the load
+  (``..._load``), and over ``t >= t0`` to the end (``max_force_change_after_start``).
+- **peak pressures**: the largest absolute pressure in each chamber.
+- **energies**: gauge supply pressure times supply flow, and each valve's drop times
+  its flow, integrated over the run (final minus initial value of the quadrature).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from hydroact.experiments import Disturbance, SquareWave, Step
+
+
+def first_crossing(t: np.ndarray, y: np.ndarray, level: float, k0: int) -> float:
+    """First time at or after sample ``k0`` at which ``y`` reaches ``level`` (interpolated); NaN if never."""
+    hits = np.flatnonzero(y[k0:] >= level)
+    if hits.size == 0:
+        return math.nan
+    i = k0 + int(hits[0])
+    if i == 0 or y[i] == y[i - 1]:
+        return float(t[i])
+    return float(t[i - 1] + (level - y[i - 1]) / (y[i] - y[i - 1]) * (t[i] - t[i - 1]))
+
+
+def step_metrics(t: np.ndarray, x: np.ndarray, x_cmd: np.ndarray, t_step: float,
+                 low: float = 0.1, high: float = 0.9, band: float = 0.02) -> dict[str, float]:
+    """Rise time, overshoot, settling time, steady-state error and peak time of a step response."""
+    change = float(x_cmd[-1] - x[0])
+    sse = float(x_cmd[-1] - x[-1])
+    if change == 0.0:
+        return dict(rise_time=math.nan, overshoot=math.nan, settling_time=math.nan, steady_state_error=sse,
+                    peak_time=math.nan)
+    y = (x - x[0]) / change
+    k0 = int(np.searchsorted(t, t_step, side="left"))
+    rise = first_crossing(t, y, high, k0) - first_crossing(t, y, low, k0)
+    k_peak = k0 + int(np.argmax(y[k0:]))
+    overshoot = 100.0 * max(float(y[k_peak]) - 1.0, 0.0)
+    out = np.flatnonzero(np.abs(y[k0:] - 1.0) > band)
+    if out.size == 0:
+        settling = 0.0
+    elif k0 + out[-1] == y.size - 1:
+        settling = math.nan
+    else:
+        settling = float(t[k0 + out[-1] + 1] - t_step)
+    return dict(rise_time=float(rise), overshoot=overshoot, settling_time=settling, steady_state_error=sse,
+                peak_time=float(t[k_peak] - t_step))
+
+
+def force_change(t: np.ndarray, f: np.ndarray, t0: float, t1: float) -> float:
+    """``max |f(t) - f(t0)|`` over ``t0 <= t <= t1``."""
+    f0 = float(np.interp(t0, t, f))
+    sel = (t >= t0) & (t <= t1)
+    return float(np.max(np.abs(f[sel] - f0)))
+
+
+def metrics(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """All metrics that apply to ``run``'s experiment, keyed as hydroact's ``Result.metrics()``."""
+    exp, t = run.experiment, run.t
+    out: dict[str, float] = {}
+    if isinstance(exp, Disturbance):
+        t0, t1 = exp.start_time, exp.start_time + exp.pulse_duration
+        out["max_disturbance_force"] = force_change(t, run["force_actuator"], t0, t1)
+        out["max_disturbance_force_load"] = force_change(t, run["force_load"], t0, t1)
+        out["max_force_change_after_start"] = force_change(t, run["force_actuator"], t0, math.inf)
+    else:
+        keep = t < 0.5 / exp.frequency if isinstance(exp, SquareWave) else slice(None)
+        t_step = exp.start_time if isinstance(exp, Step) else 0.0
+        out.update(step_metrics(t[keep], run["x"][keep], run["x_command"][keep], t_step))
+    out["peak_pressure_1"] = float(np.max(run["p1"]))
+    out["peak_pressure_2"] = float(np.max(run["p2"]))
+    q = run["energy_supply"]
+    out["energy_supply"] = float(q[-1] - q[0])
+    for v in ("s1", "r1", "s2", "r2"):
+        q = run[f"energy_throttle_{v}"]
+        out[f"energy_throttle_{v}"] = float(q[-1] - q[0])
+    out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
+    return out
