@@ -406,7 +406,7 @@ class DaskExecutor:
 
         if self.address is None:
             self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None,
+                                        host="127.0.0.1", dashboard_address=":0",
                                         silence_logs=logging.CRITICAL + 1,
                                         env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
             self.client = Client(self.cluster)
