@@ -408,21 +408,23 @@ def test_fluid_volume_balance_paper_form() -> None:
 # ============================================================================ physical initial state
 
 
-def test_initial_state_is_physical_or_refused() -> None:
-    """Holding a 5e5 N/m load spring 45 mm off its rest point needs 22.5 kN, three times the
-    stall force (Ps - Pr) A = 7.7 kN: no steady state exists with pressures between the
-    vapour pressure and the supply. The model must refuse (SteadyStateError) rather than
+def test_initial_state_that_cannot_be_held_is_refused() -> None:
+    """Holding a 5e5 N/m load spring 45 mm off its rest point needs 22.5 kN of retracting force;
+    the most the cylinder can give is (Ps2 - pa) A2 - (p_vap - pa) A1 = 7.9 kN (full supply on
+    side 2, chamber 1 at the vapour floor). No steady state exists with physical pressures:
+    the model must refuse with SteadyStateError naming the pressure it would need, rather than
     start from a negative absolute pressure."""
     act = Actuator(piston=Piston(initial_position=-0.045), load=Load(stiffness=5e5))
-    assert 5e5 * 0.045 > 2.5 * act.stall_force
-    try:
-        r = simulate(act, Step(duration=0.01, sample_time=1e-3))
-    except assembly.SteadyStateError:
-        return
-    pv = act.fluid.vapour_pressure
-    s = act.supply
+    s, pi, pa, pv = act.supply, act.piston, act.fluid.ambient_pressure, act.fluid.vapour_pressure
+    f_max = (s.supply_pressure_2 - pa) * pi.area_2 - (pv - pa) * pi.area_1
+    assert 5e5 * 0.045 > 2.5 * f_max
+    with pytest.raises(assembly.SteadyStateError, match=r"p[12] = .*below the vapour pressure"):
+        simulate(act, Step(duration=0.01, sample_time=1e-3))
+    # and just inside the limit (80 % of it) it starts, with physical pressures
+    x_ok = -0.8 * f_max / 5e5
+    r = simulate(act.with_values(**{"piston.initial_position": x_ok}), Step(duration=0.01, sample_time=1e-3))
     for key in ("p1", "p2"):
-        assert pv <= r[key][0] <= max(s.supply_pressure_1, s.supply_pressure_2) + 1.0
+        assert pv < r[key][0] <= max(s.supply_pressure_1, s.supply_pressure_2)
 
 
 # ============================================================================ energy, valve dynamics, imposed motion
@@ -545,3 +547,145 @@ def test_flow_matched_gain_bound_does_not_depend_on_units(dps: float) -> None:
     assert a_s2 == pytest.approx(abs(u) * amax[2], rel=1e-12)
     r = act.piston.area_1 / act.piston.area_2
     assert a_r1 == pytest.approx(min(a_s2 * r * 4.0, amax[1]), rel=1e-12)
+
+
+# ============================================================================ per-side pressures, both directions
+
+# unequal supplies and returns per side, all four different, and a single-rod cylinder
+PS1, PS2, PR1, PR2 = 16e6, 11e6, 0.4e6, 0.9e6
+A_BORE = math.pi / 4 * 0.032**2
+A_ANNULUS = math.pi / 4 * (0.032**2 - 0.020**2)
+
+
+def _per_side_actuator(**piston: float) -> Actuator:
+    from hydroact import Supply
+
+    r = A_ANNULUS / A_BORE
+    return Actuator(
+        supply=Supply(supply_pressure_1=PS1, supply_pressure_2=PS2, return_pressure_1=PR1, return_pressure_2=PR2),
+        piston=Piston(area_1=A_BORE, area_2=A_ANNULUS, viscous_friction=0.0, coulomb_friction=0.0, **piston),
+        accumulator_1=None,
+        accumulator_2=None,
+        valves=Valves(leakage_area=0.0),
+        spool=Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0, side2_gradient_ratio=r),
+    )
+
+
+@pytest.mark.parametrize("direction", [1, -1], ids=["extend", "retract"])
+def test_stall_force_per_side(direction: int) -> None:
+    """Stall against a stiff spring. Extending, chamber 1 sees only its open supply edge
+    (p1 -> Ps1) and chamber 2 only its return edge (p2 -> Pr2): F = (Ps1 - pa) A1 - (Pr2 - pa) A2.
+    Retracting, the mirror: F = (Pr1 - pa) A1 - (Ps2 - pa) A2. Swapping any two of the four
+    pressures changes the force by >= 0.5 kN (> 5 %)."""
+    # a 1e-13 m^2 leakage area fixes the initial pressures of the critically lapped spool;
+    # against the 2.7 mm^2 open edge it moves the stall pressures by ~(1e-13/2.7e-6)^2
+    act = _per_side_actuator().replace(load=Load(mass=20.0, damping=5e3, stiffness=1e7),
+                                       valves=Valves(leakage_area=1e-13))
+    r = simulate(act, Step(amplitude=0.5 * direction, duration=0.2, sample_time=1e-3))
+    pa = act.fluid.ambient_pressure
+    if direction > 0:
+        f_th = (PS1 - pa) * A_BORE - (PR2 - pa) * A_ANNULUS
+        p_th = (PS1, PR2)
+    else:
+        f_th = (PR1 - pa) * A_BORE - (PS2 - pa) * A_ANNULUS
+        p_th = (PR1, PS2)
+    assert r["p1"][-1] == pytest.approx(p_th[0], rel=1e-5)
+    assert r["p2"][-1] == pytest.approx(p_th[1], rel=1e-5)
+    assert r["force_actuator"][-1] == pytest.approx(f_th, rel=1e-5)
+    assert r["x"][-1] == pytest.approx(f_th / act.load.stiffness, rel=1e-4)
+
+
+@pytest.mark.parametrize("direction", [1, -1], ids=["extend", "retract"])
+def test_no_load_velocity_per_side(direction: int) -> None:
+    """Steady no-load motion of a single-rod cylinder (A2 = r A1) with matched edges (side-2
+    gradient r w) and unequal supplies. Flows A1 v and A2 v through areas a and r a make the
+    two metering drops equal, dP; force balance (p1 - pa) A1 = (p2 - pa) A2 then gives
+    extending (p1 = Ps1 - dP, p2 = Pr2 + dP):  dP = (Ps1 - pa - r (Pr2 - pa)) / (1 + r),
+    retracting (p2 = Ps2 - dP, p1 = Pr1 + dP): dP = (r (Ps2 - pa) - (Pr1 - pa)) / (1 + r),
+    and |v| = Cd a sqrt(2 dP / rho) / A1. Small effects (< 1e-4) as in test_no_load_velocity."""
+    act = _per_side_actuator(initial_position=-0.045 * direction, mass=0.5).replace(
+        load=Load(mass=0.0, damping=1.0, stiffness=0.0))
+    res = simulate(act, Step(amplitude=direction * 1.0, duration=0.17, sample_time=1e-4))
+    sel = (np.abs(res["x"]) < 0.02) & (res.t > 0.02)
+    assert sel.sum() > 100
+    pa, rho, cd = act.fluid.ambient_pressure, act.fluid.density, act.valves.discharge_coefficient
+    r = A_ANNULUS / A_BORE
+    if direction > 0:
+        dp = (PS1 - pa - r * (PR2 - pa)) / (1 + r)
+        p_th = (PS1 - dp, PR2 + dp)
+    else:
+        dp = (r * (PS2 - pa) - (PR1 - pa)) / (1 + r)
+        p_th = (PR1 + dp, PS2 - dp)
+    v_th = direction * cd * act.spool.area_gradient * act.spool.max_stroke * math.sqrt(2 * dp / rho) / A_BORE
+    assert np.max(np.abs(res["v"][sel] / v_th - 1.0)) < 1e-4
+    for key, p in zip(("p1", "p2"), p_th):
+        assert np.max(np.abs(res[key][sel] - p)) < 2e-4 * p, key
+
+
+def test_blocked_asymmetric_cylinder_steady_pressures() -> None:
+    """A blocked cylinder with the spool at null (kp = 0): no flow passes the piston, so each
+    chamber is the junction of its own two edges in series, q(a_s, Ps - p) = q(a_r, p - Pr),
+    with each edge's underlap times its gradient plus the leakage area, whatever the piston
+    areas. For the turbulent law that is a_s^2 (Ps - p) = a_r^2 (p - Pr), i.e.
+    p = (a_s^2 Ps + a_r^2 Pr) / (a_s^2 + a_r^2); the regularised law (p_lam = 1e4 Pa) moves it
+    by ~1e-5, so the root of the regularised balance is solved for here (brentq). The load
+    spring then carries the hydraulic force plus the external force."""
+    from scipy.optimize import brentq
+    laps = (-3e-6, -1e-6, -2e-6, -4e-6)
+    act = _per_side_actuator(external_force=-250.0).replace(
+        spool=Spool(lap_supply_1=laps[0], lap_return_1=laps[1], lap_supply_2=laps[2], lap_return_2=laps[3],
+                    side2_gradient_ratio=0.7),
+        valves=Valves(leakage_area=2e-11),
+        load=Load(mass=5.0, damping=100.0, stiffness=1e9),
+        controller=FixedAreaController(kp=0.0),
+    )
+    res = simulate(act, Step(amplitude=0.01, duration=0.02, sample_time=1e-3))
+    w1 = act.spool.area_gradient
+    w2 = 0.7 * w1
+    leak = act.valves.leakage_area
+    a = (w1 * -laps[0] + leak, w1 * -laps[1] + leak, w2 * -laps[2] + leak, w2 * -laps[3] + leak)
+    p1_turb = (a[0] ** 2 * PS1 + a[1] ** 2 * PR1) / (a[0] ** 2 + a[1] ** 2)
+    p2_turb = (a[2] ** 2 * PS2 + a[3] ** 2 * PR2) / (a[2] ** 2 + a[3] ** 2)
+    plam = act.valves.laminar_pressure
+
+    def q(area: float, dp: float) -> float:  # docs/model.md; Cd sqrt(2/rho) cancels
+        return area * dp / (dp * dp + plam * plam) ** 0.25
+
+    p1 = brentq(lambda p: q(a[0], PS1 - p) - q(a[1], p - PR1), PR1, PS1, xtol=1e-6, rtol=1e-15)
+    p2 = brentq(lambda p: q(a[2], PS2 - p) - q(a[3], p - PR2), PR2, PS2, xtol=1e-6, rtol=1e-15)
+    assert p1 == pytest.approx(p1_turb, rel=1e-4) and p2 == pytest.approx(p2_turb, rel=1e-4)
+    pa = act.fluid.ambient_pressure
+    f_hyd = (p1 - pa) * A_BORE - (p2 - pa) * A_ANNULUS
+    for k in (0, -1):  # at the start and after the (ignored) step command
+        assert res["p1"][k] == pytest.approx(p1, rel=1e-8)
+        assert res["p2"][k] == pytest.approx(p2, rel=1e-8)
+        assert res["x"][k] == pytest.approx((f_hyd - 250.0) / 1e9, rel=1e-6)
+
+
+def test_valves_closed_disturbance_force_is_the_hydraulic_spring() -> None:
+    """Valves shut (overlapped spool, kp = 0), constant capacitances C1, C2, no accumulators:
+    an imposed displacement dx compresses the fluid, dp1 = -A1 dx / C1, dp2 = A2 dx / C2, so
+    F_hyd - F_hyd(t0) = -k_h dx with k_h = A1^2/C1 + A2^2/C2. The sin^2 pulse moves the load by
+    V ((t - t0)/2 - T/(4 pi) sin(2 pi (t - t0)/T)); the largest change over the pulse is at its
+    end: max_disturbance_force = k_h V T / 2. A tiny leakage area (1e-14 m^2) fixes the
+    initial pressures; its flow over the pulse is < 1e-6 of A dx."""
+    from hydroact import metrics
+
+    c1, c2 = 1.0e-12, 0.7e-12
+    act = _per_side_actuator(leakage_coefficient=0.0).replace(
+        chamber_1=Chamber(capacitance=c1), chamber_2=Chamber(capacitance=c2),
+        spool=Spool(lap_supply_1=1e-4, lap_return_1=1e-4, lap_supply_2=1e-4, lap_return_2=1e-4),
+        valves=Valves(leakage_area=1e-14),
+        controller=FixedAreaController(kp=0.0),
+    )
+    exp = Disturbance(peak_velocity=-0.06, pulse_duration=0.04, start_time=0.013, duration=0.08, sample_time=1e-4)
+    res = simulate(act, exp)
+    k_h = A_BORE**2 / c1 + A_ANNULUS**2 / c2
+    f_th = k_h * abs(exp.peak_velocity) * exp.pulse_duration / 2
+    assert metrics.max_disturbance_force(res) == pytest.approx(f_th, rel=1e-5)
+    assert metrics.max_disturbance_force(res, window="all") == pytest.approx(f_th, rel=1e-5)
+    tau = np.clip(res.t - exp.start_time, 0.0, exp.pulse_duration)
+    T = exp.pulse_duration
+    dx = exp.peak_velocity * (tau / 2 - T / (4 * math.pi) * np.sin(2 * math.pi * tau / T))
+    f0 = res["force_actuator"][0]
+    assert np.max(np.abs(res["force_actuator"] - (f0 - k_h * dx))) < 1e-5 * f_th

@@ -64,14 +64,65 @@ def test_robot_joint_preset() -> None:
     assert "not a datasheet" in read_config("robot_joint").source
 
 
+def _fastest_rise(act: h.Actuator, res: h.Result, amplitude: float) -> float:
+    """Lower bound of the 10-90 % rise time from volume balance [s].
+
+    The travel 0.8 |A| sweeps 0.8 |A| A_in of the filling chamber (1 extending, 2 retracting).
+    That volume comes through its supply edge, at most Cd a_max sqrt(2 (Ps - p_vap)/rho)
+    (fully open, the chamber at the vapour floor), or from what the chamber holds: fluid
+    compressed to its initial pressure (C (p0 - p_vap)) and, twice over for the overshoot of
+    its mass, the accumulator's static deflection above that at the vapour pressure.
+    """
+    side = 1 if amplitude > 0 else 2
+    s, f, v = act.supply, act.fluid, act.valves
+    a_in = act.piston.area_1 if side == 1 else act.piston.area_2
+    ps = s.supply_pressure_1 if side == 1 else s.supply_pressure_2
+    a_max = act.spool.max_areas()[0 if side == 1 else 2]
+    if isinstance(act.controller, IndependentAreaController):
+        a_max = act.independent_valves.resolved(act.spool)[0 if side == 1 else 2]
+    q_max = v.discharge_coefficient * (a_max + v.leakage_area) * math.sqrt(2 * (ps - f.vapour_pressure) / f.density)
+    p0 = res[f"p{side}"][0]
+    chamber = act.chamber_1 if side == 1 else act.chamber_2
+    vol = chamber.dead_volume + a_in * act.piston.stroke  # at most
+    stored = (chamber.capacitance or vol / f.bulk_modulus) * (p0 - f.vapour_pressure)
+    acc = act.accumulator_1 if side == 1 else act.accumulator_2
+    if acc is not None:
+        stored += 2 * acc.area * acc.area * (p0 - f.vapour_pressure) / acc.stiffness
+    return (0.8 * abs(amplitude) * a_in - stored) / q_max
+
+
 @pytest.mark.parametrize("preset", ["default", "robot_joint"])
 @pytest.mark.parametrize("experiment", ["step", "disturbance"])
 def test_presets_simulate(preset: str, experiment: str) -> None:
+    """Every preset metric equals the independent reference implementation's (bench/reference,
+    rtol 1e-10) with hydroact at its default rtol 1e-6, and a step is no faster than volume
+    balance allows. No threshold comes from an earlier run of the code. Throttle energies
+    get 5e-3: where a chamber cavitates (the default disturbance) rtol 1e-6 leaves
+    energy_throttle_r1 1.6e-3 off (1e-8: 1e-6 off)."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    from reference import simulate_reference
+
     act, exps = load_config(preset)
-    m = h.simulate(act, exps[experiment]).metrics()
-    assert all(math.isfinite(v) for v in m.values()), m
+    exp = exps[experiment]
+    res = h.simulate(act, exp)
+    m = res.metrics()
+    ref = simulate_reference(act, exp, rtol=1e-10).metrics()
+    for k, v in m.items():
+        if k in ("settling_time", "peak_time"):
+            if k == "settling_time" or m["overshoot"] > 0.5:  # argmax of a flat top: ill-conditioned
+                assert v == pytest.approx(ref[k], abs=1.0001 * exp.sample_time), k
+        elif k == "steady_state_error":
+            assert v == pytest.approx(ref[k], rel=1e-5, abs=1e-9), k
+        elif k == "overshoot":
+            assert v == pytest.approx(ref[k], rel=1e-5, abs=1e-4), k
+        elif k.startswith("energy_throttle"):
+            assert v == pytest.approx(ref[k], rel=5e-3, abs=1e-4), k
+        else:
+            assert v == pytest.approx(ref[k], rel=1e-5), k
     if experiment == "step":
-        assert 0.0 < m["rise_time"] < 0.05 and m["overshoot"] < 10.0
+        assert m["rise_time"] >= _fastest_rise(act, res, exp.amplitude) > 0.0
     else:
         assert m["max_disturbance_force"] > 0.0
 
