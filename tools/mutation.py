@@ -1,0 +1,189 @@
+"""Mutation testing of hydroact's core on demand (not part of CI).
+
+Run (needs the optional dependency: ``pip install -e ".[mutation]"``)::
+
+    python tools/mutation.py named                  # the four mutations of issue 13: which tests kill them
+    python tools/mutation.py cosmic --sample 60     # cosmic-ray over the core modules, 60 sampled mutants
+    python tools/mutation.py cosmic --tests-from REV --sample 60   # the same mutants against older tests
+
+Everything runs in a throw-away copy of the working tree (the source is mutated in
+place there, never here). The compiled core is run with ``NUMBA_DISABLE_JIT=1``: with
+the JIT every mutant of a compiled module means deleting the numba cache and
+recompiling every caller (about a minute per mutant on 2 cores), while the fast test
+subset below runs in 10-20 s in plain Python. The subset is the part of the suite that
+checks the model without integrating it for long: component physics, metrics on
+synthetic signals, the right-hand side and the steady state against the independent
+reference implementation, and the small control-law closed form. ``--sample N`` keeps a
+seeded random sample of the mutants (the same sample for the same source, so scores
+with different tests are comparable).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import shutil
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+MODULES = ["src/hydroact/physics.py", "src/hydroact/model/rhs.py", "src/hydroact/model/assembly.py",
+           "src/hydroact/model/control_laws.py", "src/hydroact/metrics.py"]
+SUBSET = [
+    "tests/test_physics.py",
+    "tests/test_metrics.py",
+    "tests/test_independent_reference.py",
+    "tests/test_closed_forms.py",
+]
+# what the subset leaves out: long integrations (minutes in plain Python)
+DESELECT = ("not square_wave and not metrics_agree and not trajectories_agree and not unimportable "
+            "and not (test_closed_forms and not flow_matched_gain)")
+
+#: issue 13's four mutations, each (name, file, text, replacement)
+NAMED = [
+    ("pack swaps the side-1 and side-2 supply pressures", "src/hydroact/model/assembly.py",
+     "p[L.K_PS1], p[L.K_PS2] = s.supply_pressure_1, s.supply_pressure_2",
+     "p[L.K_PS1], p[L.K_PS2] = s.supply_pressure_2, s.supply_pressure_1"),
+    ("the supply-1 edge's drop uses the side-2 supply pressure", "src/hydroact/model/rhs.py",
+     "dp_s1 = p[K_PS1] - p1", "dp_s1 = p[K_PS2] - p1"),
+    ("the disturbance window is half the pulse", "src/hydroact/metrics.py",
+     "sel &= t <= exp.start_time + exp.pulse_duration",
+     "sel &= t <= exp.start_time + 0.5 * exp.pulse_duration"),
+    ("the step is measured from 0, not from the initial position", "src/hydroact/metrics.py",
+     "x0 = x[0]\n", "x0 = 0.0\n"),
+]
+
+
+def make_copy(tests_from: str | None) -> Path:
+    """The tracked files of the working tree in a temporary folder (tests/ and bench/ from ``tests_from``)."""
+    dest = Path(tempfile.mkdtemp(prefix="hydroact-mutation-"))
+    files = subprocess.run(["git", "ls-files", "-co", "--exclude-standard"], cwd=ROOT, check=True,
+                           capture_output=True, text=True).stdout.split()
+    for f in files:
+        src = ROOT / f
+        if src.is_file():
+            (dest / f).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / f)
+    if tests_from:
+        for sub in ("tests", "bench"):
+            shutil.rmtree(dest / sub)
+            tar = subprocess.run(["git", "archive", tests_from, sub], cwd=ROOT, check=True, capture_output=True).stdout
+            subprocess.run(["tar", "-x", "-C", str(dest)], input=tar, check=True)
+    return dest
+
+
+def env_for(copy: Path) -> dict[str, str]:
+    return dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=str(copy / "src"), HYPOTHESIS_PROFILE="ci")
+
+
+def test_command(copy: Path, stop_first: bool) -> list[str]:
+    present = [t for t in SUBSET if (copy / t).is_file()]
+    return [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rf", *(["-x"] if stop_first else []),
+            "-k", DESELECT, *present]
+
+
+def run_subset(copy: Path, stop_first: bool = False) -> tuple[int, list[str], float]:
+    t0 = time.perf_counter()
+    out = subprocess.run(test_command(copy, stop_first), cwd=copy, env=env_for(copy), capture_output=True, text=True)
+    failed = [ln.split(" ", 1)[1].split(" - ")[0] for ln in out.stdout.splitlines() if ln.startswith("FAILED ")]
+    return out.returncode, failed, time.perf_counter() - t0
+
+
+def named(args: argparse.Namespace) -> None:
+    copy = make_copy(args.tests_from)
+    code, failed, wall = run_subset(copy)
+    print(f"unmutated: exit {code}, {wall:.0f} s" + (f", failing: {failed}" if failed else ""))
+    if code != 0:
+        sys.exit("the unmutated subset must pass")
+    for name, file, old, new in NAMED:
+        path = copy / file
+        text = path.read_text(encoding="utf-8")
+        if text.count(old) != 1:
+            print(f"{name}: the text to mutate is not in {file} (exactly once); skipped")
+            continue
+        path.write_text(text.replace(old, new), encoding="utf-8")
+        code, failed, wall = run_subset(copy)
+        path.write_text(text, encoding="utf-8")
+        verdict = "KILLED" if code != 0 else "SURVIVED"
+        print(f"{verdict}: {name} ({wall:.0f} s; {len(failed)} failing tests)")
+        for f in failed:
+            print(f"    {f}")
+    if not args.keep:
+        shutil.rmtree(copy)
+
+
+def cosmic(args: argparse.Namespace) -> None:
+    copy = make_copy(args.tests_from)
+    code, failed, wall = run_subset(copy)
+    print(f"unmutated subset: exit {code}, {wall:.0f} s")
+    if code != 0:
+        sys.exit(f"the unmutated subset must pass (failing: {failed})")
+    cmd = " ".join(f"'{c}'" if " " in c else c for c in test_command(copy, stop_first=True))
+    cmd = cmd.replace('"', '\\"')
+    config = copy / "cosmic-ray.toml"
+    config.write_text(textwrap.dedent(f"""
+        [cosmic-ray]
+        module-path = {[m for m in args.modules]!r}
+        timeout = {max(60.0, 6 * wall):.0f}
+        excluded-modules = []
+        test-command = "{cmd}"
+
+        [cosmic-ray.distributor]
+        name = "local"
+    """), encoding="utf-8")
+    session = copy / "session.sqlite"
+    env = env_for(copy)
+    subprocess.run(["cosmic-ray", "init", str(config), str(session)], cwd=copy, env=env, check=True)
+    if args.sample:
+        keep_sample(session, args.sample, args.seed)
+    t0 = time.perf_counter()
+    subprocess.run(["cosmic-ray", "exec", str(config), str(session)], cwd=copy, env=env, check=True)
+    print(f"cosmic-ray exec: {time.perf_counter() - t0:.0f} s")
+    report = subprocess.run(["cr-report", "--show-pending", str(session)], cwd=copy, env=env, capture_output=True,
+                            text=True).stdout
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(report, encoding="utf-8")
+    print("\n".join(report.splitlines()[-6:]))
+    print(f"full report (survivors with their diffs): {out}")
+    if not args.keep:
+        shutil.rmtree(copy)
+
+
+def keep_sample(session: Path, n: int, seed: int) -> None:
+    """Mark all but a seeded random sample of ``n`` mutants as skipped."""
+    from cosmic_ray.work_db import use_db
+    from cosmic_ray.work_item import WorkerOutcome, WorkResult
+
+    with use_db(str(session)) as db:
+        items = sorted(db.work_items, key=lambda w: w.job_id)
+        keep = set(random.Random(seed).sample(range(len(items)), min(n, len(items))))
+        print(f"{len(items)} mutants; sampled {len(keep)} (seed {seed})")
+        for i, item in enumerate(items):
+            if i not in keep:
+                db.set_result(item.job_id, WorkResult(worker_outcome=WorkerOutcome.SKIPPED))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="what", required=True)
+    for name in ("named", "cosmic"):
+        p = sub.add_parser(name)
+        p.add_argument("--tests-from", help="git revision whose tests/ and bench/ to use (e.g. to score older tests)")
+        p.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    p = sub.choices["cosmic"]
+    p.add_argument("--modules", nargs="+", default=MODULES)
+    p.add_argument("--sample", type=int, default=0, help="run only this many randomly chosen mutants (0 = all)")
+    p.add_argument("--seed", type=int, default=13)
+    p.add_argument("--out", default="out/mutation/report.txt")
+    args = ap.parse_args()
+    named(args) if args.what == "named" else cosmic(args)
+
+
+if __name__ == "__main__":
+    main()
