@@ -5,6 +5,7 @@ Run (needs the optional dependency: ``pip install -e ".[mutation]"``)::
     python tools/mutation.py named                  # the four mutations of issue 13: which tests kill them
     python tools/mutation.py cosmic --sample 60     # cosmic-ray over the core modules, 60 sampled mutants
     python tools/mutation.py cosmic --tests-from REV --sample 60   # the same mutants against older tests
+    python tools/mutation.py score SESSION.sqlite   # score of a (kept, possibly interrupted) run
 
 Everything runs in a throw-away copy of the working tree (the source is mutated in
 place there, never here). The compiled core is run with ``NUMBA_DISABLE_JIT=1``: with
@@ -138,21 +139,43 @@ def cosmic(args: argparse.Namespace) -> None:
     """), encoding="utf-8")
     session = copy / "session.sqlite"
     env = env_for(copy)
-    subprocess.run(["cosmic-ray", "init", str(config), str(session)], cwd=copy, env=env, check=True)
+    subprocess.run([_exe("cosmic-ray"), "init", str(config), str(session)], cwd=copy, env=env, check=True)
     if args.sample:
         keep_sample(session, args.sample, args.seed)
     t0 = time.perf_counter()
-    subprocess.run(["cosmic-ray", "exec", str(config), str(session)], cwd=copy, env=env, check=True)
+    subprocess.run([_exe("cosmic-ray"), "exec", str(config), str(session)], cwd=copy, env=env, check=True)
     print(f"cosmic-ray exec: {time.perf_counter() - t0:.0f} s")
-    report = subprocess.run(["cr-report", "--show-pending", str(session)], cwd=copy, env=env, capture_output=True,
+    report = subprocess.run([_exe("cr-report"), "--show-pending", str(session)], cwd=copy, env=env, capture_output=True,
                             text=True).stdout
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(report, encoding="utf-8")
-    print("\n".join(report.splitlines()[-6:]))
+    print(summarise(session))
     print(f"full report (survivors with their diffs): {out}")
     if not args.keep:
         shutil.rmtree(copy)
+
+
+def summarise(session: Path) -> str:
+    """Mutation score over the mutants that ran (sampled-out ones are marked skipped)."""
+    from cosmic_ray.work_db import use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    with use_db(str(session)) as db:
+        results = [r for _, r in db.completed_work_items if r.worker_outcome != WorkerOutcome.SKIPPED]
+        pending = db.num_work_items - db.num_results
+    killed = sum(r.test_outcome == TestOutcome.KILLED for r in results)
+    survived = sum(r.test_outcome == TestOutcome.SURVIVED for r in results)
+    other = len(results) - killed - survived
+    score = killed / max(killed + survived, 1)
+    return (f"ran {len(results)} mutants ({pending} pending): {killed} killed, {survived} survived, {other} "
+            f"incompetent/abnormal; score {100 * score:.0f} %")
+
+
+def _exe(name: str) -> str:
+    """A console script of the running interpreter's environment (its venv need not be on PATH)."""
+    here = Path(sys.executable).with_name(name)
+    return str(here) if here.exists() else name
 
 
 def keep_sample(session: Path, n: int, seed: int) -> None:
@@ -172,6 +195,7 @@ def keep_sample(session: Path, n: int, seed: int) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="what", required=True)
+    sub.add_parser("score").add_argument("session", help="session.sqlite of a run kept with --keep")
     for name in ("named", "cosmic"):
         p = sub.add_parser(name)
         p.add_argument("--tests-from", help="git revision whose tests/ and bench/ to use (e.g. to score older tests)")
@@ -182,7 +206,10 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=13)
     p.add_argument("--out", default="out/mutation/report.txt")
     args = ap.parse_args()
-    named(args) if args.what == "named" else cosmic(args)
+    if args.what == "score":
+        print(summarise(Path(args.session)))
+    else:
+        named(args) if args.what == "named" else cosmic(args)
 
 
 if __name__ == "__main__":
