@@ -2,12 +2,18 @@
 
 Times come from linear interpolation between output samples, so their resolution
 is well below the output spacing for smooth responses.
+
+Every metric is computed by one array function that works on a batch of runs at
+once: signals of shape ``(n_runs, n_times)`` sharing one time grid and one
+experiment (a sweep's chunk). A single result is the batch of one, so the
+single-result functions (:func:`step_info`, :func:`summary`, ...) and the batch
+function :func:`summaries` go through the same code and give the same numbers.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -25,26 +31,44 @@ __all__ = [
     "settling",
     "accumulator_travel",
     "summary",
+    "summaries",
+    "SETTLING_BAND",
+    "SETTLING_WINDOW",
 ]
 
-#: Settling band: a fraction of the commanded change (step) or of the supply-return
-#: pressure range (disturbance) within which the response must end [-].
+#: Settling band: a fraction of the commanded change (position), of the supply-return
+#: pressure range (pressures) and of each valve's full range (openings) [-].
 SETTLING_BAND = 0.02
-#: The final part of the run inspected for a sustained oscillation [-, of the duration].
+#: The final part of the run inspected for residual motion and sustained oscillation [-, of the duration].
 SETTLING_WINDOW = 0.25
 
 
-def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> float:
-    """First time after index ``start`` at which ``y`` reaches ``level`` (linear interpolation)."""
-    above = y[start:] >= level
-    if not above.any():
-        return math.nan
-    i = int(np.argmax(above)) + start
-    if i == 0:
-        return float(t[0])
-    y0, y1 = y[i - 1], y[i]
-    w = 0.0 if y1 == y0 else (level - y0) / (y1 - y0)
-    return float(t[i - 1] + w * (t[i] - t[i - 1]))
+def _rows(result: Signals, name: str) -> np.ndarray:
+    """Signal ``name`` as a 2-D array, one row per run (a single result is one row)."""
+    return np.atleast_2d(np.asarray(result[name], dtype=float))
+
+
+def _actuators(result: Signals, n: int) -> list:
+    """The actuator of each run: a batch may carry ``actuators`` (one per row); else all share ``actuator``."""
+    acts = getattr(result, "actuators", None)
+    return list(acts) if acts is not None else [result.actuator] * n
+
+
+def _crossing(t: np.ndarray, y: np.ndarray, level: float, start: int = 0) -> np.ndarray:
+    """Per row of ``y``: first time after index ``start`` at which it reaches ``level`` (linear interpolation).
+
+    ``nan`` for rows that never reach it.
+    """
+    above = y[:, start:] >= level
+    hit = above.any(axis=1)
+    i = np.argmax(above, axis=1) + start
+    prev = np.maximum(i - 1, 0)
+    rows = np.arange(y.shape[0])
+    y0, y1 = y[rows, prev], y[rows, i]
+    flat = y1 == y0
+    w = np.where(flat, 0.0, (level - y0) / np.where(flat, 1.0, y1 - y0))
+    at = t[prev] + w * (t[i] - t[prev])
+    return np.where(hit, np.where(i == 0, t[0], at), math.nan)
 
 
 @dataclass(frozen=True)
@@ -58,7 +82,11 @@ class StepInfo:
     peak_time: float
 
 
-def step_info(result: Signals, low: float = 0.1, high: float = 0.9, band: float = 0.02) -> StepInfo:
+#: Rise between 10 % and 90 % of the commanded change, settling into a 2 % band (the defaults).
+_LOW, _HIGH, _BAND = 0.1, 0.9, 0.02
+
+
+def step_info(result: Signals, low: float = _LOW, high: float = _HIGH, band: float = _BAND) -> StepInfo:
     """Rise time (``low``-``high`` of the commanded change), overshoot, settling time, error.
 
     Parameters
@@ -77,36 +105,40 @@ def step_info(result: Signals, low: float = 0.1, high: float = 0.9, band: float 
     StepInfo
         ``nan`` where the response never reaches a level (e.g. no rise).
     """
+    return StepInfo(*(float(v[0]) for v in _step_arrays(result, low, high, band)))
+
+
+def _step_arrays(result: Signals, low: float, high: float, band: float) -> tuple[np.ndarray, ...]:
+    """:class:`StepInfo` fields, one array each with one entry per run."""
     t = result.t
-    x = result["x"]
-    xd = result["x_command"]
+    x = _rows(result, "x")
+    xd = _rows(result, "x_command")
     if isinstance(result.experiment, SquareWave):
         # the first half period is the step the paper's validation looked at
         keep = t < 0.5 / result.experiment.frequency
-        t, x, xd = t[keep], x[keep], xd[keep]
-    x0 = x[0]
+        t, x, xd = t[keep], x[:, keep], xd[:, keep]
+    x0 = x[:, :1]
     # the change asked for, from where the actuator started (the command at t = 0 may
     # already be the stepped value when the step is at t = 0)
-    step = float(xd[-1] - x0)
+    step = xd[:, -1:] - x0
+    error = xd[:, -1] - x[:, -1]
     t_step = float(result.experiment.start_time) if isinstance(result.experiment, Step) else 0.0
-    if step == 0.0:
-        return StepInfo(math.nan, math.nan, math.nan, float(xd[-1] - x[-1]), math.nan)
-    s = np.sign(step)
-    y = s * (x - x0) / abs(step)  # normalised progress, 0 -> 1
+    moves = step[:, 0] != 0.0
+    size = np.where(step == 0.0, 1.0, np.abs(step))
+    y = np.sign(step) * (x - x0) / size  # normalised progress, 0 -> 1
     k0 = int(np.searchsorted(t, t_step))
-    t_lo = _crossing(t, y, low, k0)
-    t_hi = _crossing(t, y, high, k0)
-    rise = t_hi - t_lo
-    ipk = int(np.argmax(y[k0:])) + k0
-    overshoot = max(0.0, float(y[ipk] - 1.0)) * 100.0
-    outside = np.nonzero(np.abs(y[k0:] - 1.0) > band)[0]
-    if outside.size == 0:
-        settling = 0.0
-    elif outside[-1] + k0 == y.size - 1:
-        settling = math.nan  # still outside the band at the end
-    else:
-        settling = float(t[outside[-1] + k0 + 1] - t_step)
-    return StepInfo(float(rise), overshoot, settling, float(xd[-1] - x[-1]), float(t[ipk] - t_step))
+    rise = _crossing(t, y, high, k0) - _crossing(t, y, low, k0)
+    ipk = np.argmax(y[:, k0:], axis=1) + k0
+    rows = np.arange(y.shape[0])
+    overshoot = np.fmax(0.0, y[rows, ipk] - 1.0) * 100.0
+    outside = np.abs(y[:, k0:] - 1.0) > band
+    last = outside.shape[1] - 1 - np.argmax(outside[:, ::-1], axis=1) + k0  # last sample outside the band
+    after = t[np.minimum(last + 1, t.size - 1)] - t_step
+    # inside the band throughout: 0; still outside at the end: nan
+    settling = np.where(~outside.any(axis=1), 0.0, np.where(last == y.shape[1] - 1, math.nan, after))
+    nan = np.full(y.shape[0], math.nan)
+    return (np.where(moves, rise, nan), np.where(moves, overshoot, nan), np.where(moves, settling, nan), error,
+            np.where(moves, t[ipk] - t_step, nan))
 
 
 def rise_time(result: Signals) -> float:
@@ -150,18 +182,23 @@ def max_disturbance_force(result: Signals, signal: str = "force_actuator", windo
     float
         Force [N].
     """
+    return float(_disturbance_array(result, signal, window)[0])
+
+
+def _disturbance_array(result: Signals, signal: str, window: str) -> np.ndarray:
+    """:func:`max_disturbance_force` of each run."""
     exp = result.experiment
     if not isinstance(exp, Disturbance):
         raise ValueError("max_disturbance_force needs a Disturbance result")
     t = result.t
-    f = result[signal]
+    f = _rows(result, signal)
     if window not in ("pulse", "all"):
         raise ValueError(f"window must be 'pulse' or 'all', got {window!r}")
-    f0 = float(np.interp(exp.start_time, t, f))
+    f0 = np.array([np.interp(exp.start_time, t, row) for row in f])
     sel = t >= exp.start_time
     if window == "pulse":
         sel &= t <= exp.start_time + exp.pulse_duration
-    return float(np.max(np.abs(f[sel] - f0)))
+    return np.max(np.abs(f[:, sel] - f0[:, None]), axis=1)
 
 
 def peak_pressures(result: Signals) -> tuple[float, float]:
@@ -177,7 +214,12 @@ def peak_pressures(result: Signals) -> tuple[float, float]:
     tuple of float
         ``(max p1, max p2)`` [Pa].
     """
-    return float(np.max(result["p1"])), float(np.max(result["p2"]))
+    p1, p2 = _peak_arrays(result)
+    return float(p1[0]), float(p2[0])
+
+
+def _peak_arrays(result: Signals) -> tuple[np.ndarray, np.ndarray]:
+    return np.max(_rows(result, "p1"), axis=1), np.max(_rows(result, "p2"), axis=1)
 
 
 def energy(result: Signals) -> dict[str, float]:
@@ -196,10 +238,15 @@ def energy(result: Signals) -> dict[str, float]:
     dict
         ``energy_supply``, ``energy_throttle_s1`` .. ``_r2`` and ``energy_throttle_total`` [J].
     """
-    out = {"energy_supply": float(result["energy_supply"][-1] - result["energy_supply"][0])}
-    for v in ("s1", "r1", "s2", "r2"):
-        key = f"energy_throttle_{v}"
-        out[key] = float(result[key][-1] - result[key][0])
+    return {k: float(v[0]) for k, v in _energy_arrays(result).items()}
+
+
+def _energy_arrays(result: Signals) -> dict[str, np.ndarray]:
+    out = {}
+    for key in ("energy_supply", "energy_throttle_s1", "energy_throttle_r1", "energy_throttle_s2",
+                "energy_throttle_r2"):
+        e = _rows(result, key)
+        out[key] = e[:, -1] - e[:, 0]
     out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
     return out
 
@@ -208,9 +255,10 @@ def energy(result: Signals) -> dict[str, float]:
 class SettlingInfo:
     """Whether a response has come to rest by the end of its experiment.
 
-    ``settled`` is True when nothing still moves beyond its band in the final window; ``oscillating`` when, in that window, a signal swings beyond
-    its band back and forth (a limit cycle, e.g. at the valve limits) rather than
-    drifting one way; ``reason`` says which signal failed and by how much ("" when settled).
+    ``settled`` is True when nothing still moves beyond its band in the final window;
+    ``oscillating`` when, in that window, a signal swings beyond its band back and forth
+    (a limit cycle, e.g. at the valve limits) rather than drifting one way; ``reason``
+    says which signal failed and by how much ("" when settled).
     """
 
     settled: bool
@@ -218,12 +266,8 @@ class SettlingInfo:
     reason: str
 
 
-def _swing(y: np.ndarray, limit: float) -> tuple[float, bool]:
-    """(peak-to-peak of ``y``, whether it reverses direction by more than ``limit`` at least three times)."""
-    ptp = float(np.ptp(y)) if y.size else 0.0
-    if ptp <= limit:
-        return ptp, False
-    # turning points, counting only moves larger than the limit (noise-free hysteresis)
+def _turns(y: np.ndarray, limit: float) -> int:
+    """Direction reversals of ``y`` by more than ``limit`` (moves within the limit are noise)."""
     turns, direction, anchor = 0, 0, float(y[0])
     for v in y[1:]:
         d = float(v) - anchor
@@ -235,7 +279,7 @@ def _swing(y: np.ndarray, limit: float) -> tuple[float, bool]:
             direction, anchor = 1, float(v)
         elif (direction > 0 and v > anchor) or (direction < 0 and v < anchor):
             anchor = float(v)
-    return ptp, turns >= 3
+    return turns
 
 
 def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTLING_WINDOW) -> SettlingInfo:
@@ -246,7 +290,8 @@ def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTL
     necessarily at the command: the steady-state error and the command-based settling
     time of :func:`step_info` measure that), both chamber pressures within ``band`` of the
     supply-return range, and every valve channel's opening within ``band`` of its full
-    range. A square wave is judged on its first half period, like :func:`step_info`.
+    range. A signal that reverses direction by more than its band three or more times
+    there oscillates. A square wave is judged on its first half period, like :func:`step_info`.
 
     Parameters
     ----------
@@ -261,41 +306,52 @@ def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTL
     -------
     SettlingInfo
     """
-    act, exp = result.actuator, result.experiment
+    settled, oscillating, reasons = _settling_arrays(result, band, window)
+    return SettlingInfo(bool(settled[0]), bool(oscillating[0]), reasons[0])
+
+
+def _settling_arrays(result: Signals, band: float, window: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """:func:`settling` of each run: (settled, oscillating, reason)."""
+    exp = result.experiment
     t = result.t
     keep = np.ones(t.size, dtype=bool)
     if isinstance(exp, SquareWave):
         keep = t < 0.5 / exp.frequency  # the first half period, as in step_info
     t_end = float(t[keep][-1])
     tail = keep & (t >= t_end - window * (t_end - float(t[0])))
-    checks: list[tuple[str, np.ndarray, float, str]] = []
-    s = act.supply
-    dp = max(s.supply_pressure_1, s.supply_pressure_2) - min(s.return_pressure_1, s.return_pressure_2)
-    reasons: list[str] = []
-    x = result["x"]
+    x = _rows(result, "x")
+    n = x.shape[0]
+    acts = _actuators(result, n)
+    # (name, rows in the window, band per run, unit, display factor)
+    checks: list[tuple[str, np.ndarray, np.ndarray, str, float]] = []
     if not isinstance(exp, Disturbance):
-        # at rest, not necessarily at the command: a steady-state error is its own metric
-        change = float(result["x_command"][keep][-1] - x[0])
-        if change != 0.0:
-            checks.append(("position", x[tail], band * abs(change), "mm"))
-    checks.append(("p1", result["p1"][tail], band * dp, "MPa"))
-    checks.append(("p2", result["p2"][tail], band * dp, "MPa"))
-    if act.controller.uses_spool:
-        checks.append(("spool", result["valve_s1"][tail], band * act.spool.max_stroke, "mm"))
-    else:
-        amax = act.independent_valves.resolved(act.spool)
-        for i, v in enumerate(("s1", "r1", "s2", "r2")):
-            checks.append((f"valve {v}", result[f"valve_{v}"][tail], band * amax[i], "mm^2"))
-    oscillating = False
-    scale = {"mm": 1e3, "MPa": 1e-6, "mm^2": 1e6}
-    for name, y, lim, unit in checks:
-        ptp, osc = _swing(np.asarray(y, dtype=float), lim)
-        if ptp > lim:
-            what = "oscillates" if osc else "still moves"
-            reasons.append(f"{name} {what} by {ptp * scale[unit]:.3g} {unit} peak to peak in the last "
-                           f"{100 * window:.0f} % of the run (band {lim * scale[unit]:.3g} {unit})")
-            oscillating |= osc
-    return SettlingInfo(not reasons, oscillating, "; ".join(reasons))
+        change = np.abs(_rows(result, "x_command")[:, keep][:, -1] - x[:, 0])
+        checks.append(("position", x[:, tail], np.where(change > 0.0, band * change, np.inf), "mm", 1e3))
+    dp = np.array([max(a.supply.supply_pressure_1, a.supply.supply_pressure_2)
+                   - min(a.supply.return_pressure_1, a.supply.return_pressure_2) for a in acts])
+    checks.append(("p1", _rows(result, "p1")[:, tail], band * dp, "MPa", 1e-6))
+    checks.append(("p2", _rows(result, "p2")[:, tail], band * dp, "MPa", 1e-6))
+    spool = np.array([a.controller.uses_spool for a in acts])
+    ranges = np.array([[a.spool.max_stroke] * 4 if a.controller.uses_spool else
+                       list(a.independent_valves.resolved(a.spool)) for a in acts])
+    for i, v in enumerate(("s1", "r1", "s2", "r2")):
+        if i > 0 and spool.all():
+            break  # one spool position sets all four edges
+        name = np.where(spool, "spool", f"valve {v}")
+        lim = np.where(spool & (i > 0), np.inf, band * ranges[:, i])
+        checks.append((str(name[0]) if len(set(name)) == 1 else f"valve {v}", _rows(result, f"valve_{v}")[:, tail],
+                       lim, "mm" if spool.all() else "mm^2", 1e3 if spool.all() else 1e6))
+    reasons: list[list[str]] = [[] for _ in range(n)]
+    oscillating = np.zeros(n, dtype=bool)
+    for name, y, lim, unit, fac in checks:
+        ptp = np.ptp(y, axis=1) if y.shape[1] else np.zeros(n)
+        for r in np.nonzero(ptp > lim)[0]:  # only the runs that move: a per-sample scan is affordable there
+            osc = _turns(y[r], float(lim[r])) >= 3
+            oscillating[r] |= osc
+            reasons[r].append(f"{name} {'oscillates' if osc else 'still moves'} by {ptp[r] * fac:.3g} {unit} peak "
+                              f"to peak in the last {100 * window:.0f} % of the run (band {lim[r] * fac:.3g} {unit})")
+    settled = np.array([not r for r in reasons], dtype=bool)
+    return settled, oscillating, ["; ".join(r) for r in reasons]
 
 
 def accumulator_travel(result: Signals) -> dict[str, float]:
@@ -314,17 +370,27 @@ def accumulator_travel(result: Signals) -> dict[str, float]:
         ``_2`` [-]: that over the full travel (> 1 means pressed into the upper stop;
         NaN without travel limits). NaN for an absent accumulator.
     """
-    out: dict[str, float] = {}
-    for i, acc in ((1, result.actuator.accumulator_1), (2, result.actuator.accumulator_2)):
-        if acc is None:
-            out[f"accumulator_travel_{i}"] = out[f"accumulator_travel_fraction_{i}"] = math.nan
-            continue
-        xa = result[f"xa{i}"]
-        lo = 0.0 if acc.travel_min is None else acc.travel_min
-        used = float(np.max(xa)) - lo
+    return {k: float(v[0]) for k, v in _travel_arrays(result).items()}
+
+
+def _travel_arrays(result: Signals) -> dict[str, np.ndarray]:
+    n = _rows(result, "x").shape[0]
+    acts = _actuators(result, n)
+    out: dict[str, np.ndarray] = {}
+    for i in (1, 2):
+        accs = [getattr(a, f"accumulator_{i}") for a in acts]
+        used = np.full(n, math.nan)
+        frac = np.full(n, math.nan)
+        if any(acc is not None for acc in accs):
+            peak = np.max(_rows(result, f"xa{i}"), axis=1)
+            for r, acc in enumerate(accs):
+                if acc is None:
+                    continue
+                used[r] = peak[r] - (0.0 if acc.travel_min is None else acc.travel_min)
+                if acc.travel_min is not None and acc.travel_max is not None:
+                    frac[r] = used[r] / (acc.travel_max - acc.travel_min)
         out[f"accumulator_travel_{i}"] = used
-        span = None if acc.travel_max is None or acc.travel_min is None else acc.travel_max - acc.travel_min
-        out[f"accumulator_travel_fraction_{i}"] = used / span if span else math.nan
+        out[f"accumulator_travel_fraction_{i}"] = frac
     return out
 
 
@@ -343,17 +409,34 @@ def summary(result: Signals) -> dict[str, float]:
         pressures, energies, accumulator travel (:func:`accumulator_travel`) and
         ``settled`` (1.0 if :func:`settling` finds the response at rest by the end, else 0.0).
     """
-    out: dict[str, float] = {}
-    if isinstance(result.experiment, Disturbance):
-        out["max_disturbance_force"] = max_disturbance_force(result)
-        out["max_disturbance_force_load"] = max_disturbance_force(result, "force_load")
-        out["max_force_change_after_start"] = max_disturbance_force(result, window="all")
+    return {k: float(v[0]) for k, v in summaries(result).items()}
+
+
+def summaries(batch: Signals) -> dict[str, np.ndarray]:
+    """:func:`summary` of many runs at once: the same metrics, one array entry per run.
+
+    Parameters
+    ----------
+    batch : Signals
+        Runs on one time grid under one experiment: ``batch.t`` of shape ``(n_times,)``,
+        ``batch[name]`` of shape ``(n_runs, n_times)`` (or ``(n_times,)`` for one run,
+        e.g. a :class:`~hydroact.result.Result`), ``batch.experiment`` shared, and either
+        ``batch.actuators`` (one per run) or one shared ``batch.actuator``.
+
+    Returns
+    -------
+    dict of ndarray
+        The keys of :func:`summary`, each with shape ``(n_runs,)``, in SI units.
+    """
+    out: dict[str, np.ndarray] = {}
+    if isinstance(batch.experiment, Disturbance):
+        out["max_disturbance_force"] = _disturbance_array(batch, "force_actuator", "pulse")
+        out["max_disturbance_force_load"] = _disturbance_array(batch, "force_load", "pulse")
+        out["max_force_change_after_start"] = _disturbance_array(batch, "force_actuator", "all")
     else:
-        out.update(asdict(step_info(result)))
-    p1, p2 = peak_pressures(result)
-    out["peak_pressure_1"] = p1
-    out["peak_pressure_2"] = p2
-    out.update(energy(result))
-    out.update(accumulator_travel(result))
-    out["settled"] = 1.0 if settling(result).settled else 0.0
+        out.update(zip((f.name for f in fields(StepInfo)), _step_arrays(batch, _LOW, _HIGH, _BAND)))
+    out["peak_pressure_1"], out["peak_pressure_2"] = _peak_arrays(batch)
+    out.update(_energy_arrays(batch))
+    out.update(_travel_arrays(batch))
+    out["settled"] = _settling_arrays(batch, SETTLING_BAND, SETTLING_WINDOW)[0].astype(float)
     return out

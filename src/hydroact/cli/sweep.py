@@ -8,8 +8,8 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from ..studies.options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES, SAMPLING_METHODS
-from .common import add_set_argument, add_source_arguments, positive_int, resolve_source
+from ..studies.options import DEFAULT_CHUNK_SIZE, EXPERIMENT_CHOICES, MAX_POINTS, SAMPLING_METHODS
+from .common import add_set_argument, add_source_arguments, announce_compilation, positive_int, resolve_source
 
 __all__ = ["register", "cmd_sweep"]
 
@@ -51,6 +51,19 @@ examples:
 """
 
 
+def _positive_seconds(name: str) -> Any:
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number of seconds, got {text!r}") from None
+        if not 0 < v < float("inf"):
+            raise argparse.ArgumentTypeError(f"{name} must be > 0 and finite, got {text}")
+        return v
+
+    return conv
+
+
 def register(sub: Any) -> None:
     """Register ``sweep`` on the sub-command parser ``sub``.
 
@@ -78,7 +91,9 @@ def register(sub: Any) -> None:
                    help="experiments to run at each point (default: both = step and disturbance)")
     add_set_argument(p)
     p.add_argument("--out", required=True, type=Path, metavar="DIR",
-                   help="output folder (must be new or empty, unless --resume)")
+                   help="output folder (must be new or empty, unless --resume or --overwrite)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="start over in DIR: remove the stored sweep there (meta.json, parts/, results.*) first")
     p.add_argument("--resume", action="store_true",
                    help="continue the sweep stored in DIR: only chunks without a part file are computed; "
                         "the sweep must be the same")
@@ -89,8 +104,35 @@ def register(sub: Any) -> None:
                        help="run the chunks on an existing Dask cluster, e.g. tcp://HOST:8786")
     where.add_argument("--workers", type=positive_int("--workers"), default=None, metavar="N",
                        help="start a local Dask cluster of N single-threaded worker processes")
+    p.add_argument("--worker-timeout", type=_positive_seconds("--worker-timeout"), default=60.0, metavar="S",
+                   help="with Dask: when every worker is lost, wait this long for one to (re)join before stopping "
+                        "(finished chunks are kept for --resume; default 60)")
+    p.add_argument("--max-points", type=positive_int("--max-points"), default=MAX_POINTS, metavar="N",
+                   help=f"refuse sweeps of more points (default {MAX_POINTS}; every point is held in memory and "
+                        f"in meta.json: a million points take about 1 GiB to plan); raise it on purpose")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar (shown only on a terminal anyway)")
     p.set_defaults(func=cmd_sweep)
+
+
+def _remove_stored_sweep(out: Path) -> None:
+    """Remove what a sweep wrote in ``out`` (refusing a folder that is not a sweep's, or holds other files)."""
+    import shutil
+
+    from ..studies.store import LOCK, META, PARTS, RESULTS, lock
+
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    if not (out / META).is_file():
+        raise UserError(f"--overwrite: {str(out)!r} holds no stored sweep ({META}); choose a new folder")
+    ours = {META, PARTS, f"{RESULTS}.parquet", f"{RESULTS}.csv"}
+    other = sorted(p.name for p in out.iterdir() if p.name not in ours and not p.name.startswith("."))
+    if other:
+        raise UserError(f"--overwrite: {str(out)!r} holds files a sweep did not write ({', '.join(other[:3])}); "
+                        f"choose a new folder")
+    with lock(out):  # not under a sweep that runs there; its lock file stays (it is the lock)
+        for p in out.iterdir():
+            if p.name != LOCK:
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
@@ -114,15 +156,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.params:
         raise UserError("give at least one --param KEY=SPEC, e.g. --param accumulators.stiffness=log:1e4:1e8:20 "
                         "(see 'hydroact sweep --help')")
+    if args.overwrite:
+        if args.resume:
+            raise UserError("give either --overwrite (start over) or --resume (continue), not both")
+        _remove_stored_sweep(args.out)
     chunk_size = args.chunk_size
     if chunk_size is None:
         chunk_size = (stored_chunk_size(args.out) if args.resume else None) or DEFAULT_CHUNK_SIZE
+    announce_compilation()
     try:
         plan = plan_sweep(source, args.params, overrides=args.overrides, experiments=args.experiment,
                           samples=args.samples, sampling=args.sampling, seed=args.seed, chunk_size=chunk_size,
-                          rtol=args.rtol)
+                          rtol=args.rtol, max_points=args.max_points)
         summary = run_sweep(plan, args.out, resume=args.resume, scheduler=args.scheduler, workers=args.workers,
-                            quiet=args.quiet)
+                            quiet=args.quiet, worker_timeout=args.worker_timeout)
     except KeyboardInterrupt:
         sys.stderr.write(f"error: interrupted; the finished chunks are in {args.out}/parts; "
                          f"run the same command with --resume to continue\n")

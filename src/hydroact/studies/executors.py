@@ -23,9 +23,13 @@ machine; the environment variable ``NUMBA_NUM_THREADS`` of the worker caps it.
 from __future__ import annotations
 
 import contextlib
+import functools
+import logging
 import math
 import os
+import pickle
 import threading
+import time
 from typing import Any, Iterator, Sequence
 
 import numpy as np
@@ -41,7 +45,14 @@ _LAUNCH_LOCK = threading.Lock()
 
 
 class WorkerProblem(RuntimeError):
-    """The cluster cannot run the sweep (no workers, hydroact missing or another version)."""
+    """The cluster cannot run the sweep (no workers, hydroact missing or another version, workers lost).
+
+    ``resumable`` is True when chunks may have been stored before the problem (continue with resume).
+    """
+
+    def __init__(self, message: str, resumable: bool = False) -> None:
+        super().__init__(message)
+        self.resumable = resumable
 
 
 class ChunkFailure:
@@ -160,20 +171,14 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
                         outcomes.append((b.results[0], b.errors[0]))
                     except Exception as exc:
                         outcomes.append((None, _message(exc)))
+            good = []
             for r, (res, err) in zip(rows, outcomes):
                 if res is None:
                     reasons[r].append(f"{name}: {' '.join(str(err or 'failed').split())}")
-                    continue
-                try:
-                    m = res.metrics()
-                except Exception as exc:
-                    reasons[r].append(f"{name}: metrics: {_message(exc)}")
-                    continue
-                for k, v in m.items():
-                    if k not in cols:
-                        cols[k] = np.full(n, math.nan)
-                    cols[k][r] = float(v)
-            del outcomes
+                else:
+                    good.append((r, res))
+            _metrics_into(cols, n, good, reasons, name)
+            del outcomes, good
         for k, v in cols.items():
             metrics[f"{name}.{k}"] = v
     data: dict[str, Any] = {"point": indices.astype(np.int64)}
@@ -185,6 +190,67 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
     df = pd.DataFrame(data)
     df["status"] = df["status"].astype("string")
     return df
+
+
+#: States the metrics read, gathered from each run in one pass while its states are in cache.
+_METRIC_STATES = ("x", "p1", "p2", "xa1", "xa2", "valve_s1", "valve_r1", "valve_s2", "valve_r2", "energy_supply",
+                  "energy_throttle_s1", "energy_throttle_r1", "energy_throttle_s2", "energy_throttle_r2")
+
+
+class _Stacked:
+    """Results of one batch (one time grid, one experiment) as the signal rows :func:`summaries` reads."""
+
+    def __init__(self, results: Sequence[Any]) -> None:
+        self.t = results[0].t
+        self.experiment = results[0].experiment
+        self.actuator = results[0].actuator
+        self.actuators = [r.actuator for r in results]  # the points of a sweep differ in anything
+        self._results = results
+        self._rows: dict[str, np.ndarray] = {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._rows:
+            if name in _METRIC_STATES:
+                self._gather_states()
+            else:
+                self._rows[name] = np.stack([r[name] for r in self._results])
+        return self._rows[name]
+
+    def _gather_states(self) -> None:
+        from ..model.layout import STATE_NAMES
+
+        cols = [STATE_NAMES.index(n) for n in _METRIC_STATES]
+        buf = np.empty((len(cols), len(self._results), self.t.size))
+        for b, r in enumerate(self._results):
+            buf[:, b, :] = r.states[:, cols].T
+        self._rows.update(zip(_METRIC_STATES, buf))
+
+
+def _metrics_into(cols: dict[str, np.ndarray], n: int, good: list[tuple[int, Any]], reasons: list[list[str]],
+                  name: str) -> None:
+    """Metrics of the successful runs ``good`` (row, result) into ``cols``: all at once, or one by one."""
+    from ..metrics import summaries, summary
+
+    if not good:
+        return
+    try:
+        batch = summaries(_Stacked([res for _, res in good]))
+        per_row = None
+    except Exception:  # unexpected: one by one, so only the culprit fails
+        batch = None
+        per_row = []
+        for r, res in good:
+            try:
+                per_row.append((r, summary(res)))
+            except Exception as exc:
+                reasons[r].append(f"{name}: metrics: {_message(exc)}")
+    idx = np.array([r for r, _ in good], dtype=np.int64)
+    items = batch.items() if batch is not None else []
+    for k, v in items:
+        cols.setdefault(k, np.full(n, math.nan))[idx] = v
+    for r, m in per_row or ():
+        for k, v in m.items():
+            cols.setdefault(k, np.full(n, math.nan))[r] = float(v)
 
 
 # --------------------------------------------------------------------------- executors
@@ -218,7 +284,8 @@ class LocalExecutor:
     name = "local"
 
     def __init__(self) -> None:
-        self.description = f"local ({os.cpu_count()} cores)"
+        cores = os.cpu_count() or 1
+        self.description = f"local ({cores} core{'s' if cores != 1 else ''})"
 
     def __enter__(self) -> "LocalExecutor":
         warm_up()
@@ -236,8 +303,61 @@ class LocalExecutor:
             yield cid, out
 
 
+#: Seconds between checks of the cluster while no chunk finishes.
+_POLL = 0.5
+
+
+def _run_remote(payload: bytes, chunk_id: int, indices: np.ndarray, values: np.ndarray) -> pd.DataFrame:
+    """A Dask task: the chunk's task travels with it (pickled once by the client), nothing is scattered."""
+    return run_chunk(_task_from(payload), chunk_id, indices, values)
+
+
+@functools.lru_cache(maxsize=4)
+def _task_from(payload: bytes) -> ChunkTask:
+    task: ChunkTask = pickle.loads(payload)
+    return task
+
+
+@contextlib.contextmanager
+def _quiet_dask_logs() -> Iterator[None]:
+    """Keep Dask's own log lines (worker deaths, reconnections) off stderr: the sweep reports what matters."""
+    names = ["distributed"] + [n for n in logging.root.manager.loggerDict if n.startswith("distributed.")]
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for lg, lvl in zip(loggers, levels):
+            lg.setLevel(lvl)
+
+
+def _bad_address(address: str, exc: BaseException) -> WorkerProblem:
+    return WorkerProblem(f"cannot use the Dask scheduler {address!r}: {_message(exc)} (give its address as "
+                         f"tcp://HOST:PORT, as 'dask scheduler' prints it)")
+
+
+def _check_address(address: str) -> None:
+    """Raise :class:`WorkerProblem` for an address Dask cannot parse (before connecting)."""
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    try:
+        _, location = parse_address(str(address))
+        parse_host_port(location)
+    except (ValueError, TypeError) as exc:
+        raise _bad_address(address, exc) from None
+
+
 class DaskExecutor:
     """One task per chunk on a dask.distributed cluster (existing, or a local one).
+
+    Each task carries the chunk's points and the (pickled) base configuration, so no
+    task depends on data held by a worker: when workers are lost, their tasks run
+    again on the workers that remain or come back (a local cluster restarts its
+    workers itself). If no worker is left for ``worker_timeout`` seconds, :meth:`run`
+    raises :class:`WorkerProblem`; the chunks finished until then are kept.
 
     Parameters
     ----------
@@ -247,42 +367,63 @@ class DaskExecutor:
         Start a LocalCluster of this many single-threaded worker processes on
         127.0.0.1 instead (numba limited to one thread per worker).
     retries : int
-        Times a task is retried (e.g. after its worker died).
+        Times a task that raised is retried.
+    connect_timeout : float
+        Seconds to wait for the scheduler and its first worker [s].
+    worker_timeout : float
+        Seconds to wait for a worker to (re)appear while there is none [s].
     """
 
     name = "dask"
 
     def __init__(self, address: str | None = None, n_workers: int | None = None, retries: int = 2,
-                 connect_timeout: float = 10.0) -> None:
+                 connect_timeout: float = 10.0, worker_timeout: float = 60.0) -> None:
         if (address is None) == (n_workers is None):
             raise ValueError("give either address or n_workers")
         self.address = address
         self.n_workers = n_workers
         self.retries = retries
         self.connect_timeout = connect_timeout
+        self.worker_timeout = worker_timeout
         self.client: Any = None
         self.cluster: Any = None
         self.description = ""
+        self._quiet: contextlib.ExitStack | None = None
+        if address is not None:
+            _check_address(address)
 
     def __enter__(self) -> "DaskExecutor":
-        import logging
+        self._quiet = contextlib.ExitStack()
+        self._quiet.enter_context(_quiet_dask_logs())
+        try:
+            self._start()
+        except BaseException:
+            self.__exit__()
+            raise
+        return self
 
+    def _connect(self) -> None:
         from distributed import Client, LocalCluster
 
-        if self.address is not None:
-            self.client = Client(self.address, timeout=f"{self.connect_timeout}s")
-        else:
+        if self.address is None:
             self.cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1, processes=True,
-                                        host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+                                        host="127.0.0.1", dashboard_address=":0",
+                                        silence_logs=logging.CRITICAL + 1,
                                         env={"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"})
             self.client = Client(self.cluster)
-        info = self.client.scheduler_info()
-        workers = info.get("workers", {})
+            return
+        try:
+            self.client = Client(self.address, timeout=f"{self.connect_timeout}s")
+        except (ValueError, TypeError, OSError) as exc:
+            raise _bad_address(self.address, exc) from None
+
+    def _start(self) -> None:
+        self._connect()
+        workers = self.client.nthreads()
         if not workers:
             with contextlib.suppress(Exception):
                 self.client.wait_for_workers(1, timeout=self.connect_timeout)
-            info = self.client.scheduler_info()
-            workers = info.get("workers", {})
+            workers = self.client.nthreads()
         if not workers:
             raise WorkerProblem(f"the Dask scheduler {self.address} has no workers (start some with "
                                 f"'dask worker {self.address}')")
@@ -297,10 +438,11 @@ class DaskExecutor:
         if other:
             raise WorkerProblem(f"the Dask workers run hydroact {', '.join(other)}, this is {__version__}; "
                                 f"install the same version everywhere")
-        threads = sum(int(w.get("nthreads", 1)) for w in workers.values())
+        threads = sum(int(n) for n in workers.values())
         where = self.address or f"local cluster {self.client.scheduler.address}"
-        self.description = f"dask, {where} ({len(workers)} workers, {threads} threads)"
-        return self
+        n = len(workers)
+        self.description = (f"dask, {where} ({n} worker{'s' if n != 1 else ''}, "
+                            f"{threads} thread{'s' if threads != 1 else ''})")
 
     def __exit__(self, *exc: object) -> None:
         with contextlib.suppress(Exception):
@@ -310,29 +452,58 @@ class DaskExecutor:
             if self.cluster is not None:
                 self.cluster.close()
         self.client = self.cluster = None
+        if self._quiet is not None:
+            self._quiet.close()
+            self._quiet = None
+
+    def _n_workers(self) -> int:
+        try:
+            return len(self.client.nthreads())
+        except Exception as exc:
+            raise WorkerProblem(f"lost the Dask scheduler: {_message(exc)}", resumable=True) from None
 
     def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, "pd.DataFrame | ChunkFailure"]]:
         from distributed import as_completed
 
         client = self.client
-        [task_future] = client.scatter([task], broadcast=True, hash=False)
-        futures = []
+        payload = pickle.dumps(task, protocol=pickle.HIGHEST_PROTOCOL)
         ids = {}
         for cid, idx, vals in work:
-            fut = client.submit(run_chunk, task_future, cid, idx, vals, pure=False, retries=self.retries,
+            fut = client.submit(_run_remote, payload, cid, idx, vals, pure=False, retries=self.retries,
                                 key=f"hydroact-chunk-{cid:05d}-{os.getpid()}-{id(work)}")
-            ids[fut.key] = cid
-            futures.append(fut)
+            ids[fut] = cid
+        pending = set(ids)
+        finished = as_completed(list(ids))
+        checked = time.monotonic()
+        alone_since: float | None = None  # since when no worker is left
         try:
-            for fut in as_completed(futures):
-                cid = ids[fut.key]
-                try:
-                    out: pd.DataFrame | ChunkFailure = fut.result()
-                except Exception as exc:  # e.g. KilledWorker: retried, still failing; the others go on
-                    out = ChunkFailure(exc)
-                fut.release()
-                yield cid, out
+            while pending:
+                ready = finished.next_batch(block=False)
+                if not ready:
+                    time.sleep(0.01)
+                    if time.monotonic() - checked < _POLL:
+                        continue
+                    checked = time.monotonic()
+                    if self._n_workers():
+                        alone_since = None
+                    elif alone_since is None:
+                        alone_since = checked
+                    elif checked - alone_since > self.worker_timeout:
+                        raise WorkerProblem(f"all Dask workers were lost and none came back within "
+                                            f"{self.worker_timeout:g} s ({len(pending)} chunk(s) not computed)",
+                                            resumable=True)
+                    continue
+                alone_since = None
+                for fut in sorted(ready, key=lambda f: ids[f]):
+                    pending.discard(fut)
+                    try:
+                        out: pd.DataFrame | ChunkFailure = fut.result()
+                    except Exception as exc:  # e.g. KilledWorker: its point kills every worker; others go on
+                        out = ChunkFailure(exc)
+                    fut.release()
+                    yield ids[fut], out
         finally:
-            for fut in futures:
+            finished.clear()
+            for fut in pending:
                 with contextlib.suppress(Exception):
                     fut.cancel()
