@@ -50,21 +50,11 @@ TOL_AFTER_CAVITATION = 2e-3
 CAVITATION_MARGIN = 2e5  # Pa absolute: below this a chamber counts as (near) cavitating
 FORBIDDEN = ("hydroact.model", "hydroact.physics", "hydroact.metrics", "hydroact.simulate", "hydroact.solver")
 
-# hydroact's steady state for this case lands on a spurious root with p2 28 Pa above the
-# vapour pressure (the cavitation factor ~1e-5 makes dp2/dt ~ 0 although flow enters the
-# chamber); the reference finds the physical equilibrium (p1 13.0 MPa, p2 3.8 MPa)
-SPURIOUS_STEADY = "independent pressure-compensated, unequal returns, 2nd-order valve, own max areas, preload"
 CASES = cases()
 IDS = [c[0] for c in CASES]
 
 
-def _mark(label: str):  # type: ignore[no-untyped-def]
-    if label.startswith(SPURIOUS_STEADY):
-        return pytest.mark.xfail(strict=True, reason="hydroact's steady state is a cavitating spurious root")
-    return ()
-
-
-PARAMS = [pytest.param(*c, id=c[0], marks=_mark(c[0])) for c in CASES]
+PARAMS = [pytest.param(*c, id=c[0]) for c in CASES]
 
 
 # ------------------------------------------------------------------------------ independence
@@ -166,7 +156,7 @@ def test_same_state_names() -> None:
     assert STATE_NAMES == L.STATE_NAMES and OUTPUT_NAMES == L.OUTPUT_NAMES
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=_mark(n)) for n in CONFIGS])
+@pytest.mark.parametrize("name", list(CONFIGS))
 def test_steady_states_agree(name: str) -> None:
     act = CONFIGS[name]
     exp = h.Step()

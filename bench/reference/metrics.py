@@ -19,6 +19,12 @@ Definitions, as documented by hydroact (``hydroact.metrics`` docstrings, README)
 - **peak pressures**: the largest absolute pressure in each chamber.
 - **energies**: gauge supply pressure times supply flow, and each valve's drop times
   its flow, integrated over the run (final minus initial value of the quadrature).
+- **accumulator travel**: the largest displacement from the lower travel limit (0 without
+  one), and that over the full travel (NaN without both limits); NaN when absent.
+- **settled** (1.0 / 0.0): in the last quarter of the run (a square wave: of its first
+  half period) the peak-to-peak of the position stays within 2 % of the commanded change,
+  of each chamber pressure within 2 % of the supply-return range, of the spool within 2 %
+  of its stroke (fixed area) or of each valve within 2 % of its maximum area (independent).
 """
 
 from __future__ import annotations
@@ -72,6 +78,43 @@ def force_change(t: np.ndarray, f: np.ndarray, t0: float, t1: float) -> float:
     return float(np.max(np.abs(f[sel] - f0)))
 
 
+def settled(run) -> float:  # type: ignore[no-untyped-def]
+    """1.0 when nothing moves beyond its 2 % band in the last quarter of the run, else 0.0."""
+    act, exp, t = run.actuator, run.experiment, run.t
+    end = t < 0.5 / exp.frequency if isinstance(exp, SquareWave) else np.ones(t.size, bool)
+    t_end = float(t[end][-1])
+    tail = end & (t >= t_end - 0.25 * (t_end - float(t[0])))
+    s = act.supply
+    dp = max(s.supply_pressure_1, s.supply_pressure_2) - min(s.return_pressure_1, s.return_pressure_2)
+    pairs = [(run["p1"], 0.02 * dp), (run["p2"], 0.02 * dp)]
+    if not isinstance(exp, Disturbance):
+        change = abs(float(run["x_command"][end][-1] - run["x"][0]))
+        if change > 0.0:
+            pairs.append((run["x"], 0.02 * change))
+    if act.controller.uses_spool:
+        pairs.append((run["valve_s1"], 0.02 * act.spool.max_stroke))
+    else:
+        amax = act.independent_valves.resolved(act.spool)
+        pairs += [(run[f"valve_{v}"], 0.02 * a) for v, a in zip(("s1", "r1", "s2", "r2"), amax)]
+    return 1.0 if all(float(np.ptp(y[tail])) <= lim for y, lim in pairs) else 0.0
+
+
+def travel(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """Accumulator travel used, in metres and as a fraction of the travel."""
+    out = {}
+    for i in (1, 2):
+        acc = getattr(run.actuator, f"accumulator_{i}")
+        if acc is None:
+            out[f"accumulator_travel_{i}"] = out[f"accumulator_travel_fraction_{i}"] = math.nan
+            continue
+        lo = 0.0 if acc.travel_min is None else acc.travel_min
+        used = float(np.max(run[f"xa{i}"])) - lo
+        out[f"accumulator_travel_{i}"] = used
+        both = acc.travel_min is not None and acc.travel_max is not None
+        out[f"accumulator_travel_fraction_{i}"] = used / (acc.travel_max - acc.travel_min) if both else math.nan
+    return out
+
+
 def metrics(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
     """All metrics that apply to ``run``'s experiment, keyed as hydroact's ``Result.metrics()``."""
     exp, t = run.experiment, run.t
@@ -93,4 +136,6 @@ def metrics(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
         q = run[f"energy_throttle_{v}"]
         out[f"energy_throttle_{v}"] = float(q[-1] - q[0])
     out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
+    out.update(travel(run))
+    out["settled"] = settled(run)
     return out

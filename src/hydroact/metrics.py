@@ -332,15 +332,14 @@ def _settling_arrays(result: Signals, band: float, window: float) -> tuple[np.nd
     checks.append(("p1", _rows(result, "p1")[:, tail], band * dp, "MPa", 1e-6))
     checks.append(("p2", _rows(result, "p2")[:, tail], band * dp, "MPa", 1e-6))
     spool = np.array([a.controller.uses_spool for a in acts])
-    ranges = np.array([[a.spool.max_stroke] * 4 if a.controller.uses_spool else
-                       list(a.independent_valves.resolved(a.spool)) for a in acts])
-    for i, v in enumerate(("s1", "r1", "s2", "r2")):
-        if i > 0 and spool.all():
-            break  # one spool position sets all four edges
-        name = np.where(spool, "spool", f"valve {v}")
-        lim = np.where(spool & (i > 0), np.inf, band * ranges[:, i])
-        checks.append((str(name[0]) if len(set(name)) == 1 else f"valve {v}", _rows(result, f"valve_{v}")[:, tail],
-                       lim, "mm" if spool.all() else "mm^2", 1e3 if spool.all() else 1e6))
+    if spool.any():  # one spool position sets all four edges
+        stroke = np.array([a.spool.max_stroke for a in acts])
+        checks.append(("spool", _rows(result, "valve_s1")[:, tail], np.where(spool, band * stroke, np.inf), "mm", 1e3))
+    if not spool.all():
+        amax = np.array([a.independent_valves.resolved(a.spool) for a in acts])
+        for i, v in enumerate(("s1", "r1", "s2", "r2")):
+            checks.append((f"valve {v}", _rows(result, f"valve_{v}")[:, tail],
+                           np.where(spool, np.inf, band * amax[:, i]), "mm^2", 1e6))
     reasons: list[list[str]] = [[] for _ in range(n)]
     oscillating = np.zeros(n, dtype=bool)
     for name, y, lim, unit, fac in checks:
