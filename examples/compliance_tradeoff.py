@@ -16,7 +16,9 @@ from hydroact.studies import with_stiffness
 def main() -> None:
     """Print rise time and maximum disturbance force for a few accumulator stiffnesses."""
     act, experiments = h.load_config("default")
-    stiffnesses = [3e4, 1e5, 1e6, 1e7]
+    # springs stiff enough to stay off the accumulators' 20 mm travel stops (softer ones rest on
+    # their upper stops and turn stiff again: see the README)
+    stiffnesses = [1e5, 3e5, 1e6, 1e7]
     actuators = [with_stiffness(act, k) for k in stiffnesses]
     steps = h.simulate_batch(actuators, experiments["step"])
     pulses = h.simulate_batch(actuators, experiments["disturbance"])

@@ -101,8 +101,9 @@ def test_presets_simulate(preset: str, experiment: str) -> None:
     """Every preset metric equals the independent reference implementation's (bench/reference,
     rtol 1e-10) with hydroact at its default rtol 1e-6, and a step is no faster than volume
     balance allows. No threshold comes from an earlier run of the code. Throttle energies
-    get 5e-3: where a chamber cavitates (the default disturbance) rtol 1e-6 leaves
-    energy_throttle_r1 1.6e-3 off (1e-8: 1e-6 off)."""
+    and the supply energy get 5e-3: where a chamber cavitates (the default disturbance, the
+    robot joint's disturbance with its accumulators) rtol 1e-6 leaves energy_throttle_r1
+    1.6e-3 and energy_supply 8e-5 off (1e-8: 1e-6 and 2e-7 off)."""
     import sys
 
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
@@ -121,7 +122,7 @@ def test_presets_simulate(preset: str, experiment: str) -> None:
             assert v == pytest.approx(ref[k], rel=1e-5, abs=1e-9), k
         elif k == "overshoot":
             assert v == pytest.approx(ref[k], rel=1e-5, abs=1e-4), k
-        elif k.startswith("energy_throttle"):
+        elif k.startswith("energy_"):
             assert v == pytest.approx(ref[k], rel=5e-3, abs=1e-4), k
         else:
             assert v == pytest.approx(ref[k], rel=1e-5), k

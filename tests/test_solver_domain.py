@@ -134,6 +134,7 @@ def test_domain_stops() -> None:
     assert not actuator_in_domain(y, p, True)
     y[L.XA1] = -0.55e-3
     assert not actuator_in_domain(y, p, True)
-    # no limits set (the default): no check
+    # no limits set: no check
     y[L.XA1] = 1.0
-    assert actuator_in_domain(y, pack(act), True)
+    free = act.accumulator_1.__class__(travel_min=None, travel_max=None)
+    assert actuator_in_domain(y, pack(act.replace(accumulator_1=free)), True)

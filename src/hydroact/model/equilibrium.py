@@ -239,7 +239,7 @@ def _check(act: Actuator, p: np.ndarray, tab: np.ndarray, y: np.ndarray) -> None
     if abs(out[L.O_U]) >= 1.0:
         need = act.load.stiffness * out[L.O_XD] - act.piston.external_force
         raise SteadyStateError(
-            f"the actuator cannot hold its initial command: even with the valve command saturated "
+            f"no steady state: the actuator cannot hold its initial command: even with the valve command saturated "
             f"(u = {out[L.O_U]:+.3g}) it comes to rest at x = {y[L.X] * 1e3:.4g} mm, not at the commanded "
             f"{out[L.O_XD] * 1e3:.4g} mm (hydraulic force at rest {out[L.O_FHYD]:.5g} N; the load at the "
             f"commanded position needs {need:.5g} N)"

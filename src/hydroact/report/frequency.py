@@ -75,6 +75,21 @@ def _plot_force(df: pd.DataFrame, sim: pd.DataFrame, path, title: str) -> None:
     plt.close(fig)
 
 
+def _hz(w: float) -> str:
+    """A frequency [rad/s] in Hz, or why there is none."""
+    return f"{w * _HZ:.1f} Hz" if math.isfinite(w) else "none (no crossing in the frequency range)"
+
+
+def _db(g: float) -> str:
+    """A gain margin [-] in dB, or why there is none."""
+    return f"{20 * math.log10(g):.1f} dB" if math.isfinite(g) and g > 0 else "unbounded (no -180 deg crossing)"
+
+
+def _deg(ph: float) -> str:
+    """A phase margin [deg], or why there is none."""
+    return f"{ph:.0f} deg" if math.isfinite(ph) else "unbounded (no 0 dB crossing)"
+
+
 def build(ctx: PaperContext) -> str:
     """Linearise the configuration's actuator, draw its Bode and impedance, its impedance against
     accumulator stiffness and its stability map (fixed vs independent area control), and describe them.
@@ -181,7 +196,10 @@ orders and trends, not a replacement for the simulation.</p>"""
     why = ("At the unloaded set point the loop gain is set by the valves' flow gain at null: "
            f"Kq = {kq['fixed_area']:.3g} "
            f"m^2/s for the spool against {kq[best]:.3g} m^2/s for the independent valves (ratio "
-           f"{kq['fixed_area'] / kq[best]:.2f}); the median ratio of the largest stable kp is {lim_ratio:.2f}.")
+           f"{kq['fixed_area'] / kq[best]:.2f}); "
+           + (f"the median ratio of the largest stable kp is {lim_ratio:.2f}." if math.isfinite(lim_ratio) else
+              "the largest stable kp cannot be compared at any stiffness (for one of them it lies outside the "
+              "map's kp range)."))
     verdict = (f"Independent area control ({best.replace('_', ' ')}) {'grows' if grows else 'does not grow'} the "
                f"stable region of this map: {100 * frac[best]:.0f} % of the points against {100 * fixed:.0f} % "
                f"for the fixed-area spool. {why}")
@@ -191,16 +209,17 @@ orders and trends, not a replacement for the simulation.</p>"""
         {"quantity": "hydraulic damping ratio zeta_h", "value": summ["zeta_h"]},
         {"quantity": "bandwidth at -3 dB [Hz]", "value": summ["bandwidth_3db"] * _HZ},
         {"quantity": "bandwidth at -90 deg [Hz]", "value": summ["bandwidth_90deg"] * _HZ},
-        {"quantity": "gain margin [dB]", "value": 20 * math.log10(summ["gain_margin"])},
+        {"quantity": "gain margin [dB] (n/a: no -180 deg crossing)",
+         "value": 20 * math.log10(summ["gain_margin"]) if 0 < summ["gain_margin"] < math.inf else math.nan},
         {"quantity": "phase margin [deg]", "value": summ["phase_margin"]},
         {"quantity": "static stiffness [N/m]", "value": summ["static_stiffness"]},
     ])
     return f"""<p>The actuator ({esc(note)}) linearised on its exact analytic Jacobian about the steady state
 that holds its set point. Hydraulic natural frequency omega_h = {summ['omega_h'] * _HZ:.1f} Hz with damping
 ratio {summ['zeta_h']:.2f} (plant, valve command held); closed-loop bandwidth
-{summ['bandwidth_3db'] * _HZ:.1f} Hz at -3 dB and {summ['bandwidth_90deg'] * _HZ:.1f} Hz at -90 deg; gain margin
-{20 * math.log10(summ['gain_margin']) if math.isfinite(summ['gain_margin']) else math.inf:.1f} dB and phase margin
-{summ['phase_margin']:.0f} deg with the loop broken at the valve command; static stiffness
+{_hz(summ['bandwidth_3db'])} at -3 dB and {_hz(summ['bandwidth_90deg'])} at -90 deg; gain margin
+{_db(summ['gain_margin'])} and phase margin {_deg(summ['phase_margin'])} with the loop broken at the valve
+command; static stiffness
 {summ['static_stiffness']:.3g} N/m (the valve's pressure gain behind the position loop).</p>
 {figure(p_bode, "Bode")}
 {figure(p_imp, "output impedance")}
