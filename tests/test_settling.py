@@ -144,3 +144,20 @@ def test_compliance_study_and_pareto_mark_unsettled_points(soft_joint) -> None: 
     assert len(bad) and (bad.unsettled_reason != "").all()
     pf = pareto_study(act, {"stiffness": stiffness_grid(1e4, 1e8, 5), "accumulators.area": [5e-5, 1e-4]}, step, dist)
     assert not (pf.pareto & ~pf.settled).any()
+
+
+def test_damping_ratio_constraint_holds_at_the_optimum() -> None:
+    """The chosen design's least damped closed-loop mode (checked by linearising it directly)
+    is at least as damped as asked, and the constraint removes designs the plain limits accept."""
+    act = h.Actuator()
+    grid = stiffness_grid(2e4, 4e5, 14)
+    plain = design_compliance(act, 0.03, 9000.0, "speed", grid)
+    damped = design_compliance(act, 0.03, 9000.0, "speed", grid, min_damping_ratio=0.2)
+    assert damped.optimum is not None
+    k_opt = damped.optimum.stiffness
+    zeta = h.closed_loop_stability(act.with_values(**{"accumulators.stiffness": k_opt})).min_damping_ratio
+    assert zeta >= 0.2
+    width = lambda d: sum(math.log(b / a) for a, b in d.intervals)  # noqa: E731
+    assert width(damped) < width(plain)
+    with pytest.raises(ValueError, match="min_damping_ratio"):
+        design_compliance(lambda k: (0.01, 1000.0), 0.02, 2000.0, min_damping_ratio=0.1)

@@ -67,6 +67,9 @@ def register(sub: Any) -> None:
                    help="largest acceptable step overshoot in %%, e.g. 5 (default: no limit)")
     p.add_argument("--max-settling-time", default=None, metavar="TIME",
                    help="largest acceptable 2 %% settling time of the step, e.g. '40 ms' (default: no limit)")
+    p.add_argument("--min-damping-ratio", default=None, metavar="ZETA",
+                   help="smallest acceptable damping ratio of the least damped closed-loop mode at rest, e.g. 0.1 "
+                        "(default: no limit; unstable designs are always excluded)")
     p.add_argument("--allow-unsettled", action="store_true",
                    help="also accept designs that do not come to rest within the experiments or are unstable "
                         "at rest (by default they are excluded)")
@@ -123,6 +126,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         if not max_os >= 0:
             raise UserError(f"--max-overshoot: must be >= 0 (percent), got {args.max_overshoot!r}")
     max_ts = None if args.max_settling_time is None else _positive(args.max_settling_time, "s", "--max-settling-time")
+    zeta = None if args.min_damping_ratio is None else _positive(args.min_damping_ratio, "", "--min-damping-ratio")
     if not kmax > kmin:
         raise UserError(f"--k-max ({kmax:g} N/m) must be above --k-min ({kmin:g} N/m)")
     source, preset, config = resolve_source(args.config, args.preset)
@@ -133,6 +137,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     res = design_compliance(cfg.actuator, rmax, fmax, args.priority, grid,
                             step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"],
                             max_overshoot=max_os, max_settling_time=max_ts, require_settled=not args.allow_unsettled,
+                            min_damping_ratio=zeta,
                             rtol=args.rtol)
     if not np.isfinite(res.rise).any() and not np.isfinite(res.force).any():
         raise UserError(f"{cfg.actuator.name!r}: every simulation of the grid failed")

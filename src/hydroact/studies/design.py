@@ -64,6 +64,7 @@ class Limits:
     overshoot: float | None = None
     settling_time: float | None = None
     require_settled: bool = True
+    damping_ratio: float | None = None
 
     def violation(self, r: float, f: float, aux: dict[str, Any]) -> float:
         if not (math.isfinite(r) and math.isfinite(f)):
@@ -77,6 +78,9 @@ class Limits:
         if self.settling_time is not None:
             ts = aux.get("settling_time", math.nan)
             v = max(v, ts / self.settling_time - 1.0) if math.isfinite(ts) else math.inf
+        if self.damping_ratio is not None:
+            z = aux.get("damping_ratio", math.nan)
+            v = max(v, (self.damping_ratio - z) / self.damping_ratio) if math.isfinite(z) else math.inf
         return v
 
     def failed(self, r: float, f: float, aux: dict[str, Any]) -> str:
@@ -90,6 +94,10 @@ class Limits:
         if self.settling_time is not None and not (ts <= self.settling_time):
             shown = "never (within the run)" if not math.isfinite(ts) else f"{ts * 1e3:.4g} ms"
             out.append(f"settling time {shown} exceeds {self.settling_time * 1e3:.4g} ms")
+        z = aux.get("damping_ratio", math.nan)
+        if self.damping_ratio is not None and not (z >= self.damping_ratio):
+            shown = f"{z:.3g}" if math.isfinite(z) else "unknown (no steady state)"
+            out.append(f"closed-loop damping ratio at rest {shown} is below {self.damping_ratio:.3g}")
         return "; ".join(out)
 
 
@@ -155,6 +163,7 @@ class DesignResult:
     reasons: list[str] = field(default_factory=list)
     max_overshoot: float | None = None
     max_settling_time: float | None = None
+    min_damping_ratio: float | None = None
 
     @property
     def feasible_range(self) -> tuple[float, float] | None:
@@ -170,6 +179,8 @@ class DesignResult:
             parts.append(f"overshoot <= {self.max_overshoot:.4g} %")
         if self.max_settling_time is not None:
             parts.append(f"settling time <= {self.max_settling_time * 1e3:.4g} ms")
+        if self.min_damping_ratio is not None:
+            parts.append(f"closed-loop damping ratio >= {self.min_damping_ratio:.3g}")
         return ", ".join(parts)
 
     def message(self) -> str:
@@ -248,6 +259,7 @@ class DesignResult:
             "no_accumulator": None if self.rigid is None else self.rigid.to_dict(),
             "max_overshoot": None if self.max_overshoot is None else f(self.max_overshoot),
             "max_settling_time": None if self.max_settling_time is None else f(self.max_settling_time),
+            "min_damping_ratio": None if self.min_damping_ratio is None else f(self.min_damping_ratio),
             "monotone": self.monotone,
             "evaluations": self.evaluations,
             "grid": {"stiffness": [f(v) for v in self.grid], "rise_time": [f(v) for v in self.rise],
@@ -303,7 +315,8 @@ def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | Non
             aux = [{"settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
                     "on_stop": bool(extra["step_rows"][i].get("rest_on_stop", False)),
                     "overshoot": extra["step_rows"][i].get("overshoot", math.nan),
-                    "settling_time": extra["step_rows"][i].get("settling_time", math.nan)}
+                    "settling_time": extra["step_rows"][i].get("settling_time", math.nan),
+                    "damping_ratio": float(extra["stability"].min_damping_ratio[i])}
                    for i in range(len(ks))]
             return r, f, aux
 
@@ -383,7 +396,7 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
                       disturbance: Disturbance | None = None, refine_rounds: int = 3, per_round: int = 3,
                       include_rigid: bool = True, max_overshoot: float | None = None,
                       max_settling_time: float | None = None, require_settled: bool = True,
-                      rtol: float | None = None) -> DesignResult:
+                      min_damping_ratio: float | None = None, rtol: float | None = None) -> DesignResult:
     """Choose the accumulator stiffness from speed and disturbance-force requirements.
 
     A design is feasible when it meets the rise-time and force limits, and, for an
@@ -422,6 +435,9 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         Largest acceptable 2 % settling time of the step [s] (actuator sources only).
     require_settled : bool
         Count only designs that come to rest and are stable at rest (default True).
+    min_damping_ratio : float, optional
+        Smallest acceptable damping ratio of the least damped closed-loop mode at rest
+        (:func:`hydroact.linear.stability_scan`; actuator sources only).
     rtol : float, optional
         Solver tolerance for an actuator source; default ``hydroact.simulate.STUDY_RTOL``,
         the loosest at which every metric stays within 1e-3 of its converged value.
@@ -435,17 +451,19 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     for name, v in (("max_rise_time", max_rise_time), ("max_disturbance_force", max_disturbance_force)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-    for name, v in (("max_overshoot", max_overshoot), ("max_settling_time", max_settling_time)):
+    for name, v in (("max_overshoot", max_overshoot), ("max_settling_time", max_settling_time),
+                    ("min_damping_ratio", min_damping_ratio)):
         if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
             raise ValueError(f"{name} must be a non-negative finite number or None, got {v!r}")
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
     ev, is_sim = _as_evaluator(source, step, disturbance, STUDY_RTOL if rtol is None else rtol)
-    if not is_sim and (max_overshoot is not None or max_settling_time is not None):
-        raise ValueError("max_overshoot and max_settling_time need an Actuator source (simulated responses)")
+    if not is_sim and (max_overshoot is not None or max_settling_time is not None or min_damping_ratio is not None):
+        raise ValueError("max_overshoot, max_settling_time and min_damping_ratio need an Actuator source "
+                         "(simulated responses)")
     lim = Limits(float(max_rise_time), float(max_disturbance_force), max_overshoot, max_settling_time,
-                 require_settled)
+                 require_settled, min_damping_ratio)
     rmax, fmax = lim.rise_time, lim.force
 
     def point(k: float) -> DesignPoint:
@@ -559,7 +577,7 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         grid=ks, rise=r, force=f, evaluations=n_eval, monotone=monotone, refined=refined,
         settled=np.array([bool(c.get("settled", True)) for c in aux], dtype=bool),
         reasons=[lim.failed(a, b, c) for a, b, c in zip(r, f, aux)],
-        max_overshoot=max_overshoot, max_settling_time=max_settling_time,
+        max_overshoot=max_overshoot, max_settling_time=max_settling_time, min_damping_ratio=min_damping_ratio,
     )
 
 
@@ -598,7 +616,7 @@ def pareto_front(points: np.ndarray) -> np.ndarray:
 
 def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], step: Step | None = None,
                  disturbance: Disturbance | None = None, require_settled: bool = True,
-                 rtol: float | None = None) -> pd.DataFrame:
+                 min_damping_ratio: float | None = None, rtol: float | None = None) -> pd.DataFrame:
     """Rise time and disturbance force over the full grid of two or more design parameters.
 
     ``parameters`` maps a dotted key (``"accumulators.area"``, ``"controller.kp"``, ...,
@@ -621,6 +639,9 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         Disturbance experiment for the maximum force (default ``Disturbance()``).
     require_settled : bool
         Keep unsettled designs off the front (default True).
+    min_damping_ratio : float, optional
+        Keep designs whose least damped closed-loop mode at rest has a smaller damping
+        ratio off the front too (column ``min_damping_ratio``).
     rtol : float, optional
         Solver tolerance; default ``hydroact.simulate.STUDY_RTOL``.
 
@@ -659,8 +680,12 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         row["rise_time"] = srows[i].get("rise_time", math.nan)
         row["max_disturbance_force"] = drows[i].get("max_disturbance_force", math.nan)
         ok, why = behaviour(srows[i], drows[i], bool(scan.stable[i]), float(scan.max_real_part[i]))
+        zeta = float(scan.min_damping_ratio[i])
+        if ok and min_damping_ratio is not None and not zeta >= min_damping_ratio:
+            ok, why = False, f"closed-loop damping ratio at rest {zeta:.3g} is below {min_damping_ratio:.3g}"
         row["settled"] = ok
         row["unsettled_reason"] = why
+        row["min_damping_ratio"] = zeta
         row["error"] = "; ".join(e for e in (es, ed) if e) or ""
         rows.append(row)
     df = pd.DataFrame(rows)
