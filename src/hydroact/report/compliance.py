@@ -103,9 +103,10 @@ def _kink_text(act: Actuator, g: pd.DataFrame) -> str:
     gg = g[np.isfinite(g.peak_pressure_disturbance) & np.isfinite(g.max_disturbance_force)]
     above = gg.peak_pressure_disturbance.to_numpy() > ps
     if not above.any() or above.all():
-        where = "above" if above.all() else "below"
-        return (f"In every disturbance run the compressed chamber stays {where} the supply pressure "
-                f"({ps / 1e6:.3g} MPa).")
+        if above.all():
+            return (f"In every disturbance run the compressed chamber passes the supply pressure ({ps / 1e6:.3g} MPa), "
+                    f"so its supply valve passes oil back into the supply at every stiffness.")
+        return f"In every disturbance run the compressed chamber stays below the supply pressure ({ps / 1e6:.3g} MPa)."
     i = int(np.argmax(above))
     k, f = gg.stiffness.to_numpy(), gg.max_disturbance_force.to_numpy()
     lead = f"From k ≈ {k[i]:.3g} N/m on" if above[i:].all() else f"At some stiffnesses, first at k ≈ {k[i]:.3g} N/m"
@@ -226,7 +227,7 @@ def build(ctx: PaperContext) -> str:
                "The paper's finding holds only in part here: " + "; ".join(misses) + ".")
     mono_note = []
     for name, y, inc in (("rise time", rise, False), ("force", force, True)):
-        where = _non_monotone(k[fin], y[fin], increasing=inc)
+        where = _non_monotone(k[sel], y[sel], increasing=inc)
         if where is not None:
             mono_note.append(f"the {name} is not monotone between {where[0]:.3g} and {where[1]:.3g} N/m")
     kink_text = _kink_text(act, g)

@@ -87,9 +87,9 @@ above, refines each boundary of the feasible range with a few batched bisection-
 finer than the grid) and checks the chosen point by simulation. The requirements are stated relative to the
 rigid actuator of this preset, so the example is meaningful for any preset; the second is deliberately too
 tight and shows the infeasible answer with the closest design (smallest normalised violation
-max(rise/limit − 1, force/limit − 1)). A design counts only if it comes to rest: in both experiments it must
-end within 2 % of its commanded change (step) or of the supply-return range (pressures, disturbance) with no
-sustained oscillation in the last quarter of the run, and its closed loop must be stable at rest. The shaded band in the figure is the feasible range of the first
+max(rise/limit − 1, force/limit − 1)). A design counts only if it comes to rest: in the last quarter of both experiments nothing may still
+move by more than 2 % of the commanded change (position), of the supply-return range (pressures) or of the
+valve's range (openings), and its closed loop must be stable at rest. The shaded band in the figure is the feasible range of the first
 requirement.</p>
 {unsettled_html}
 <ul>{''.join(design_text)}</ul>
