@@ -241,3 +241,20 @@ def test_no_command_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None
     assert info.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and len(err.splitlines()) == 1
+
+
+def test_metrics_table_shows_every_summary_metric_with_its_unit() -> None:
+    """Each metric the library returns has a label and a unit in the table (none falls back to a bare number)."""
+    from hydroact.cli.simulate import METRIC_UNITS, metrics_table
+
+    act = h.Actuator()
+    for experiment in (h.Step(duration=0.05), h.Disturbance()):
+        metrics = h.simulate(act, experiment).metrics()
+        assert set(metrics) <= set(METRIC_UNITS), set(metrics) - set(METRIC_UNITS)
+        table = metrics_table(metrics)
+        rows = [line.rsplit(None, 2) for line in table.splitlines()]
+        travel = next(r for r in rows if r[0].startswith("accumulator 1 travel"))
+        assert travel[2] == "mm"
+        assert float(travel[1]) == pytest.approx(metrics["accumulator_travel_1"] * 1e3, rel=1e-3)
+        assert any(r[-1] in ("yes", "no") and r[0].startswith("at rest") for r in
+                   (line.rsplit(None, 1) for line in table.splitlines()))

@@ -40,6 +40,10 @@ _METRIC_DISPLAY: dict[str, tuple[str, str, float]] = {
     "energy_throttle_s2": ("energy throttled, supply->2", "J", 1.0),
     "energy_throttle_r2": ("energy throttled, 2->return", "J", 1.0),
     "energy_throttle_total": ("energy throttled, total", "J", 1.0),
+    "accumulator_travel_1": ("accumulator 1 travel used", "mm", 1e3),
+    "accumulator_travel_fraction_1": ("accumulator 1 share of its travel", "%", 1e2),
+    "accumulator_travel_2": ("accumulator 2 travel used", "mm", 1e3),
+    "accumulator_travel_fraction_2": ("accumulator 2 share of its travel", "%", 1e2),
 }
 
 #: SI unit of each metric, written with the JSON output.
@@ -49,6 +53,8 @@ METRIC_UNITS = {
     "peak_pressure_1": "Pa",
     "peak_pressure_2": "Pa", "energy_supply": "J", "energy_throttle_s1": "J", "energy_throttle_r1": "J",
     "energy_throttle_s2": "J", "energy_throttle_r2": "J", "energy_throttle_total": "J",
+    "accumulator_travel_1": "m", "accumulator_travel_2": "m", "accumulator_travel_fraction_1": "1",
+    "accumulator_travel_fraction_2": "1", "settled": "1",
 }
 
 _EXPERIMENT_CHOICES = ("step", "disturbance", "square")
@@ -118,6 +124,9 @@ def metrics_table(metrics: dict[str, float]) -> str:
     """
     rows = []
     for key, value in metrics.items():
+        if key == "settled":
+            rows.append(("at rest at the end", _yes_no(value), ""))
+            continue
         label, unit, factor = _METRIC_DISPLAY.get(key) or _guess_display(key)
         if unit == "N" and isinstance(value, float) and abs(value) >= 1e3:
             unit, factor = "kN", 1e-3
@@ -126,6 +135,12 @@ def metrics_table(metrics: dict[str, float]) -> str:
     w0 = max(len(r[0]) for r in rows)
     w1 = max(len(r[1]) for r in rows)
     return "\n".join(f"{a:<{w0}}  {b:>{w1}} {c}".rstrip() for a, b, c in rows)
+
+
+def _yes_no(value: float) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "n/a"
+    return "yes" if value else "no"
 
 
 def _guess_display(key: str) -> tuple[str, str, float]:
