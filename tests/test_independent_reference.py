@@ -35,14 +35,14 @@ import pytest
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 sys.path.insert(0, str(BENCH))
 
-from reference import ReferenceModel, simulate_reference  # noqa: E402
-from reference.steady import steady_state  # noqa: E402
-from reference_sample import CONFIGS, cases  # noqa: E402
+from reference import ReferenceModel, simulate_reference
+from reference.steady import steady_state
+from reference_sample import CONFIGS, cases
 
-import hydroact as h  # noqa: E402
-from hydroact.model import layout as L  # noqa: E402
-from hydroact.model.assembly import assemble  # noqa: E402
-from hydroact.model.rhs import rhs  # noqa: E402
+import hydroact as h
+from hydroact.model import layout as L
+from hydroact.model.assembly import assemble
+from hydroact.model.rhs import rhs
 
 RTOL = 1e-10
 TOL = 1e-6
@@ -108,7 +108,7 @@ def test_reference_runs_with_the_core_unimportable() -> None:
         assert not any(forbidden(k) for k in sys.modules), sorted(sys.modules)
         print(m1["rise_time"], m2["max_disturbance_force"])
     """)
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    out = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     rise, force = map(float, out.stdout.split())
     assert 0.02 < rise < 0.04 and 5e3 < force < 1.2e4
@@ -127,8 +127,9 @@ def _scaled_rhs_difference(act: h.Actuator, exp, states: np.ndarray, times: np.n
     worst = 0.0
     d_hy = np.empty(L.N_STATES)
     for t, y in zip(times, states):
-        k = model.inputs.segment(float(t))
-        rhs(float(t), y, asm.params, asm.table, mids[k], d_hy)
+        k = model.inputs.segment(float(t))  # the reference also splits a linear series at its kinks
+        k_hy = min(max(int(np.searchsorted(asm.bounds, t, side="right")) - 1, 0), mids.size - 1)
+        rhs(float(t), y, asm.params, asm.table, mids[k_hy], d_hy)
         d_rf = np.array(model.evaluate(float(t), list(y), k, exp.prescribed_motion)[0])
         worst = max(worst, float(np.max(np.abs(d_hy - d_rf) / np.maximum(np.maximum(abs(d_hy), abs(d_rf)), floor))))
     return worst
@@ -140,7 +141,10 @@ def test_rhs_agrees_pointwise_at_random_states(name: str) -> None:
     stops, saturated and reversed valves, both signs of the command), to rounding."""
     rng = np.random.default_rng(zlib.crc32(name.encode()))
     act = CONFIGS[name]
-    for exp in (h.Step(start_time=0.01), h.Disturbance()):
+    x0 = act.piston.initial_position
+    series = h.CommandSeries(time=(0.0, 0.0123, 0.0257, 0.0401), position=tuple(x0 + d for d in (0.0, 4e-3, -3e-3, 6e-3)),
+                             force=(0.0, 1500.0, -800.0, 2400.0), duration=0.05)  # linear: read at t, not t_seg
+    for exp in (h.Step(start_time=0.01), h.Disturbance(), series):
         asm = assemble(act, exp)
         n = 150
         ys = asm.y0 + rng.normal(size=(n, L.N_STATES)) * asm.scale * rng.choice([0.1, 1.0, 5.0], size=(n, 1))
@@ -223,7 +227,9 @@ def test_trajectories_agree(runs: dict, label: str, act: h.Actuator, exp) -> Non
             assert d.max() < TOL, f"{n}: {d.max():.3g} scales"
         else:
             assert d.max() < TOL_AFTER_CAVITATION, f"{n}: {d.max():.3g} scales"
-    for n in ("force_actuator", "force_load", "flow_s1", "flow_r2", "area_s1", "valve_command"):
+    # the first outputs read come from the light path (the metrics' cheap outputs)
+    for n in ("x_command", "force_command", "force_actuator", "force_load", "flow_s1", "flow_r2", "area_s1",
+              "valve_command"):
         ref_out = rf[n][before]
         size = max(float(np.max(np.abs(ref_out))), 1e-300)
         assert np.max(np.abs(hy[n][before] - ref_out)) <= TOL * size, n

@@ -2,7 +2,8 @@
 
 Run (needs the optional dependency: ``pip install -e ".[mutation]"``)::
 
-    python tools/mutation.py named                  # the four mutations of issue 13: which tests kill them
+    python tools/mutation.py named                  # issue 13's named mutations: which tests kill them
+    python tools/mutation.py named --jit --tests tests/test_closed_forms.py   # the same, compiled, other tests
     python tools/mutation.py cosmic --sample 60     # cosmic-ray over the core modules, 60 sampled mutants
     python tools/mutation.py cosmic --tests-from REV --sample 60   # the same mutants against older tests
     python tools/mutation.py score SESSION.sqlite   # score of a (kept, possibly interrupted) run
@@ -14,14 +15,19 @@ recompiling every caller (about a minute per mutant on 2 cores), while the fast 
 subset below runs in 10-20 s in plain Python. The subset is the part of the suite that
 checks the model without integrating it for long: component physics, metrics on
 synthetic signals, the right-hand side and the steady state against the independent
-reference implementation, and the small control-law closed form. ``--sample N`` keeps a
-seeded random sample of the mutants (the same sample for the same source, so scores
-with different tests are comparable).
+reference implementation, command interpolation and the cheap output path, and the
+small control-law closed form. ``--sample N`` keeps a seeded random sample of the
+mutants: the first N of a seeded permutation of the mutants ordered by what they
+mutate, so the same source and seed give the same mutants (scores of different tests on
+them are paired) and a larger N extends a smaller one. ``named --jit`` runs the named
+mutations through the compiled model (a fresh numba cache per mutation) on the test
+files given with ``--tests``, e.g. the long integrations the subset leaves out.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import random
 import shutil
@@ -31,6 +37,7 @@ import tempfile
 import textwrap
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 MODULES = ["src/hydroact/physics.py", "src/hydroact/model/rhs.py", "src/hydroact/model/assembly.py",
@@ -40,12 +47,13 @@ SUBSET = [
     "tests/test_metrics.py",
     "tests/test_independent_reference.py",
     "tests/test_closed_forms.py",
+    "tests/test_commands.py",
 ]
 # what the subset leaves out: long integrations (minutes in plain Python)
 DESELECT = ("not square_wave and not metrics_agree and not trajectories_agree and not unimportable "
             "and not (test_closed_forms and not flow_matched_gain)")
 
-#: issue 13's four mutations, each (name, file, text, replacement)
+#: issue 13's four mutations and two found by sampling, each (name, file, text, replacement)
 NAMED = [
     ("pack swaps the side-1 and side-2 supply pressures", "src/hydroact/model/assembly.py",
      "p[L.K_PS1], p[L.K_PS2] = s.supply_pressure_1, s.supply_pressure_2",
@@ -56,7 +64,12 @@ NAMED = [
      "sel &= t <= exp.start_time + exp.pulse_duration",
      "sel &= t <= exp.start_time + 0.5 * exp.pulse_duration"),
     ("the step is measured from 0, not from the initial position", "src/hydroact/metrics.py",
-     "x0 = x[0]\n", "x0 = 0.0\n"),
+     "x0 = x[:, :1]\n", "x0 = np.zeros_like(x[:, :1])\n"),
+    # two gaps a cosmic-ray sample found (survivors 5 and 6 of the first run)
+    ("linear command interpolation adds the neighbouring samples", "src/hydroact/model/rhs.py",
+     "w * (tab[1, hi] - tab[1, lo])", "w * (tab[1, hi] + tab[1, lo])"),
+    ("the light outputs write force_command into the force_actuator column", "src/hydroact/model/rhs.py",
+     "out[i, 1] = f_d", "out[i, 2] = f_d"),
 ]
 
 
@@ -78,37 +91,48 @@ def make_copy(tests_from: str | None) -> Path:
     return dest
 
 
-def env_for(copy: Path) -> dict[str, str]:
-    return dict(os.environ, NUMBA_DISABLE_JIT="1", PYTHONPATH=str(copy / "src"), HYPOTHESIS_PROFILE="ci")
+def env_for(copy: Path, jit: bool = False) -> dict[str, str]:
+    env = dict(os.environ, PYTHONPATH=str(copy / "src"), HYPOTHESIS_PROFILE="ci")
+    if not jit:
+        env["NUMBA_DISABLE_JIT"] = "1"
+    return env
 
 
-def test_command(copy: Path, stop_first: bool) -> list[str]:
-    present = [t for t in SUBSET if (copy / t).is_file()]
+def test_command(copy: Path, stop_first: bool, tests: list[str] | None = None) -> list[str]:
+    """pytest on the subset (minus its long integrations), or on the given test files as they are."""
+    select = ["-k", DESELECT, *(t for t in SUBSET if (copy / t).is_file())] if tests is None else tests
     return [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rf", *(["-x"] if stop_first else []),
-            "-k", DESELECT, *present]
+            *select]
 
 
-def run_subset(copy: Path, stop_first: bool = False) -> tuple[int, list[str], float]:
+def run_subset(copy: Path, stop_first: bool = False, tests: list[str] | None = None,
+               jit: bool = False) -> tuple[int, list[str], float]:
+    if jit:  # numba keys its cache on each function's own file: callers of a mutated module would stay stale
+        for f in [*copy.rglob("*.nbi"), *copy.rglob("*.nbc")]:
+            f.unlink()
     t0 = time.perf_counter()
-    out = subprocess.run(test_command(copy, stop_first), cwd=copy, env=env_for(copy), capture_output=True, text=True)
+    out = subprocess.run(test_command(copy, stop_first, tests), cwd=copy, env=env_for(copy, jit), capture_output=True,
+                         text=True, check=False)
     failed = [ln.split(" ", 1)[1].split(" - ")[0] for ln in out.stdout.splitlines() if ln.startswith("FAILED ")]
     return out.returncode, failed, time.perf_counter() - t0
 
 
 def named(args: argparse.Namespace) -> None:
     copy = make_copy(args.tests_from)
-    code, failed, wall = run_subset(copy)
+    code, failed, wall = run_subset(copy, tests=args.tests, jit=args.jit)
     print(f"unmutated: exit {code}, {wall:.0f} s" + (f", failing: {failed}" if failed else ""))
     if code != 0:
-        sys.exit("the unmutated subset must pass")
+        sys.exit("the unmutated tests must pass")
+    missing = 0
     for name, file, old, new in NAMED:
         path = copy / file
         text = path.read_text(encoding="utf-8")
         if text.count(old) != 1:
-            print(f"{name}: the text to mutate is not in {file} (exactly once); skipped")
+            print(f"NOT APPLIED: {name}: the text to mutate is not in {file} exactly once (update NAMED)")
+            missing += 1
             continue
         path.write_text(text.replace(old, new), encoding="utf-8")
-        code, failed, wall = run_subset(copy)
+        code, failed, wall = run_subset(copy, tests=args.tests, jit=args.jit)
         path.write_text(text, encoding="utf-8")
         verdict = "KILLED" if code != 0 else "SURVIVED"
         print(f"{verdict}: {name} ({wall:.0f} s; {len(failed)} failing tests)")
@@ -116,6 +140,8 @@ def named(args: argparse.Namespace) -> None:
             print(f"    {f}")
     if not args.keep:
         shutil.rmtree(copy)
+    if missing:
+        sys.exit(f"{missing} named mutation(s) could not be applied")
 
 
 def cosmic(args: argparse.Namespace) -> None:
@@ -146,7 +172,7 @@ def cosmic(args: argparse.Namespace) -> None:
     subprocess.run([_exe("cosmic-ray"), "exec", str(config), str(session)], cwd=copy, env=env, check=True)
     print(f"cosmic-ray exec: {time.perf_counter() - t0:.0f} s")
     report = subprocess.run([_exe("cr-report"), "--show-pending", str(session)], cwd=copy, env=env, capture_output=True,
-                            text=True).stdout
+                            text=True, check=False).stdout
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(report, encoding="utf-8")
@@ -165,11 +191,15 @@ def summarise(session: Path) -> str:
         results = [r for _, r in db.completed_work_items if r.worker_outcome != WorkerOutcome.SKIPPED]
         pending = db.num_work_items - db.num_results
     killed = sum(r.test_outcome == TestOutcome.KILLED for r in results)
+    timeouts = sum(r.test_outcome == TestOutcome.KILLED and r.output == "timeout" for r in results)
     survived = sum(r.test_outcome == TestOutcome.SURVIVED for r in results)
     other = len(results) - killed - survived
-    score = killed / max(killed + survived, 1)
-    return (f"ran {len(results)} mutants ({pending} pending): {killed} killed, {survived} survived, {other} "
-            f"incompetent/abnormal; score {100 * score:.0f} %")
+    n = killed + survived
+    score = killed / max(n, 1)
+    se = math.sqrt(score * (1.0 - score) / max(n, 1))  # binomial; the sample is a small part of all mutants
+    return (f"ran {len(results)} mutants ({pending} pending): {killed} killed ({timeouts} by the timeout), "
+            f"{survived} survived, {other} "
+            f"incompetent/abnormal; score {100 * score:.1f} % +- {100 * se:.1f} % (binomial standard error)")
 
 
 def _exe(name: str) -> str:
@@ -178,18 +208,30 @@ def _exe(name: str) -> str:
     return str(here) if here.exists() else name
 
 
+def _mutation_key(item: Any) -> tuple[tuple[Any, ...], ...]:
+    """What a work item mutates (file, position, operator, occurrence): stable across sessions."""
+    return tuple((str(m.module_path), tuple(m.start_pos), tuple(m.end_pos), m.operator_name, m.occurrence)
+                 for m in item.mutations)
+
+
 def keep_sample(session: Path, n: int, seed: int) -> None:
-    """Mark all but a seeded random sample of ``n`` mutants as skipped."""
+    """Mark all but a seeded random sample of ``n`` mutants as skipped.
+
+    The sample is the first ``n`` of a seeded permutation of the mutants ordered by what
+    they mutate (cosmic-ray's job ids are random), so the same source and seed give the
+    same mutants, and a larger ``n`` extends a smaller one.
+    """
     from cosmic_ray.work_db import use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
 
     with use_db(str(session)) as db:
-        items = sorted(db.work_items, key=lambda w: w.job_id)
-        keep = set(random.Random(seed).sample(range(len(items)), min(n, len(items))))
+        items = sorted(db.work_items, key=_mutation_key)
+        order = list(range(len(items)))
+        random.Random(seed).shuffle(order)
+        keep = set(order[:n])
         print(f"{len(items)} mutants; sampled {len(keep)} (seed {seed})")
-        for i, item in enumerate(items):
-            if i not in keep:
-                db.set_result(item.job_id, WorkResult(worker_outcome=WorkerOutcome.SKIPPED))
+        db.set_multiple_results([w.job_id for i, w in enumerate(items) if i not in keep],
+                                WorkResult(worker_outcome=WorkerOutcome.SKIPPED))
 
 
 def main() -> None:
@@ -200,6 +242,9 @@ def main() -> None:
         p = sub.add_parser(name)
         p.add_argument("--tests-from", help="git revision whose tests/ and bench/ to use (e.g. to score older tests)")
         p.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    p = sub.choices["named"]
+    p.add_argument("--tests", nargs="+", help="test files (or node ids) to run instead of the subset")
+    p.add_argument("--jit", action="store_true", help="compile the model (fresh numba cache per mutation)")
     p = sub.choices["cosmic"]
     p.add_argument("--modules", nargs="+", default=MODULES)
     p.add_argument("--sample", type=int, default=0, help="run only this many randomly chosen mutants (0 = all)")
