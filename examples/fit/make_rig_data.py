@@ -2,8 +2,9 @@
 
     python examples/fit/make_rig_data.py
 
-The responses come from the independent SciPy reference implementation in bench/
-(``simulate_reference``), not from hydroact's compiled core, for a documented "true"
+The responses come from the independent SciPy reference implementation in bench/reference/
+(its public entry ``simulate_reference(actuator, experiment, rtol=...)``), not from
+hydroact's compiled core, for a documented "true"
 actuator that differs from the bundled ``default`` preset in five parameters:
 
     fluid.bulk_modulus            0.9 GPa   (preset 1.2 GPa: entrained air)
@@ -37,7 +38,7 @@ import hydroact
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parents[1] / "bench"))
-from reference_numpy import simulate_reference  # noqa: E402  (the independent reference)
+from reference import simulate_reference  # noqa: E402  (the independent reference, bench/reference/)
 
 TRUE_VALUES = {
     "fluid.bulk_modulus": 0.9e9,
