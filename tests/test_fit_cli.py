@@ -47,10 +47,16 @@ def test_fit_writes_every_output_and_the_fitted_toml_loads_back(tmp_path: Path, 
 
 
 def test_fit_json_prints_only_json(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(BASE + ["--json"]) == 0
+    # the rig is at rest at t = 0: the start measured in the first samples differs from the rest state by the
+    # noise only, so the fit (the truth given for what is not fitted) still covers the truth
+    assert main(BASE + ["--set", "accumulators.stiffness=3e5 N/m", "--json", "--initial", "data",
+                        "--initial-samples", "8"]) == 0
     captured = capsys.readouterr()
     doc = json.loads(captured.out)
     assert {p["name"] for p in doc["parameters"]} == {"servovalve.time_constant", "lag.x"}
+    assert doc["options"]["initial"] == "data" and doc["options"]["initial_samples"] == 8
+    for p, true in zip(sorted(doc["parameters"], key=lambda p: p["name"]), (1e-3, 4e-3)):  # the documented truth
+        assert p["ci_low"] < true < p["ci_high"], p
     assert captured.err == ""
 
 
@@ -62,6 +68,7 @@ def test_fit_json_prints_only_json(capsys: pytest.CaptureFixture[str]) -> None:
     (["--channels", "x,force_load"], "rig_step_rigid.csv: column 'force_load': missing"),
     (["--data", "nope.csv"], "cannot read 'nope.csv'"),
     (["--experiment", "step"], r"the data end at 0.25 s, before the end of the experiment \(0.3 s\)"),
+    (["--initial-samples", "0"], "initial_samples must be positive, got 0"),
 ])
 def test_bad_input_is_one_line_with_exit_code_2(extra: list[str], pattern: str,
                                                 capsys: pytest.CaptureFixture[str]) -> None:

@@ -59,8 +59,12 @@ def register(sub: Any) -> None:
     p.add_argument("--f-scale", type=float, default=1.0, help="residual size (in weights) for a robust loss")
     p.add_argument("--starts", type=int, default=1, help="number of starts (extra ones spread over the bounds)")
     p.add_argument("--seed", type=int, default=0, help="seed of the extra starts")
-    p.add_argument("--initial", choices=("data", "steady"), default="data",
-                   help="start at rest at the measured first position (default) or at the configured one")
+    p.add_argument("--initial", choices=("steady", "data", "config"), default="steady",
+                   help="where each run starts: at rest at the measured first position (default; for data recorded "
+                        "from rest), from the state measured in the first samples (data: position, velocity, "
+                        "pressures), or as the configuration's [initial] table says (config)")
+    p.add_argument("--initial-samples", type=int, default=5, metavar="N",
+                   help="first samples that give the measured start (default 5)")
     p.add_argument("--experiment", "-e", choices=("step", "square"), default=None,
                    help="drive the runs by this experiment table of the configuration instead of x_command")
     p.add_argument("--nan", choices=("refuse", "interpolate"), default="refuse",
@@ -189,7 +193,8 @@ def cmd_fit(args: argparse.Namespace) -> int:
     n_fit = len(args.data)
     free = [parse_free(s, configs[0].actuator) for s in args.free]
     options = FitOptions(weighting=args.weighting, loss=args.loss, f_scale=args.f_scale, starts=args.starts,
-                         seed=args.seed, initial=args.initial, jacobian=args.jacobian,
+                         seed=args.seed, initial=args.initial, initial_samples=args.initial_samples,
+                         jacobian=args.jacobian,
                          progress=_progress(args.json))
     result = fit(sets[:n_fit], free, options)
     if not args.json:
@@ -204,7 +209,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     command = "hydroact " + " ".join(shlex.quote(a) for a in argv) if argv[:1] == ["fit"] else "hydroact fit"
     report = {"command": command, "data": list(args.data), "validate": list(args.validate),
               "free": list(args.free), "options": {k: getattr(options, k) for k in (
-                  "weighting", "loss", "f_scale", "starts", "seed", "initial", "jacobian")}}
+                  "weighting", "loss", "f_scale", "starts", "seed", "initial", "initial_samples", "jacobian")}}
     report |= result.to_dict()
     if validation is not None:
         report["validation"] = [q.__dict__ for q in validation.quality]

@@ -26,6 +26,7 @@ from ..actuator import Actuator
 from ..errors import RunError
 from ..result import Result
 from ..simulate import Rodas4
+from .initial import INITIAL_MODES, start_warnings
 from .params import FitError, FreeParameter
 from .problem import FitSet, PreparedSet, Problem, prepare
 from .quality import ChannelQuality, Consistency, channel_quality, consistency_rows
@@ -57,9 +58,15 @@ class FitOptions:
         (Latin hypercube in the fitted coordinates).
     seed : int
         Seed of the extra starts.
-    initial : {"data", "steady"}
-        Start every simulation from the steady state at the measured first position
-        (``"data"``) or at the configured ``piston.initial_position``.
+    initial : {"steady", "data", "config"}
+        Where every simulation starts (:mod:`hydroact.fit.initial`): at rest at the
+        measured first position (``"steady"``, the default: right for responses
+        recorded from rest, and free of the sensors' noise and offsets), from the
+        state measured in the first samples (``"data"``: for data that do not start
+        at rest), or as the configuration says (``"config"``).
+    initial_samples : int
+        First samples that give the measured start (position, and with ``"data"``
+        velocity and pressures).
     interpolation : {"hold", "linear"}
         Between the samples of a measured position command.
     jacobian : {"serial", "batch"}
@@ -79,7 +86,8 @@ class FitOptions:
     f_scale: float = 1.0
     starts: int = 1
     seed: int = 0
-    initial: str = "data"
+    initial: str = "steady"
+    initial_samples: int = 5
     interpolation: str = "hold"
     jacobian: str = "serial"
     fd_step: float = 1e-4
@@ -90,8 +98,11 @@ class FitOptions:
     def __post_init__(self) -> None:
         if self.loss not in ("linear", "soft_l1", "huber", "cauchy", "arctan"):
             raise FitError(f"loss must be linear, soft_l1, huber, cauchy or arctan, got {self.loss!r}")
-        if self.starts < 1 or self.max_evaluations < 1 or not self.f_scale > 0 or not self.fd_step > 0:
-            raise FitError("starts, max_evaluations, f_scale and fd_step must be positive")
+        for name in ("starts", "max_evaluations", "initial_samples", "f_scale", "fd_step"):
+            if not getattr(self, name) > 0:
+                raise FitError(f"{name} must be positive, got {getattr(self, name)!r}")
+        if self.initial not in INITIAL_MODES:
+            raise FitError(f"initial must be one of {', '.join(INITIAL_MODES)}, got {self.initial!r}")
 
 
 @dataclass(frozen=True)
@@ -279,7 +290,8 @@ def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | Non
             raise FitError(f"--free {k}: given twice")
     t_start = time.perf_counter()
     lag_keys = tuple(fp.key[4:] for fp in free if fp.key.startswith("lag."))
-    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, lag_keys) for fs in sets]
+    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, lag_keys,
+                        initial_samples=options.initial_samples) for fs in sets]
     labels = [p.label for p in prepared]
     for lab in labels:
         if labels.count(lab) > 1:
@@ -350,6 +362,11 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
     for s, (ps, res) in enumerate(zip(problem.sets, results)):
         sim = ps.simulated(res, problem.lags(z, s))
         quality += [channel_quality(ps.label, c, ps.measured[c], sim[c], ps.sigma[c]) for c in ps.channels]
+    if options.initial == "steady":  # the rest start is an assumption: check it against the first samples
+        for s, (ps, res) in enumerate(zip(problem.sets, results)):
+            if ps.data is not None:
+                at_rest = {c: float(v[0]) for c, v in ps.simulated(res, problem.lags(z, s)).items()}
+                warnings += start_warnings(ps.label, ps.data, options.initial_samples, at_rest)
     for q in quality:
         if q.autocorrelation > 0.5:
             warnings.append(f"{q.set}: the residuals of {q.channel} are correlated (lag-1 autocorrelation "
@@ -425,12 +442,12 @@ def validate(result: FitResult, sets: list[FitSet], like: int | None = None,
     fitted_lags = {p.key[4:]: p.value for p in chosen if p.key.startswith("lag.")}
     quality: list[ChannelQuality] = []
     results: list[Result] = []
-    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, tuple(fitted_lags))
-                for fs in sets]
+    prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, tuple(fitted_lags),
+                        initial_samples=options.initial_samples) for fs in sets]
     lags = [ps.lags | fitted_lags for ps in prepared]
     for ps, lag in zip(prepared, lags):
         try:
-            res = simulate(set_values(ps.actuator, values), ps.experiment, options.solver)
+            res = simulate(ps.configured(set_values(ps.actuator, values), lag), ps.experiment, options.solver)
         except RunError as exc:
             raise FitError(f"validation on {ps.label}: {exc}") from None
         sim = ps.simulated(res, lag)

@@ -22,6 +22,7 @@ from ..experiments import CommandSeries, Experiment
 from ..result import Result
 from ..simulate import Rodas4, simulate, simulate_batch
 from .data import COMMANDS, DataError, MeasuredData, noise_level
+from .initial import INITIAL_MODES, MeasuredStart, measured_start, start_at_rest, start_from
 from .params import FitError, FreeParameter, applies, set_values
 
 __all__ = ["FitSet", "PreparedSet", "Problem", "prepare", "sensor_lag"]
@@ -69,7 +70,7 @@ class FitSet:
 
 @dataclass(frozen=True)
 class PreparedSet:
-    """A fit set ready to simulate: grid, selected samples, weights, base actuator."""
+    """A fit set ready to simulate: grid, selected samples, weights, base actuator, start."""
 
     label: str
     actuator: Actuator
@@ -79,9 +80,30 @@ class PreparedSet:
     measured: dict[str, np.ndarray]
     sigma: dict[str, float]
     lags: dict[str, float]
+    data: MeasuredData | None = None
+    initial: str = "steady"
+    start: MeasuredStart | None = None
+
+    def configured(self, actuator: Actuator, lags: Mapping[str, float] | None = None) -> Actuator:
+        """``actuator`` (the set's, with trial values) given this set's initial state.
+
+        Parameters
+        ----------
+        actuator : Actuator
+            The set's actuator with the trial parameter values.
+        lags : mapping, optional
+            Sensor time constants by channel [s]; default the set's own.
+        """
+        if self.start is None or self.data is None:
+            return actuator
+        lags = self.lags if lags is None else lags
+        return start_from(actuator, self.experiment, self.start, self.data, dict(lags))
 
     def simulated(self, result: Result, lags: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
         """Simulated channels at the measured sample times, through the sensor lags.
+
+        A sensor starts settled at the simulated start, or, when the run starts from
+        the measured state, at the measured start reading.
 
         Parameters
         ----------
@@ -91,11 +113,12 @@ class PreparedSet:
             Sensor time constants by channel [s]; default the set's own.
         """
         lags = self.lags if lags is None else lags
+        reading = {} if self.start is None else self.start.values
         out = {}
         for c in self.channels:
             y = result[c]
             if lags.get(c, 0.0) > 0.0:
-                y = sensor_lag(result.t, y, lags[c])
+                y = sensor_lag(result.t, y, lags[c], reading.get(c))
             out[c] = np.interp(self.t, result.t, y)
         return out
 
@@ -113,8 +136,8 @@ class PreparedSet:
         return np.concatenate([(sim[c] - self.measured[c]) / self.sigma[c] for c in self.channels])
 
 
-def sensor_lag(t: np.ndarray, y: np.ndarray, tau: float) -> np.ndarray:
-    """A first-order sensor ``tau dy_s/dt = y - y_s`` that starts settled, ``y_s(0) = y(0)``.
+def sensor_lag(t: np.ndarray, y: np.ndarray, tau: float, start: float | None = None) -> np.ndarray:
+    """A first-order sensor ``tau dy_s/dt = y - y_s``, started settled (``y_s(0) = y(0)``) or at ``start``.
 
     Exact for ``y`` linear between samples (first-order-hold discretisation), on a
     uniform grid.
@@ -127,6 +150,8 @@ def sensor_lag(t: np.ndarray, y: np.ndarray, tau: float) -> np.ndarray:
         The true signal.
     tau : float
         Time constant [s].
+    start : float, optional
+        The reading at ``t[0]``; default ``y[0]`` (settled).
 
     Returns
     -------
@@ -139,8 +164,9 @@ def sensor_lag(t: np.ndarray, y: np.ndarray, tau: float) -> np.ndarray:
     a = math.exp(-h / tau)
     c = tau / h * (1.0 - a)
     b0, b1 = 1.0 - c, c - a
-    # y_s[k] = a y_s[k-1] + b0 y[k] + b1 y[k-1], started settled at y[0]
-    zi = np.array([(a + b1) * y[0]])
+    # y_s[k] = a y_s[k-1] + b0 y[k] + b1 y[k-1]; the filter state fixes y_s[0] = b0 y[0] + zi
+    s0 = y[0] if start is None else start
+    zi = np.array([s0 - b0 * y[0]])
     out, _ = lfilter([b0, b1], [1.0, -a], y, zi=zi)
     return np.asarray(out)
 
@@ -167,8 +193,8 @@ def _experiment(fs: FitSet, interpolation: str, oversample: int) -> Experiment:
 
 
 def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str, lag_keys: tuple[str, ...] = (),
-            oversample: int = 10) -> PreparedSet:
-    """Check a fit set against its experiment and fix its weights.
+            oversample: int = 10, initial_samples: int = 5) -> PreparedSet:
+    """Check a fit set against its experiment and fix its weights and its start.
 
     Parameters
     ----------
@@ -176,15 +202,18 @@ def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str, lag_ke
         The set.
     weighting : {"noise", "range"}
         Residuals divided by each channel's noise level, or by its range.
-    initial : {"data", "steady"}
-        Start from the steady state at the measured first position, or at the
-        configured ``piston.initial_position``.
+    initial : {"steady", "data", "config"}
+        Start at rest at the measured first position, from the state measured in
+        the first samples, or as the configuration says
+        (:mod:`hydroact.fit.initial`).
     interpolation : {"hold", "linear"}
         Of a command series built from the data.
     lag_keys : tuple of str
         Channels whose sensor lag is a free parameter.
     oversample : int
         Simulation samples per data sample when a sensor lag is modelled.
+    initial_samples : int
+        First samples that give the measured start.
     """
     data = fs.data
     lags = {c: float(v) for c, v in (fs.lags or {}).items()}
@@ -204,15 +233,14 @@ def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str, lag_ke
         if c not in data.channels:
             raise DataError(f"{data.name}: column {c!r}: missing (asked to fit it; the data have "
                             f"{', '.join(data.channels)})")
+    if initial not in INITIAL_MODES:
+        raise FitError(f"initial must be one of {', '.join(INITIAL_MODES)}, got {initial!r}")
     act = fs.actuator
-    if initial == "data":
-        x0 = data.initial_position()
-        half = 0.5 * act.piston.stroke
-        if not -half < x0 < half:
-            raise DataError(f"{data.name}: column 'x', row 1: initial position {x0:.6g} m lies outside the stroke")
-        act = act.with_values(**{"piston.initial_position": x0})
-    elif initial != "steady":
-        raise FitError(f"initial must be 'data' or 'steady', got {initial!r}")
+    start = None
+    if initial == "steady":
+        act = start_at_rest(act, data, initial_samples)
+    elif initial == "data":
+        start = measured_start(data, initial_samples)
     measured = {c: data.channels[c][keep] for c in channels}
     sigma: dict[str, float] = {}
     for c in channels:
@@ -233,7 +261,7 @@ def prepare(fs: FitSet, weighting: str, initial: str, interpolation: str, lag_ke
         if c not in channels:
             raise FitError(f"--free lag.{c}: channel {c!r} is not fitted in {fs.label}")
     return PreparedSet(label=fs.label, actuator=act, experiment=exp, t=data.time[keep], channels=tuple(channels),
-                       measured=measured, sigma=sigma, lags=lags)
+                       measured=measured, sigma=sigma, lags=lags, data=data, initial=initial, start=start)
 
 
 class Problem:
@@ -314,7 +342,8 @@ class Problem:
         """
         vals = {fp.key: v for (fp, owner), v in zip(self.coords, self.values(z))
                 if (owner is None or owner == s) and not fp.key.startswith("lag.")}
-        return set_values(self.sets[s].actuator, vals)
+        ps = self.sets[s]
+        return ps.configured(set_values(ps.actuator, vals), self.lags(z, s))
 
     def lags(self, z: np.ndarray, s: int) -> dict[str, float]:
         """Sensor lags of set ``s`` at ``z``: the set's fixed ones, then the free ones [s].
@@ -423,18 +452,20 @@ class Problem:
             steps = {i: self.fd_step if z[i] + self.fd_step <= hi[i] else -self.fd_step for i in cols}
             a, b = self.offsets[s], self.offsets[s + 1]
             base = self.results_at(z)[s]
-            for i in [i for i in cols if self.coords[i][0].key.startswith("lag.")]:  # no new simulation needed
+            # a sensor lag needs no new simulation, unless the run starts from the measured
+            # state: the lag then moves the start (the sensor reads behind the state)
+            filtered = [i for i in cols if self.coords[i][0].key.startswith("lag.") and ps.start is None]
+            for i in filtered:
                 zi = z.copy()
                 zi[i] += steps[i]
                 jac[a:b, i] = (ps.residuals(base, self.lags(zi, s)) - r0[a:b]) / steps[i]
-            cols = [i for i in cols if not self.coords[i][0].key.startswith("lag.")]
-            acts = []
+            cols = [i for i in cols if i not in filtered]
+            shifted = []
             for i in cols:
                 zi = z.copy()
                 zi[i] += steps[i]
-                acts.append(self.actuator(zi, s))
-            lags = self.lags(z, s)
-            for i, res in zip(cols, self._runs(acts, s)):
+                shifted.append(zi)
+            for i, zi, res in zip(cols, shifted, self._runs([self.actuator(zi, s) for zi in shifted], s)):
                 h = steps[i]
                 if res is None:  # the forward run failed: try the other side once
                     zi = z.copy()
@@ -445,5 +476,5 @@ class Problem:
                     except RunError as exc:
                         raise FitError(f"{self.names[i]}: the simulation fails on both sides of "
                                        f"{self.values(z)[i]:.6g} ({exc})") from None
-                jac[a:b, i] = (ps.residuals(res, lags) - r0[a:b]) / h
+                jac[a:b, i] = (ps.residuals(res, self.lags(zi, s)) - r0[a:b]) / h
         return jac
