@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import hydroact
+from hydroact.components import InitialState
 from hydroact.controllers import IndependentAreaController
 from hydroact.fit import DataError, FitOptions, FitSet, FreeParameter, MeasuredData, fit
 from hydroact.fit.initial import measured_start
@@ -69,6 +70,9 @@ def test_measured_start_is_a_line_through_the_first_samples() -> None:
         measured_start(MeasuredData("lin", t, {"x": x, "p2": np.full(8, -1e6)}))
     with pytest.raises(DataError, match="lin: column 'x': missing; needed for the initial state from the data"):
         measured_start(MeasuredData("lin", t, {"p1": np.full(8, 1e6)}))
+    given = RIGID.replace(initial=InitialState(mode="given", p1=3e6, p2=4e6))
+    ps = prepare(FitSet(d, given, channels=("x",), noise=SIGMA), "noise", "config", "hold")
+    assert ps.configured(ps.actuator).initial == given.initial  # "config": the configuration's own start
     far = MeasuredData("far", t, {"x_command": np.zeros(8), "x": np.full(8, 0.3), "p1": np.full(8, 5e6)})
     for mode in ("data", "steady"):
         with pytest.raises(DataError, match=r"far: column 'x', row 1: initial position 0.3 m lies outside the stroke"):
@@ -107,6 +111,11 @@ def test_start_from_data_at_rest_is_the_reference_rest_state(act: hydroact.Actua
     for c in ("x", "p1", "p2"):  # and the response from there is the reference's
         scale = 1e-3 if c == "x" else 1e6
         assert np.max(np.abs(sim[c] - run[c])) < 1e-6 * scale, c
+    # pressures not measured: those of the rest state at the measured position, the reference's own
+    xonly = MeasuredData("x only", data.time, {c: data.channels[c] for c in ("x_command", "x")})
+    ps = prepare(FitSet(xonly, act, noise=SIGMA), "noise", "data", "hold")
+    ini = ps.configured(ps.actuator).initial
+    assert ini.p1 == pytest.approx(ref["p1"], rel=1e-6) and ini.p2 == pytest.approx(ref["p2"], rel=1e-6)
 
 
 @pytest.mark.parametrize("lag", [0.0, 1e-3])
@@ -131,10 +140,36 @@ def test_fit_from_data_that_start_in_motion(ramp_run: object) -> None:
     for p in res.parameters:
         assert p.ci_low <= TRUTH[p.key] <= p.ci_high, p
     assert res.warnings == [] and 0.6 < res.residual_variance < 1.4
-    assert res.actuators[0].initial.mode == "given"
+    ini = res.actuators[0].initial
+    assert ini.mode == "given"
+    # the fitted start (the first samples' line, refined with the parameters) is the reference's state there
+    se = {p.key: p.stderr for p in res.start}
+    for key, fitted, name in (("start.x", ini.position, "x"), ("start.v", ini.velocity, "v"),
+                              ("start.p1", ini.p1, "p1"), ("start.p2", ini.p2, "p2")):
+        assert abs(fitted - ramp_run[name][CUT]) < 4 * se[key], (name, fitted, ramp_run[name][CUT], se[key])
     # started at rest, the same data are misfitted, and the start is named as the reason
     rest = fit([fs], free, FitOptions(initial="steady", interpolation="linear"))
     assert rest.residual_variance > 20
     assert any("do not start at the fitted model's rest state" in w and "--initial data" in w
                for w in rest.warnings), rest.warnings
     assert any("the position moves during the first 5 samples" in w for w in rest.warnings), rest.warnings
+
+
+def test_intervals_from_a_start_in_motion_hold_over_noise_seeds(ramp_run: object) -> None:
+    """The start measured in the first noisy samples is refined with the parameters: the intervals then hold.
+
+    With a start from only two samples, trusting it would put the bulk modulus (fixed by the
+    pressure transient the start error excites) 6-8 reported standard errors off the truth on
+    average (sum of squares 350-600 over these seeds); the sum of squared standard scores over
+    10 seeds x 2 parameters must lie within the 0.1-99.9 % quantiles of chi-square(20).
+    """
+    free = [FreeParameter("fluid.bulk_modulus", 0.3e9, 3e9, 0.9e9, log=True),
+            FreeParameter("servovalve.time_constant", 1e-3, 2e-2, 4e-3, log=True)]
+    z2 = 0.0
+    for seed in range(10):
+        data, _ = _recording(ramp_run, CUT, seed=100 + seed)
+        res = fit([FitSet(data, RIGID, noise=SIGMA)], free,
+                  FitOptions(initial="data", initial_samples=2, interpolation="linear"))
+        for p in res.parameters:
+            z2 += ((np.log(p.value) - np.log(TRUTH[p.key])) / (p.stderr / p.value)) ** 2
+    assert 5.92 < z2 < 45.3, z2

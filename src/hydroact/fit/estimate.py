@@ -26,7 +26,7 @@ from ..actuator import Actuator
 from ..errors import RunError
 from ..result import Result
 from ..simulate import Rodas4
-from .initial import INITIAL_MODES, start_warnings
+from .initial import INITIAL_MODES, START_RANGE, start_coordinates, start_warnings
 from .params import FitError, FreeParameter
 from .problem import FitSet, PreparedSet, Problem, prepare
 from .quality import ChannelQuality, Consistency, channel_quality, consistency_rows
@@ -145,6 +145,10 @@ class FitResult:
     singular_values: np.ndarray
     wall_time: float = math.nan
     intervals_in_doubt: bool = False
+    #: With ``initial="data"``: the fitted corrections to each set's measured start
+    #: (``start.x@SET`` ... [SI], offsets from the line through the first samples;
+    #: the fitted start itself is in ``actuators[i].initial``).
+    start: list[ParameterEstimate] = field(default_factory=list)
 
     @property
     def values(self) -> dict[str, float]:
@@ -183,6 +187,8 @@ class FitResult:
             "message": self.message, "start_costs": self.start_costs,
             "singular_values": [float(s) for s in self.singular_values], "wall_time": num(self.wall_time),
             "intervals_in_doubt": self.intervals_in_doubt,
+            "start": [{k: (num(v) if isinstance(v, float) else v) for k, v in p.__dict__.items()}
+                      for p in self.start],
         }
 
 
@@ -192,11 +198,18 @@ def _starts(problem: Problem, options: FitOptions) -> list[np.ndarray]:
         return [z0]
     lo, hi = problem.bounds()
     sample = stats.qmc.LatinHypercube(d=problem.n, seed=options.seed).random(options.starts - 1)
-    return [z0] + [lo + (hi - lo) * row for row in sample]
+    starts = [lo + (hi - lo) * row for row in sample]
+    for i in range(problem.n):
+        if problem.is_start(i):  # a measured start is not spread over its bounds
+            for z in starts:
+                z[i] = z0[i]
+    return [z0] + starts
 
 
 def _check_effect(problem: Problem, jac: np.ndarray) -> None:
     for i, name in enumerate(problem.names):
+        if problem.is_start(i):
+            continue
         col = jac[:, i]
         if not np.any(col != 0.0) or np.linalg.norm(col) <= 1e-9 * max(1.0, float(np.linalg.norm(jac))):
             fp, owner = problem.coords[i]
@@ -296,7 +309,9 @@ def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | Non
     for lab in labels:
         if labels.count(lab) > 1:
             raise FitError(f"data set name {lab!r} used twice; name the sets apart")
-    problem = Problem(prepared, free, options.solver, options.jacobian, options.fd_step, options.progress)
+    # a start measured in a few noisy samples is corrected with the parameters, not trusted
+    starts = [(fp, s) for s, ps in enumerate(prepared) if ps.start is not None for fp in start_coordinates(ps.start)]
+    problem = Problem(prepared, free, options.solver, options.jacobian, options.fd_step, options.progress, starts)
     z0 = problem.start()
     if not np.all(np.isfinite(problem.residuals(z0))):
         raise FitError(f"the simulation fails at the start values: {problem.failures[-1]}")
@@ -351,9 +366,17 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
             name=problem.names[i], key=fp.key, set=None if owner is None else problem.sets[owner].label,
             value=float(values[i]), start=fp.start, lower_bound=fp.lower, upper_bound=fp.upper, stderr=se,
             ci_low=ci_lo, ci_high=ci_hi, log=fp.log, at_bound=bound_of.get(i)))
-        if i in bound_of:
+        if i in bound_of and problem.is_start(i):
+            warnings.append(f"{problem.names[i]}: the fitted start lies {START_RANGE:g} standard errors from the "
+                            "line through the first samples, the most allowed: the data do not start as the line "
+                            "says (use fewer --initial-samples) or the model misses the start")
+        elif i in bound_of:
             warnings.append(f"{problem.names[i]}: at its {bound_of[i]} bound ({values[i]:.6g}); the data pull it "
                             "further: widen the bounds or check the model (no interval is given)")
+    phys = [i for i in range(n_par) if not problem.is_start(i)]
+    start_params = [params[i] for i in range(n_par) if problem.is_start(i)]
+    params = [params[i] for i in phys]
+    cov = cov[np.ix_(phys, phys)]
     sd = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd, sd)
@@ -382,16 +405,16 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
         n_best = sum(1 for c in good if c <= 1.01 * min(good) + 1e-12)
         warnings.append(f"multi-start: {n_best} of {len(good)} starts reached the best cost; the others stopped "
                         "in other minima")
-    consistency = consistency_rows(problem.names, [fp.key for fp, _ in problem.coords],
-                                   [o for _, o in problem.coords], [ps.label for ps in problem.sets],
-                                   values, z, cov, t_crit)
+    consistency = consistency_rows([problem.names[i] for i in phys], [problem.coords[i][0].key for i in phys],
+                                   [problem.coords[i][1] for i in phys], [ps.label for ps in problem.sets],
+                                   values[phys], z[phys], cov, t_crit)
     acts = [problem.actuator(z, s) for s in range(len(problem.sets))]
     lags = [problem.lags(z, s) for s in range(len(problem.sets))]
     return FitResult(parameters=params, correlation=corr, quality=quality, consistency=consistency,
                      warnings=warnings, cost=float(sol.cost), residual_variance=s2, degrees_of_freedom=dof,
                      evaluations=problem.evaluations, message=str(sol.message), start_costs=start_costs,
                      actuators=acts, lags=lags, results=results, sets=problem.sets, singular_values=sv,
-                     wall_time=wall, intervals_in_doubt=in_doubt)
+                     wall_time=wall, intervals_in_doubt=in_doubt, start=start_params)
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,11 @@ Three modes (:data:`INITIAL_MODES`):
     line, unmeasured pressures those of the model's rest state at the measured
     position. The remaining states take their value at rest given these:
     accumulators where their springs balance the start pressures, each valve at the
-    opening its controller commands in that state, the integrator at zero.
+    opening its controller commands in that state, the integrator at zero. The
+    measured values are only the first guess: the fit refines them together with
+    the parameters (one offset per measured state and data set, :func:`start_coordinates`),
+    so the noise of the first samples is not mistaken for dynamics and the
+    intervals include the uncertainty of the start.
 ``"config"``
     Whatever the configuration says (its ``[initial]`` table and
     ``piston.initial_position``).
@@ -27,7 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,9 +40,10 @@ from ..components import InitialState
 from ..errors import SteadyStateError
 from ..experiments import Experiment
 from .data import DataError, MeasuredData, noise_level
-from .params import FitError
+from .params import FitError, FreeParameter
 
-__all__ = ["INITIAL_MODES", "MeasuredStart", "measured_start", "start_from", "start_at_rest", "start_warnings"]
+__all__ = ["INITIAL_MODES", "MeasuredStart", "measured_start", "start_coordinates", "start_from", "start_at_rest",
+           "start_warnings"]
 
 INITIAL_MODES = ("steady", "data", "config")
 #: Channels whose measured start value sets a state of the model.
@@ -46,6 +51,10 @@ STATE_CHANNELS = ("x", "v", "p1", "p2")
 #: A measured start further than this many standard errors from the model's rest
 #: state is reported (5: about one false alarm in 1.7 million per channel for white noise).
 START_TOLERANCE = 5.0
+#: The fitted start may move this many standard errors from the line through the first samples.
+START_RANGE = 20.0
+#: Smallest standard error of a start state (noise-free data) [m, m/s, Pa].
+START_ERROR_FLOOR = {"x": 1e-9, "v": 1e-6, "p1": 1.0, "p2": 1.0}
 
 
 @dataclass(frozen=True)
@@ -60,26 +69,41 @@ class MeasuredStart:
         Their rate of change over the first samples [unit/s].
     samples : int
         Samples the estimates use.
+    errors : dict of str to float
+        Standard error of each start state (``x``, ``v``, ``p1``, ``p2`` when measured;
+        ``v`` from the position's slope when velocity is not measured), from the
+        channels' noise levels.
     """
 
     values: dict[str, float]
     slopes: dict[str, float]
     samples: int
+    errors: dict[str, float] = field(default_factory=dict)
 
-    def state(self, lags: dict[str, float]) -> dict[str, float]:
+    def state(self, lags: dict[str, float], offsets: dict[str, float] | None = None) -> dict[str, float]:
         """The model state at ``t = 0``: each sensor reading advanced by its lag.
 
         A first-order sensor of time constant ``tau`` following a signal that changes
-        at rate ``r`` reads ``tau r`` behind it.
+        at rate ``r`` reads ``tau r`` behind it (for the position, ``r`` is the start
+        velocity).
 
         Parameters
         ----------
         lags : dict
             Sensor time constants by channel [s].
+        offsets : dict, optional
+            Added to the readings at ``t = 0`` (to the velocity for ``"v"``), e.g. the
+            fitted corrections of :func:`start_coordinates` [SI].
         """
-        out = {c: v + lags.get(c, 0.0) * self.slopes[c] for c, v in self.values.items()}
-        if "v" not in out:
-            out["v"] = self.slopes["x"]
+        d = offsets or {}
+        if "v" in self.values:
+            v = self.values["v"] + lags.get("v", 0.0) * self.slopes["v"]
+        else:
+            v = self.slopes["x"]
+        out = {"v": v + d.get("v", 0.0)}
+        for c, val in self.values.items():
+            if c != "v":
+                out[c] = val + d.get(c, 0.0) + lags.get(c, 0.0) * (out["v"] if c == "x" else self.slopes[c])
         return out
 
 
@@ -122,20 +146,52 @@ def measured_start(data: MeasuredData, samples: int = 5) -> MeasuredStart:
     t = data.time[:n]
     values: dict[str, float] = {}
     slopes: dict[str, float] = {}
+    errors: dict[str, float] = {}
+    # standard errors of a straight line's value at t = 0 and slope, for white noise
+    sxx = float(np.sum((t - t.mean()) ** 2))
+    h = float(data.time[1] - data.time[0]) if data.time.size > 1 else 1.0
     for c in STATE_CHANNELS:
         if c not in data.channels:
             continue
         y = data.channels[c][:n]
+        sigma = noise_level(data.channels[c])
         if n >= 2:
             slope, icpt = np.polyfit(t, y, 1)
-        else:
+            se_value = sigma * math.sqrt(1.0 / n + t.mean() ** 2 / sxx)
+            se_slope = sigma / math.sqrt(sxx)
+        else:  # one sample: no slope; a velocity of one noise level per sample is plausible
             slope, icpt = 0.0, y[0]
+            se_value, se_slope = sigma, sigma / h
         values[c], slopes[c] = float(icpt), float(slope)
+        errors[c] = max(se_value, START_ERROR_FLOOR[c])
+        if c == "x" and "v" not in data.channels:
+            errors["v"] = max(se_slope, START_ERROR_FLOOR["v"])
     for c in ("p1", "p2"):
         if c in values and not values[c] > 0.0:
             raise DataError(f"{data.name}: column {c!r}, row 1: the pressure at t = 0 is {values[c]:.6g} Pa, not an "
                             "absolute pressure (> 0); give gauge readings an offset (sidecar [calibration])")
-    return MeasuredStart(values=values, slopes=slopes, samples=n)
+    return MeasuredStart(values=values, slopes=slopes, samples=n, errors=errors)
+
+
+def start_coordinates(start: MeasuredStart) -> list[FreeParameter]:
+    """Corrections to a measured start that a fit estimates with the parameters.
+
+    One offset per start state (key ``start.x``, ``start.v``, ``start.p1``,
+    ``start.p2``), starting at 0 and bounded by :data:`START_RANGE` standard errors
+    of the line through the first samples.
+
+    Parameters
+    ----------
+    start : MeasuredStart
+        The measured start of one data set.
+
+    Returns
+    -------
+    list of FreeParameter
+        Not shared (one data set's own start).
+    """
+    return [FreeParameter(f"start.{c}", -START_RANGE * se, START_RANGE * se, 0.0, shared=False)
+            for c, se in start.errors.items()]
 
 
 def start_at_rest(act: Actuator, data: MeasuredData, samples: int = 5) -> Actuator:
@@ -198,7 +254,7 @@ def _valve_targets(act: Actuator, exp: Experiment) -> InitialState:
 
 
 def start_from(act: Actuator, exp: Experiment, start: MeasuredStart, data: MeasuredData,
-               lags: dict[str, float]) -> Actuator:
+               lags: dict[str, float], offsets: dict[str, float] | None = None) -> Actuator:
     """The actuator starting from the measured state (mode ``"data"``), the rest completed at rest.
 
     Parameters
@@ -213,13 +269,15 @@ def start_from(act: Actuator, exp: Experiment, start: MeasuredStart, data: Measu
         The measurements (for messages).
     lags : dict
         Sensor time constants by channel [s] (a lagging sensor reads behind the state).
+    offsets : dict, optional
+        Corrections to the measured start (:meth:`MeasuredStart.state`) [SI].
 
     Returns
     -------
     Actuator
         With ``[initial] mode = "given"`` and ``piston.initial_position`` at the start position.
     """
-    s = start.state(lags)
+    s = start.state(lags, offsets)
     x0 = s["x"]
     _inside_stroke(act, data, x0)
     act = act.with_values(**{"piston.initial_position": x0})

@@ -95,6 +95,11 @@ def parameter_table(result: FitResult, actuator: Actuator) -> str:
             remark = "not identifiable"
         interval = "-" if p.ci_low is None else f"{show(p.ci_low, u)} .. {show(p.ci_high, u)}"
         rows.append([p.name, show(p.value, u), show(p.stderr, u), interval, show(p.start, u), remark])
+    for p in result.start:  # --initial data: the fit's corrections to the start measured in the first samples
+        u = {"start.x": "m", "start.v": "m/s"}.get(p.key, "Pa")
+        interval = "-" if p.ci_low is None else f"{show(p.ci_low, u)} .. {show(p.ci_high, u)}"
+        rows.append([p.name, show(p.value, u), show(p.stderr, u), interval, show(p.start, u),
+                     "correction to the measured start"])
     return _aligned(rows)
 
 

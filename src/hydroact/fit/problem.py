@@ -84,7 +84,8 @@ class PreparedSet:
     initial: str = "steady"
     start: MeasuredStart | None = None
 
-    def configured(self, actuator: Actuator, lags: Mapping[str, float] | None = None) -> Actuator:
+    def configured(self, actuator: Actuator, lags: Mapping[str, float] | None = None,
+                   offsets: Mapping[str, float] | None = None) -> Actuator:
         """``actuator`` (the set's, with trial values) given this set's initial state.
 
         Parameters
@@ -93,17 +94,19 @@ class PreparedSet:
             The set's actuator with the trial parameter values.
         lags : mapping, optional
             Sensor time constants by channel [s]; default the set's own.
+        offsets : mapping, optional
+            Corrections to the measured start by state (``x``, ``v``, ``p1``, ``p2``) [SI].
         """
         if self.start is None or self.data is None:
             return actuator
         lags = self.lags if lags is None else lags
-        return start_from(actuator, self.experiment, self.start, self.data, dict(lags))
+        return start_from(actuator, self.experiment, self.start, self.data, dict(lags), dict(offsets or {}))
 
     def simulated(self, result: Result, lags: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
         """Simulated channels at the measured sample times, through the sensor lags.
 
         A sensor starts settled at the simulated start, or, when the run starts from
-        the measured state, at the measured start reading.
+        the measured state, behind it by its time constant times the start rate.
 
         Parameters
         ----------
@@ -113,12 +116,15 @@ class PreparedSet:
             Sensor time constants by channel [s]; default the set's own.
         """
         lags = self.lags if lags is None else lags
-        reading = {} if self.start is None else self.start.values
         out = {}
         for c in self.channels:
             y = result[c]
-            if lags.get(c, 0.0) > 0.0:
-                y = sensor_lag(result.t, y, lags[c], reading.get(c))
+            tau = lags.get(c, 0.0)
+            if tau > 0.0:
+                reading = None
+                if self.start is not None and c in self.start.values:  # as MeasuredStart.state advanced it
+                    reading = float(y[0]) - tau * (float(result["v"][0]) if c == "x" else self.start.slopes[c])
+                y = sensor_lag(result.t, y, tau, reading)
             out[c] = np.interp(self.t, result.t, y)
         return out
 
@@ -283,10 +289,15 @@ class Problem:
         parameters, in the logarithm for log-scaled ones).
     progress : callable, optional
         Called as ``progress(evaluations, cost)`` after every residual evaluation.
+    starts : list of (FreeParameter, int), optional
+        Corrections to measured starts (keys ``start.STATE``, see
+        :func:`~hydroact.fit.initial.start_coordinates`) and the set each belongs to;
+        coordinates after the parameters'.
     """
 
     def __init__(self, sets: list[PreparedSet], free: list[FreeParameter], solver: Rodas4, jacobian: str,
-                 fd_step: float, progress: Callable[[int, float], None] | None) -> None:
+                 fd_step: float, progress: Callable[[int, float], None] | None,
+                 starts: list[tuple[FreeParameter, int]] | None = None) -> None:
         if jacobian not in ("serial", "batch"):
             raise FitError(f"jacobian must be 'serial' or 'batch', got {jacobian!r}")
         self.sets, self.free, self.solver = sets, free, solver
@@ -298,6 +309,7 @@ class Problem:
                 self.coords.append((fp, None))
             else:  # one value per set the key applies to (no accumulator stiffness for rigid chambers)
                 self.coords.extend((fp, s) for s in range(len(sets)) if applies(fp.key, sets[s].actuator))
+        self.coords.extend(starts or [])
         self.names = [fp.key if s is None else f"{fp.key}@{sets[s].label}" for fp, s in self.coords]
         self.evaluations = 0
         self.failures: list[str] = []
@@ -340,10 +352,24 @@ class Problem:
         s : int
             Set index.
         """
-        vals = {fp.key: v for (fp, owner), v in zip(self.coords, self.values(z))
-                if (owner is None or owner == s) and not fp.key.startswith("lag.")}
+        vals, offsets = {}, {}
+        for (fp, owner), v in zip(self.coords, self.values(z)):
+            if owner in (None, s) and fp.key.startswith("start."):
+                offsets[fp.key[6:]] = float(v)
+            elif owner in (None, s) and not fp.key.startswith("lag."):
+                vals[fp.key] = v
         ps = self.sets[s]
-        return ps.configured(set_values(ps.actuator, vals), self.lags(z, s))
+        return ps.configured(set_values(ps.actuator, vals), self.lags(z, s), offsets)
+
+    def is_start(self, i: int) -> bool:
+        """Whether coordinate ``i`` corrects a measured start (not a parameter).
+
+        Parameters
+        ----------
+        i : int
+            Coordinate index.
+        """
+        return self.coords[i][0].key.startswith("start.")
 
     def lags(self, z: np.ndarray, s: int) -> dict[str, float]:
         """Sensor lags of set ``s`` at ``z``: the set's fixed ones, then the free ones [s].
