@@ -1,6 +1,6 @@
 """Coverage of the 95 % intervals over many noise seeds, on the example rig problem.
 
-    python bench/bench_fit_coverage.py [--seeds 40]
+    python bench/bench_fit_coverage.py [--seeds 40] [--initial steady|data] [--no-baseline]
 
 The clean responses of the two example data sets (5 mm steps without and with
 accumulators) come once from the independent SciPy reference, exactly as
@@ -12,6 +12,8 @@ true value (binomial standard error sqrt(0.95 * 0.05 / n)), the mean estimate, t
 spread of the estimates against the mean reported standard error (1 when the
 reported errors are right), and the same without the sensor-lag model (all intervals
 then miss: the honest result of fitting a model that lacks an effect in the data).
+``--initial data`` starts every run from the state measured in the first samples
+(refined with the parameters) instead of the rest state.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import hydroact
-from hydroact.fit import FitSet, MeasuredData, fit, parse_free
+from hydroact.fit import FitOptions, FitSet, MeasuredData, fit, parse_free
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "examples" / "fit"))
@@ -44,13 +46,15 @@ def _data(sig: dict[str, np.ndarray], name: str) -> MeasuredData:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=40)
+    ap.add_argument("--initial", choices=("steady", "data"), default="steady", help="where each run starts")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the fits without the sensor-lag model")
     args = ap.parse_args()
     base, _ = hydroact.load_config("default")
     rigid_base = base.replace(accumulator_1=None, accumulator_2=None)
     t0 = time.perf_counter()
     clean = [rig.clean_signals(rig.true_actuator(False), 5e-3), rig.clean_signals(rig.true_actuator(True), 5e-3)]
     print(f"reference responses: {time.perf_counter() - t0:.1f} s")
-    for with_lag in (True, False):
+    for with_lag in (True,) if args.no_baseline else (True, False):
         specs = SPECS if with_lag else SPECS[:-1]
         free = [parse_free(s, base) for s in specs]
         est: dict[str, list[float]] = {f.key: [] for f in free}
@@ -61,7 +65,7 @@ def main() -> None:
             sets = [FitSet(_data(rig.add_sensor_noise(clean[0], 1000 + seed), "rigid"), rigid_base, name="rigid"),
                     FitSet(_data(rig.add_sensor_noise(clean[1], 2000 + seed), "acc"), base, name="acc")]
             t1 = time.perf_counter()
-            res = fit(sets, free)
+            res = fit(sets, free, FitOptions(initial=args.initial))
             fit_times.append(time.perf_counter() - t1)
             for p in res.parameters:
                 true = TRUTH[p.key]
@@ -69,8 +73,8 @@ def main() -> None:
                 se[p.key].append(math.nan if p.stderr is None else p.stderr)
                 hits[p.key] += int(p.ci_low is not None and p.ci_low <= true <= p.ci_high)
         n = args.seeds
-        print(f"\n{'with' if with_lag else 'WITHOUT'} the sensor-lag model: {n} seeds, median fit "
-              f"{np.median(fit_times):.2f} s; binomial s.e. of a 95 % coverage {math.sqrt(0.95 * 0.05 / n):.3f}")
+        print(f"\n{'with' if with_lag else 'WITHOUT'} the sensor-lag model, --initial {args.initial}: {n} seeds, "
+              f"median fit {np.median(fit_times):.2f} s; binomial s.e. of 95 % {math.sqrt(0.95 * 0.05 / n):.3f}")
         print(f"  {'parameter':30s} {'coverage':>9s} {'true':>11s} {'mean est.':>11s} {'sd/se':>6s}")
         for key in est:
             v, s = np.array(est[key]), np.array(se[key])
