@@ -72,6 +72,10 @@ def test_no_self_contradicting_sentences(report_text: str) -> None:
     for sentence in re.split(r"(?<=[.!?])\s", report_text):
         assert not ("mostly sees a loss" in sentence and "turns into a loss" in sentence), sentence
         assert not ("holds in our model" in sentence and "does not hold" in sentence), sentence
+    # "in part" needs at least one of the four trend checks to hold
+    for m in re.finditer(r"finding holds only in part here: (.*?)\.(?:\s|$)", report_text):
+        misses = m.group(1).split("; ")
+        assert len(misses) < 4 and not any("fewer than three" in x for x in misses), m.group(0)
     # a summary's better/same/worse counts cover the same conditions for every law
     totals = {int(a) + int(b) + int(c) + int(d or 0) for a, b, c, d in
               re.findall(r"better (\d+), same (\d+), worse (\d+)(?:, n/a (\d+))?", report_text)}

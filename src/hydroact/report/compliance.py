@@ -222,9 +222,11 @@ def build(ctx: PaperContext) -> str:
                               ("the force does not rise monotonically with stiffness", force_mono),
                               ("the rigid actuator is not the fastest", rigid_fastest),
                               ("the rigid actuator does not transmit the largest force", rigid_stiffest)) if not ok]
+    none_holds = not judged or not (rise_mono or force_mono or rigid_fastest or rigid_stiffest)
     verdict = ("The paper's finding holds in our model: stiffer is faster but transmits larger disturbance "
                "forces, and the rigid actuator is the fastest and the stiffest." if holds else
-               "The paper's finding holds only in part here: " + "; ".join(misses) + ".")
+               f"The paper's finding {'does not hold' if none_holds else 'holds only in part'} here: "
+               + "; ".join(misses) + ".")
     mono_note = []
     for name, y, inc in (("rise time", rise, False), ("force", force, True)):
         where = _non_monotone(k[sel], y[sel], increasing=inc)
@@ -249,7 +251,7 @@ it depends on the total compliance the trapped oil sees: the accumulator's A²/k
 {'yes' if rise_mono else 'no'}, force {'yes' if force_mono else 'no'}{('; ' + '; '.join(mono_note)) if mono_note else ''}. {stop_text}
 {kink_text} {window_text}</p>
 {unsettled_html}
-<div class="verdict {cls}">{esc(verdict)} The mechanism is the one the paper gives: a soft accumulator is
+<div class="verdict {cls}">{esc(verdict)} The paper's explanation: a soft accumulator is
 another place for the fluid to go, so a disturbance does not compress trapped oil (smaller force), but the
 valve flow must first fill it before the piston moves against the load spring (slower rise). The trend of
 the rise time needs that load pressure: with a purely inertial load our model can give a

@@ -5,11 +5,13 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ..metrics import settling, step_info
+from ..result import Result
 from ..simulate import simulate_batch
 from .context import PaperContext
 from .html import esc, figure, fmt, ms_text, table, unsettled_note
@@ -20,6 +22,17 @@ __all__ = ["TITLE", "PROGRESS", "build"]
 TITLE = 'Validation-style responses (Figs. 2-3 analogue)'
 #: The progress line printed when the section starts.
 PROGRESS = "validation-style square-wave responses ..."
+
+
+#: trajectories closer than this share of the step count as the same response
+_SAME_SHAPE = 0.02
+
+
+def _shape_difference(rigid: Result, with_acc: Result, amplitude: float) -> float:
+    """Largest distance between the two position responses (same output grid) over the step [-]."""
+    a = rigid["x"] - rigid["x"][0]
+    b = with_acc["x"] - with_acc["x"][0]
+    return float(np.max(np.abs(a - b)) / abs(amplitude))
 
 
 def build(ctx: PaperContext) -> str:
@@ -95,8 +108,15 @@ def build(ctx: PaperContext) -> str:
     r_acc = val_rows[1].get("rise_time", math.nan)
     fail_txt = "".join(f" The run {esc(r['case'])} failed: {esc(r['error'])}." for r in val_rows if r.get("error"))
     if math.isfinite(r_rig) and math.isfinite(r_acc):
-        val_note = (f"with accumulators the response is {abs(r_acc / r_rig - 1) * 100:.1f} % "
-                    f"{'slower' if r_acc > r_rig else 'faster'} (10-90 %) and changes its shape")
+        dev = _shape_difference(bsq.results[0], bsq.results[1], square.amplitude)
+        rate = f"{abs(r_acc / r_rig - 1) * 100:.1f} % {'slower' if r_acc > r_rig else 'faster'}"
+        if dev < _SAME_SHAPE:
+            val_note = (f"the preset's accumulators barely change the response (10-90 % rise time {rate}, the two "
+                        f"trajectories within {dev * 100:.1f} % of the step of each other), so this actuator does "
+                        f"not show the paper's contrast between the two cases")
+        else:
+            val_note = (f"with accumulators the response is {rate} (10-90 %) and departs from the rigid one by up to "
+                        f"{dev * 100:.0f} % of the step, the paper's qualitative point")
     else:
         val_note = "one of the two runs failed or never reached 90 % of the command, so there is nothing to compare"
     return f"""{figure(p_val, "square-wave responses")}
@@ -106,7 +126,7 @@ only the model's side of that two-point validation: the position response to the
 ({square.amplitude * 1e3:g} mm) of the actuator without accumulators (rigid chamber walls) and with
 {esc(acc_note)}. The 10-90 % rise time of the first edge is {ms_text(r_rig)} without and
 {ms_text(r_acc)} with accumulators.{fail_txt} This figure cannot confirm or refute the paper's validation (that
-needs test data); it shows the qualitative point of Figs. 2-3: {val_note}.</p>
+needs test data). Here {val_note}.</p>
 {unsettled_html}
 {table(val_df.drop(columns=["error"]), {"rise_time": fmt(1e3), "settling_time": fmt(1e3), "overshoot": fmt(1, 3)},
         {"rise_time": "rise time [ms]", "settling_time": "settling time (2 %) [ms]", "overshoot": "overshoot [%]"})}
