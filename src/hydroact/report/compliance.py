@@ -58,7 +58,8 @@ def _change(name: str, first: float, last: float, scale: float, unit: str, k0: f
     if abs(last - first) <= 1e-3 * max(abs(first), abs(last)):
         return f"The {name} stays at about {first * scale:.4g} {unit} from {k0:.3g} to {k1:.3g} N/m"
     verb = "rises" if last > first else "falls"
-    return f"The {name} {verb} from {first * scale:.4g} {unit} at {k0:.3g} N/m to {last * scale:.4g} {unit} at {k1:.3g} N/m"
+    return (f"The {name} {verb} from {first * scale:.4g} {unit} at {k0:.3g} N/m "
+            f"to {last * scale:.4g} {unit} at {k1:.3g} N/m")
 
 
 def _non_monotone(k: np.ndarray, y: np.ndarray, increasing: bool, rtol: float = 1e-4) -> tuple[float, float] | None:
@@ -98,7 +99,7 @@ def _stop_text(ctx: PaperContext, with_acc: Actuator, cdf: pd.DataFrame) -> tupl
 
 
 def _kink_text(act: Actuator, g: pd.DataFrame) -> str:
-    """Where the compressed chamber first passes the supply pressure in the disturbance, and what the curve does there."""
+    """Where the compressed chamber first passes the supply pressure in the disturbance, and what the curve does."""
     ps = max(act.supply.supply_pressure_1, act.supply.supply_pressure_2)
     gg = g[np.isfinite(g.peak_pressure_disturbance) & np.isfinite(g.max_disturbance_force)]
     above = gg.peak_pressure_disturbance.to_numpy() > ps
@@ -238,17 +239,23 @@ def build(ctx: PaperContext) -> str:
     unsettled_html = unsettled_note(
         [("no accumulator" if r.rigid else f"k = {r.stiffness:.3g} N/m") for r in unsettled.itertuples()],
         list(unsettled.unsettled_reason), "are excluded from the paper's trend checks and the design example")
+    rise_change = _change("rise time", rise[fin][0], rise[fin][-1], 1e3, "ms", k[fin][0], k[fin][-1])
+    force_change = _change("disturbance force", force[fin][0], force[fin][-1], 1e-3, "kN", k[fin][0], k[fin][-1])
+    force_trend = "keeps rising" if force_mono else "changes"
+    judged_on = "settled designs, above the stops" if k_stop else "settled designs"
+    mono_text = ("; " + "; ".join(mono_note)) if mono_note else ""
     return f"""{figure(p_comp, "compliance curves")}
 <p>Both accumulators set to each of {len(k)} stiffnesses from {k[0]:.3g} to {k[-1]:.3g} N/m (log grid), plus the
 no-accumulator limit (the diamond at the right edge). Left: 10-90 % rise time of a {step.amplitude * 1e3:g} mm
 position step; right: maximum change of the actuator force during a sin² velocity pulse of
 {dist.peak_velocity:g} m/s peak over {dist.pulse_duration * 1e3:g} ms.</p>
-<p>{_change("rise time", rise[fin][0], rise[fin][-1], 1e3, "ms", k[fin][0], k[fin][-1])} ({rg.rise_time * 1e3:.4g} ms
-without accumulators); less than 10 % of that change is left above {change90(rise):.2g} N/m. {knee_text} {_change("disturbance force", force[fin][0], force[fin][-1], 1e-3, "kN", k[fin][0], k[fin][-1])}
-({rg.max_disturbance_force / 1e3:.4g} kN without accumulators) and {'keeps rising' if force_mono else 'changes'} towards the stiffest designs, because
-it depends on the total compliance the trapped oil sees: the accumulator's A²/k equals the oil's own V/β
-(mid-stroke chamber) at k ≈ {k_eq:.2g} N/m, and only well above that does the accumulator stop mattering. Monotone from {k_from:.3g} N/m up (settled designs{', above the stops' if k_stop else ''}): rise time
-{'yes' if rise_mono else 'no'}, force {'yes' if force_mono else 'no'}{('; ' + '; '.join(mono_note)) if mono_note else ''}. {stop_text}
+<p>{rise_change} ({rg.rise_time * 1e3:.4g} ms
+without accumulators); less than 10 % of that change is left above {change90(rise):.2g} N/m. {knee_text}
+{force_change} ({rg.max_disturbance_force / 1e3:.4g} kN without accumulators) and {force_trend} towards the
+stiffest designs, because it depends on the total compliance the trapped oil sees: the accumulator's A²/k
+equals the oil's own V/β (mid-stroke chamber) at k ≈ {k_eq:.2g} N/m, and only well above that does the
+accumulator stop mattering. Monotone from {k_from:.3g} N/m up ({judged_on}): rise time
+{'yes' if rise_mono else 'no'}, force {'yes' if force_mono else 'no'}{mono_text}. {stop_text}
 {kink_text} {window_text}</p>
 {unsettled_html}
 <div class="verdict {cls}">{esc(verdict)} The paper's explanation: a soft accumulator is
