@@ -12,7 +12,8 @@ import hydroact as h
 from hydroact.experiments import Experiment
 from hydroact.metrics import settling, step_info
 from hydroact.studies.compliance import compliance_study, stiffness_grid
-from hydroact.studies.design import design_compliance, pareto_study
+from hydroact.studies.design import design_compliance
+from hydroact.studies.pareto import pareto_study
 
 
 @dataclass

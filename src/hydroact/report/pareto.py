@@ -10,7 +10,7 @@ from ..metrics import max_disturbance_force as _mdf
 from ..metrics import step_info
 from ..simulate import simulate_batch
 from ..studies.compliance import stiffness_grid, with_stiffness
-from ..studies.design import pareto_study, plot_pareto
+from ..studies.pareto import pareto_study, plot_pareto
 from .compliance import ComplianceCurve
 from .context import PaperContext
 from .html import figure, fmt, table, unsettled_note

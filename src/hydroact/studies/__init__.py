@@ -2,7 +2,8 @@
 
 - :mod:`hydroact.studies.compliance` -- metrics over accumulator stiffness (Figs. 4 and 5);
 - :mod:`hydroact.studies.control` -- fixed vs independent area control at several loads (Figs. 6-9);
-- :mod:`hydroact.studies.design` -- choose the compliance from performance limits, Pareto fronts;
+- :mod:`hydroact.studies.design` -- choose the compliance from performance limits;
+- :mod:`hydroact.studies.pareto` -- Pareto fronts of rise time against disturbance force;
 - :mod:`hydroact.studies.sweep` -- the sweep engine: grids and random / Latin-hypercube samples
   of configuration keys, run in chunks locally or on a Dask cluster, stored as they finish
   (specs in :mod:`hydroact.studies.grid`, execution in :mod:`hydroact.studies.executors`,
@@ -22,8 +23,8 @@ _EXPORTS = {
                    "with_stiffness"),
     "control": ("LAWS", "ControlComparison", "LoadCondition", "control_comparison", "controllers_for",
                 "default_conditions", "plot_control_responses", "plot_improvements"),
-    "design": ("DesignPoint", "DesignResult", "curve_evaluator", "design_compliance", "pareto_front",
-               "pareto_study", "plot_pareto"),
+    "design": ("DesignPoint", "DesignResult", "curve_evaluator", "design_compliance"),
+    "pareto": ("pareto_front", "pareto_study", "plot_pareto"),
     "grid": ("ParamSpec", "SweepError", "generate_points", "parse_param", "resolve_params"),
     "sweep": ("SweepPlan", "SweepSummary", "plan_sweep", "run_sweep"),
 }

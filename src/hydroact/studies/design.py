@@ -18,41 +18,34 @@ The metrics can come from simulations of an :class:`~hydroact.Actuator` or from
 callables / precomputed curves, which is how the selection logic is tested against
 analytic answers.
 
-:func:`pareto_front` and :func:`pareto_study` give the (rise time, disturbance force)
-trade-off over two or more design parameters.
+:mod:`hydroact.studies.pareto` gives the (rise time, disturbance force) trade-off over
+two or more design parameters.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
-from ..simulate import STUDY_RTOL, Rodas4, simulate_batch
-from .compliance import RIGID, evaluate_stiffnesses, stiffness_grid, with_stiffness
-
-if TYPE_CHECKING:
-    import pandas as pd
-    from matplotlib.figure import Figure
+from ..simulate import STUDY_RTOL
+from .compliance import RIGID, evaluate_stiffnesses, stiffness_grid
 
 __all__ = [
     "DesignPoint",
     "DesignResult",
     "curve_evaluator",
     "design_compliance",
-    "pareto_front",
-    "pareto_study",
-    "plot_pareto",
 ]
 
 Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+#: evaluated stiffness -> (rise time [s], force [N], behaviour of the point)
+_Store = dict[float, tuple[float, float, dict[str, Any]]]
 
 
 @dataclass(frozen=True)
@@ -351,8 +344,7 @@ def _evaluate(ev: Callable[[np.ndarray], Any], ks: np.ndarray) -> tuple[np.ndarr
 
 
 def _refine(ev: Evaluator, brackets: list[tuple[float, float]], pred: Callable[..., float],
-            rounds: int, per_round: int, store: dict[float, tuple[float, float, dict[str, Any]]]
-            ) -> list[tuple[float, float]]:
+            rounds: int, per_round: int, store: _Store) -> list[tuple[float, float]]:
     """Shrink each bracket (k_a, k_b), across which ``pred(r, f, aux) > 0`` changes, by batched n-section.
 
     Each round evaluates ``per_round`` geometrically spaced interior points of every
@@ -381,8 +373,7 @@ def _refine(ev: Evaluator, brackets: list[tuple[float, float]], pred: Callable[.
     return br
 
 
-def _cross(store: dict[float, tuple[float, float, dict[str, Any]]], a: float, b: float, metric: int,
-           limit: float) -> float:
+def _cross(store: _Store, a: float, b: float, metric: int, limit: float) -> float:
     """Where the metric crosses ``limit`` between a and b (linear in log k), clipped to [a, b]."""
     ya, yb = store[a][metric] - limit, store[b][metric] - limit
     if not (math.isfinite(ya) and math.isfinite(yb)) or ya == yb:
@@ -446,15 +437,9 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     -------
     DesignResult
     """
-    if priority not in ("speed", "compliance"):
-        raise ValueError(f"priority must be 'speed' or 'compliance', got {priority!r}")
-    for name, v in (("max_rise_time", max_rise_time), ("max_disturbance_force", max_disturbance_force)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a positive finite number, got {v!r}")
-    for name, v in (("max_overshoot", max_overshoot), ("max_settling_time", max_settling_time),
-                    ("min_damping_ratio", min_damping_ratio)):
-        if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise ValueError(f"{name} must be a non-negative finite number or None, got {v!r}")
+    _check_limits(priority, max_rise_time=max_rise_time, max_disturbance_force=max_disturbance_force,
+                  max_overshoot=max_overshoot, max_settling_time=max_settling_time,
+                  min_damping_ratio=min_damping_ratio)
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
@@ -464,57 +449,100 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
                          "(simulated responses)")
     lim = Limits(float(max_rise_time), float(max_disturbance_force), max_overshoot, max_settling_time,
                  require_settled, min_damping_ratio)
-    rmax, fmax = lim.rise_time, lim.force
+    store: _Store = {}
+    r, f, aux, rigid_pt = _evaluate_grid(ev, ks, lim, store, with_rigid=is_sim and include_rigid)
+    ok = np.array([lim.violation(a, b, c) <= 0.0 for a, b, c in zip(r, f, aux)])
+    runs = _feasible_runs(ok)
+    intervals, feas_pts = _refine_boundaries(ev, ks, runs, lim, store, refine_rounds, per_round)
+    optimum = None
+    if runs:
+        k_opt = max(khi for _, khi in feas_pts) if priority == "speed" else min(klo for klo, _ in feas_pts)
+        optimum = _point(store, lim, k_opt)
+        closest = optimum
+    else:
+        _refine_closest(ev, ks, (r, f, aux), lim, store, refine_rounds, per_round)
+        closest = min((_point(store, lim, k) for k in sorted(store)), key=lambda pt: _rank(pt, lim, priority))
+    fin = np.isfinite(r) & np.isfinite(f)
+    grid_set = set(ks.tolist())
+    return DesignResult(
+        feasible=bool(runs), priority=priority, max_rise_time=lim.rise_time, max_disturbance_force=lim.force,
+        intervals=intervals, open_ends=[(a == 0, b == ks.size - 1) for a, b in runs], optimum=optimum,
+        closest=closest, rigid=rigid_pt, grid=ks, rise=r, force=f,
+        evaluations=len(store) + (rigid_pt is not None),
+        monotone=bool(np.all(fin) and np.all(np.diff(r) <= 1e-9 * np.abs(r[:-1]))
+                      and np.all(np.diff(f) >= -1e-9 * np.abs(f[:-1]))),
+        refined=[_point(store, lim, k) for k in sorted(store) if k not in grid_set],
+        settled=np.array([bool(c.get("settled", True)) for c in aux], dtype=bool),
+        reasons=[lim.failed(a, b, c) for a, b, c in zip(r, f, aux)],
+        max_overshoot=max_overshoot, max_settling_time=max_settling_time, min_damping_ratio=min_damping_ratio,
+    )
 
-    def point(k: float) -> DesignPoint:
-        rr, ff, aux = store[k]
-        return DesignPoint(k, rr, ff, lim.violation(rr, ff, aux), aux.get("overshoot", math.nan),
-                           aux.get("settling_time", math.nan), bool(aux.get("settled", True)),
-                           lim.failed(rr, ff, aux), bool(aux.get("on_stop", False)))
 
+def _check_limits(priority: str, **limits: float | None) -> None:
+    """Refuse a priority or limit that cannot mean anything (the two main limits are required)."""
+    if priority not in ("speed", "compliance"):
+        raise ValueError(f"priority must be 'speed' or 'compliance', got {priority!r}")
+    for name, v in limits.items():
+        required = name in ("max_rise_time", "max_disturbance_force")
+        if v is None and not required:
+            continue
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and (v > 0 if required else v >= 0)):
+            kind = "a positive finite number" if required else "a non-negative finite number or None"
+            raise ValueError(f"{name} must be {kind}, got {v!r}")
+
+
+def _point(store: _Store, lim: Limits, k: float) -> DesignPoint:
+    """The design point of an evaluated stiffness, judged against the limits."""
+    rr, ff, aux = store[k]
+    return DesignPoint(k, rr, ff, lim.violation(rr, ff, aux), aux.get("overshoot", math.nan),
+                       aux.get("settling_time", math.nan), bool(aux.get("settled", True)),
+                       lim.failed(rr, ff, aux), bool(aux.get("on_stop", False)))
+
+
+def _evaluate_grid(ev: Evaluator, ks: np.ndarray, lim: Limits, store: _Store, with_rigid: bool
+                   ) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]], DesignPoint | None]:
+    """Evaluate the grid (and the rigid limit in the same batch) into ``store``; the rigid point apart."""
     rigid_pt = None
-    store: dict[float, tuple[float, float, dict[str, Any]]] = {}
-    if is_sim and include_rigid:
+    if with_rigid:
         r_all, f_all, aux_all = _evaluate(ev, np.append(ks, RIGID))
         r, f, aux = r_all[:-1], f_all[:-1], aux_all[:-1]
-        store[RIGID] = (float(r_all[-1]), float(f_all[-1]), aux_all[-1])
-        rigid_pt = point(RIGID)
-        del store[RIGID]
+        rigid_pt = _point({RIGID: (float(r_all[-1]), float(f_all[-1]), aux_all[-1])}, lim, RIGID)
     else:
         r, f, aux = _evaluate(ev, ks)
     store.update({float(k): (float(a), float(b), c) for k, a, b, c in zip(ks, r, f, aux)})
-    n_eval = ks.size + (1 if rigid_pt is not None else 0)
+    return r, f, aux, rigid_pt
 
-    def feas(ri: float, fi: float, ai: dict[str, Any]) -> float:
-        return 1.0 if lim.violation(ri, fi, ai) <= 0.0 else -1.0
 
-    ok = np.array([feas(a, b, c) > 0 for a, b, c in zip(r, f, aux)])
-    fin = np.isfinite(r) & np.isfinite(f)
-    monotone = bool(np.all(fin) and np.all(np.diff(r) <= 1e-9 * np.abs(r[:-1]))
-                    and np.all(np.diff(f) >= -1e-9 * np.abs(f[:-1])))
-
-    # feasible runs on the grid and the brackets at their ends
+def _feasible_runs(ok: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges (first, last) of the consecutive feasible grid points."""
     runs: list[tuple[int, int]] = []
     i = 0
-    while i < ks.size:
+    while i < ok.size:
         if ok[i]:
             j = i
-            while j + 1 < ks.size and ok[j + 1]:
+            while j + 1 < ok.size and ok[j + 1]:
                 j += 1
             runs.append((i, j))
             i = j + 1
         else:
             i += 1
+    return runs
+
+
+def _refine_boundaries(ev: Evaluator, ks: np.ndarray, runs: list[tuple[int, int]], lim: Limits, store: _Store,
+                       rounds: int, per_round: int
+                       ) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+    """Each feasible run's interval with refined inner ends, and the verified feasible stiffness at each end."""
+    def feas(ri: float, fi: float, ai: dict[str, Any]) -> float:
+        return 1.0 if lim.violation(ri, fi, ai) <= 0.0 else -1.0
+
     brackets: list[tuple[float, float]] = []   # (feasible end, infeasible end)
     for a, b in runs:
         if a > 0:
             brackets.append((float(ks[a]), float(ks[a - 1])))
         if b < ks.size - 1:
             brackets.append((float(ks[b]), float(ks[b + 1])))
-    before = len(store)
-    final = _refine(ev, brackets, feas, refine_rounds, per_round, store)
-    n_eval += len(store) - before
-    ends: dict[tuple[float, float], tuple[float, float]] = dict(zip(brackets, final))
+    ends = dict(zip(brackets, _refine(ev, brackets, feas, rounds, per_round, store)))
 
     def boundary(br: tuple[float, float]) -> tuple[float, float]:
         """(boundary estimate, verified feasible stiffness) of a refined bracket."""
@@ -522,257 +550,38 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         ri_, fi_, ai_ = store[ki]
         if lim.failed(ri_, fi_, ai_):  # a behaviour limit: no metric to interpolate, keep the feasible end
             return kf, kf
-        metric, limit = (0, rmax) if not (ri_ <= rmax) else (1, fmax)
+        metric, limit = (0, lim.rise_time) if not (ri_ <= lim.rise_time) else (1, lim.force)
         return _cross(store, min(kf, ki), max(kf, ki), metric, limit), kf
 
-    intervals, open_ends, feas_pts = [], [], []
+    intervals, feas_pts = [], []
     for a, b in runs:
-        if a > 0:
-            lo, klo = boundary((float(ks[a]), float(ks[a - 1])))
-        else:
-            lo = klo = float(ks[0])
-        if b < ks.size - 1:
-            hi, khi = boundary((float(ks[b]), float(ks[b + 1])))
-        else:
-            hi = khi = float(ks[-1])
+        lo, klo = boundary((float(ks[a]), float(ks[a - 1]))) if a > 0 else (float(ks[0]), float(ks[0]))
+        hi, khi = (boundary((float(ks[b]), float(ks[b + 1]))) if b < ks.size - 1
+                   else (float(ks[-1]), float(ks[-1])))
         intervals.append((lo, hi))
-        open_ends.append((a == 0, b == ks.size - 1))
         feas_pts.append((klo, khi))
+    return intervals, feas_pts
 
-    grid_set = set(ks.tolist())
-    refined = [point(k) for k in sorted(store) if k not in grid_set]
-    optimum = None
-    if runs:
-        k_opt = max(khi for _, khi in feas_pts) if priority == "speed" else min(klo for klo, _ in feas_pts)
-        optimum = point(k_opt)
 
-    # closest design: smallest normalised violation; refine where the two normalised curves cross
+def _refine_closest(ev: Evaluator, ks: np.ndarray, curves: tuple[np.ndarray, np.ndarray, list[dict[str, Any]]],
+                    lim: Limits, store: _Store, rounds: int, per_round: int) -> None:
+    """No design is feasible: refine where the normalised rise and force curves cross next to the best point."""
+    r, f, aux = curves
     v = np.array([lim.violation(a, b, c) for a, b, c in zip(r, f, aux)])
     j = int(np.argmin(v))
-    if not runs and np.isfinite(v[j]):
-        def bal(ri: float, fi: float, ai: dict[str, Any]) -> float:
-            return (ri / rmax) - (fi / fmax) if math.isfinite(ri) else math.inf
+    if not np.isfinite(v[j]):
+        return
 
-        cands = []
-        for nb in (j - 1, j + 1):
-            if 0 <= nb < ks.size and np.sign(bal(r[j], f[j], aux[j])) != np.sign(bal(r[nb], f[nb], aux[nb])):
-                cands.append((float(ks[j]), float(ks[nb])))
-        before = len(store)
-        _refine(ev, cands, bal, refine_rounds, per_round, store)
-        n_eval += len(store) - before
-        refined = [point(k) for k in sorted(store) if k not in grid_set]
+    def bal(ri: float, fi: float, ai: dict[str, Any]) -> float:
+        return (ri / lim.rise_time) - (fi / lim.force) if math.isfinite(ri) else math.inf
 
-    def rank(pt: DesignPoint) -> tuple[float, float, float]:
-        # settled designs first; among unsettled ones (none settles) the rise/force violation
-        raw = max(pt.rise_time / rmax - 1, pt.max_disturbance_force / fmax - 1)
-        raw = raw if math.isfinite(raw) else math.inf
-        return (pt.violation, raw, -pt.stiffness if priority == "speed" else pt.stiffness)
-
-    closest = min((point(k) for k in sorted(store)), key=rank)
-    if runs and optimum is not None:
-        closest = optimum
-    return DesignResult(
-        feasible=bool(runs), priority=priority, max_rise_time=rmax, max_disturbance_force=fmax,
-        intervals=intervals, open_ends=open_ends, optimum=optimum, closest=closest, rigid=rigid_pt,
-        grid=ks, rise=r, force=f, evaluations=n_eval, monotone=monotone, refined=refined,
-        settled=np.array([bool(c.get("settled", True)) for c in aux], dtype=bool),
-        reasons=[lim.failed(a, b, c) for a, b, c in zip(r, f, aux)],
-        max_overshoot=max_overshoot, max_settling_time=max_settling_time, min_damping_ratio=min_damping_ratio,
-    )
+    cands = [(float(ks[j]), float(ks[nb])) for nb in (j - 1, j + 1)
+             if 0 <= nb < ks.size and np.sign(bal(r[j], f[j], aux[j])) != np.sign(bal(r[nb], f[nb], aux[nb]))]
+    _refine(ev, cands, bal, rounds, per_round, store)
 
 
-# --------------------------------------------------------------------------- Pareto
-
-def pareto_front(points: np.ndarray) -> np.ndarray:
-    """Boolean mask of the non-dominated rows of ``points`` (every column minimised).
-
-    A row is dominated when another row is no worse in every column and better in at
-    least one. Rows with NaN are never on the front. Exact duplicates of a front point
-    are all kept.
-
-    Parameters
-    ----------
-    points : array_like, shape (n, m)
-        One row per design, one column per objective (any units; smaller is better).
-
-    Returns
-    -------
-    ndarray of bool, shape (n,)
-        True for the non-dominated rows.
-    """
-    p = np.asarray(points, dtype=float)
-    if p.ndim != 2:
-        raise ValueError("points must be a 2-D array (rows = designs, columns = objectives)")
-    good = np.all(np.isfinite(p), axis=1)
-    mask = np.zeros(p.shape[0], dtype=bool)
-    idx = np.nonzero(good)[0]
-    q = p[idx]
-    for n, i in enumerate(idx):
-        le = np.all(q <= q[n], axis=1)
-        lt = np.any(q < q[n], axis=1)
-        mask[i] = not np.any(le & lt)
-    return mask
-
-
-def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], step: Step | None = None,
-                 disturbance: Disturbance | None = None, require_settled: bool = True,
-                 min_damping_ratio: float | None = None, rtol: float | None = None) -> pd.DataFrame:
-    """Rise time and disturbance force over the full grid of two or more design parameters.
-
-    ``parameters`` maps a dotted key (``"accumulators.area"``, ``"controller.kp"``, ...,
-    or ``"stiffness"`` for both accumulator springs) to its values. Returns one row per
-    combination with the parameter values, ``rise_time`` [s], ``max_disturbance_force``
-    [N], ``settled`` (at rest by the end of both experiments and stable at rest, see
-    :func:`hydroact.studies.compliance.behaviour`), ``unsettled_reason``, ``pareto``
-    (non-dominated among the settled designs, unless ``require_settled`` is False) and ``error``.
-
-    Parameters
-    ----------
-    actuator : Actuator
-        The base actuator the parameter values are applied to.
-    parameters : mapping of str to sequence of float
-        Two or more design parameters: dotted key (or ``"stiffness"`` [N/m]) -> values in
-        the SI unit of that key; all combinations are simulated (first key varying slowest).
-    step : Step, optional
-        Step experiment for the rise time (default ``Step()``).
-    disturbance : Disturbance, optional
-        Disturbance experiment for the maximum force (default ``Disturbance()``).
-    require_settled : bool
-        Keep unsettled designs off the front (default True).
-    min_damping_ratio : float, optional
-        Keep designs whose least damped closed-loop mode at rest has a smaller damping
-        ratio off the front too (column ``min_damping_ratio``).
-    rtol : float, optional
-        Solver tolerance; default ``hydroact.simulate.STUDY_RTOL``.
-
-    Returns
-    -------
-    pandas.DataFrame
-        One row per combination, with the columns above.
-    """
-    import pandas as pd
-
-    from ..linear import stability_scan
-    from .compliance import _metrics_of, behaviour
-
-    if len(parameters) < 2:
-        raise ValueError("a Pareto study needs two or more design parameters")
-    keys = list(parameters)
-    combos = list(itertools.product(*[list(map(float, parameters[k])) for k in keys]))
-    acts = []
-    for c in combos:
-        act = actuator
-        vals = dict(zip(keys, c))
-        if "stiffness" in vals:
-            act = with_stiffness(act, vals.pop("stiffness"))
-        if vals:
-            act = act.with_values(**vals)
-        acts.append(act)
-    solver = Rodas4(rtol=STUDY_RTOL if rtol is None else rtol)
-    bs = simulate_batch(acts, Step() if step is None else step, solver)
-    bd = simulate_batch(acts, Disturbance() if disturbance is None else disturbance, solver)
-    srows = _metrics_of(bs.results, bs.errors, "step")
-    drows = _metrics_of(bd.results, bd.errors, "disturbance")
-    scan = stability_scan(acts)
-    rows = []
-    for i, (c, es, ed) in enumerate(zip(combos, bs.errors, bd.errors)):
-        row: dict[str, Any] = dict(zip(keys, c))
-        row["rise_time"] = srows[i].get("rise_time", math.nan)
-        row["max_disturbance_force"] = drows[i].get("max_disturbance_force", math.nan)
-        ok, why = behaviour(srows[i], drows[i], bool(scan.stable[i]), float(scan.max_real_part[i]))
-        zeta = float(scan.min_damping_ratio[i])
-        if ok and min_damping_ratio is not None and not zeta >= min_damping_ratio:
-            ok, why = False, f"closed-loop damping ratio at rest {zeta:.3g} is below {min_damping_ratio:.3g}"
-        row["settled"] = ok
-        row["unsettled_reason"] = why
-        row["min_damping_ratio"] = zeta
-        row["error"] = "; ".join(e for e in (es, ed) if e) or ""
-        rows.append(row)
-    df = pd.DataFrame(rows)
-    pts = df[["rise_time", "max_disturbance_force"]].to_numpy(dtype=float)
-    if require_settled:
-        pts = np.where(df["settled"].to_numpy()[:, None], pts, np.nan)  # NaN rows are never on the front
-    df["pareto"] = pareto_front(pts)
-    return df
-
-
-def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path | None = None,
-                labels: Mapping[str, str] | None = None, title: str = "", dpi: int = 110) -> Figure:
-    """Rise time vs disturbance force of every design, coloured by ``color_key``; the front in black.
-
-    ``x_key`` is the parameter that varies along each coloured line (e.g. stiffness).
-
-    Parameters
-    ----------
-    df : pandas.DataFrame
-        A table from :func:`pareto_study` (columns ``rise_time``, ``max_disturbance_force``,
-        ``pareto`` and the parameter keys).
-    x_key : str
-        Column that varies along each line (points joined in its order).
-    color_key : str
-        Column with numeric values that groups the designs into lines, one colour per value.
-    path : str or Path, optional
-        Where to save the figure as PNG (default: not saved).
-    labels : mapping of str to str, optional
-        Display names of ``x_key`` and ``color_key`` in the legend and title (default: the keys);
-        ``labels[x_key + "_unit"]`` is the unit written beside each front point's ``x_key`` value.
-    title : str
-        Axes title (default: "Trade-off over X x Y" from the two keys' labels).
-    dpi : int
-        Resolution of the saved PNG [dots per inch] (default 110).
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure (Agg canvas, not shown).
-    """
-    from matplotlib import colormaps
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    labels = dict(labels or {})
-    fig = Figure(figsize=(10.5, 5.2))
-    FigureCanvasAgg(fig)
-    ax = fig.subplots()
-    groups = sorted(df[color_key].unique())
-    cmap = colormaps["viridis"]
-    for n, g in enumerate(groups):
-        sub = df[df[color_key] == g].sort_values(x_key)
-        col = cmap(n / max(1, len(groups) - 1))
-        ax.plot(sub["rise_time"] * 1e3, sub["max_disturbance_force"] * 1e-3, "o-", color=col, ms=3.5, lw=1.0,
-                alpha=0.85, label=labels.get(color_key, color_key) + f" = {g:.3g}")
-    if "settled" in df.columns and not df["settled"].all():
-        bad = df[~df["settled"]]
-        ax.plot(bad["rise_time"] * 1e3, bad["max_disturbance_force"] * 1e-3, "x", color="C3", ms=7, zorder=5,
-                label=f"not at rest by the end ({len(bad)}, excluded from the front)")
-    front = df[df["pareto"]].sort_values("rise_time")
-    ax.plot(front["rise_time"] * 1e3, front["max_disturbance_force"] * 1e-3, "-", color="k", lw=2.0, zorder=3,
-            label=f"Pareto front ({len(front)} non-dominated designs)")
-    ax.plot(front["rise_time"] * 1e3, front["max_disturbance_force"] * 1e-3, "o", mfc="none", mec="k", ms=8,
-            zorder=4)
-    # label the front points with their value of the line parameter (e.g. the stiffness)
-    unit = labels.get(x_key + "_unit", "")
-    for _, row in front.iterrows():
-        if math.isfinite(row["rise_time"]) and math.isfinite(row["max_disturbance_force"]):
-            ax.annotate(f"{row[x_key]:.2g}{(' ' + unit) if unit else ''}",
-                        (row["rise_time"] * 1e3, row["max_disturbance_force"] * 1e-3),
-                        xytext=(5, 4), textcoords="offset points", fontsize=7, color="0.2")
-    ax.set_xscale("log")
-    from matplotlib.ticker import FuncFormatter
-
-    def _tick(v: float, _pos: int) -> str:
-        lead = v / 10 ** math.floor(math.log10(v) + 1e-9)
-        return f"{v:g}" if round(lead) in (1, 2, 3, 5) and abs(lead - round(lead)) < 1e-6 else ""
-
-    ax.xaxis.set_major_formatter(FuncFormatter(_tick))
-    ax.xaxis.set_minor_formatter(FuncFormatter(_tick))
-    ax.set_xlabel("rise time 10-90 % [ms], log scale  (faster ←)")
-    ax.set_ylabel("max disturbance force [kN]  (gentler ↓)")
-    ax.set_title(title or f"Trade-off over {labels.get(x_key, x_key)} x {labels.get(color_key, color_key)}",
-                 fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.85, borderaxespad=0.0)
-    fig.tight_layout()
-    if path is not None:
-        fig.savefig(str(path), dpi=dpi, format="png")
-    return fig
+def _rank(pt: DesignPoint, lim: Limits, priority: str) -> tuple[float, float, float]:
+    """Order of closeness: settled designs first; among unsettled ones (none settles) the rise/force violation."""
+    raw = max(pt.rise_time / lim.rise_time - 1, pt.max_disturbance_force / lim.force - 1)
+    raw = raw if math.isfinite(raw) else math.inf
+    return (pt.violation, raw, -pt.stiffness if priority == "speed" else pt.stiffness)
