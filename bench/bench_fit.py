@@ -1,6 +1,6 @@
 """Speed of identification: a 2-data-set, 5-parameter fit from a start 30 % off (goal: <= 10 s warm).
 
-    python bench/bench_fit.py [--rounds 5]
+    python bench/bench_fit.py [--rounds 5] [--initial steady|data]
 
 Data: the two example rig responses of examples/fit/ (5 mm steps without and with
 accumulators, from the independent reference, 1 kHz). Fitted: bulk modulus, viscous
@@ -9,6 +9,8 @@ started 30 % off its documented true value (alternately above and below); the
 position sensor's 1 ms lag is given as known (the sensor's datasheet). Both Jacobian
 modes (finite-difference runs in sequence, or in parallel with ``simulate_batch``) are
 timed in interleaved rounds after a warm-up; the script prints medians and the ratio.
+``--initial data`` starts the runs from the state measured in the first samples (refined
+with the parameters: four more coordinates per set).
 """
 
 from __future__ import annotations
@@ -45,17 +47,18 @@ def problem() -> tuple[list[FitSet], list[FreeParameter]]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--initial", choices=("steady", "data"), default="steady", help="where each run starts")
     args = ap.parse_args()
     sets, free = problem()
     modes = ("serial", "batch")
     for mode in modes:  # warm-up: compile / load the numba caches
-        fit(sets, free, FitOptions(jacobian=mode))
+        fit(sets, free, FitOptions(jacobian=mode, initial=args.initial))
     times: dict[str, list[float]] = {m: [] for m in modes}
     last = {}
     for _ in range(args.rounds):
         for mode in modes:
             t0 = time.perf_counter()
-            last[mode] = fit(sets, free, FitOptions(jacobian=mode))
+            last[mode] = fit(sets, free, FitOptions(jacobian=mode, initial=args.initial))
             times[mode].append(time.perf_counter() - t0)
     res = last["serial"]
     print(f"2 data sets x {res.sets[0].t.size} samples x 3 channels, 5 parameters from 30 % off, "
