@@ -178,6 +178,20 @@ def test_parameter_at_a_bound_is_flagged_without_an_interval() -> None:
     assert any("at its upper bound" in w for w in res.warnings)
 
 
+def test_interval_reaching_past_a_bound_is_warned_about() -> None:
+    true = RIGID.with_values(**{"servovalve.time_constant": 4e-3})
+    data = _synthetic(true, 7)
+    wide = fit([FitSet(data, RIGID, noise=SIGMA)], [FreeParameter("servovalve.time_constant", 1e-3, 1e-2, 3e-3)])
+    est = wide.parameter("servovalve.time_constant")
+    assert est.at_bound is None and not any("bound" in w for w in wide.warnings)
+    # an upper bound one standard error above the estimate: the estimate stays inside, its interval does not
+    near = FreeParameter("servovalve.time_constant", 1e-3, est.value + est.stderr, 3e-3)
+    res = fit([FitSet(data, RIGID, noise=SIGMA)], [near])
+    p = res.parameter("servovalve.time_constant")
+    assert p.at_bound is None and p.ci_high > near.upper
+    assert any("interval reaches past the upper bound" in w for w in res.warnings), res.warnings
+
+
 def test_setup_errors() -> None:
     fs = FitSet(_synthetic(RIGID, 8), RIGID, noise=SIGMA)
     with pytest.raises(FitError, match="no free parameter"):

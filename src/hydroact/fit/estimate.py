@@ -345,11 +345,13 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
     sv, warnings, unidentified = _identifiability(jac, problem.names, log)
     lo, hi = problem.bounds()
     rng = hi - lo
+    # pinned: within 1e-6 of the range, or held there by the solver (TRF stays strictly inside the box)
+    active = np.asarray(getattr(sol, "active_mask", np.zeros(n_par)), dtype=int)
     bound_of = {}
     for i in range(n_par):
-        if z[i] - lo[i] <= 1e-6 * rng[i]:
+        if z[i] - lo[i] <= 1e-6 * rng[i] or active[i] < 0:
             bound_of[i] = "lower"
-        elif hi[i] - z[i] <= 1e-6 * rng[i]:
+        elif hi[i] - z[i] <= 1e-6 * rng[i] or active[i] > 0:
             bound_of[i] = "upper"
     cov = _covariance(jac if options.loss == "linear" else sol.jac, s2, unidentified | set(bound_of))
     t_crit = float(stats.t.ppf(0.975, dof))
@@ -373,6 +375,11 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
         elif i in bound_of:
             warnings.append(f"{problem.names[i]}: at its {bound_of[i]} bound ({values[i]:.6g}); the data pull it "
                             "further: widen the bounds or check the model (no interval is given)")
+        elif ci_lo is not None and not problem.is_start(i) and (
+                z[i] - t_crit * sez < lo[i] or z[i] + t_crit * sez > hi[i]):
+            side = "lower" if z[i] - t_crit * sez < lo[i] else "upper"
+            warnings.append(f"{problem.names[i]}: its 95 % interval reaches past the {side} bound; the bound, "
+                            "not only the data, limits the estimate: widen the bounds to trust the interval")
     phys = [i for i in range(n_par) if not problem.is_start(i)]
     start_params = [params[i] for i in range(n_par) if problem.is_start(i)]
     params = [params[i] for i in phys]
