@@ -15,7 +15,8 @@ The reference of each workload is hydroact at rtol 1e-10 (its own change against
 is printed). Solvers, each integrating segment by segment between the same breakpoints
 and writing the same output grid:
 
-- hydroact Rodas4 at rtol 1e-3 .. 1e-8 (time = the compiled integration, ``stats.wall_time``);
+- hydroact Rodas4 at rtol 1e-3 .. 1e-8, and hydroact Tsit5Rodas4 (Tsitouras 5(4) where the
+  problem is not stiff, Rodas4 where it is) at the same tolerances;
 - numbalsoda LSODA (C++) on hydroact's compiled RHS as a numba cfunc, on the states scaled
   by hydroact's state scales so that its scalar atol equals hydroact's per-state one;
 - SUNDIALS CVODE (BDF, dense, hydroact's analytic Jacobian) through scikit-sundae; its
@@ -29,8 +30,12 @@ For each workload it prints every run (time, max position error, and the rise-ti
 disturbance-force error), then, for each error level from 1 mm to 1e-6 mm (for the
 disturbance, whose load motion is prescribed: relative force error 1e-2 .. 1e-8), the
 fastest solver that reaches it and how much slower every other solver family's fastest run is.
-Times are medians over interleaved rounds (every configuration once per round). A
-missing optional package (``pip install hydroact[bench]``) is reported and skipped.
+Times are the CPU time of the calling thread (``time.thread_time``) around the integration
+alone (every solver starts from the same assembled model), medians over interleaved rounds
+(every configuration once per round). CPU time rather than elapsed time: on a loaded machine a
+run longer than the scheduler's time slice is preempted, and its elapsed time then counts other
+jobs (measured: 3x the CPU time on the 3 s runs at a load average of 20). A missing optional
+package (``pip install hydroact[bench]``) is reported and skipped.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ from hydroact.model import layout as L
 from hydroact.model.assembly import Assembled, assemble
 from hydroact.model.jacobian import actuator_jacobian
 from hydroact.model.rhs import rhs
+from hydroact.simulate import _run_rodas, _run_scipy
 from hydroact.solver import rodas
 
 try:
@@ -106,9 +112,10 @@ def key_metric(exp: h.Experiment, t: np.ndarray, states: np.ndarray, asm: Assemb
 
 
 # --------------------------------------------------------------------------------------- solvers
-def run_hydroact(act: h.Actuator, exp: h.Experiment, rtol: float) -> tuple[float, np.ndarray]:
-    r = h.simulate(act, exp, h.Rodas4(rtol=rtol))
-    return r.stats.wall_time, r.states
+def run_hydroact(asm: Assembled, solver: h.Rodas4) -> tuple[float, np.ndarray]:
+    t0 = time.thread_time()
+    states, _ = _run_rodas(asm, solver)
+    return time.thread_time() - t0, states
 
 
 def _segments(asm: Assembled):
@@ -165,16 +172,16 @@ def run_numbalsoda(asm: Assembled, rtol: float) -> tuple[float, np.ndarray]:
                            asm.y0, asm.params, asm.table.ravel()])
     u = red.u0.copy()
     rows = [u[None, :]]
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     for a, b, mid, t_in in _segments(asm):
         data[0] = mid
         t_eval = np.concatenate([[a], t_in[t_in < b], [b]])
         sol, ok = numbalsoda.lsoda(_lsoda_rhs.address, u, t_eval, data=data, rtol=rtol, atol=rtol, mxstep=500_000)
         if not ok:
-            return time.perf_counter() - t0, np.full((asm.times.size, L.N_STATES), np.nan)
+            return time.thread_time() - t0, np.full((asm.times.size, L.N_STATES), np.nan)
         u = sol[-1].copy()
         rows.append(sol[1:] if t_in.size and t_in[-1] == b else sol[1:-1])
-    wall = time.perf_counter() - t0
+    wall = time.thread_time() - t0
     return wall, red.full(np.vstack(rows))
 
 
@@ -201,26 +208,27 @@ def run_cvode(asm: Assembled, rtol: float) -> tuple[float, np.ndarray]:
 
     u = red.u0.copy()
     rows = [u[None, :]]
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     for a, b, mid, t_in in _segments(asm):
         state["mid"] = mid
         solver = CVODE(f, method="BDF", rtol=rtol, atol=rtol, linsolver="dense", jacfn=jf, max_num_steps=500_000)
         t_eval = np.concatenate([[a], t_in[t_in < b], [b]])
         sol = solver.solve(t_eval, u)
         if not sol.success:
-            return time.perf_counter() - t0, np.full((asm.times.size, L.N_STATES), np.nan)
+            return time.thread_time() - t0, np.full((asm.times.size, L.N_STATES), np.nan)
         u = sol.y[-1].copy()
         rows.append(sol.y[1:] if t_in.size and t_in[-1] == b else sol.y[1:-1])
-    wall = time.perf_counter() - t0
+    wall = time.thread_time() - t0
     return wall, red.full(np.vstack(rows))
 
 
-def run_scipy(act: h.Actuator, exp: h.Experiment, method: str, rtol: float) -> tuple[float, np.ndarray]:
+def run_scipy(asm: Assembled, method: str, rtol: float) -> tuple[float, np.ndarray]:
+    t0 = time.thread_time()
     try:
-        r = h.simulate(act, exp, h.ScipyReference(method=method, rtol=rtol))
+        states, _ = _run_scipy(asm, h.ScipyReference(method=method, rtol=rtol))
     except h.SimulationError:
-        return math.nan, np.full((exp.times().size, L.N_STATES), np.nan)
-    return r.stats.wall_time, r.states
+        return math.nan, np.full((asm.times.size, L.N_STATES), np.nan)
+    return time.thread_time() - t0, states
 
 
 @njit(cache=True)
@@ -263,33 +271,35 @@ def _rk4(p, tab, y0, times, bounds, m, y_out):
 def run_rk4(asm: Assembled, m: int) -> tuple[float, np.ndarray]:
     y_out = np.empty((asm.times.size, L.N_STATES))
     with np.errstate(all="ignore"):
-        t0 = time.perf_counter()
+        t0 = time.thread_time()
         _rk4(asm.params, asm.table, asm.y0, asm.times, asm.bounds, m, y_out)
-        return time.perf_counter() - t0, y_out
+        return time.thread_time() - t0, y_out
 
 
 def run_fixed_rodas(asm: Assembled, hstep: float) -> tuple[float, np.ndarray]:
     y_out = np.full((asm.times.size, L.N_STATES), np.nan)
     atol = np.full(L.N_STATES, 1e3) * asm.scale
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     status, _, _, _ = rodas.integrate(asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit,
                                       asm.explicit, 1e3, atol, asm.scale, hstep, hstep, 10_000_000, y_out)
-    wall = time.perf_counter() - t0
+    wall = time.thread_time() - t0
     return wall, y_out if status == rodas.SUCCESS else np.full_like(y_out, np.nan)
 
 
 # --------------------------------------------------------------------------------------- driver
 def configurations(act: h.Actuator, exp: h.Experiment, asm: Assembled, quick: bool) -> list[tuple[str, str, Callable]]:
     rt = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
-    cfg: list[tuple[str, str, Callable]] = [("hydroact", f"rtol {r:g}", (lambda r=r: run_hydroact(act, exp, r)))
+    cfg: list[tuple[str, str, Callable]] = [("hydroact", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, h.Rodas4(r))))
                                             for r in rt]
+    if hasattr(h, "Tsit5Rodas4"):  # absent in releases before it (--solvers hydroact on an old checkout)
+        cfg += [("hydroact-auto", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, h.Tsit5Rodas4(r)))) for r in rt]
     if numbalsoda is not None:
         cfg += [("numbalsoda", f"rtol {r:g}", (lambda r=r: run_numbalsoda(asm, r))) for r in rt]
     if CVODE is not None:
         cfg += [("cvode", f"rtol {r:g}", (lambda r=r: run_cvode(asm, r))) for r in (rt[::2] if quick else rt)]
     sp = (1e-3, 1e-5) if quick else (1e-3, 1e-5, 1e-7)
-    cfg += [("scipy-lsoda", f"rtol {r:g}", (lambda r=r: run_scipy(act, exp, "LSODA", r))) for r in sp]
-    cfg += [("scipy-radau", f"rtol {r:g}", (lambda r=r: run_scipy(act, exp, "Radau", r))) for r in sp]
+    cfg += [("scipy-lsoda", f"rtol {r:g}", (lambda r=r: run_scipy(asm, "LSODA", r))) for r in sp]
+    cfg += [("scipy-radau", f"rtol {r:g}", (lambda r=r: run_scipy(asm, "Radau", r))) for r in sp]
     dt = float(asm.times[1] - asm.times[0])
     cfg += [("rk4-fixed", f"h {dt / m * 1e6:.3g} us", (lambda m=m: run_rk4(asm, m))) for m in (1, 4, 16, 64)]
     cfg += [("rodas4-fixed", f"h {dt / m * 1e6:.3g} us", (lambda m=m: run_fixed_rodas(asm, dt / m)))
@@ -336,7 +346,7 @@ def bench_workload(name: str, act: h.Actuator, exp: h.Experiment, rounds: int, q
     what, levels, unit = (("relative max-force error", LEVELS_REL, "rel") if by_force
                           else ("max position error", LEVELS_MM, "mm"))
     print(f"\nfastest per error level ({what}), {name}:")
-    print(f"{'level ' + unit:>9}  {'fastest':<26}{'time ms':>9}   every other solver's fastest run / hydroact's")
+    print(f"{'level ' + unit:>9}  {'fastest':<26}{'time ms':>9}   every other solver's fastest run / hydroact Rodas4's")
     for lev in levels:
         best: dict[str, tuple[float, str]] = {}
         for i, (fam, setting, _) in enumerate(cfgs):
@@ -360,7 +370,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=None, help="interleaved timing rounds (default 9, quick 3)")
     ap.add_argument("--only", default=None, help="comma-separated workloads (step,disturbance,servo,square5)")
     ap.add_argument("--solvers", default=None,
-                    help="comma-separated solver families (hydroact,numbalsoda,cvode,scipy-lsoda,scipy-radau,"
+                    help="comma-separated solver families (hydroact,hydroact-auto,numbalsoda,cvode,scipy-lsoda,scipy-radau,"
                          "rk4-fixed,rodas4-fixed); default all")
     args = ap.parse_args()
     rounds = args.rounds or (3 if args.quick else 9)

@@ -23,7 +23,8 @@ _EXPORTS = {
     "FixedAreaController": "controllers", "IndependentAreaController": "controllers", "IndependentLaw": "controllers",
     "CommandSeries": "experiments", "Disturbance": "experiments", "SquareWave": "experiments", "Step": "experiments",
     "Result": "result", "SolverStats": "result",
-    "BatchResult": "simulate", "Rodas4": "simulate", "ScipyReference": "simulate", "simulate": "simulate",
+    "BatchResult": "simulate", "Rodas4": "simulate", "ScipyReference": "simulate", "Tsit5Rodas4": "simulate",
+    "simulate": "simulate",
     "simulate_batch": "simulate", "Convergence": "simulate", "check_convergence": "simulate",
     "load_config": "config",
     "closed_loop_stability": "linear", "linearize": "linear",
@@ -37,7 +38,7 @@ __all__ = [
     "IndependentValves", "InitialState", "Load", "ParameterError", "Piston", "Result", "Rodas4", "RunError",
     "ScipyReference",
     "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave", "SteadyStateError", "Step", "Supply",
-    "SweepError", "UnitError", "UserError", "Valves", "check_convergence", "closed_loop_stability", "linearize",
+    "SweepError", "Tsit5Rodas4", "UnitError", "UserError", "Valves", "check_convergence", "closed_loop_stability", "linearize",
     "load_config", "simulate", "simulate_batch", "__version__",
 ]
 
@@ -71,7 +72,16 @@ if TYPE_CHECKING:
     from .experiments import CommandSeries, Disturbance, SquareWave, Step
     from .linear import closed_loop_stability, linearize
     from .result import Result, SolverStats
-    from .simulate import BatchResult, Convergence, Rodas4, ScipyReference, check_convergence, simulate, simulate_batch
+    from .simulate import (
+        BatchResult,
+        Convergence,
+        Rodas4,
+        ScipyReference,
+        Tsit5Rodas4,
+        check_convergence,
+        simulate,
+        simulate_batch,
+    )
 
 
 def __getattr__(name: str) -> Any:

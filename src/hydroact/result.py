@@ -31,6 +31,8 @@ class SolverStats:
     termination: str
     wall_time: float
     domain_rejections: int = 0  # steps rejected for leaving the physical domain (among rejected_steps)
+    explicit_steps: int = 0  # accepted steps taken by the explicit method (Tsit5Rodas4)
+    switches: int = 0  # switches between the explicit and the implicit method
 
 
 class Result:

@@ -1,6 +1,7 @@
 """The entry points: :func:`simulate` one actuator, :func:`simulate_batch` many.
 
-Solvers are small strategy objects: :class:`Rodas4` (the compiled default) and
+Solvers are small strategy objects: :class:`Rodas4` (the compiled default),
+:class:`Tsit5Rodas4` (the same integrator, explicit where the problem is not stiff) and
 :class:`ScipyReference` (SciPy's ``solve_ivp`` over the same compiled equations,
 kept as an independent check of the integrator).
 """
@@ -30,6 +31,7 @@ __all__ = [
     "Convergence",
     "Rodas4",
     "ScipyReference",
+    "Tsit5Rodas4",
     "check_convergence",
     "metric_changes",
     "simulate",
@@ -96,6 +98,48 @@ class Rodas4:
         if self.max_steps < 1:
             raise ParameterError("Rodas4.max_steps", f"must be >= 1, got {self.max_steps}")
 
+    @property
+    def method(self) -> int:
+        """Code of the compiled method (:data:`hydroact.solver.rodas.RODAS4`)."""
+        return rodas.RODAS4
+
+
+@dataclass(frozen=True)
+class Tsit5Rodas4(Rodas4):
+    """Compiled Tsitouras 5(4) where the problem is not stiff, Rodas4 where it is.
+
+    The integrator switches by itself, with hysteresis: to Rodas4 when the explicit
+    steps are held back by stability (``h`` times the spectral radius of the Jacobian,
+    estimated from the stages, near Tsit5's stability limit) or are shorter than
+    Rodas4's were; back to Tsit5 when Rodas4's steps would be stable for it too (the
+    spectral radius from a power iteration on Rodas4's Jacobian). Explicit phases run
+    at a tenth of the tolerances, so that a tolerance means about the same accuracy as
+    with :class:`Rodas4`; the physical-domain checks and the control of the outputs
+    between steps apply to both methods.
+
+    Measured (bench/work_precision.py): faster than :class:`Rodas4` at tight
+    tolerances on long runs (rtol 1e-6 and below), slower at loose ones, where Rodas4's
+    steps are already beyond Tsit5's stability limit; hence not the default.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance.
+    atol_factor : float
+        As for :class:`Rodas4`.
+    max_steps : int
+        Step budget per simulation (both methods' steps count).
+    first_step : float
+        Initial step [s].
+    max_step : float
+        Largest step [s].
+    """
+
+    @property
+    def method(self) -> int:
+        """Code of the compiled method (:data:`hydroact.solver.rodas.AUTO`)."""
+        return rodas.AUTO
+
 
 @dataclass(frozen=True)
 class ScipyReference:
@@ -157,6 +201,12 @@ def _named(y: np.ndarray) -> dict[str, float]:
     return {n: float(v) for n, v in zip(L.STATE_NAMES, y)}
 
 
+def _solver_stats(st: np.ndarray, wall: float) -> SolverStats:
+    """SolverStats of a successful compiled run from its counters."""
+    return SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[rodas.SUCCESS], wall,
+                       int(st[5]), int(st[6]), int(st[7]))
+
+
 def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
     # uninitialised: the run either writes every row or raises below
     y_out = np.empty((asm.times.size, L.N_STATES))
@@ -164,7 +214,7 @@ def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
     t0 = time.perf_counter()
     status, t_last, y_last, st = rodas.integrate(
         asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
-        asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out,
+        asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True, opt.method,
     )
     wall = time.perf_counter() - t0
     if status != rodas.SUCCESS:
@@ -172,8 +222,7 @@ def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
     if int(st[4]) != asm.times.size:
         raise SimulationError(f"only {int(st[4])} of {asm.times.size} output times were reached",
                               float(t_last), _named(y_last))
-    stats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[status], wall, int(st[5]))
-    return y_out, stats
+    return y_out, _solver_stats(st, wall)
 
 
 def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverStats]:
@@ -338,7 +387,7 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
         t_wall = time.perf_counter()
         rodas.integrate_batch(ps, ref.table, y0s, ref.times, ref.bounds, imps, n_imp, exls, n_exl, solver.rtol, atols,
                               scales, solver.first_step, solver.max_step, solver.max_steps, order,
-                              y_outs, statuses, t_lasts, y_lasts, stats)
+                              y_outs, statuses, t_lasts, y_lasts, stats, solver.method)
         t_wall = time.perf_counter() - t_wall
         numba.set_parallel_chunksize(old_chunk)
         for r, i in enumerate(ok):
@@ -348,10 +397,7 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
                 err = SimulationError(rodas.STATUS_TEXT[int(statuses[r])], float(t_lasts[r]), _named(y_lasts[r]))
                 errors[i] = str(err)
                 continue
-            st = stats[r]
-            sstats = SolverStats(int(st[0]), int(st[1]), int(st[2]), int(st[3]), rodas.STATUS_TEXT[0], math.nan,
-                                 int(st[5]))
-            results[i] = _result(asm, y_outs[r], sstats, actuators[i], experiment)
+            results[i] = _result(asm, y_outs[r], _solver_stats(stats[r], math.nan), actuators[i], experiment)
     return BatchResult(results=results, errors=errors, wall_time=t_wall if ok else 0.0)
 
 

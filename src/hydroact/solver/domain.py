@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ..model.layout import (
@@ -63,12 +64,58 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 STAGE_WIDTHS = 3.0           # a stage may dip this many cavitation widths below the vapour pressure
 STOP_FORCE_FACTOR = 10.0     # penetration allowed: this many times the largest static one ...
 STOP_TRAVEL_FRACTION = 0.05  # ... or this fraction of the travel, whichever is larger
+FLOOR_RELATIVE = True
 FLOOR_ZONE_WIDTHS = 3.0     # within this many widths of the floor a pressure's tolerance follows its distance
 
 
+N_LIMITS = 8  # stage floor, result floor, piston low/high, accumulator 1 low/high, accumulator 2 low/high
+
+
+@njit(**_JIT)
+def actuator_limits(p, lim):
+    """The bounds of the physical domain of the actuator with parameters ``p`` into ``lim``.
+
+    Computed once per run (:func:`within_limits` then only compares): ``lim[0]`` the
+    lowest pressure a trial stage may reach (:data:`STAGE_WIDTHS` widths below the
+    vapour pressure), ``lim[1]`` the vapour pressure (a step's result must stay above
+    it), ``lim[2:4]`` the piston's, ``lim[4:6]`` and ``lim[6:8]`` the accumulators'
+    positions allowed (``-inf, inf`` where no limit applies).
+    """
+    pv = p[K_PVAP]
+    lim[0] = pv - STAGE_WIDTHS * p[K_PCAVW]
+    lim[1] = pv
+    pamb = p[K_PAMB]
+    dp_max = max(p[K_PS1], p[K_PS2]) - min(pv, pamb)
+    half = 0.5 * p[K_STROKE]
+    f_max = dp_max * (p[K_A1] + p[K_A2])
+    allowed = max(STOP_FORCE_FACTOR * f_max / p[K_KSTOP], STOP_TRAVEL_FRACTION * p[K_STROKE])
+    lim[2] = -half - allowed
+    lim[3] = half + allowed
+    for m, k in enumerate((K_ACC1, K_ACC2)):
+        lo = -math.inf
+        hi = math.inf
+        if p[k + A_PRESENT] > 0.5:
+            a_lo = p[k + A_MIN]
+            a_hi = p[k + A_MAX]
+            if math.isfinite(a_lo) or math.isfinite(a_hi):
+                span = a_hi - a_lo if (math.isfinite(a_lo) and math.isfinite(a_hi)) else 0.0
+                allowed = max(STOP_FORCE_FACTOR * dp_max * p[k + A_AREA] / p[k + A_KSTOP],
+                              STOP_TRAVEL_FRACTION * span)
+                lo = a_lo - allowed
+                hi = a_hi + allowed
+        lim[4 + 2 * m] = lo
+        lim[5 + 2 * m] = hi
+
+
 @njit(inline="always", **_JIT)
-def _past_stop(x, lo, hi, allowed):
-    return x > hi + allowed or x < lo - allowed
+def within_limits(y, lim, stage):
+    """Whether ``y`` lies within the bounds ``lim`` of :func:`actuator_limits` (a NaN does not)."""
+    floor = lim[0] if stage else lim[1]
+    # "not >" so that a NaN is out of the domain too
+    if not (y[P1] > floor and y[P2] > floor):
+        return False
+    return ((lim[2] <= y[X] <= lim[3]) and (lim[4] <= y[XA1] <= lim[5])
+            and (lim[6] <= y[XA2] <= lim[7]))
 
 
 @njit(**_JIT)
@@ -91,33 +138,13 @@ def actuator_in_domain(y, p, stage):
         False if a pressure is below the cavitation floor or the piston or an
         accumulator is past its stops by more than the contact model allows.
     """
-    pv = p[K_PVAP]
-    floor = pv - STAGE_WIDTHS * p[K_PCAVW] if stage else pv
-    # "not >" so that a NaN is out of the domain too
-    if not (y[P1] > floor and y[P2] > floor):
-        return False
-    pamb = p[K_PAMB]
-    dp_max = max(p[K_PS1], p[K_PS2]) - min(pv, pamb)
-    half = 0.5 * p[K_STROKE]
-    f_max = dp_max * (p[K_A1] + p[K_A2])
-    allowed = max(STOP_FORCE_FACTOR * f_max / p[K_KSTOP], STOP_TRAVEL_FRACTION * p[K_STROKE])
-    if _past_stop(y[X], -half, half, allowed):
-        return False
-    for k, ix in ((K_ACC1, XA1), (K_ACC2, XA2)):
-        if p[k + A_PRESENT] > 0.5:
-            lo = p[k + A_MIN]
-            hi = p[k + A_MAX]
-            if math.isfinite(lo) or math.isfinite(hi):
-                span = hi - lo if (math.isfinite(lo) and math.isfinite(hi)) else 0.0
-                allowed = max(STOP_FORCE_FACTOR * dp_max * p[k + A_AREA] / p[k + A_KSTOP],
-                              STOP_TRAVEL_FRACTION * span)
-                if _past_stop(y[ix], lo, hi, allowed):
-                    return False
-    return True
+    lim = np.empty(N_LIMITS)
+    actuator_limits(p, lim)
+    return within_limits(y, lim, stage)
 
 
 @njit(**_JIT)
-def actuator_atol(y, ynew, p, atol, out):
+def actuator_atol(y, ynew, p, atol, rtol, out):
     """Absolute tolerances for the error test of the step ``y -> ynew`` into ``out``.
 
     ``atol`` except for a chamber pressure within :data:`FLOOR_ZONE_WIDTHS`
@@ -136,3 +163,6 @@ def actuator_atol(y, ynew, p, atol, out):
         d = min(y[k], ynew[k]) - pv
         if d < zone:
             out[k] = atol[k] * max(d, 0.0) / zone
+            if FLOOR_RELATIVE:
+                # the relative part too refers to the distance d, not the absolute pressure
+                out[k] += rtol * (max(d, 0.0) - max(abs(y[k]), abs(ynew[k])))

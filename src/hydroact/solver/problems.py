@@ -14,7 +14,7 @@ from numba import njit
 
 from ..model.jacobian import actuator_jacobian, actuator_time_derivative
 from ..model.rhs import rhs as actuator_rhs
-from .domain import actuator_atol, actuator_in_domain
+from .domain import N_LIMITS, actuator_atol, actuator_limits, within_limits
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
@@ -25,7 +25,7 @@ PROTHERO_ROBINSON = 1   # y' = lam (y - sin t) + cos t, exact y = sin t;  p[1] =
 DAMPED_OSCILLATOR = 2   # y'' + 2 zeta w y' + w^2 y = 0;  p[1] = w, p[2] = zeta
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def problem_rhs(t, y, p, tab, t_seg, dy):
     """Right-hand side of problem ``int(p[0])``."""
     k = int(p[0])
@@ -61,20 +61,31 @@ def problem_time_derivative(t, y, p, tab, t_seg, ft):
 
 
 @njit(**_JIT)
-def problem_in_domain(y, p, stage):
-    """Whether ``y`` lies in the physical domain of problem ``int(p[0])`` (a trial
-    stage if ``stage``, else a step's result); the reference problems have no bounds."""
+def problem_limits(p, lim):
+    """Bounds of the physical domain of problem ``int(p[0])`` into ``lim`` (length :data:`N_LIMITS`,
+    computed once per run); the reference problems have none."""
     if int(p[0]) == ACTUATOR:
-        return actuator_in_domain(y, p, stage)
+        actuator_limits(p, lim)
+    else:
+        for i in range(lim.size):
+            lim[i] = math.nan
+
+
+@njit(inline="always", **_JIT)
+def problem_in_domain(y, p, lim, stage):
+    """Whether ``y`` lies in the physical domain of problem ``int(p[0])`` (a trial stage if
+    ``stage``, else a step's result), ``lim`` from :func:`problem_limits`."""
+    if int(p[0]) == ACTUATOR:
+        return within_limits(y, lim, stage)
     return True
 
 
 @njit(**_JIT)
-def problem_atol(y, ynew, p, atol, out):
+def problem_atol(y, ynew, p, atol, rtol, out):
     """Absolute tolerances of the error test of step ``y -> ynew`` of problem ``int(p[0])``
     into ``out``: ``atol``, tightened where the problem says its states need it."""
     if int(p[0]) == ACTUATOR:
-        actuator_atol(y, ynew, p, atol, out)
+        actuator_atol(y, ynew, p, atol, rtol, out)
     else:
         for i in range(atol.size):
             out[i] = atol[i]

@@ -37,8 +37,17 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from . import tsit5
 from .linalg import invert_scaled
-from .problems import problem_atol, problem_in_domain, problem_jacobian, problem_rhs, problem_time_derivative
+from .problems import (
+    N_LIMITS,
+    problem_atol,
+    problem_in_domain,
+    problem_jacobian,
+    problem_limits,
+    problem_rhs,
+    problem_time_derivative,
+)
 
 # error_model "numpy": no zero-division check on every division (inf/nan instead,
 # caught by the error test)
@@ -62,7 +71,11 @@ STATUS_TEXT = {
     OUT_OF_DOMAIN: ("every step size tried left the physical domain (a pressure below the cavitation floor, "
                     "or the piston or an accumulator far past its stops)"),
 }
-N_STATS = 6
+N_STATS = 8
+
+RODAS4 = 0  # every step Rodas4
+AUTO = 1    # Tsit5 where the problem is not stiff, Rodas4 where it is
+TSIT5 = 2   # every step Tsit5 (tests)
 
 # Rodas4 coefficients (Hairer & Wanner), A and C stored row-wise below the diagonal
 _GAMMA = 0.25
@@ -93,6 +106,27 @@ _DENSE_CONTROL = True
 _FAC_MIN = 0.2
 _FAC_DOMAIN = 0.25  # step cut after a step left the physical domain (no error estimate to go by)
 _FAC_MAX = 6.0
+_FAC_MAX_EXPLICIT = 10.0
+# Stiffness switching (AUTO), with hysteresis. Tsit5 -> Rodas4 after _TO_IMPLICIT accepted
+# explicit steps (without _CALM_RESET calm ones in between) that were limited by stability
+# (h rho above _STIFF_HRHO, near tsit5.STABILITY_RADIUS) or shorter than the Rodas4 step
+# before the phase over _COST_RATIO (Rodas4 was cheaper per unit time); Rodas4 -> Tsit5
+# after need_calm accepted steps whose next step has h rho < _CALM_HRHO (Tsit5 stable at
+# about that step), entering at h rho <= _SWITCH_HRHO; need_calm starts at _TO_EXPLICIT and
+# doubles after each explicit phase that did not last. Thresholds chosen on the workloads of
+# bench/work_precision.py (docs/model.md, "Methods").
+_STIFF_HRHO = 0.95 * tsit5.STABILITY_RADIUS
+_CALM_RESET = 6
+_TO_IMPLICIT = 8
+_COST_RATIO = 1.0
+_CALM_HRHO = 1.1 * tsit5.STABILITY_RADIUS
+_TO_EXPLICIT = 5
+_SWITCH_HRHO = 0.8 * tsit5.STABILITY_RADIUS
+# Tsit5 phases run at this fraction of the tolerances: Rodas4's error estimate (order 3
+# against 4, plus the control of its continuous extension) is conservative, Tsit5's (4
+# against 5) is not; without the factor the explicit phases of the cavitating servo ended
+# 13-80x the tolerance-implied error off (Rodas4: about 1x), with it 1-8x
+EXPLICIT_TOL_FACTOR = 0.1
 _SAFETY = 0.9
 _H_MIN = 1e-13
 _SQRT_EPS = math.sqrt(np.finfo(np.float64).eps)
@@ -155,8 +189,40 @@ def _start_step(t, y, f0, p, tab, t_seg, atol, rtol, n_err, ytmp, fs):
 
 
 @njit(**_FAST)
+def _spectral_radius(jfull, imp, dsc, rdsc, v, w):
+    """Power-iteration estimate of the spectral radius of the implicit states' Jacobian.
+
+    Two products with the equilibrated matrix ``D^-1 J D`` from the vector ``v`` kept
+    from step to step (so it converges over the steps while ``J`` changes slowly):
+    ``sqrt(|J^2 v| / |v|)``, which also settles for a dominant complex pair (a lightly
+    damped mode), where ``|J v| / |v|`` oscillates. ``v`` is left normalised.
+    """
+    ni = imp.size
+    norm2 = 0.0
+    for _ in range(2):
+        for a in range(ni):
+            ia = imp[a]
+            acc = 0.0
+            for b in range(ni):
+                acc += jfull[ia, imp[b]] * dsc[b] * v[b]
+            w[a] = acc * rdsc[a]
+        norm2 = 0.0
+        for a in range(ni):
+            v[a] = w[a]
+            norm2 += w[a] * w[a]
+    norm2 = math.sqrt(norm2)
+    if not (norm2 > 0.0 and math.isfinite(norm2)):
+        for a in range(ni):
+            v[a] = 1.0 / math.sqrt(max(ni, 1))
+        return 0.0
+    for a in range(ni):
+        v[a] /= norm2
+    return math.sqrt(norm2)
+
+
+@njit(**_FAST)
 def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out,
-              use_analytic=True):
+              use_analytic=True, method=RODAS4):
     """Integrate problem ``p[0]`` from ``bounds[0]`` to ``bounds[-1]``.
 
     Parameters
@@ -188,6 +254,10 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         Filled with the states at ``t_out``.
     use_analytic : bool
         Use the problem's analytic Jacobian when it has one (else finite differences).
+    method : int
+        :data:`RODAS4` (every step), :data:`AUTO` (Tsitouras 5(4) where the problem is
+        not stiff, Rodas4 where it is, switched with hysteresis) or :data:`TSIT5` (every
+        step explicit: for tests).
 
     Returns
     -------
@@ -199,7 +269,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     stats : ndarray of int, length :data:`N_STATS`
         accepted steps, rejected steps, RHS evaluations, Jacobians, outputs written,
         steps rejected because a stage or the result left the physical domain
-        (:func:`hydroact.solver.domain.actuator_in_domain`; counted among the rejected).
+        (:func:`hydroact.solver.domain.actuator_in_domain`; counted among the rejected),
+        accepted explicit (Tsit5) steps, switches between the methods.
     """
     n = y0.size
     ni = imp.size
@@ -211,7 +282,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     y = y0.copy()
     ynew = y0.copy()
     ytmp = y0.copy()
-    cf = np.zeros((2, n))
+    cf = np.zeros((4, n))
     slope = np.zeros(n)  # derivative of the previous step's continuous extension at its end
     f0 = np.zeros(n)
     fs = np.zeros(n)
@@ -219,9 +290,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     rv = np.zeros(n)
     atol_s = atol.copy()  # the step's absolute tolerances (problem_atol)
     k = np.zeros((6, n))
+    kx = np.zeros((7, n))  # Tsit5's stages (only the active states' entries are read)
     jfull = np.zeros((n, n))
-    # d f_explicit / d y_implicit, transposed so that the stage update runs down
-    # contiguous rows (vectorised, each sum still in a fixed order)
     jeit = np.zeros((max(ni, 1), max(ne, 1)))
     g = np.empty((ni, ni))
     ginv = np.empty((ni, ni))
@@ -236,8 +306,27 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         dsc[a] = scale[imp[a]]
         rdsc[a] = 1.0 / dsc[a]
     ki = np.empty(ni)
+    pv = np.full(ni, 1.0 / math.sqrt(max(ni, 1)))  # power-iteration vector
+    pw = np.empty(ni)
+    act = np.empty(ni + ne, dtype=np.int64)  # the states that evolve
+    for a in range(ni):
+        act[a] = imp[a]
+    for e in range(ne):
+        act[ni + e] = exl[e]
+    frozen = np.ones(n, dtype=np.bool_)
+    for a in range(ni + ne):
+        frozen[act[a]] = False
+    frz = np.nonzero(frozen)[0]  # the states that stay at their initial values
     stats = np.zeros(N_STATS, dtype=np.int64)
     work = np.zeros(max(32, 2 * n))
+    lim = np.empty(N_LIMITS)
+    problem_limits(p, lim)
+    rtol_x = rtol * EXPLICIT_TOL_FACTOR
+    atol_x = atol * EXPLICIT_TOL_FACTOR
+    need_calm = _TO_EXPLICIT  # calm steps asked before the next explicit phase (grows if phases fail)
+    n_phase = 0
+    h_implicit = 0.0  # Rodas4's step when the explicit phase began
+    h_step = 0.0
 
     n_out = t_out.size
     io = 0
@@ -249,6 +338,11 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     h_prev = 0.0  # last accepted step and its error, for the predictive controller
     err_prev = 1.0
     status = SUCCESS
+    explicit = method != RODAS4
+    n_stiff = 0  # consecutive evidence for a switch (hysteresis)
+    n_calm = 0
+    rho = 0.0
+    n_dep = 0
     tseg = 0.0
     nseg = bounds.size - 1
     for s in range(nseg):
@@ -261,6 +355,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         last_rejected = False
         restart = s > 0
         seg_start = True
+        fresh_f = True  # Tsit5 needs f(t, y) evaluated: at a segment start, after a Rodas4 step
         while t < tb:
             if stats[0] + stats[1] >= max_steps:
                 status = MAX_STEPS
@@ -268,41 +363,50 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
             h = min(h, h_max)
             if t + 1.05 * h >= tb:
                 h = tb - t
-            # f and the Jacobian columns of the implicit states at (t, y): analytic
-            # where the problem has it, else forward differences
-            stats[2] += 1
-            if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work, f0)):
-                problem_rhs(t, y, p, tab, tseg, f0)
-                for jj in range(ni):
-                    j = imp[jj]
-                    delta = _SQRT_EPS * max(abs(y[j]), scale[j])
-                    ytmp[j] = y[j] + delta
-                    problem_rhs(t, ytmp, p, tab, tseg, fs)
-                    ytmp[j] = y[j]
-                    inv_d = 1.0 / delta
-                    for i in range(n):
-                        jfull[i, j] = (fs[i] - f0[i]) * inv_d
-                stats[2] += ni
-            # quadratures depend on a few implicit states only: keep those columns
-            n_dep = 0
-            for a in range(ni):
-                ia = imp[a]
-                nonzero = False
-                for e in range(ne):
-                    v = jfull[exl[e], ia]
-                    jeit[n_dep, e] = v
-                    nonzero = nonzero or v != 0.0
-                if nonzero:
-                    dep[n_dep] = a
-                    n_dep += 1
-            if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
-                dt = _SQRT_EPS * max(abs(t), 1e-3)
-                problem_rhs(t + dt, y, p, tab, tseg, fs)
-                inv_dt = 1.0 / dt
-                for i in range(n):
-                    fdt[i] = (fs[i] - f0[i]) * inv_dt
+            if explicit:
+                if fresh_f:
+                    problem_rhs(t, y, p, tab, tseg, f0)
+                    stats[2] += 1
+                    fresh_f = False
+            else:
+                fresh_f = True
+                # f and the Jacobian columns of the implicit states at (t, y): analytic
+                # where the problem has it, else forward differences
                 stats[2] += 1
-            stats[3] += 1
+                if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work, f0)):
+                    problem_rhs(t, y, p, tab, tseg, f0)
+                    for jj in range(ni):
+                        j = imp[jj]
+                        delta = _SQRT_EPS * max(abs(y[j]), scale[j])
+                        ytmp[j] = y[j] + delta
+                        problem_rhs(t, ytmp, p, tab, tseg, fs)
+                        ytmp[j] = y[j]
+                        inv_d = 1.0 / delta
+                        for i in range(n):
+                            jfull[i, j] = (fs[i] - f0[i]) * inv_d
+                    stats[2] += ni
+                # quadratures depend on a few implicit states only: keep those columns
+                n_dep = 0
+                for a in range(ni):
+                    ia = imp[a]
+                    nonzero = False
+                    for e in range(ne):
+                        v = jfull[exl[e], ia]
+                        jeit[n_dep, e] = v
+                        nonzero = nonzero or v != 0.0
+                    if nonzero:
+                        dep[n_dep] = a
+                        n_dep += 1
+                if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
+                    dt = _SQRT_EPS * max(abs(t), 1e-3)
+                    problem_rhs(t + dt, y, p, tab, tseg, fs)
+                    inv_dt = 1.0 / dt
+                    for i in range(n):
+                        fdt[i] = (fs[i] - f0[i]) * inv_dt
+                    stats[2] += 1
+                stats[3] += 1
+                if method == AUTO:
+                    rho = _spectral_radius(jfull, imp, dsc, rdsc, pv, pw)
             if seg_start:
                 # no step before in this segment: the extension must start along f
                 for i in range(n):
@@ -319,126 +423,182 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
 
             accepted = False
             while not accepted:
-                inv_hg = 1.0 / (h * _GAMMA)
-                hg = h * _GAMMA
-                for a in range(ni):
-                    ia = imp[a]
-                    for b in range(ni):
-                        g[a, b] = -jfull[ia, imp[b]]
-                    g[a, a] += inv_hg
-                ok = invert_scaled(g, dsc, rdsc, ginv, piv, dinv)
-                err = math.inf
+                ok = True
                 inside = True
-                if ok:
-                    inv_h = 1.0 / h
-                    for st in range(6):
-                        base = st * (st - 1) // 2
-                        if st == 0:
-                            for i in range(n):
-                                fs[i] = f0[i]
-                        else:
-                            for i in range(n):
-                                ytmp[i] = y[i]
-                            for j in range(st):
-                                aj = _A[base + j]
-                                for i in range(n):
-                                    ytmp[i] += aj * k[j, i]
-                            if not problem_in_domain(ytmp, p, True):
-                                inside = False
-                                break
-                            problem_rhs(t + _ALPHA[st] * h, ytmp, p, tab, tseg, fs)
-                            stats[2] += 1
-                        hgi = h * _GAMMAI[st]
-                        for i in range(n):
-                            rv[i] = fs[i] + hgi * fdt[i]
-                        for j in range(st):
-                            cj = _C[base + j] * inv_h
-                            for i in range(n):
-                                rv[i] += cj * k[j, i]
+                err = math.inf
+                hrho = 0.0
+                if explicit:
+                    err, hrho, inside = tsit5.step(t, h, y, f0, kx, ytmp, ynew, p, lim, tab, tseg, act, frz, imp,
+                                                   atol_x, rtol_x, atol_s, slope, n_err, stats)
+                else:
+                    inv_hg = 1.0 / (h * _GAMMA)
+                    hg = h * _GAMMA
+                    for a in range(ni):
+                        ia = imp[a]
                         for b in range(ni):
-                            bi[b] = rv[imp[b]]
-                        for a in range(ni):
-                            acc = 0.0
+                            g[a, b] = -jfull[ia, imp[b]]
+                        g[a, a] += inv_hg
+                    ok = invert_scaled(g, dsc, rdsc, ginv, piv, dinv)
+                    if ok:
+                        inv_h = 1.0 / h
+                        for st in range(6):
+                            base = st * (st - 1) // 2
+                            if st == 0:
+                                for i in range(n):
+                                    fs[i] = f0[i]
+                            else:
+                                for i in range(n):
+                                    ytmp[i] = y[i]
+                                for j in range(st):
+                                    aj = _A[base + j]
+                                    for i in range(n):
+                                        ytmp[i] += aj * k[j, i]
+                                if not problem_in_domain(ytmp, p, lim, True):
+                                    inside = False
+                                    break
+                                problem_rhs(t + _ALPHA[st] * h, ytmp, p, tab, tseg, fs)
+                                stats[2] += 1
+                            hgi = h * _GAMMAI[st]
+                            for i in range(n):
+                                rv[i] = fs[i] + hgi * fdt[i]
+                            for j in range(st):
+                                cj = _C[base + j] * inv_h
+                                for i in range(n):
+                                    rv[i] += cj * k[j, i]
                             for b in range(ni):
-                                acc += ginv[a, b] * bi[b]
-                            ki[a] = acc
-                        for e in range(ne):
-                            ke[e] = rv[exl[e]]
-                        for a in range(ni):
-                            k[st, imp[a]] = ki[a]
-                        for c in range(n_dep):
-                            ka = ki[dep[c]]
+                                bi[b] = rv[imp[b]]
+                            for a in range(ni):
+                                acc = 0.0
+                                for b in range(ni):
+                                    acc += ginv[a, b] * bi[b]
+                                ki[a] = acc
                             for e in range(ne):
-                                ke[e] += jeit[c, e] * ka
-                        for e in range(ne):
-                            k[st, exl[e]] = ke[e] * hg
-                if ok and inside:
-                    for i in range(n):
-                        ytmp[i] = y[i]
-                        ynew[i] = y[i]
-                    for st in range(6):
-                        mst = _M[st]
+                                ke[e] = rv[exl[e]]
+                            for a in range(ni):
+                                k[st, imp[a]] = ki[a]
+                            for c in range(n_dep):
+                                ka = ki[dep[c]]
+                                for e in range(ne):
+                                    ke[e] += jeit[c, e] * ka
+                            for e in range(ne):
+                                k[st, exl[e]] = ke[e] * hg
+                    if ok and inside:
                         for i in range(n):
-                            ynew[i] += mst * k[st, i]
-                    inside = problem_in_domain(ynew, p, False)
-                if ok and inside:
-                    problem_atol(y, ynew, p, atol, atol_s)
-                    err = 0.0
-                    err_d = 0.0
-                    for i in range(n):
-                        cf[0, i] = (_D2[0] * k[0, i] + _D2[1] * k[1, i] + _D2[2] * k[2, i] + _D2[3] * k[3, i]
-                                    + _D2[4] * k[4, i])
-                        cf[1, i] = (_D3[0] * k[0, i] + _D3[1] * k[1, i] + _D3[2] * k[2, i] + _D3[3] * k[3, i]
-                                    + _D3[4] * k[4, i])
-                        sc = atol_s[i] + rtol * max(abs(y[i]), abs(ynew[i]))
-                        e = k[5, i] / sc
-                        err += e * e
-                        # the continuous extension's start slope against the one the step
-                        # before ended with: a mismatch d moves the middle of the cubic by h d / 8
-                        e = (ynew[i] - y[i] + cf[0, i] - h * slope[i]) / (8.0 * sc)
-                        err_d += e * e
-                    if _DENSE_CONTROL:
-                        err = max(err, err_d)
-                    err = math.sqrt(err / n_err)
-                    if not math.isfinite(err):
-                        err = math.inf
+                            ytmp[i] = y[i]
+                            ynew[i] = y[i]
+                        for st in range(6):
+                            mst = _M[st]
+                            for i in range(n):
+                                ynew[i] += mst * k[st, i]
+                        inside = problem_in_domain(ynew, p, lim, False)
+                    if ok and inside:
+                        problem_atol(y, ynew, p, atol, rtol, atol_s)
+                        err = 0.0
+                        err_d = 0.0
+                        for i in range(n):
+                            cf[0, i] = (_D2[0] * k[0, i] + _D2[1] * k[1, i] + _D2[2] * k[2, i] + _D2[3] * k[3, i]
+                                        + _D2[4] * k[4, i])
+                            cf[1, i] = (_D3[0] * k[0, i] + _D3[1] * k[1, i] + _D3[2] * k[2, i] + _D3[3] * k[3, i]
+                                        + _D3[4] * k[4, i])
+                            sc = atol_s[i] + rtol * max(abs(y[i]), abs(ynew[i]))
+                            e = k[5, i] / sc
+                            err += e * e
+                            # the continuous extension's start slope against the one the step
+                            # before ended with: a mismatch d moves the middle of the cubic by h d / 8
+                            e = (ynew[i] - y[i] + cf[0, i] - h * slope[i]) / (8.0 * sc)
+                            err_d += e * e
+                        if _DENSE_CONTROL:
+                            err = max(err, err_d)
+                        err = math.sqrt(err / n_err)
+                        if not math.isfinite(err):
+                            err = math.inf
                 if not inside:
                     for i in range(n):
                         ytmp[i] = y[i]
                     err = math.inf
                 if err <= 1.0:
                     accepted = True
+                    h_step = h
                     tnew = t + h if t + h < tb else tb
-                    io = _emit(io, t_out, t, h, y, ynew, cf, tnew, y_out)
-                    inv_h = 1.0 / h
-                    for i in range(n):
-                        slope[i] = (ynew[i] - y[i] - cf[0, i] - cf[1, i]) * inv_h
+                    if explicit:
+                        if io < n_out and t_out[io] <= tnew:
+                            tsit5.dense_coefficients(kx, act, cf)
+                            io = tsit5.emit(io, t_out, t, h, y, cf, act, tnew, y_out)
+                        for a in range(act.size):
+                            i = act[a]
+                            slope[i] = kx[6, i]
+                            f0[i] = kx[6, i]  # first same as last
+                        stats[6] += 1
+                    else:
+                        io = _emit(io, t_out, t, h, y, ynew, cf, tnew, y_out)
+                        inv_h = 1.0 / h
+                        for i in range(n):
+                            slope[i] = (ynew[i] - y[i] - cf[0, i] - cf[1, i]) * inv_h
                     for i in range(n):
                         y[i] = ynew[i]
                         ytmp[i] = ynew[i]
                     t = tnew
                     stats[0] += 1
-                    # step control with Gustafsson's predictive correction, as in Hairer's RODAS
                     e_c = max(err, 1e-10)
-                    q = min(1.0 / _FAC_MIN, max(1.0 / _FAC_MAX, e_c ** 0.25 / _SAFETY))
-                    if h_prev > 0.0:
-                        qg = (h_prev / h) * (e_c * e_c / err_prev) ** 0.25 / _SAFETY
-                        qg = min(1.0 / _FAC_MIN, max(1.0 / _FAC_MAX, qg))
-                        q = max(q, qg)
-                    h_prev = h
-                    err_prev = max(e_c, 1e-2)
-                    fac = 1.0 / q
+                    if explicit:
+                        fac = min(_FAC_MAX_EXPLICIT, max(_FAC_MIN, _SAFETY * e_c ** -0.2))
+                    else:
+                        # step control with Gustafsson's predictive correction, as in Hairer's RODAS
+                        q = min(1.0 / _FAC_MIN, max(1.0 / _FAC_MAX, e_c ** 0.25 / _SAFETY))
+                        if h_prev > 0.0:
+                            qg = (h_prev / h) * (e_c * e_c / err_prev) ** 0.25 / _SAFETY
+                            qg = min(1.0 / _FAC_MIN, max(1.0 / _FAC_MAX, qg))
+                            q = max(q, qg)
+                        h_prev = h
+                        err_prev = max(e_c, 1e-2)
+                        fac = 1.0 / q
                     if last_rejected:
                         fac = min(fac, 1.0)
                     h *= fac
                     last_rejected = False
+                    if method == AUTO:
+                        if explicit:
+                            # limited by stability rather than accuracy, or steps so short
+                            # that Rodas4's were cheaper per unit time, repeatedly: switch
+                            n_phase += 1
+                            if hrho > _STIFF_HRHO or h_step * _COST_RATIO < h_implicit:
+                                n_stiff += 1
+                                n_calm = 0
+                            else:
+                                n_calm += 1
+                                if n_calm >= _CALM_RESET:
+                                    n_stiff = 0
+                            if n_stiff >= _TO_IMPLICIT:
+                                explicit = False
+                                n_stiff = 0
+                                n_calm = 0
+                                h_prev = 0.0
+                                stats[7] += 1
+                                # an explicit phase that did not last: ask longer calm next time
+                                need_calm = min(2 * need_calm, 64 * _TO_EXPLICIT) if n_phase < 4 * _TO_IMPLICIT else _TO_EXPLICIT
+                        else:
+                            # Rodas4's next step would be within reach of Tsit5's stability
+                            # (within a factor its lower cost per step pays for): explicit
+                            if h * rho < _CALM_HRHO:
+                                n_calm += 1
+                            else:
+                                n_calm = 0
+                            if n_calm >= need_calm:
+                                explicit = True
+                                n_calm = 0
+                                n_stiff = 0
+                                n_phase = 0
+                                h_implicit = h
+                                if rho > 0.0:
+                                    h = min(h, _SWITCH_HRHO / rho)
+                                stats[7] += 1
                 else:
                     stats[1] += 1
                     if not inside:
                         stats[5] += 1
                         fac = _FAC_DOMAIN
                     elif ok and math.isfinite(err):
-                        fac = max(_FAC_MIN, _SAFETY * err ** -0.25)
+                        fac = max(_FAC_MIN, _SAFETY * err ** (-0.2 if explicit else -0.25))
                     else:
                         fac = 0.1
                     h *= fac
@@ -459,7 +619,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
 
 @njit(parallel=True, cache=True)
 def integrate_batch(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl, rtol, atols, scales, h_init,
-                    h_max, max_steps, order, y_outs, statuses, t_lasts, y_lasts, stats):
+                    h_max, max_steps, order, y_outs, statuses, t_lasts, y_lasts, stats, method=RODAS4):
     """Run :func:`integrate` for each row of ``ps`` in parallel.
 
     ``order`` is a permutation of the rows: the parallel loop walks it in chunks,
@@ -472,7 +632,7 @@ def integrate_batch(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl, rtol,
         b = order[ii]
         st, tl, yl, sts = integrate(
             ps[b], tab, y0s[b], t_out, bounds, imps[b, : n_imp[b]], exls[b, : n_exl[b]], rtol, atols[b], scales[b],
-            h_init, h_max, max_steps, y_outs[b],
+            h_init, h_max, max_steps, y_outs[b], True, method,
         )
         statuses[b] = st
         t_lasts[b] = tl
