@@ -64,7 +64,6 @@ _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 STAGE_WIDTHS = 3.0           # a stage may dip this many cavitation widths below the vapour pressure
 STOP_FORCE_FACTOR = 10.0     # penetration allowed: this many times the largest static one ...
 STOP_TRAVEL_FRACTION = 0.05  # ... or this fraction of the travel, whichever is larger
-FLOOR_RELATIVE = True
 FLOOR_ZONE_WIDTHS = 3.0     # within this many widths of the floor a pressure's tolerance follows its distance
 
 
@@ -144,7 +143,7 @@ def actuator_in_domain(y, p, stage):
 
 
 @njit(**_JIT)
-def actuator_atol(y, ynew, p, atol, rtol, out):
+def actuator_atol(y, ynew, p, atol, rtol, floor_relative, out):
     """Absolute tolerances for the error test of the step ``y -> ynew`` into ``out``.
 
     ``atol`` except for a chamber pressure within :data:`FLOOR_ZONE_WIDTHS`
@@ -154,6 +153,12 @@ def actuator_atol(y, ynew, p, atol, rtol, out):
     a fixed number of pascals, harmless at 1 MPa, changes how long the chamber stays
     cavitated (and so the energies and forces that follow) by an amount that grows
     without bound as ``d -> 0``. Relative to ``d`` it does not.
+
+    With ``floor_relative`` the relative part of the tolerance there refers to ``d``
+    as well (the integrator adds ``rtol |p|``; this subtracts ``rtol (|p| - d)``): the
+    explicit method's error estimate needs it (the cavitating servo's explicit phases
+    ended 2x closer to the converged run), Rodas4's does not (2-9 % more steps at rtol
+    1e-3..1e-5, no closer).
     """
     for i in range(atol.size):
         out[i] = atol[i]
@@ -163,6 +168,6 @@ def actuator_atol(y, ynew, p, atol, rtol, out):
         d = min(y[k], ynew[k]) - pv
         if d < zone:
             out[k] = atol[k] * max(d, 0.0) / zone
-            if FLOOR_RELATIVE:
+            if floor_relative:
                 # the relative part too refers to the distance d, not the absolute pressure
                 out[k] += rtol * (max(d, 0.0) - max(abs(y[k]), abs(ynew[k])))

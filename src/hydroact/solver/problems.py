@@ -81,11 +81,11 @@ def problem_in_domain(y, p, lim, stage):
 
 
 @njit(**_JIT)
-def problem_atol(y, ynew, p, atol, rtol, out):
+def problem_atol(y, ynew, p, atol, rtol, floor_relative, out):
     """Absolute tolerances of the error test of step ``y -> ynew`` of problem ``int(p[0])``
     into ``out``: ``atol``, tightened where the problem says its states need it."""
     if int(p[0]) == ACTUATOR:
-        actuator_atol(y, ynew, p, atol, rtol, out)
+        actuator_atol(y, ynew, p, atol, rtol, floor_relative, out)
     else:
         for i in range(atol.size):
             out[i] = atol[i]

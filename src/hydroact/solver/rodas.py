@@ -492,7 +492,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                                 ynew[i] += mst * k[st, i]
                         inside = problem_in_domain(ynew, p, lim, False)
                     if ok and inside:
-                        problem_atol(y, ynew, p, atol, rtol, atol_s)
+                        problem_atol(y, ynew, p, atol, rtol, False, atol_s)
                         err = 0.0
                         err_d = 0.0
                         for i in range(n):

@@ -190,6 +190,6 @@ def step(t, h, y, f0, k, ytmp, ynew, p, lim, tab, t_seg, act, frz, imp, atol, rt
         k[0, i] = 0.0
     if not attempt(t, h, y, k, ytmp, ynew, p, lim, tab, t_seg, frz, stats):
         return math.inf, 0.0, False
-    problem_atol(y, ynew, p, atol, rtol, atol_s)
+    problem_atol(y, ynew, p, atol, rtol, True, atol_s)
     err, hrho = error_and_stiffness(h, y, ynew, k, ytmp, act, imp, atol_s, rtol, slope, n_err)
     return (err if math.isfinite(err) else math.inf), hrho, True
