@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import compliance, control, design, frequency, pareto, validation
+from . import compliance, control, design, figures, frequency, pareto, validation
 from .context import PaperContext
 from .html import CSS, esc
 
@@ -66,9 +66,14 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
     cfg = read_config(preset, list(overrides))
     ctx = PaperContext(config=cfg, out=out, quick=quick, say=log or (lambda s: None))
     sections: list[str] = []
-    for number, section in enumerate(SECTIONS, start=1):
-        ctx.say(section.PROGRESS)
-        sections.append(f"\n<h2>{number}. {section.TITLE}</h2>\n{section.build(ctx)}")
+    figures.begin()
+    try:
+        for number, section in enumerate(SECTIONS, start=1):
+            ctx.say(section.PROGRESS)
+            sections.append(f"\n<h2>{number}. {section.TITLE}</h2>\n{section.build(ctx)}")
+        body = figures.embed("\n".join(sections))  # waits for the figures drawn in the background
+    finally:
+        figures.begin()
 
     act = cfg.actuator
     is_preset = str(preset) in preset_names() and not Path(str(preset)).exists()
@@ -101,6 +106,6 @@ from our equations (docs/model.md), not from the paper's (unpublished) parameter
 of trends, not of values. All tables are also written as CSV next to this file.</p>
 """
     report = out / "report.html"
-    report.write_text(head + "\n".join(sections) + "\n</body></html>\n", encoding="utf-8")
+    report.write_text(head + body + "\n</body></html>\n", encoding="utf-8")
     ctx.files.append(report)
     return PaperReport(report=report, files=ctx.files, numbers=ctx.numbers, runtime=time.perf_counter() - t_start)

@@ -10,6 +10,7 @@ import pandas as pd
 from ..actuator import Actuator
 from ..experiments import Disturbance
 from ..studies.compliance import compliance_study, plot_compliance, stiffness_grid
+from . import figures
 from .context import PaperContext
 from .html import esc, figure, fmt, table, unsettled_note
 
@@ -164,7 +165,7 @@ def build(ctx: PaperContext) -> str:
     cdf.to_csv(p, index=False)
     files.append(p)
     p_comp = out / "fig4_5_compliance.png"
-    plot_compliance(cdf, p_comp, title=f"{act.name}: performance vs accumulator stiffness")
+    figures.draw(p_comp, plot_compliance, cdf, p_comp, title=f"{act.name}: performance vs accumulator stiffness")
     files.append(p_comp)
     g = cdf[~cdf.rigid]
     rg = cdf[cdf.rigid].iloc[0]

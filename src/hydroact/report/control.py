@@ -17,6 +17,7 @@ from ..studies.control import (
     plot_control_responses,
     plot_improvements,
 )
+from . import figures
 from .context import PaperContext
 from .html import esc, figure, fmt, pct, plural, table, unsettled_note
 
@@ -53,10 +54,10 @@ def build(ctx: PaperContext) -> str:
     forced = [c for c in cc.conditions if "piston.external_force" in c.overrides]
     off = min(forced, key=lambda c: c.overrides["piston.external_force"]).label if forced else cc.conditions[0].label
     p_ctrl = out / "fig6_9_control_responses.png"
-    plot_control_responses(cc, off, p_ctrl)
+    figures.draw(p_ctrl, plot_control_responses, cc, off, p_ctrl)
     files.append(p_ctrl)
     p_imp = out / "control_improvements.png"
-    plot_improvements(cc, p_imp)
+    figures.draw(p_imp, plot_improvements, cc, p_imp)
     files.append(p_imp)
     imp = cc.improvements
     max_opp = (act.stall_force - act.load.stiffness * abs(step.amplitude)) / act.stall_force

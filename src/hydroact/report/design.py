@@ -9,6 +9,7 @@ import pandas as pd
 from ..studies.compliance import plot_compliance
 from ..studies.design import design_compliance
 from .compliance import ComplianceCurve
+from . import figures
 from .context import PaperContext
 from .html import esc, figure, fmt, table, unsettled_note
 
@@ -61,8 +62,8 @@ def build(ctx: PaperContext) -> str:
                 design_text.append(f"<li>{esc(label)}: {esc(d.message()).replace(chr(10), '<br>')}</li>")
     numbers["design"] = design_rows
     if first is not None:
-        plot_compliance(cdf, p_design, title="Design example: " + examples[0][0],
-                        rise_limit=examples[0][1], force_limit=examples[0][2], feasible=first.feasible_range)
+        figures.draw(p_design, plot_compliance, cdf, p_design, title="Design example: " + examples[0][0],
+                     rise_limit=examples[0][1], force_limit=examples[0][2], feasible=first.feasible_range)
         files.append(p_design)
     design_ok = first is not None and first.monotone and len(first.intervals) == 1
     design_verdict = ("The paper's procedure works as described in our model: because the rise time falls and "

@@ -9,6 +9,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from . import figures
+
 __all__ = ["esc", "figure", "table", "fmt", "pct", "ms_text", "plural", "unsettled_note", "CSS"]
 
 
@@ -43,6 +45,8 @@ def figure(path: Path, alt: str) -> str:
     str
         The HTML element.
     """
+    if figures.pending(path):  # still being drawn: embedded when the page is assembled
+        return figures.placeholder(path, esc(alt))
     data = base64.b64encode(Path(path).read_bytes()).decode("ascii")
     return f'<img src="data:image/png;base64,{data}" alt="{esc(alt)}">'
 

@@ -1,0 +1,142 @@
+"""The report's figures drawn in forked processes while its sections go on computing.
+
+Drawing with matplotlib (text layout, rasterising) took about 60 % of a warm ``hydroact
+paper`` on one core while the other waited. :func:`draw` calls a plot function in a
+child process forked at that point (it inherits the data as it is: nothing is pickled)
+and returns at once; :func:`~hydroact.report.html.figure` then leaves a placeholder for
+a PNG not yet written, and :func:`embed` waits for the drawings and puts the images in.
+The figures are the same files, drawn by the same functions. Where ``fork`` is not
+available the drawing runs in place; a drawing that fails in its child is done again in
+place, so its error surfaces as usual.
+"""
+
+from __future__ import annotations
+
+import base64
+import os
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+__all__ = ["begin", "draw", "embed", "pending", "placeholder"]
+
+# the drawings of the current report: PNG path -> (child pid, the call to redo if it fails)
+_JOBS: dict[str, tuple[int, Callable[[], Any]]] = {}
+_MAX_CHILDREN = 3  # drawing processes at once (each holds a copy-on-write image of the report)
+
+
+def begin() -> None:
+    """Start a report: wait for any drawing left from one that stopped early, forget it."""
+    for pid, _ in _JOBS.values():
+        _reap(pid)
+    _JOBS.clear()
+
+
+def _reap(pid: int) -> bool:
+    """Wait for child ``pid``; whether it exited with status 0."""
+    try:
+        _, status = os.waitpid(pid, 0)
+    except ChildProcessError:
+        return False
+    return os.waitstatus_to_exitcode(status) == 0
+
+
+def draw(path: str | Path, plot: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
+    """Call ``plot(*args, **kwargs)``, which writes the PNG ``path``, in a forked child process.
+
+    Parameters
+    ----------
+    path : str or Path
+        The PNG file the call writes.
+    plot : callable
+        A plot function (its figure is not returned to the caller).
+    *args : Any
+        Its positional arguments.
+    **kwargs : Any
+        Its keyword arguments.
+    """
+    key = str(Path(path))
+    if not hasattr(os, "fork"):
+        plot(*args, **kwargs)
+        return
+    while sum(1 for pid, _ in _JOBS.values() if pid > 0) >= _MAX_CHILDREN:
+        oldest = next(k for k, (pid, _) in _JOBS.items() if pid > 0)
+        _finish(oldest)
+    with warnings.catch_warnings():  # Python >= 3.12 warns about forking a process with threads
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # the child: draw, write, leave without running the parent's exit handlers
+        code = 1
+        try:
+            plot(*args, **kwargs)
+            code = 0
+        finally:
+            os._exit(code)
+    _JOBS[key] = (pid, lambda: plot(*args, **kwargs))
+
+
+def _finish(key: str) -> None:
+    pid, redo = _JOBS[key]
+    if pid > 0 and not _reap(pid):
+        redo()  # in place: an error is raised here, with its traceback
+    _JOBS[key] = (0, redo)
+
+
+def pending(path: str | Path) -> bool:
+    """Whether the PNG ``path`` is being drawn by :func:`draw`.
+
+    Parameters
+    ----------
+    path : str or Path
+        A PNG file.
+
+    Returns
+    -------
+    bool
+    """
+    return str(Path(path)) in _JOBS
+
+
+def placeholder(path: str | Path, alt: str) -> str:
+    """The mark :func:`embed` replaces by the ``<img>`` of ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        A PNG file being drawn.
+    alt : str
+        The alternative text, already escaped.
+
+    Returns
+    -------
+    str
+    """
+    return f"<!--hydroact-figure {Path(path)}|{alt}-->"
+
+
+def embed(page: str) -> str:
+    """Wait for every drawing and replace each placeholder in ``page`` by its embedded image.
+
+    Parameters
+    ----------
+    page : str
+        The report's HTML.
+
+    Returns
+    -------
+    str
+        The HTML with the images.
+    """
+    for key in list(_JOBS):
+        _finish(key)
+    for key in _JOBS:
+        start = f"<!--hydroact-figure {key}|"
+        while start in page:
+            i = page.index(start)
+            j = page.index("-->", i)
+            alt = page[i + len(start):j]
+            data = base64.b64encode(Path(key).read_bytes()).decode("ascii")
+            page = page[:i] + f'<img src="data:image/png;base64,{data}" alt="{alt}">' + page[j + 3:]
+    _JOBS.clear()
+    return page
