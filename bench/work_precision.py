@@ -370,8 +370,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=None, help="interleaved timing rounds (default 9, quick 3)")
     ap.add_argument("--only", default=None, help="comma-separated workloads (step,disturbance,servo,square5)")
     ap.add_argument("--solvers", default=None,
-                    help="comma-separated solver families (hydroact,hydroact-auto,numbalsoda,cvode,scipy-lsoda,scipy-radau,"
-                         "rk4-fixed,rodas4-fixed); default all")
+                    help="comma-separated solver families (hydroact,hydroact-auto,numbalsoda,cvode,scipy-lsoda,"
+                         "scipy-radau,rk4-fixed,rodas4-fixed); default all")
     args = ap.parse_args()
     rounds = args.rounds or (3 if args.quick else 9)
     print(f"hydroact work-precision benchmark, python {sys.version.split()[0]}, {rounds} interleaved rounds")

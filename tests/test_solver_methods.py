@@ -151,10 +151,13 @@ def servo_reference():
 @pytest.mark.parametrize("rtol", [1e-2, 1e-3, 1e-5])
 def test_auto_cavitating_servo_within_implied_error(servo_reference, rtol: float) -> None:
     """Explicit phases on the cavitating servo (a few at loose tolerances, where Rodas4's steps lie
-    beyond Tsit5's stability limit; all steps at 1e-5): within 10x rtol x 1 cm of the converged run."""
+    beyond Tsit5's stability limit; most steps at 1e-5, the cavitation episodes on Rodas4): within
+    10x rtol x 1 cm of the converged run. (All explicit at 1e-5, one cavitation episode put the
+    piston 18x that far off.)"""
     act, exp, ref = servo_reference
     r = simulate(act, exp, Tsit5Rodas4(rtol=rtol))
-    assert r.stats.explicit_steps > (0.9 * r.stats.accepted_steps if rtol <= 1e-5 else 0)
+    assert r.stats.explicit_steps > (0.5 * r.stats.accepted_steps if rtol <= 1e-5 else 0)
+    assert r.stats.switches >= 2
     assert np.max(np.abs(r["x"] - ref["x"])) <= 10.0 * rtol * 0.01
     assert min(r.states[:, L.P1].min(), r.states[:, L.P2].min()) > act.fluid.vapour_pressure
 

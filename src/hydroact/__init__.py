@@ -38,8 +38,8 @@ __all__ = [
     "IndependentValves", "InitialState", "Load", "ParameterError", "Piston", "Result", "Rodas4", "RunError",
     "ScipyReference",
     "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave", "SteadyStateError", "Step", "Supply",
-    "SweepError", "Tsit5Rodas4", "UnitError", "UserError", "Valves", "check_convergence", "closed_loop_stability", "linearize",
-    "load_config", "simulate", "simulate_batch", "__version__",
+    "SweepError", "Tsit5Rodas4", "UnitError", "UserError", "Valves", "check_convergence", "closed_loop_stability",
+    "linearize", "load_config", "simulate", "simulate_batch", "__version__",
 ]
 
 if TYPE_CHECKING:

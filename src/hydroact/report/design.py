@@ -8,8 +8,8 @@ import pandas as pd
 
 from ..studies.compliance import plot_compliance
 from ..studies.design import design_compliance
-from .compliance import ComplianceCurve
 from . import figures
+from .compliance import ComplianceCurve
 from .context import PaperContext
 from .html import esc, figure, fmt, table, unsettled_note
 

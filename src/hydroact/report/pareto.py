@@ -11,8 +11,8 @@ from ..metrics import step_info
 from ..simulate import simulate_batch
 from ..studies.compliance import stiffness_grid, with_stiffness
 from ..studies.pareto import pareto_study, plot_pareto
-from .compliance import ComplianceCurve
 from . import figures
+from .compliance import ComplianceCurve
 from .context import PaperContext
 from .html import figure, fmt, table, unsettled_note
 
@@ -50,7 +50,8 @@ def build(ctx: PaperContext) -> str:
     files.append(p)
     p_par = out / "pareto_front.png"
     figures.draw(p_par, plot_pareto, pdf.assign(area_cm2=pdf["accumulators.area"] * 1e4), "stiffness", "area_cm2",
-                 p_par, labels={"area_cm2": "accumulator area [cm²]", "stiffness": "stiffness", "stiffness_unit": "N/m"},
+                 p_par,
+                 labels={"area_cm2": "accumulator area [cm²]", "stiffness": "stiffness", "stiffness_unit": "N/m"},
                  title="Rise time vs disturbance force over accumulator stiffness x accumulator area")
     files.append(p_par)
     front = pdf[pdf.pareto].sort_values("rise_time")

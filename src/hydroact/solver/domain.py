@@ -59,7 +59,10 @@ from ..model.layout import (
     X,
 )
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+# fastmath explicit (False): numba lets a callee without its own setting inherit the caller's
+# (the integrator's FMA contraction), so its compiled code, and what the cache keeps, would
+# depend on which caller compiled it first
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 STAGE_WIDTHS = 3.0           # a stage may dip this many cavitation widths below the vapour pressure
 STOP_FORCE_FACTOR = 10.0     # penetration allowed: this many times the largest static one ...
@@ -67,7 +70,9 @@ STOP_TRAVEL_FRACTION = 0.05  # ... or this fraction of the travel, whichever is 
 FLOOR_ZONE_WIDTHS = 3.0     # within this many widths of the floor a pressure's tolerance follows its distance
 
 
-N_LIMITS = 8  # stage floor, result floor, piston low/high, accumulator 1 low/high, accumulator 2 low/high
+# stage floor, result floor, piston low/high, accumulator 1 low/high, accumulator 2 low/high,
+# top of the near-floor zone
+N_LIMITS = 9
 
 
 @njit(**_JIT)
@@ -78,7 +83,8 @@ def actuator_limits(p, lim):
     lowest pressure a trial stage may reach (:data:`STAGE_WIDTHS` widths below the
     vapour pressure), ``lim[1]`` the vapour pressure (a step's result must stay above
     it), ``lim[2:4]`` the piston's, ``lim[4:6]`` and ``lim[6:8]`` the accumulators'
-    positions allowed (``-inf, inf`` where no limit applies).
+    positions allowed (``-inf, inf`` where no limit applies), ``lim[8]`` the top of the
+    near-floor zone (:data:`FLOOR_ZONE_WIDTHS` widths above the vapour pressure).
     """
     pv = p[K_PVAP]
     lim[0] = pv - STAGE_WIDTHS * p[K_PCAVW]
@@ -104,6 +110,7 @@ def actuator_limits(p, lim):
                 hi = a_hi + allowed
         lim[4 + 2 * m] = lo
         lim[5 + 2 * m] = hi
+    lim[8] = pv + FLOOR_ZONE_WIDTHS * p[K_PCAVW]
 
 
 @njit(inline="always", **_JIT)
@@ -115,6 +122,18 @@ def within_limits(y, lim, stage):
         return False
     return ((lim[2] <= y[X] <= lim[3]) and (lim[4] <= y[XA1] <= lim[5])
             and (lim[6] <= y[XA2] <= lim[7]))
+
+
+@njit(inline="always", **_JIT)
+def near_floor(y, lim):
+    """Whether a chamber pressure of ``y`` lies in the near-floor zone of :func:`actuator_limits`.
+
+    There a chamber is cavitating or about to: its pressure's effect on the motion goes
+    as one over its distance from the floor (:func:`actuator_atol`), which the explicit
+    method's error estimate does not follow (the cavitating servo at rtol 1e-5, all
+    explicit: 18x the tolerance-implied position error, from one cavitation episode).
+    """
+    return y[P1] < lim[8] or y[P2] < lim[8]
 
 
 @njit(**_JIT)

@@ -14,11 +14,14 @@ from numba import njit
 
 from ..model.jacobian import actuator_jacobian, actuator_time_derivative
 from ..model.rhs import rhs as actuator_rhs
-from .domain import N_LIMITS, actuator_atol, actuator_limits, within_limits
+from .domain import actuator_atol, actuator_limits, near_floor, within_limits
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+# fastmath explicit (False): numba lets a callee without its own setting inherit the caller's
+# (the integrator's FMA contraction), so its compiled code, and what the cache keeps, would
+# depend on which caller compiled it first
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 ACTUATOR = 0
 PROTHERO_ROBINSON = 1   # y' = lam (y - sin t) + cos t, exact y = sin t;  p[1] = lam
@@ -78,6 +81,15 @@ def problem_in_domain(y, p, lim, stage):
     if int(p[0]) == ACTUATOR:
         return within_limits(y, lim, stage)
     return True
+
+
+@njit(inline="always", **_JIT)
+def problem_near_floor(y, p, lim):
+    """Whether ``y`` is in a phase problem ``int(p[0])`` wants run implicitly (an actuator chamber
+    near its cavitation floor), ``lim`` from :func:`problem_limits`."""
+    if int(p[0]) == ACTUATOR:
+        return near_floor(y, lim)
+    return False
 
 
 @njit(**_JIT)

@@ -38,20 +38,24 @@ import numpy as np
 from numba import njit, prange
 
 from . import tsit5
+from .domain import N_LIMITS
 from .linalg import invert_scaled
 from .problems import (
-    N_LIMITS,
     problem_atol,
     problem_in_domain,
     problem_jacobian,
     problem_limits,
+    problem_near_floor,
     problem_rhs,
     problem_time_derivative,
 )
 
 # error_model "numpy": no zero-division check on every division (inf/nan instead,
 # caught by the error test)
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+# fastmath explicit (False): numba lets a callee without its own setting inherit the caller's
+# (the integrator's FMA contraction), so its compiled code, and what the cache keeps, would
+# depend on which caller compiled it first
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 # no "reassoc": sums are then evaluated in source order in every compiled
 # specialisation, so a run inside simulate_batch gives bit-for-bit what simulate()
 # gives (sweeps compare and resume tables exactly); no "nnan"/"ninf", so the
@@ -113,8 +117,9 @@ _FAC_MAX_EXPLICIT = 10.0
 # before the phase over _COST_RATIO (Rodas4 was cheaper per unit time); Rodas4 -> Tsit5
 # after need_calm accepted steps whose next step has h rho < _CALM_HRHO (Tsit5 stable at
 # about that step), entering at h rho <= _SWITCH_HRHO; need_calm starts at _TO_EXPLICIT and
-# doubles after each explicit phase that did not last. Thresholds chosen on the workloads of
-# bench/work_precision.py (docs/model.md, "Methods").
+# doubles after each explicit phase that did not last. A chamber near its cavitation floor
+# (solver.domain.near_floor) runs on Rodas4: at once from Tsit5, and no calm steps count
+# there. Thresholds chosen on the workloads of bench/work_precision.py.
 _STIFF_HRHO = 0.95 * tsit5.STABILITY_RADIUS
 _CALM_RESET = 6
 _TO_IMPLICIT = 8
@@ -561,7 +566,11 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                             # limited by stability rather than accuracy, or steps so short
                             # that Rodas4's were cheaper per unit time, repeatedly: switch
                             n_phase += 1
-                            if hrho > _STIFF_HRHO or h_step * _COST_RATIO < h_implicit:
+                            floor = problem_near_floor(y, p, lim)
+                            if floor:
+                                n_stiff = _TO_IMPLICIT  # a cavitation phase: Rodas4 at once
+                                n_calm = 0
+                            elif hrho > _STIFF_HRHO or h_step * _COST_RATIO < h_implicit:
                                 n_stiff += 1
                                 n_calm = 0
                             else:
@@ -575,11 +584,16 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                                 h_prev = 0.0
                                 stats[7] += 1
                                 # an explicit phase that did not last: ask longer calm next time
-                                need_calm = min(2 * need_calm, 64 * _TO_EXPLICIT) if n_phase < 4 * _TO_IMPLICIT else _TO_EXPLICIT
+                                if floor:
+                                    pass  # not a failed guess of stiffness: no longer calm asked
+                                elif n_phase < 4 * _TO_IMPLICIT:
+                                    need_calm = min(2 * need_calm, 64 * _TO_EXPLICIT)
+                                else:
+                                    need_calm = _TO_EXPLICIT
                         else:
                             # Rodas4's next step would be within reach of Tsit5's stability
                             # (within a factor its lower cost per step pays for): explicit
-                            if h * rho < _CALM_HRHO:
+                            if h * rho < _CALM_HRHO and not problem_near_floor(y, p, lim):
                                 n_calm += 1
                             else:
                                 n_calm = 0
@@ -617,7 +631,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     return status, t, y, stats
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, fastmath=False)
 def integrate_batch(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl, rtol, atols, scales, h_init,
                     h_max, max_steps, order, y_outs, statuses, t_lasts, y_lasts, stats, method=RODAS4):
     """Run :func:`integrate` for each row of ``ps`` in parallel.
