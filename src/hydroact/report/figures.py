@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import base64
 import os
+import signal
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -24,22 +26,39 @@ __all__ = ["begin", "draw", "embed", "pending", "placeholder"]
 # the drawings of the current report: PNG path -> (child pid, the call to redo if it fails)
 _JOBS: dict[str, tuple[int, Callable[[], Any]]] = {}
 _MAX_CHILDREN = 3  # drawing processes at once (each holds a copy-on-write image of the report)
+CHILD_TIMEOUT = 120.0  # s a drawing may take before it is killed and drawn in place
 
 
 def begin() -> None:
     """Start a report: wait for any drawing left from one that stopped early, forget it."""
     for pid, _ in _JOBS.values():
-        _reap(pid)
+        if pid > 0:  # 0: finished (waitpid(0) would wait for any child of the process)
+            _reap(pid)
     _JOBS.clear()
 
 
 def _reap(pid: int) -> bool:
-    """Wait for child ``pid``; whether it exited with status 0."""
+    """Wait for child ``pid`` up to :data:`CHILD_TIMEOUT` (then kill it); whether it exited with status 0.
+
+    A forked child of a process with threads (numba's workers, say) could in principle
+    inherit a lock held by one of them and hang: it is then killed and its figure drawn
+    again in place, rather than the report waiting for ever.
+    """
+    deadline = time.monotonic() + CHILD_TIMEOUT
+    delay = 1e-3
     try:
-        _, status = os.waitpid(pid, 0)
+        while True:
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                return os.waitstatus_to_exitcode(status) == 0
+            if time.monotonic() > deadline:
+                os.kill(pid, signal.SIGKILL)
+                os.waitpid(pid, 0)
+                return False
+            time.sleep(delay)
+            delay = min(2 * delay, 0.02)
     except ChildProcessError:
         return False
-    return os.waitstatus_to_exitcode(status) == 0
 
 
 def draw(path: str | Path, plot: Callable[..., Any], *args: Any, **kwargs: Any) -> None:

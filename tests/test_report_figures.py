@@ -1,0 +1,79 @@
+"""The report's figures drawn in forked children: same files, placeholders filled, failures surfaced."""
+
+from __future__ import annotations
+
+import base64
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from hydroact.report import figures
+from hydroact.report.html import figure
+
+PNG = b"\x89PNG\r\n\x1a\n" + bytes(range(256))
+
+
+def write_png(path: Path, payload: bytes) -> None:
+    path.write_bytes(payload)
+
+
+def fail_in_child_only(path: Path, parent: int) -> None:
+    if os.getpid() != parent:
+        raise RuntimeError("drawing failed")
+    path.write_bytes(PNG)
+
+
+def hang_in_child_only(path: Path, parent: int) -> None:
+    if os.getpid() != parent:
+        time.sleep(60)
+    path.write_bytes(PNG)
+
+
+def always_fail(path: Path) -> None:
+    raise ValueError("broken plot")
+
+
+@pytest.fixture(autouse=True)
+def clean_jobs():
+    figures.begin()
+    yield
+    figures.begin()
+
+
+def test_drawn_files_are_embedded_where_the_page_asked_for_them(tmp_path: Path) -> None:
+    paths = [tmp_path / f"f{i}.png" for i in range(5)]  # more than run at once
+    for i, p in enumerate(paths):
+        figures.draw(p, write_png, p, PNG + bytes([i]))
+    page = "\n".join(figure(p, f"figure <{i}>") for i, p in enumerate(paths))
+    out = figures.embed(page)
+    assert "hydroact-figure" not in out
+    for i, p in enumerate(paths):
+        assert p.read_bytes() == PNG + bytes([i])
+        data = base64.b64encode(PNG + bytes([i])).decode("ascii")
+        assert f'<img src="data:image/png;base64,{data}" alt="figure &lt;{i}&gt;">' in out
+    assert not figures.pending(paths[0])
+
+
+def test_a_drawing_that_fails_in_its_child_is_redone_in_place(tmp_path: Path) -> None:
+    p = tmp_path / "f.png"
+    figures.draw(p, fail_in_child_only, p, os.getpid())
+    out = figures.embed(figure(p, "f"))
+    assert p.read_bytes() == PNG and base64.b64encode(PNG).decode("ascii") in out
+
+
+def test_a_drawing_that_fails_everywhere_raises_its_error(tmp_path: Path) -> None:
+    p = tmp_path / "f.png"
+    figures.draw(p, always_fail, p)
+    with pytest.raises(ValueError, match="broken plot"):
+        figures.embed(figure(p, "f"))
+
+
+def test_a_drawing_that_hangs_is_killed_and_redone_in_place(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(figures, "CHILD_TIMEOUT", 0.5)
+    p = tmp_path / "f.png"
+    t0 = time.monotonic()
+    figures.draw(p, hang_in_child_only, p, os.getpid())
+    out = figures.embed(figure(p, "f"))
+    assert time.monotonic() - t0 < 30.0 and p.read_bytes() == PNG and "hydroact-figure" not in out
