@@ -1,8 +1,8 @@
 """Verification of the component physics in :mod:`hydroact.physics`.
 
 Every expected value below is either a closed-form formula evaluated here with
-NumPy/math, or a published number from /work/shared/reference/engineering-facts.md
-(Hopsan's 4/3-valve component test; Merritt's valve coefficients). None of them is
+NumPy/math, or a published number (Hopsan's 4/3-valve component test; Merritt's
+valve coefficients). None of them is
 hydroact output pasted back.
 """
 
