@@ -7,6 +7,7 @@ Run (needs the optional dependency: ``pip install -e ".[mutation]"``)::
     python tools/mutation.py cosmic --sample 60     # cosmic-ray over the core modules, 60 sampled mutants
     python tools/mutation.py cosmic --tests-from REV --sample 60   # the same mutants against older tests
     python tools/mutation.py score SESSION.sqlite   # score of a (kept, possibly interrupted) run
+    python tools/mutation.py compare BEFORE.sqlite AFTER.sqlite   # paired scores of two runs on one source
 
 Everything runs in a throw-away copy of the working tree (the source is mutated in
 place there, never here). The compiled core is run with ``NUMBA_DISABLE_JIT=1``: with
@@ -88,6 +89,10 @@ def make_copy(tests_from: str | None) -> Path:
             shutil.rmtree(dest / sub)
             tar = subprocess.run(["git", "archive", tests_from, sub], cwd=ROOT, check=True, capture_output=True).stdout
             subprocess.run(["tar", "-x", "-C", str(dest)], input=tar, check=True)
+        # older tests without the shared hypothesis profiles get them: derandomised and no deadline
+        # (plain Python is slow), so their verdicts are reproducible; this adds no check
+        if not (dest / "tests" / "conftest.py").exists() and (ROOT / "tests" / "conftest.py").exists():
+            shutil.copy2(ROOT / "tests" / "conftest.py", dest / "tests" / "conftest.py")
     return dest
 
 
@@ -138,7 +143,9 @@ def named(args: argparse.Namespace) -> None:
         print(f"{verdict}: {name} ({wall:.0f} s; {len(failed)} failing tests)")
         for f in failed:
             print(f"    {f}")
-    if not args.keep:
+    if args.keep:
+        print(f"kept: {copy}")
+    else:
         shutil.rmtree(copy)
     if missing:
         sys.exit(f"{missing} named mutation(s) could not be applied")
@@ -178,8 +185,54 @@ def cosmic(args: argparse.Namespace) -> None:
     out.write_text(report, encoding="utf-8")
     print(summarise(session))
     print(f"full report (survivors with their diffs): {out}")
-    if not args.keep:
+    if args.keep:
+        print(f"kept: {copy} (session: {session})")
+    else:
         shutil.rmtree(copy)
+
+
+def _outcomes(session: Path) -> dict[tuple[tuple[Any, ...], ...], tuple[bool, str]]:
+    """(killed, diff) of every mutant that ran to a verdict, by what it mutates."""
+    from cosmic_ray.work_db import use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    with use_db(str(session)) as db:
+        return {_mutation_key(w): (r.test_outcome == TestOutcome.KILLED, r.diff or "")
+                for w, r in db.completed_work_items
+                if r.worker_outcome != WorkerOutcome.SKIPPED
+                and r.test_outcome in (TestOutcome.KILLED, TestOutcome.SURVIVED)}
+
+
+def _score(killed: int, n: int) -> str:
+    p = killed / max(n, 1)
+    return f"{killed}/{n} = {100 * p:.1f} % +- {100 * math.sqrt(p * (1 - p) / max(n, 1)):.1f} %"
+
+
+def compare(before: Path, after: Path) -> str:
+    """Paired scores of two runs on the same source (e.g. older tests and the current ones).
+
+    Only mutants with a verdict in both runs count (an interrupted run has run a random
+    part of its sample). The standard error of the difference is the paired one,
+    ``sqrt(b + c - (b - c)^2 / n) / n`` with ``b``, ``c`` the mutants only one run kills.
+    """
+    a, b = _outcomes(before), _outcomes(after)
+    common = sorted(set(a) & set(b))
+    n = len(common)
+    ka = sum(a[k][0] for k in common)
+    kb = sum(b[k][0] for k in common)
+    only_b = [k for k in common if b[k][0] and not a[k][0]]
+    only_a = [k for k in common if a[k][0] and not b[k][0]]
+    d, s = len(only_b), len(only_a)
+    se = math.sqrt(max(d + s - (d - s) ** 2 / max(n, 1), 0.0)) / max(n, 1)
+    lines = [f"{n} mutants with a verdict in both runs ({len(a)} and {len(b)} in each)",
+             f"before: {_score(ka, n)} (binomial standard error)", f"after:  {_score(kb, n)}",
+             (f"difference: {100 * (kb - ka) / max(n, 1):+.1f} % +- {100 * se:.1f} % (paired); "
+              f"killed only after: {d}, only before: {s}")]
+    for title, keys in (("killed only by the after run", only_b), ("killed only by the before run", only_a),
+                        ("survived the after run", [k for k in common if not b[k][0]])):
+        lines.append(f"--- {title}: {len(keys)}")
+        lines += [f"{k[0][0]}:{k[0][2][0]} {k[0][3]}\n{textwrap.indent(b[k][1].strip(), '    ')}" for k in keys]
+    return "\n".join(lines)
 
 
 def summarise(session: Path) -> str:
@@ -238,6 +291,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="what", required=True)
     sub.add_parser("score").add_argument("session", help="session.sqlite of a run kept with --keep")
+    p = sub.add_parser("compare")
+    p.add_argument("before", help="session.sqlite of the first run (e.g. --tests-from an older revision)")
+    p.add_argument("after", help="session.sqlite of the second run, same source")
     for name in ("named", "cosmic"):
         p = sub.add_parser(name)
         p.add_argument("--tests-from", help="git revision whose tests/ and bench/ to use (e.g. to score older tests)")
@@ -253,6 +309,8 @@ def main() -> None:
     args = ap.parse_args()
     if args.what == "score":
         print(summarise(Path(args.session)))
+    elif args.what == "compare":
+        print(compare(Path(args.before), Path(args.after)))
     else:
         named(args) if args.what == "named" else cosmic(args)
 
