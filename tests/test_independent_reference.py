@@ -227,9 +227,11 @@ def test_trajectories_agree(runs: dict, label: str, act: h.Actuator, exp) -> Non
             assert d.max() < TOL, f"{n}: {d.max():.3g} scales"
         else:
             assert d.max() < TOL_AFTER_CAVITATION, f"{n}: {d.max():.3g} scales"
-    # the first outputs read come from the light path (the metrics' cheap outputs)
-    for n in ("x_command", "force_command", "force_actuator", "force_load", "flow_s1", "flow_r2", "area_s1",
-              "valve_command"):
+    # every output; the first ones read come from the light path (the metrics' cheap outputs). Sizes per
+    # family: a closed edge's leak-sized area (1e-11 m^2) is compared to the open ones, not to itself
+    light = ("x_command", "force_command", "force_actuator", "force_load")
+    for n in (*light, *(n for n in L.OUTPUT_NAMES if n not in light)):
         ref_out = rf[n][before]
-        size = max(float(np.max(np.abs(ref_out))), 1e-300)
+        family = [m for m in L.OUTPUT_NAMES if m.split("_")[0] == n.split("_")[0]] if "_" in n else [n]
+        size = max(max(float(np.max(np.abs(rf[m][before]))) for m in family), 1e-300)
         assert np.max(np.abs(hy[n][before] - ref_out)) <= TOL * size, n

@@ -146,3 +146,54 @@ def test_disturbance_metric_window_on_a_synthetic_force() -> None:
     assert metrics.max_disturbance_force(sig) == pytest.approx(300.0, rel=1e-12)
     assert metrics.max_disturbance_force(sig, window="all") == pytest.approx(500.0, rel=1e-12)
     assert metrics.max_disturbance_force(sig, signal="force_load") == pytest.approx(150.0, rel=1e-12)
+
+
+# ----------------------------------------------------------------------------- definitions at their edges
+# (gaps a mutation sample found)
+# - An ideal step response (the position takes the commanded value at the first sample of the
+#   step): inside the settling band throughout, so the settling time is 0; the 10 % and 90 %
+#   crossings are linearly interpolated between the last sample before the step and the first
+#   one after it, so the rise time is 0.8 of a sample.
+# - The oscillation verdict of :func:`hydroact.metrics.settling`: "a signal that reverses
+#   direction by more than its band three or more times" in the final window oscillates. A
+#   decaying zigzag with extremes 0 -> +5L -> -4L -> +3L -> -2L (L the band) reverses three
+#   times, each by more than L; stopped at +3L it reverses twice and only "still moves".
+
+_DT = 1e-3
+
+
+@pytest.mark.parametrize("x0, amp", [(0.0, 0.01), (0.004, -0.007)])
+def test_an_ideal_step_settles_at_once(x0: float, amp: float) -> None:
+    t = np.arange(0, 101) * _DT
+    ts = 0.02
+    x = np.where(t >= ts - 1e-12, x0 + amp, x0)
+    exp = h.Step(amplitude=amp, start_time=ts, duration=0.1, sample_time=_DT)
+    info = metrics.step_info(_Signals(t, exp, x=x, x_command=x.copy()))
+    assert info.settling_time == 0.0
+    assert info.overshoot == 0.0
+    assert info.rise_time == pytest.approx(0.8 * _DT, rel=1e-9)
+
+
+def _zigzag(extremes: tuple[float, ...]) -> _Signals:
+    """A 10 mm first-order step (tau 10 ms, at rest long before the final window), then a zigzag through
+    ``extremes`` (in bands) in the final window."""
+    t = np.arange(0, 401) * _DT
+    amp = 0.01
+    band = metrics.SETTLING_BAND * amp  # the position band: 2 % of the commanded change
+    window_start = t[-1] - metrics.SETTLING_WINDOW * t[-1]
+    knots = np.linspace(window_start + 5 * _DT, t[-1], len(extremes))
+    x = amp * (1 - np.exp(-t / 0.01)) + band * np.interp(t, knots, extremes)
+    n = t.size
+    exp = h.Step(amplitude=amp, duration=float(t[-1]), sample_time=_DT)
+    return _Signals(t, exp, x=x, x_command=np.full(n, amp), p1=np.full(n, 8e6), p2=np.full(n, 8e6),
+                    valve_s1=np.zeros(n))
+
+
+def test_three_reversals_beyond_the_band_oscillate() -> None:
+    s = metrics.settling(_zigzag((0.0, 5.0, -4.0, 3.0, -2.0)))
+    assert not s.settled and s.oscillating and "position oscillates" in s.reason
+
+
+def test_two_reversals_only_still_move() -> None:
+    s = metrics.settling(_zigzag((0.0, 5.0, -4.0, 3.0)))
+    assert not s.settled and not s.oscillating and "position still moves" in s.reason

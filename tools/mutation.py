@@ -8,6 +8,7 @@ Run (needs the optional dependency: ``pip install -e ".[mutation]"``)::
     python tools/mutation.py cosmic --tests-from REV --sample 60   # the same mutants against older tests
     python tools/mutation.py score SESSION.sqlite   # score of a (kept, possibly interrupted) run
     python tools/mutation.py compare BEFORE.sqlite AFTER.sqlite   # paired scores of two runs on one source
+    python tools/mutation.py recheck AFTER.sqlite --tests tests/test_settling.py   # survivors against other tests
 
 Everything runs in a throw-away copy of the working tree (the source is mutated in
 place there, never here). The compiled core is run with ``NUMBA_DISABLE_JIT=1``: with
@@ -21,13 +22,16 @@ small control-law closed form. ``--sample N`` keeps a seeded random sample of th
 mutants: the first N of a seeded permutation of the mutants ordered by what they
 mutate, so the same source and seed give the same mutants (scores of different tests on
 them are paired) and a larger N extends a smaller one. ``named --jit`` runs the named
-mutations through the compiled model (a fresh numba cache per mutation) on the test
-files given with ``--tests``, e.g. the long integrations the subset leaves out.
+mutations through the compiled model on the test files given with ``--tests``, e.g. the
+long integrations the subset leaves out (the numba cache is dropped around each mutant of
+a compiled module; mutants of plain-Python modules reuse it). ``recheck`` runs every
+survivor of a kept session the same way.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import random
@@ -37,6 +41,7 @@ import sys
 import tempfile
 import textwrap
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -49,10 +54,13 @@ SUBSET = [
     "tests/test_independent_reference.py",
     "tests/test_closed_forms.py",
     "tests/test_commands.py",
+    "tests/test_settling.py",
+    "tests/test_model_gaps.py",
 ]
-# what the subset leaves out: long integrations (minutes in plain Python)
+# what the subset leaves out: long integrations (minutes in plain Python), the design studies of test_settling
 DESELECT = ("not square_wave and not metrics_agree and not trajectories_agree and not unimportable "
-            "and not (test_closed_forms and not flow_matched_gain)")
+            "and not (test_closed_forms and not flow_matched_gain) "
+            "and not (test_settling and (unsettled or time_limits or damping_ratio))")
 
 #: issue 13's four mutations and two found by sampling, each (name, file, text, replacement)
 NAMED = [
@@ -110,9 +118,11 @@ def test_command(copy: Path, stop_first: bool, tests: list[str] | None = None) -
             *select]
 
 
-def run_subset(copy: Path, stop_first: bool = False, tests: list[str] | None = None,
-               jit: bool = False) -> tuple[int, list[str], float]:
-    if jit:  # numba keys its cache on each function's own file: callers of a mutated module would stay stale
+def run_subset(copy: Path, stop_first: bool = False, tests: list[str] | None = None, jit: bool = False,
+               mutated: Path | None = None) -> tuple[int, list[str], float]:
+    """Run the tests in the copy: exit code, failing test ids, wall time [s]."""
+    if jit and mutated is not None and "numba" in mutated.read_text(encoding="utf-8"):
+        # numba keys its cache on each function's own file: callers of a mutated compiled module would stay stale
         for f in [*copy.rglob("*.nbi"), *copy.rglob("*.nbc")]:
             f.unlink()
     t0 = time.perf_counter()
@@ -122,10 +132,32 @@ def run_subset(copy: Path, stop_first: bool = False, tests: list[str] | None = N
     return out.returncode, failed, time.perf_counter() - t0
 
 
+def _run_mutant(copy: Path, path: Path, mutate: Callable[[], object], label: str, args: argparse.Namespace,
+                stop_first: bool = True) -> None:
+    """Mutate ``path`` (with ``mutate()``), run the tests, restore it, print the verdict and the failing tests."""
+    text = path.read_text(encoding="utf-8")
+    mutate()
+    code, failed, wall = run_subset(copy, stop_first=stop_first, tests=args.tests, jit=args.jit, mutated=path)
+    path.write_text(text, encoding="utf-8")
+    if args.jit and "numba" in text:  # drop the mutant's compiled code: the next run recompiles the original
+        for f in [*copy.rglob("*.nbi"), *copy.rglob("*.nbc")]:
+            f.unlink()
+    print(f"{'KILLED' if code != 0 else 'SURVIVED'}: {label} ({wall:.0f} s; {len(failed)} failing tests)", flush=True)
+    for f in failed:
+        print(f"    {f}")
+
+
+def _done_with(copy: Path, keep: bool) -> None:
+    if keep:
+        print(f"kept: {copy}")
+    else:
+        shutil.rmtree(copy)
+
+
 def named(args: argparse.Namespace) -> None:
     copy = make_copy(args.tests_from)
     code, failed, wall = run_subset(copy, tests=args.tests, jit=args.jit)
-    print(f"unmutated: exit {code}, {wall:.0f} s" + (f", failing: {failed}" if failed else ""))
+    print(f"unmutated: exit {code}, {wall:.0f} s" + (f", failing: {failed}" if failed else ""), flush=True)
     if code != 0:
         sys.exit("the unmutated tests must pass")
     missing = 0
@@ -136,19 +168,36 @@ def named(args: argparse.Namespace) -> None:
             print(f"NOT APPLIED: {name}: the text to mutate is not in {file} exactly once (update NAMED)")
             missing += 1
             continue
-        path.write_text(text.replace(old, new), encoding="utf-8")
-        code, failed, wall = run_subset(copy, tests=args.tests, jit=args.jit)
-        path.write_text(text, encoding="utf-8")
-        verdict = "KILLED" if code != 0 else "SURVIVED"
-        print(f"{verdict}: {name} ({wall:.0f} s; {len(failed)} failing tests)")
-        for f in failed:
-            print(f"    {f}")
-    if args.keep:
-        print(f"kept: {copy}")
-    else:
-        shutil.rmtree(copy)
+        _run_mutant(copy, path, functools.partial(path.write_text, text.replace(old, new), encoding="utf-8"), name,
+                    args, stop_first=False)
+    _done_with(copy, args.keep)
     if missing:
         sys.exit(f"{missing} named mutation(s) could not be applied")
+
+
+def recheck(args: argparse.Namespace) -> None:
+    """Each survivor of a kept session against other tests (e.g. the long integrations, ``--jit``)."""
+    from cosmic_ray.work_db import use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    with use_db(str(args.session)) as db:
+        survivors = sorted((_mutation_key(w), w) for w, r in db.completed_work_items
+                           if r.worker_outcome != WorkerOutcome.SKIPPED and r.test_outcome == TestOutcome.SURVIVED)
+    copy = make_copy(None)
+    code, failed, wall = run_subset(copy, tests=args.tests, jit=args.jit)
+    print(f"unmutated: exit {code}, {wall:.0f} s" + (f", failing: {failed}" if failed else ""), flush=True)
+    if code != 0:
+        sys.exit("the unmutated tests must pass")
+    done = Path(args.skip).read_text(encoding="utf-8") if args.skip else ""
+    for _, item in survivors:
+        (m,) = item.mutations
+        label = f"{m.module_path}:{m.start_pos[0]} {m.operator_name} #{m.occurrence}"
+        if f" {label} (" in done:  # rechecked by an earlier, interrupted or partial recheck
+            continue
+        cmd = [_exe("cosmic-ray"), "apply", str(m.module_path), m.operator_name, str(m.occurrence)]
+        _run_mutant(copy, copy / m.module_path,
+                    functools.partial(subprocess.run, cmd, cwd=copy, check=True, capture_output=True), label, args)
+    _done_with(copy, args.keep)
 
 
 def cosmic(args: argparse.Namespace) -> None:
@@ -231,7 +280,7 @@ def compare(before: Path, after: Path) -> str:
     for title, keys in (("killed only by the after run", only_b), ("killed only by the before run", only_a),
                         ("survived the after run", [k for k in common if not b[k][0]])):
         lines.append(f"--- {title}: {len(keys)}")
-        lines += [f"{k[0][0]}:{k[0][2][0]} {k[0][3]}\n{textwrap.indent(b[k][1].strip(), '    ')}" for k in keys]
+        lines += [f"{k[0][0]}:{k[0][1][0]} {k[0][3]}\n{textwrap.indent(b[k][1].strip(), '    ')}" for k in keys]
     return "\n".join(lines)
 
 
@@ -298,9 +347,14 @@ def main() -> None:
         p = sub.add_parser(name)
         p.add_argument("--tests-from", help="git revision whose tests/ and bench/ to use (e.g. to score older tests)")
         p.add_argument("--keep", action="store_true", help="keep the temporary copy")
-    p = sub.choices["named"]
-    p.add_argument("--tests", nargs="+", help="test files (or node ids) to run instead of the subset")
-    p.add_argument("--jit", action="store_true", help="compile the model (fresh numba cache per mutation)")
+    p = sub.add_parser("recheck")
+    p.add_argument("session", help="session.sqlite of a run kept with --keep (same source as this tree)")
+    p.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    p.add_argument("--skip", help="output of an earlier recheck: the survivors it reports are not run again")
+    for name in ("named", "recheck"):
+        p = sub.choices[name]
+        p.add_argument("--tests", nargs="+", help="test files (or node ids) to run instead of the subset")
+        p.add_argument("--jit", action="store_true", help="compile the model (numba cache dropped around mutants of compiled modules)")
     p = sub.choices["cosmic"]
     p.add_argument("--modules", nargs="+", default=MODULES)
     p.add_argument("--sample", type=int, default=0, help="run only this many randomly chosen mutants (0 = all)")
@@ -312,7 +366,7 @@ def main() -> None:
     elif args.what == "compare":
         print(compare(Path(args.before), Path(args.after)))
     else:
-        named(args) if args.what == "named" else cosmic(args)
+        {"named": named, "recheck": recheck, "cosmic": cosmic}[args.what](args)
 
 
 if __name__ == "__main__":
