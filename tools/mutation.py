@@ -8,17 +8,19 @@ Run (needs the optional dependency: ``pip install -e ".[mutation]"``)::
     python tools/mutation.py cosmic --tests-from REV --sample 60   # the same mutants against older tests
     python tools/mutation.py score SESSION.sqlite   # score of a (kept, possibly interrupted) run
     python tools/mutation.py compare BEFORE.sqlite AFTER.sqlite   # paired scores of two runs on one source
-    python tools/mutation.py recheck AFTER.sqlite --tests tests/test_settling.py   # survivors against other tests
+    python tools/mutation.py recheck AFTER.sqlite --jit --tests tests/test_x.py ...   # survivors, other tests
 
 Everything runs in a throw-away copy of the working tree (the source is mutated in
 place there, never here). The compiled core is run with ``NUMBA_DISABLE_JIT=1``: with
 the JIT every mutant of a compiled module means deleting the numba cache and
-recompiling every caller (about a minute per mutant on 2 cores), while the fast test
-subset below runs in 10-20 s in plain Python. The subset is the part of the suite that
-checks the model without integrating it for long: component physics, metrics on
+recompiling every caller (2-3 minutes per mutant on a shared 2-core machine), while the
+fast test subset below runs in about 40 s in plain Python (a killed mutant stops at its
+first failure, 5-10 s). The subset is the part of the suite that checks the model
+without integrating it for long: component physics, metrics and the settled verdict on
 synthetic signals, the right-hand side and the steady state against the independent
-reference implementation, command interpolation and the cheap output path, and the
-small control-law closed form. ``--sample N`` keeps a seeded random sample of the
+reference implementation, command interpolation and the cheap output path, the
+integrator's bounds, and the small control-law closed form. See docs/testing.md for the
+last measured scores. ``--sample N`` keeps a seeded random sample of the
 mutants: the first N of a seeded permutation of the mutants ordered by what they
 mutate, so the same source and seed give the same mutants (scores of different tests on
 them are paired) and a larger N extends a smaller one. ``named --jit`` runs the named
