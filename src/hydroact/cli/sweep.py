@@ -87,6 +87,9 @@ def register(sub: Any) -> None:
     p.add_argument("--rtol", type=float, default=None, metavar="TOL",
                    help="relative tolerance of the solver (default 3e-5, the study tolerance: every metric "
                         "within 1e-3 of its converged value on the presets and a random sample)")
+    p.add_argument("--check-convergence", type=positive_int("--check-convergence"), default=None, metavar="N",
+                   help="afterwards rerun N random points at a tenth of the tolerance and write each metric's "
+                        "largest relative change to DIR/convergence.csv (a warning above 1e-3)")
     p.add_argument("--experiment", "-e", choices=EXPERIMENT_CHOICES, default="both",
                    help="experiments to run at each point (default: both = step and disturbance)")
     add_set_argument(p)
@@ -124,7 +127,9 @@ def _remove_stored_sweep(out: Path) -> None:
         return
     if not (out / META).is_file():
         raise UserError(f"--overwrite: {str(out)!r} holds no stored sweep ({META}); choose a new folder")
-    ours = {META, PARTS, f"{RESULTS}.parquet", f"{RESULTS}.csv"}
+    from ..studies.spot_checks import CONVERGENCE_FILE
+
+    ours = {META, PARTS, f"{RESULTS}.parquet", f"{RESULTS}.csv", CONVERGENCE_FILE}
     other = sorted(p.name for p in out.iterdir() if p.name not in ours and not p.name.startswith("."))
     if other:
         raise UserError(f"--overwrite: {str(out)!r} holds files a sweep did not write ({', '.join(other[:3])}); "
@@ -179,4 +184,31 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise UserError(f"cannot use the Dask scheduler {args.scheduler!r}: {exc}") from None
         raise
     print(summary.text())
+    if args.check_convergence:
+        _check_convergence(plan, args.out, args.check_convergence, args.seed)
     return 0
+
+
+def _check_convergence(plan: Any, out: Path, n: int, seed: int) -> None:
+    """Spot-check ``n`` points of the finished sweep; write the table, print the worst change, warn."""
+    import math
+
+    from ..studies.spot_checks import CONVERGENCE_FILE, WARN_ABOVE, spot_check
+
+    df = spot_check(plan, n, seed=seed)
+    df.to_csv(out / CONVERGENCE_FILE, index=False)
+    checked = df[df["error"] == ""]
+    failed = len(df) - len(checked)
+    where = f"{len(df)} runs ({df['point'].nunique()} points) at rtol {plan.rtol * 0.1:g}"
+    if checked.empty:
+        print(f"convergence check: none of {where} could be checked ({out / CONVERGENCE_FILE})")
+        return
+    worst = checked.loc[checked["max_change"].idxmax()]
+    change = float(worst["max_change"])
+    print(f"convergence check, {where}: largest relative metric change {change:.2g} "
+          f"({worst['experiment']}.{worst['worst_metric']} at point {int(worst['point'])})"
+          + (f"; {failed} runs failed" if failed else "") + f"; table in {out / CONVERGENCE_FILE}")
+    if not change <= WARN_ABOVE or math.isnan(change):
+        sys.stderr.write(f"warning: a metric changed by {change:.2g} (more than {WARN_ABOVE:g}) when the tolerance "
+                         f"was cut tenfold: the sweep's rtol {plan.rtol:g} is too loose for these parameters; "
+                         f"rerun with a smaller --rtol\n")
