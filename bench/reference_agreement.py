@@ -68,15 +68,18 @@ def main() -> None:
           f"{'hydroact self':>13s} | ref s")
     for label, act, exp in cases():
         hy = h.simulate(act, exp, h.Rodas4(rtol=args.hy_rtol))
-        hy_fine = h.simulate(act, exp, h.Rodas4(rtol=args.hy_rtol / 100))
+        try:  # the yardstick: hydroact against itself at a hundredth of the tolerance
+            hy_fine = h.simulate(act, exp, h.Rodas4(rtol=args.hy_rtol / 100))
+        except h.SimulationError:  # near roundoff (rtol ~1e-12) the error test cannot be met
+            hy_fine = None
         t0 = time.perf_counter()
         rf = simulate_reference(act, exp, rtol=args.ref_rtol, method=args.method)
         wall = time.perf_counter() - t0
         scales = ReferenceModel(act, exp).scales()
         dm, km = metric_diff(hy.metrics(), rf.metrics(), exp.sample_time)
         dt, kt = traj_diff(hy, rf, scales)
-        ds, _ = traj_diff(hy, hy_fine, scales)
-        print(f"{label[:96]:96s} | {dm:10.2e} {km:>23s} | {dt:10.2e} {kt:>15s} | {ds:13.2e} | {wall:5.2f}")
+        self_txt = f"{traj_diff(hy, hy_fine, scales)[0]:13.2e}" if hy_fine is not None else f"{'n/a':>13s}"
+        print(f"{label[:96]:96s} | {dm:10.2e} {km:>23s} | {dt:10.2e} {kt:>15s} | {self_txt} | {wall:5.2f}")
 
 
 if __name__ == "__main__":

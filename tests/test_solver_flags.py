@@ -17,7 +17,7 @@ import pytest
 from numba.core.registry import CPUDispatcher
 
 SOLVER = ["hydroact.solver.domain", "hydroact.solver.problems", "hydroact.solver.rodas", "hydroact.solver.tsit5",
-          "hydroact.solver.linalg"]
+          "hydroact.linalg"]
 MODEL = ["hydroact.physics", "hydroact.model.rhs", "hydroact.model.jacobian", "hydroact.model.control_laws",
          "hydroact.model.steady"]
 

@@ -24,9 +24,28 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..solver.linalg import lu_factor, lu_solve
-from .layout import K_ML, K_MP, K_PR1, K_PR2, K_PS1, K_PS2, K_SVORDER, K_SVTAU, K_SVWN, N_OUTPUTS, O_Q0, O_QLEAK, P1, P2, U0, UD0, V, Z
+from ..linalg import lu_factor, lu_solve
 from .jacobian import actuator_jacobian
+from .layout import (
+    K_ML,
+    K_MP,
+    K_PR1,
+    K_PR2,
+    K_PS1,
+    K_PS2,
+    K_SVORDER,
+    K_SVTAU,
+    K_SVWN,
+    N_OUTPUTS,
+    O_Q0,
+    O_QLEAK,
+    P1,
+    P2,
+    U0,
+    UD0,
+    V,
+    Z,
+)
 from .rhs import chamber_capacitances, evaluate, rhs
 
 # error_model "numpy": a division by zero gives inf/nan, caught by the finiteness checks.

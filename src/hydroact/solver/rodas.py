@@ -19,7 +19,7 @@ equation. The Jacobian is the problem's analytic one where it has it
 (:mod:`hydroact.model.jacobian` for the actuator), else one-sided finite
 differences of the compiled right-hand side; ``f_t`` likewise (analytic where the
 problem provides it). The iteration matrix is inverted once per step attempt
-(:func:`hydroact.solver.linalg.invert_scaled`): at these sizes the six stage solves
+(:func:`hydroact.linalg.invert_scaled`): at these sizes the six stage solves
 are then six matrix-vector products (measured in isolation for 9 unknowns: about
 20 ns each, against about 110 ns for a forward and a backward substitution).
 
@@ -37,9 +37,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..linalg import invert_scaled
 from . import tsit5
 from .domain import N_LIMITS
-from .linalg import invert_scaled
 from .problems import (
     problem_atol,
     problem_in_domain,

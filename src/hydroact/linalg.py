@@ -1,4 +1,5 @@
-"""Small dense linear algebra for the compiled solvers (a few to a few tens of unknowns).
+"""Small dense linear algebra for the compiled core: the integrators and the rest-state Newton
+(a few to a few tens of unknowns).
 
 LAPACK's call overhead exceeds the work at these sizes, so the loops are written
 out and compiled with the integrator.
