@@ -37,6 +37,7 @@ import platform
 import pstats
 import statistics
 import sys
+import importlib
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -54,7 +55,8 @@ import hydroact as h
 import hydroact.model.assembly as hasm
 from hydroact import metrics
 
-hsim = sys.modules["hydroact.simulate"]  # the module (hydroact.simulate the attribute is the function)
+# the module (the attribute hydroact.simulate is the function)
+hsim = importlib.import_module("hydroact.simulate")
 
 T_IMPORT = time.perf_counter() - T_IMPORT0
 
@@ -203,24 +205,22 @@ def breakdown_simulate(act: h.Actuator, exp, n: int) -> dict:
     return per
 
 
-def count_root_nfev(act: h.Actuator, exp) -> int:
-    import scipy.optimize as so
+def rest_method(act: h.Actuator, exp) -> str:
+    """Which stage of the rest-state search found the initial state (and its residual)."""
+    found: list = []
+    orig = hasm.steady_state
 
-    calls = []
-    orig = so.root
+    def recording(*a, **k):  # type: ignore[no-untyped-def]
+        rs = orig(*a, **k)
+        found.append(rs)
+        return rs
 
-    def counting_root(*a, **k):  # type: ignore[no-untyped-def]
-        sol = orig(*a, **k)
-        calls.append(int(getattr(sol, "nfev", -1)))
-        return sol
-
-    saved = hasm.optimize
+    hasm.steady_state = recording  # type: ignore[assignment]
     try:
-        hasm.optimize = type("opt", (), {"root": staticmethod(counting_root)})  # type: ignore[assignment]
         hasm.assemble(act, exp)
     finally:
-        hasm.optimize = saved
-    return calls[0] if calls else -1
+        hasm.steady_state = orig  # type: ignore[assignment]
+    return f"{found[0].method}, residual {found[0].residual:.1e}" if found else "given state"
 
 
 def profile_simulate(act: h.Actuator, exp, n: int, top: int) -> str:
@@ -399,7 +399,7 @@ def main() -> None:
           f"per step -> RHS share of solver time ~{c_rhs * st.rhs_evaluations / rows['step']['hy']['solver'] * 100:.0f}%")
     for exp in experiments:
         b = breakdown_simulate(act, exp, 20)
-        nfev = count_root_nfev(act, exp)
+        how = rest_method(act, exp)
         integ = b.get("integrate", math.nan)
         asmb = b.get("assemble", math.nan)
         steady = b.get("steady_state", math.nan)
@@ -407,8 +407,7 @@ def main() -> None:
         res = b.get("Result", 0.0)
         rest = b["wall"] - asmb - integ - outs - res
         print(f"  {exp.name:12s} total {fmt_t(b['wall'])}: assemble {fmt_t(asmb)} "
-              f"(steady-state root {fmt_t(steady)}, "
-              f"{'compiled Newton' if nfev < 0 else f'SciPy fallback, {nfev} residual evals'} on {b['free_states']} free states) | "
+              f"(rest state {fmt_t(steady)}, {how}, {b['free_states']} free states) | "
               f"compiled integrate {fmt_t(integ)} ({integ / b['wall'] * 100:.0f}%) | outputs_of (lazy) {fmt_t(outs)} | "
               f"Result() {fmt_t(res)} | other {fmt_t(rest)}")
     print("  cProfile of 20 x simulate(Actuator(), Step()) (tottime, top 10):")
