@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import cProfile
+import importlib
 import io
 import math
 import os
@@ -37,7 +38,6 @@ import platform
 import pstats
 import statistics
 import sys
-import importlib
 import time
 from collections import defaultdict
 from pathlib import Path
