@@ -16,7 +16,10 @@ is printed). Solvers, each integrating segment by segment between the same break
 and writing the same output grid:
 
 - hydroact Rodas4 at rtol 1e-3 .. 1e-8, and hydroact Tsit5Rodas4 (Tsitouras 5(4) where the
-  problem is not stiff, Rodas4 where it is) at the same tolerances;
+  problem is not stiff, Rodas4 where it is) at the same tolerances; hydroact Ros34PW2 (the
+  opt-in Rosenbrock-W method, Jacobian kept over up to 8 steps: ``hydroact-w``) and the same
+  with a fresh Jacobian every step (``hydroact-w1``), at rtol 1e-3 .. 1e-9 (order 3: it needs
+  tighter tolerances for the same error);
 - numbalsoda LSODA (C++) on hydroact's compiled RHS as a numba cfunc, on the states scaled
   by hydroact's state scales so that its scalar atol equals hydroact's per-state one;
 - SUNDIALS CVODE (BDF, dense, hydroact's analytic Jacobian) through scikit-sundae; its
@@ -58,6 +61,11 @@ from hydroact.model.assembly import Assembled, assemble
 from hydroact.model.jacobian import actuator_jacobian
 from hydroact.model.rhs import rhs
 from hydroact.simulate import _run_rodas, _run_scipy
+
+try:
+    from hydroact.simulate import Ros34PW2
+except ImportError:  # releases before it (--solvers hydroact on an old checkout)
+    Ros34PW2 = None
 from hydroact.solver import rodas
 
 try:
@@ -293,6 +301,13 @@ def configurations(act: h.Actuator, exp: h.Experiment, asm: Assembled, quick: bo
                                             for r in rt]
     if hasattr(h, "Tsit5Rodas4"):  # absent in releases before it (--solvers hydroact on an old checkout)
         cfg += [("hydroact-auto", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, h.Tsit5Rodas4(r)))) for r in rt]
+    if Ros34PW2 is not None:
+        rw = (*rt, 1e-9)
+        big = 5_000_000  # order 3: at rtol 1e-9 the 5 Hz square wave takes more than the default budget
+        cfg += [("hydroact-w", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, Ros34PW2(r, max_steps=big))))
+                for r in rw]
+        cfg += [("hydroact-w1", f"rtol {r:g}",
+                 (lambda r=r: run_hydroact(asm, Ros34PW2(r, max_steps=big, jacobian_reuse=1)))) for r in rw]
     if numbalsoda is not None:
         cfg += [("numbalsoda", f"rtol {r:g}", (lambda r=r: run_numbalsoda(asm, r))) for r in rt]
     if CVODE is not None:
@@ -370,7 +385,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=None, help="interleaved timing rounds (default 9, quick 3)")
     ap.add_argument("--only", default=None, help="comma-separated workloads (step,disturbance,servo,square5)")
     ap.add_argument("--solvers", default=None,
-                    help="comma-separated solver families (hydroact,hydroact-auto,numbalsoda,cvode,scipy-lsoda,"
+                    help="comma-separated solver families (hydroact,hydroact-auto,hydroact-w,hydroact-w1,numbalsoda,"
+                         "cvode,scipy-lsoda,"
                          "scipy-radau,rk4-fixed,rodas4-fixed); default all")
     args = ap.parse_args()
     rounds = args.rounds or (3 if args.quick else 9)

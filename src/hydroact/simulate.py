@@ -1,7 +1,8 @@
 """The entry points: :func:`simulate` one actuator, :func:`simulate_batch` many.
 
 Solvers are small strategy objects: :class:`Rodas4` (the compiled default),
-:class:`Tsit5Rodas4` (the same integrator, explicit where the problem is not stiff) and
+:class:`Tsit5Rodas4` (the same integrator, explicit where the problem is not stiff),
+:class:`Ros34PW2` (opt-in: a Rosenbrock-W method that reuses its Jacobian over steps) and
 :class:`ScipyReference` (SciPy's ``solve_ivp`` over the same compiled equations,
 kept as an independent check of the integrator).
 """
@@ -23,13 +24,14 @@ from .model import layout as L
 from .model.assembly import Assembled, assemble
 from .model.rhs import evaluate_light, evaluate_outputs, rhs
 from .result import Result, SimulationError, SolverStats
-from .solver import rodas, tolerances
+from .solver import rodas, rosw, tolerances
 
 __all__ = [
     "STUDY_RTOL",
     "BatchResult",
     "Convergence",
     "Rodas4",
+    "Ros34PW2",
     "ScipyReference",
     "Tsit5Rodas4",
     "check_convergence",
@@ -142,6 +144,48 @@ class Tsit5Rodas4(Rodas4):
 
 
 @dataclass(frozen=True)
+class Ros34PW2(Rodas4):
+    """Compiled ROS34PW2 (Rang & Angermann 2005), a Rosenbrock-W method of order 3, opt-in.
+
+    Its order does not need the exact Jacobian, so it keeps one Jacobian for up to
+    ``jacobian_reuse`` accepted steps (a fresh one at each segment start and after any
+    rejected step) and the inverted iteration matrix while the step size does not
+    change (a growth of less than 20 % is not taken). Error control, the control of the
+    outputs between steps and the physical-domain checks are those of :class:`Rodas4`.
+    :func:`simulate_batch` does not run it.
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance.
+    atol_factor : float
+        As for :class:`Rodas4`.
+    max_steps : int
+        Step budget per simulation.
+    first_step : float
+        Initial step [s].
+    max_step : float
+        Largest step [s].
+    jacobian_reuse : int
+        Most accepted steps on one Jacobian, 1 .. 8 (1: a fresh one every step). A chamber
+        near its cavitation floor gets a fresh Jacobian every step.
+    """
+
+    jacobian_reuse: int = rosw.DEFAULT_REUSE
+
+    def __post_init__(self) -> None:
+        _check_options(self, ints=("max_steps", "jacobian_reuse"), positive=("atol_factor", "first_step", "max_step"),
+                       infinite=("max_step",))
+        if not (0.0 < self.rtol < 1.0):
+            raise ParameterError("Ros34PW2.rtol", f"must lie in (0, 1), got {self.rtol}")
+        if self.max_steps < 1:
+            raise ParameterError("Ros34PW2.max_steps", f"must be >= 1, got {self.max_steps}")
+        if not 1 <= self.jacobian_reuse <= rosw.MAX_REUSE:
+            raise ParameterError("Ros34PW2.jacobian_reuse", f"must lie in 1 .. {rosw.MAX_REUSE} (longer reuse was "
+                                 f"measured outside the tolerance-implied error), got {self.jacobian_reuse}")
+
+
+@dataclass(frozen=True)
 class ScipyReference:
     """SciPy ``solve_ivp`` on the same compiled equations (a reference backend).
 
@@ -212,10 +256,16 @@ def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
     y_out = np.empty((asm.times.size, L.N_STATES))
     atol = opt.rtol * opt.atol_factor * asm.scale
     t0 = time.perf_counter()
-    status, t_last, y_last, st = rodas.integrate(
-        asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
-        asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True, opt.method,
-    )
+    if isinstance(opt, Ros34PW2):
+        status, t_last, y_last, st = rosw.integrate_w(
+            asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
+            asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True, opt.jacobian_reuse,
+        )
+    else:
+        status, t_last, y_last, st = rodas.integrate(
+            asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
+            asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True, opt.method,
+        )
     wall = time.perf_counter() - t0
     if status != rodas.SUCCESS:
         raise SimulationError(rodas.STATUS_TEXT[status], float(t_last), _named(y_last))
@@ -335,8 +385,8 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
     BatchResult
     """
     solver = Rodas4() if solver is None else solver
-    if not isinstance(solver, Rodas4):
-        raise TypeError("simulate_batch runs the compiled Rodas4 solver only")
+    if not isinstance(solver, Rodas4) or isinstance(solver, Ros34PW2):
+        raise TypeError("simulate_batch runs the compiled Rodas4 and Tsit5Rodas4 solvers only")
     if not isinstance(experiment, Experiment):  # as simulate(): a wrong type is the caller's error, not a point's
         raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
     if isinstance(actuators, Actuator) or not all(isinstance(a, Actuator) for a in actuators):

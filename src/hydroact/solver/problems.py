@@ -26,6 +26,9 @@ _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 ACTUATOR = 0
 PROTHERO_ROBINSON = 1   # y' = lam (y - sin t) + cos t, exact y = sin t;  p[1] = lam
 DAMPED_OSCILLATOR = 2   # y'' + 2 zeta w y' + w^2 y = 0;  p[1] = w, p[2] = zeta
+# y' = lam (y^2 - s^2) + s', s = 1 + sin(t)/2, exact y = s; p[1] = lam < 0. Its Jacobian 2 lam y changes
+# along the run, so a Jacobian kept from an earlier step is really stale (the W-method's tests)
+NONLINEAR_PR = 3
 
 
 @njit(inline="always", **_JIT)
@@ -39,6 +42,9 @@ def problem_rhs(t, y, p, tab, t_seg, dy):
     elif k == DAMPED_OSCILLATOR:
         dy[0] = y[1]
         dy[1] = -p[1] * p[1] * y[0] - 2.0 * p[2] * p[1] * y[1]
+    elif k == NONLINEAR_PR:
+        s = 1.0 + 0.5 * math.sin(t)
+        dy[0] = p[1] * (y[0] * y[0] - s * s) + 0.5 * math.cos(t)
     else:
         for i in range(dy.size):
             dy[i] = math.nan
