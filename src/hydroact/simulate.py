@@ -155,9 +155,9 @@ class Ros34PW2(Rodas4):
     :func:`simulate_batch` does not run it.
 
     Measured (bench/work_precision.py, the 3 s cavitating servo and the 5 Hz square wave):
-    the reuse makes a step 15-25 % cheaper than with a fresh Jacobian and about 40 % cheaper
-    than a Rodas4 step, but at order 3 it needs 3.5-4.7x Rodas4's steps for the same error at
-    1e-4 mm. It is faster than :class:`Rodas4` only at errors of 0.1 mm and more (0.66-0.97x
+    the reuse makes a step 14-25 % cheaper than with a fresh Jacobian and about 40 % cheaper
+    than a Rodas4 step, but at order 3 it needs 3.5-4.3x Rodas4's steps for the same error
+    (about 5e-6 mm). It is faster than :class:`Rodas4` only at errors of 0.1 mm and more (0.66-0.97x
     its time) and 1.05-3x slower from 0.01 mm down; hence opt-in.
 
     Parameters
