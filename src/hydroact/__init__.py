@@ -24,7 +24,7 @@ _EXPORTS = {
     "CommandSeries": "experiments", "Disturbance": "experiments", "SquareWave": "experiments", "Step": "experiments",
     "Result": "result", "SolverStats": "result",
     "BatchResult": "simulate", "Rodas4": "simulate", "ScipyReference": "simulate", "Tsit5Rodas4": "simulate",
-    "simulate": "simulate",
+    "Ros34PW2": "simulate", "simulate": "simulate",
     "simulate_batch": "simulate", "Convergence": "simulate", "check_convergence": "simulate",
     "load_config": "config",
     "closed_loop_stability": "linear", "linearize": "linear",
@@ -35,11 +35,11 @@ _EXPORTS = {
 __all__ = [
     "Accumulator", "Actuator", "BatchResult", "Chamber", "CommandSeries", "ConfigError", "Convergence",
     "Disturbance", "FixedAreaController", "Fluid", "IndependentAreaController", "IndependentLaw",
-    "IndependentValves", "InitialState", "Load", "ParameterError", "Piston", "Result", "Rodas4", "RunError",
-    "ScipyReference",
-    "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave", "SteadyStateError", "Step", "Supply",
-    "SweepError", "Tsit5Rodas4", "UnitError", "UserError", "Valves", "check_convergence", "closed_loop_stability",
-    "linearize", "load_config", "simulate", "simulate_batch", "__version__",
+    "IndependentValves", "InitialState", "Load", "ParameterError", "Piston", "Result", "Rodas4", "Ros34PW2",
+    "RunError", "ScipyReference", "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave",
+    "SteadyStateError", "Step", "Supply", "SweepError", "Tsit5Rodas4", "UnitError", "UserError", "Valves",
+    "check_convergence", "closed_loop_stability", "linearize", "load_config", "simulate", "simulate_batch",
+    "__version__",
 ]
 
 if TYPE_CHECKING:
@@ -76,6 +76,7 @@ if TYPE_CHECKING:
         BatchResult,
         Convergence,
         Rodas4,
+        Ros34PW2,
         ScipyReference,
         Tsit5Rodas4,
         check_convergence,
