@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import warnings
@@ -29,3 +30,15 @@ def test_import_hydroact_loads_no_heavy_library() -> None:
             "print(sorted(m for m in ('matplotlib', 'pandas', 'dask', 'pint', 'numba', 'scipy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]", out
+
+
+def test_every_image_the_docs_show_is_in_the_repository() -> None:
+    """Each ![..](path) in README.md and docs/*.md names a file that is tracked next to it."""
+    root = Path(__file__).resolve().parents[1]
+    pages = [root / "README.md", *sorted((root / "docs").glob("*.md"))]
+    missing = []
+    for page in pages:
+        for target in re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", page.read_text(encoding="utf-8")):
+            if "://" not in target and not (page.parent / target).is_file():
+                missing.append(f"{page.relative_to(root)}: {target}")
+    assert not missing, missing
