@@ -225,106 +225,6 @@ def _spectral_radius(jfull, imp, dsc, rdsc, v, w):
     return math.sqrt(norm2)
 
 
-@njit(inline="always", **_FAST)
-def linearise(t, y, p, tab, tseg, use_analytic, scale, imp, exl, jfull, work, f0, fs, fdt, ytmp, jeit, dep, stats):
-    """f, the Jacobian columns of the implicit states and f_t at (t, y), for a Rosenbrock step.
-
-    Analytic where the problem has them, else forward differences. The quadratures
-    (explicit states) depend on a few implicit states only: their rows of those columns
-    are kept in ``jeit`` and the implicit states they depend on in ``dep``; returns how many.
-    """
-    n = y.size
-    ni = imp.size
-    ne = exl.size
-    if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work, f0)):
-        problem_rhs(t, y, p, tab, tseg, f0)
-        for jj in range(ni):
-            j = imp[jj]
-            delta = _SQRT_EPS * max(abs(y[j]), scale[j])
-            ytmp[j] = y[j] + delta
-            problem_rhs(t, ytmp, p, tab, tseg, fs)
-            ytmp[j] = y[j]
-            inv_d = 1.0 / delta
-            for i in range(n):
-                jfull[i, j] = (fs[i] - f0[i]) * inv_d
-        stats[2] += ni
-    n_dep = 0
-    for a in range(ni):
-        ia = imp[a]
-        nonzero = False
-        for e in range(ne):
-            v = jfull[exl[e], ia]
-            jeit[n_dep, e] = v
-            nonzero = nonzero or v != 0.0
-        if nonzero:
-            dep[n_dep] = a
-            n_dep += 1
-    if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
-        dt = _SQRT_EPS * max(abs(t), 1e-3)
-        problem_rhs(t + dt, y, p, tab, tseg, fs)
-        inv_dt = 1.0 / dt
-        for i in range(n):
-            fdt[i] = (fs[i] - f0[i]) * inv_dt
-        stats[2] += 1
-    stats[3] += 1
-    return n_dep
-
-
-@njit(inline="always", **_FAST)
-def rosenbrock_stages(n_stages, a_coef, alpha, gamma_i, c_coef, t, h, hg, y, f0, fdt, ginv, k, p, lim, tab, tseg,
-                      imp, exl, jeit, dep, n_dep, ytmp, fs, rv, bi, ki, ke, stats):
-    """The stage increments ``k`` of one Rosenbrock step (Hairer-Wanner form: ``a_coef``, ``c_coef``
-    packed by rows of the lower triangle), with the inverted iteration matrix ``ginv`` of the
-    implicit states and the quadratures updated through ``jeit``; False as soon as a stage state
-    leaves the physical domain.
-    """
-    n = y.size
-    ni = imp.size
-    ne = exl.size
-    inv_h = 1.0 / h
-    for st in range(n_stages):
-        base = st * (st - 1) // 2
-        if st == 0:
-            for i in range(n):
-                fs[i] = f0[i]
-        else:
-            for i in range(n):
-                ytmp[i] = y[i]
-            for j in range(st):
-                aj = a_coef[base + j]
-                for i in range(n):
-                    ytmp[i] += aj * k[j, i]
-            if not problem_in_domain(ytmp, p, lim, True):
-                return False
-            problem_rhs(t + alpha[st] * h, ytmp, p, tab, tseg, fs)
-            stats[2] += 1
-        hgi = h * gamma_i[st]
-        for i in range(n):
-            rv[i] = fs[i] + hgi * fdt[i]
-        for j in range(st):
-            cj = c_coef[base + j] * inv_h
-            for i in range(n):
-                rv[i] += cj * k[j, i]
-        for b in range(ni):
-            bi[b] = rv[imp[b]]
-        for a in range(ni):
-            acc = 0.0
-            for b in range(ni):
-                acc += ginv[a, b] * bi[b]
-            ki[a] = acc
-        for e in range(ne):
-            ke[e] = rv[exl[e]]
-        for a in range(ni):
-            k[st, imp[a]] = ki[a]
-        for c in range(n_dep):
-            ka = ki[dep[c]]
-            for e in range(ne):
-                ke[e] += jeit[c, e] * ka
-        for e in range(ne):
-            k[st, exl[e]] = ke[e] * hg
-    return True
-
-
 @njit(**_FAST)
 def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out,
               use_analytic=True, method=RODAS4):
@@ -478,8 +378,38 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                 # f and the Jacobian columns of the implicit states at (t, y): analytic
                 # where the problem has it, else forward differences
                 stats[2] += 1
-                n_dep = linearise(t, y, p, tab, tseg, use_analytic, scale, imp, exl, jfull, work, f0, fs, fdt, ytmp,
-                                  jeit, dep, stats)
+                if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work, f0)):
+                    problem_rhs(t, y, p, tab, tseg, f0)
+                    for jj in range(ni):
+                        j = imp[jj]
+                        delta = _SQRT_EPS * max(abs(y[j]), scale[j])
+                        ytmp[j] = y[j] + delta
+                        problem_rhs(t, ytmp, p, tab, tseg, fs)
+                        ytmp[j] = y[j]
+                        inv_d = 1.0 / delta
+                        for i in range(n):
+                            jfull[i, j] = (fs[i] - f0[i]) * inv_d
+                    stats[2] += ni
+                # quadratures depend on a few implicit states only: keep those columns
+                n_dep = 0
+                for a in range(ni):
+                    ia = imp[a]
+                    nonzero = False
+                    for e in range(ne):
+                        v = jfull[exl[e], ia]
+                        jeit[n_dep, e] = v
+                        nonzero = nonzero or v != 0.0
+                    if nonzero:
+                        dep[n_dep] = a
+                        n_dep += 1
+                if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
+                    dt = _SQRT_EPS * max(abs(t), 1e-3)
+                    problem_rhs(t + dt, y, p, tab, tseg, fs)
+                    inv_dt = 1.0 / dt
+                    for i in range(n):
+                        fdt[i] = (fs[i] - f0[i]) * inv_dt
+                    stats[2] += 1
+                stats[3] += 1
                 if method == AUTO:
                     rho = _spectral_radius(jfull, imp, dsc, rdsc, pv, pw)
             if seg_start:
@@ -515,9 +445,48 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         g[a, a] += inv_hg
                     ok = invert_scaled(g, dsc, rdsc, ginv, piv, dinv)
                     if ok:
-                        inside = rosenbrock_stages(6, _A, _ALPHA, _GAMMAI, _C, t, h, hg, y, f0, fdt, ginv, k, p, lim,
-                                                   tab, tseg, imp, exl, jeit, dep, n_dep, ytmp, fs, rv, bi, ki, ke,
-                                                   stats)
+                        inv_h = 1.0 / h
+                        for st in range(6):
+                            base = st * (st - 1) // 2
+                            if st == 0:
+                                for i in range(n):
+                                    fs[i] = f0[i]
+                            else:
+                                for i in range(n):
+                                    ytmp[i] = y[i]
+                                for j in range(st):
+                                    aj = _A[base + j]
+                                    for i in range(n):
+                                        ytmp[i] += aj * k[j, i]
+                                if not problem_in_domain(ytmp, p, lim, True):
+                                    inside = False
+                                    break
+                                problem_rhs(t + _ALPHA[st] * h, ytmp, p, tab, tseg, fs)
+                                stats[2] += 1
+                            hgi = h * _GAMMAI[st]
+                            for i in range(n):
+                                rv[i] = fs[i] + hgi * fdt[i]
+                            for j in range(st):
+                                cj = _C[base + j] * inv_h
+                                for i in range(n):
+                                    rv[i] += cj * k[j, i]
+                            for b in range(ni):
+                                bi[b] = rv[imp[b]]
+                            for a in range(ni):
+                                acc = 0.0
+                                for b in range(ni):
+                                    acc += ginv[a, b] * bi[b]
+                                ki[a] = acc
+                            for e in range(ne):
+                                ke[e] = rv[exl[e]]
+                            for a in range(ni):
+                                k[st, imp[a]] = ki[a]
+                            for c in range(n_dep):
+                                ka = ki[dep[c]]
+                                for e in range(ne):
+                                    ke[e] += jeit[c, e] * ka
+                            for e in range(ne):
+                                k[st, exl[e]] = ke[e] * hg
                     if ok and inside:
                         for i in range(n):
                             ytmp[i] = y[i]

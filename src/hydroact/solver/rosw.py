@@ -34,13 +34,16 @@ from .domain import N_LIMITS
 from .problems import (
     problem_atol,
     problem_in_domain,
+    problem_jacobian,
     problem_limits,
     problem_near_floor,
     problem_rhs,
+    problem_time_derivative,
 )
 from .rodas import (
     _FAST,
     _SAFETY,
+    _SQRT_EPS,
     MAX_STEPS,
     N_STATS,
     OUT_OF_DOMAIN,
@@ -48,8 +51,6 @@ from .rodas import (
     STEP_TOO_SMALL,
     SUCCESS,
     _start_step,
-    linearise,
-    rosenbrock_stages,
 )
 
 GAMMA = 4.3586652150845900e-01
@@ -204,8 +205,37 @@ def integrate_w(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, 
                 h = tb - t
             stats[2] += 1
             if fresh_jac or n_on_jac >= reuse or problem_near_floor(y, p, lim):
-                n_dep = linearise(t, y, p, tab, tseg, use_analytic, scale, imp, exl, jfull, work, f0, fs, fdt, ytmp,
-                                  jeit, dep, stats)
+                if not (use_analytic and problem_jacobian(t, y, p, tab, tseg, jfull, work, f0)):
+                    problem_rhs(t, y, p, tab, tseg, f0)
+                    for jj in range(ni):
+                        j = imp[jj]
+                        delta = _SQRT_EPS * max(abs(y[j]), scale[j])
+                        ytmp[j] = y[j] + delta
+                        problem_rhs(t, ytmp, p, tab, tseg, fs)
+                        ytmp[j] = y[j]
+                        inv_d = 1.0 / delta
+                        for i in range(n):
+                            jfull[i, j] = (fs[i] - f0[i]) * inv_d
+                    stats[2] += ni
+                n_dep = 0
+                for a in range(ni):
+                    ia = imp[a]
+                    nonzero = False
+                    for e in range(ne):
+                        v = jfull[exl[e], ia]
+                        jeit[n_dep, e] = v
+                        nonzero = nonzero or v != 0.0
+                    if nonzero:
+                        dep[n_dep] = a
+                        n_dep += 1
+                if not (use_analytic and problem_time_derivative(t, y, p, tab, tseg, fdt)):
+                    dt = _SQRT_EPS * max(abs(t), 1e-3)
+                    problem_rhs(t + dt, y, p, tab, tseg, fs)
+                    inv_dt = 1.0 / dt
+                    for i in range(n):
+                        fdt[i] = (fs[i] - f0[i]) * inv_dt
+                    stats[2] += 1
+                stats[3] += 1
                 fresh_jac = False
                 n_on_jac = 0
                 h_inv = -1.0
@@ -238,8 +268,48 @@ def integrate_w(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, 
                     h_inv = h if ok else -1.0
                 if ok:
                     hg = h * GAMMA
-                    inside = rosenbrock_stages(N_STAGES, A, ALPHA, GAMMAI, C, t, h, hg, y, f0, fdt, ginv, u, p, lim,
-                                               tab, tseg, imp, exl, jeit, dep, n_dep, ytmp, fs, rv, bi, ki, ke, stats)
+                    inv_h = 1.0 / h
+                    for st in range(N_STAGES):
+                        base = st * (st - 1) // 2
+                        if st == 0:
+                            for i in range(n):
+                                fs[i] = f0[i]
+                        else:
+                            for i in range(n):
+                                ytmp[i] = y[i]
+                            for j in range(st):
+                                aj = A[base + j]
+                                for i in range(n):
+                                    ytmp[i] += aj * u[j, i]
+                            if not problem_in_domain(ytmp, p, lim, True):
+                                inside = False
+                                break
+                            problem_rhs(t + ALPHA[st] * h, ytmp, p, tab, tseg, fs)
+                            stats[2] += 1
+                        hgi = h * GAMMAI[st]
+                        for i in range(n):
+                            rv[i] = fs[i] + hgi * fdt[i]
+                        for j in range(st):
+                            cj = C[base + j] * inv_h
+                            for i in range(n):
+                                rv[i] += cj * u[j, i]
+                        for b in range(ni):
+                            bi[b] = rv[imp[b]]
+                        for a in range(ni):
+                            acc = 0.0
+                            for b in range(ni):
+                                acc += ginv[a, b] * bi[b]
+                            ki[a] = acc
+                        for e in range(ne):
+                            ke[e] = rv[exl[e]]
+                        for a in range(ni):
+                            u[st, imp[a]] = ki[a]
+                        for c in range(n_dep):
+                            ka = ki[dep[c]]
+                            for e in range(ne):
+                                ke[e] += jeit[c, e] * ka
+                        for e in range(ne):
+                            u[st, exl[e]] = ke[e] * hg
                 if ok and inside:
                     for i in range(n):
                         ytmp[i] = y[i]
