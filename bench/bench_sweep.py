@@ -4,7 +4,7 @@ Run:  python bench/bench_sweep.py [--points 1000] [--repeat 3] [--baseline REV] 
 
 The sweep is an accumulator-stiffness sweep (log-spaced 1e4..1e8 N/m on both
 accumulators, the step and the disturbance experiment at every point, default
-durations and the default solver tolerance), run by the command line in a fresh
+durations and the sweep's tolerance, ``hydroact.simulate.STUDY_RTOL``), run by the command line in a fresh
 subprocess each time, as users run it:
 
     hydroact sweep --preset default --param "accumulators.stiffness=log:1e4 N/m:1e8 N/m:N" --out DIR
@@ -43,18 +43,20 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def batch_child(n: int) -> None:
-    """simulate_batch alone over the sweep's points, both experiments (prints JSON)."""
+    """simulate_batch alone over the sweep's points, both experiments, at the sweep's tolerance (prints JSON)."""
     import numpy as np
 
     import hydroact as h
+    from hydroact.simulate import STUDY_RTOL, Rodas4
 
+    solver = Rodas4(rtol=STUDY_RTOL)  # the sweep's tolerance
     act, exps = h.load_config("default")
     acts = [act.with_values(**{"accumulators.stiffness": k}) for k in np.geomspace(1e4, 1e8, n)]
-    h.simulate_batch(acts[:2], exps["step"])  # load the compiled code
+    h.simulate_batch(acts[:2], exps["step"], solver)  # load the compiled code
     t = time.perf_counter()
     integ = 0.0
     for name in ("step", "disturbance"):
-        integ += h.simulate_batch(acts, exps[name]).wall_time
+        integ += h.simulate_batch(acts, exps[name], solver).wall_time
     wall = time.perf_counter() - t
     print(json.dumps({"batch_pps": n / wall, "integration_pps": n / integ}))
 

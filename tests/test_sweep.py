@@ -619,9 +619,20 @@ def test_experiment_keys_and_initial_position_can_be_swept(tmp_path: Path) -> No
         assert row["step.peak_pressure_1"] == pytest.approx(ref["peak_pressure_1"], rel=1e-12)
 
 
+class _Stacked:
+    """Results on one grid under one experiment as the (n_runs, n_times) signal rows metrics.summaries reads."""
+
+    def __init__(self, results: list) -> None:  # type: ignore[type-arg]
+        self.t, self.experiment = results[0].t, results[0].experiment
+        self.actuator, self.actuators = results[0].actuator, [r.actuator for r in results]
+        self._results = results
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return np.stack([r[name] for r in self._results])
+
+
 def test_batch_metrics_equal_the_single_result_metrics_bit_for_bit() -> None:
     from hydroact.metrics import summaries, summary
-    from hydroact.studies.executors import _Stacked
 
     cfg = read_config("default", list(SHORT))
     acts = [cfg.actuator.with_values(**{"accumulators.stiffness": k}) for k in (1e4, 1e6, 1e8)]
@@ -632,8 +643,11 @@ def test_batch_metrics_equal_the_single_result_metrics_bit_for_bit() -> None:
     for batch_acts, exp in cases:
         results = hydroact.simulate_batch(batch_acts, exp).results
         batch = summaries(_Stacked(results))
+        compiled = hydroact.simulate_batch(batch_acts, exp, output="metrics").metrics
+        assert compiled is not None and list(compiled) == list(batch)
         for i, res in enumerate(results):
             single = summary(res)
             assert list(single) == list(batch)
             for k, v in single.items():
+                assert v == compiled[k][i] or (math.isnan(v) and math.isnan(compiled[k][i])), (exp, k)
                 assert v == batch[k][i] or (math.isnan(v) and math.isnan(batch[k][i])), (exp, k)

@@ -357,18 +357,166 @@ def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyR
 class BatchResult:
     """Results of :func:`simulate_batch`: one entry per actuator, failures kept.
 
-    ``results[i]`` is a :class:`Result` or ``None`` when run ``i`` failed, in which
-    case ``errors[i]`` says why (time and state included). ``wall_time`` is the time
-    of the compiled parallel integration alone [s].
+    ``errors[i]`` is ``None`` for a run that succeeded and says why run ``i`` failed
+    otherwise (time and state included). ``results[i]`` is its :class:`Result` (``None``
+    for a failed run, and for every run with ``output="metrics"``). ``metrics`` (with
+    ``output="metrics"`` or ``"both"``, else ``None``) holds :func:`hydroact.metrics.summary`
+    of every run, one array entry per actuator (NaN for a failed run). ``wall_time`` is
+    the time of the compiled parallel loop alone (the integration, and the metrics with
+    them) [s].
     """
 
     results: list[Result | None]
     errors: list[str | None]
     wall_time: float
+    metrics: dict[str, np.ndarray] | None = None
+
+
+_OUTPUTS = ("results", "metrics", "both")
+
+
+@dataclass
+class _Prepared:
+    """A batch assembled for the compiled loop (:func:`_prepare_batch`): Python work done, integration not."""
+
+    actuators: list[Actuator]
+    experiment: Experiment
+    solver: Rodas4
+    asms: list[Assembled | None]
+    errors: list[str | None]
+    ok: list[int]
+    arrays: dict[str, np.ndarray]
+
+
+def _prepare_batch(actuators: list[Actuator], experiment: Experiment, solver: Rodas4 | None) -> _Prepared:
+    """Check the arguments, assemble every run (a failing one fails alone) and stack the solver inputs."""
+    solver = Rodas4() if solver is None else solver
+    if not isinstance(solver, Rodas4) or isinstance(solver, Ros34PW2):
+        raise TypeError("simulate_batch runs the compiled Rodas4 and Tsit5Rodas4 solvers only")
+    if not isinstance(experiment, Experiment):  # as simulate(): a wrong type is the caller's error, not a point's
+        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
+    if isinstance(actuators, Actuator) or not all(isinstance(a, Actuator) for a in actuators):
+        raise TypeError("actuators must be a list of Actuator")
+    asms: list[Assembled | None] = []
+    errors: list[str | None] = []
+    for act in actuators:
+        try:
+            asms.append(assemble(act, experiment))
+            errors.append(None)
+        except Exception as exc:  # a bad point must not stop the batch
+            asms.append(None)
+            errors.append(f"{type(exc).__name__}: {exc}")
+    ok = [i for i, a in enumerate(asms) if a is not None]
+    arrays: dict[str, np.ndarray] = {}
+    if ok:
+        good: list[Assembled] = [asms[i] for i in ok]  # type: ignore[misc]
+        ref = good[0]
+        for a in good[1:]:
+            if not np.array_equal(a.table, ref.table):
+                raise ValueError("simulate_batch: all actuators must share the command table "
+                                 "(same initial position); run differing ones separately")
+        m = len(ok)
+        n_imp = np.array([a.implicit.size for a in good], dtype=np.int64)
+        n_exl = np.array([a.explicit.size for a in good], dtype=np.int64)
+        imps = np.zeros((m, L.N_STATES), dtype=np.int64)
+        exls = np.zeros((m, L.N_STATES), dtype=np.int64)
+        for r, a in enumerate(good):
+            imps[r, : n_imp[r]] = a.implicit
+            exls[r, : n_exl[r]] = a.explicit
+        scales = np.stack([a.scale for a in good])
+        arrays = dict(ps=np.stack([a.params for a in good]), y0s=np.stack([a.y0 for a in good]), scales=scales,
+                      atols=solver.rtol * solver.atol_factor * scales, imps=imps, n_imp=n_imp, exls=exls,
+                      n_exl=n_exl)
+    return _Prepared(list(actuators), experiment, solver, asms, errors, ok, arrays)
+
+
+def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> BatchResult:
+    """The compiled parallel loop over a prepared batch, then the results and metrics (see :func:`simulate_batch`)."""
+    from . import metrics_batch
+
+    nb = len(prep.actuators)
+    solver, experiment, errors = prep.solver, prep.experiment, list(prep.errors)
+    results: list[Result | None] = [None] * nb
+    if not prep.ok:
+        empty = {k: np.full(nb, math.nan) for k in metrics_batch.metric_names(experiment)}
+        return BatchResult(results, errors, 0.0, None if output == "results" else empty)
+    ok, arr = prep.ok, prep.arrays
+    ref = prep.asms[ok[0]]
+    assert ref is not None
+    m = len(ok)
+    plan = None if output == "results" else metrics_batch.grid_plan(experiment, ref.times)
+    fused = plan is not None
+    keep = output != "metrics" or not fused
+    # uninitialised on purpose: every row of a successful run is written, and a failed
+    # run's rows are never exposed (its result is None); filling 1000 x 1500 x 25 costs 0.4 s
+    y_outs = np.empty((m, ref.times.size, L.N_STATES) if keep else (1, 1, L.N_STATES))
+    statuses = np.zeros(m, dtype=np.int64)
+    t_lasts = np.zeros(m)
+    y_lasts = np.zeros((m, L.N_STATES))
+    stats = np.zeros((m, rodas.N_STATS), dtype=np.int64)
+    table = np.full((m, metrics_batch.N_COLUMNS), math.nan)
+    order = np.random.default_rng(seed).permutation(m).astype(np.int64)
+    common = (arr["ps"], ref.table, arr["y0s"], ref.times, ref.bounds, arr["imps"], arr["n_imp"], arr["exls"],
+              arr["n_exl"], solver.rtol, arr["atols"], arr["scales"], solver.first_step, solver.max_step,
+              solver.max_steps, order)
+    old_chunk = numba.get_parallel_chunksize()
+    t_wall = time.perf_counter()
+    if fused:
+        # one run per chunk: run costs differ several-fold (stiff accumulators take more steps)
+        numba.set_parallel_chunksize(1)
+        spool = np.array([prep.actuators[i].controller.uses_spool for i in ok], dtype=np.bool_)
+        metrics_batch.integrate_and_measure(*common, keep, y_outs, statuses, t_lasts, y_lasts, stats, solver.method,
+                                            metrics_batch.segment_midpoints(ref.times, ref.bounds), spool, plan,
+                                            table)
+    else:
+        numba.set_parallel_chunksize(max(1, m // (8 * numba.get_num_threads())))
+        rodas.integrate_batch(*common, y_outs, statuses, t_lasts, y_lasts, stats, solver.method)
+    t_wall = time.perf_counter() - t_wall
+    numba.set_parallel_chunksize(old_chunk)
+    for r, i in enumerate(ok):
+        if statuses[r] != rodas.SUCCESS:
+            errors[i] = str(SimulationError(rodas.STATUS_TEXT[int(statuses[r])], float(t_lasts[r]),
+                                            _named(y_lasts[r])))
+        elif keep:
+            results[i] = _result(prep.asms[i], y_outs[r], _solver_stats(stats[r], math.nan),  # type: ignore[arg-type]
+                                 prep.actuators[i], experiment)
+    per_run: dict[str, np.ndarray] | None = None
+    if output != "results":
+        if fused:
+            full = np.full((nb, metrics_batch.N_COLUMNS), math.nan)
+            full[ok] = table
+            per_run = metrics_batch.to_dict(full, experiment)
+        else:
+            per_run = _python_metrics(results, errors, experiment)
+        if output == "metrics":
+            results = [None] * nb
+    return BatchResult(results=results, errors=errors, wall_time=t_wall, metrics=per_run)
+
+
+def _python_metrics(results: list[Result | None], errors: list[str | None],
+                    experiment: Experiment) -> dict[str, np.ndarray]:
+    """:func:`hydroact.metrics.summary` run by run (grids the compiled metrics do not cover); a run whose
+    metrics raise fails with the reason."""
+    from .metrics import summary
+    from .metrics_batch import metric_names
+
+    out: dict[str, np.ndarray] = {}
+    for i, res in enumerate(results):
+        if res is None:
+            continue
+        try:
+            m = summary(res)
+        except Exception as exc:
+            errors[i] = f"metrics: {type(exc).__name__}: {exc}"
+            results[i] = None
+            continue
+        for k, v in m.items():
+            out.setdefault(k, np.full(len(results), math.nan))[i] = v
+    return out or {k: np.full(len(results), math.nan) for k in metric_names(experiment)}
 
 
 def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Rodas4 | None = None,
-                   seed: int = 0) -> BatchResult:
+                   seed: int = 0, output: str = "results") -> BatchResult:
     """Simulate many actuators under one experiment, in parallel over all cores.
 
     Runs are shuffled before the parallel loop so that expensive ones (stiff
@@ -385,76 +533,18 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
         Tolerances.
     seed : int
         Seed of the shuffle.
+    output : {"results", "metrics", "both"}
+        What to return: a :class:`Result` per run (default); only the metrics of every
+        run (:func:`hydroact.metrics.summary`, computed in compiled code right after each
+        run's integration, so no time series is kept); or both.
 
     Returns
     -------
     BatchResult
     """
-    solver = Rodas4() if solver is None else solver
-    if not isinstance(solver, Rodas4) or isinstance(solver, Ros34PW2):
-        raise TypeError("simulate_batch runs the compiled Rodas4 and Tsit5Rodas4 solvers only")
-    if not isinstance(experiment, Experiment):  # as simulate(): a wrong type is the caller's error, not a point's
-        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
-    if isinstance(actuators, Actuator) or not all(isinstance(a, Actuator) for a in actuators):
-        raise TypeError("actuators must be a list of Actuator")
-    nb = len(actuators)
-    asms: list[Assembled | None] = []
-    errors: list[str | None] = []
-    for act in actuators:
-        try:
-            asms.append(assemble(act, experiment))
-            errors.append(None)
-        except Exception as exc:  # a bad point must not stop the batch
-            asms.append(None)
-            errors.append(f"{type(exc).__name__}: {exc}")
-    ok = [i for i, a in enumerate(asms) if a is not None]
-    t_wall = 0.0
-    results: list[Result | None] = [None] * nb
-    if ok:
-        ref = asms[ok[0]]
-        assert ref is not None
-        m = len(ok)
-        ps = np.stack([asms[i].params for i in ok])  # type: ignore[union-attr]
-        y0s = np.stack([asms[i].y0 for i in ok])  # type: ignore[union-attr]
-        scales = np.stack([asms[i].scale for i in ok])  # type: ignore[union-attr]
-        atols = solver.rtol * solver.atol_factor * scales
-        n_imp = np.array([asms[i].implicit.size for i in ok], dtype=np.int64)  # type: ignore[union-attr]
-        n_exl = np.array([asms[i].explicit.size for i in ok], dtype=np.int64)  # type: ignore[union-attr]
-        imps = np.zeros((m, L.N_STATES), dtype=np.int64)
-        exls = np.zeros((m, L.N_STATES), dtype=np.int64)
-        for r, i in enumerate(ok):
-            imps[r, : n_imp[r]] = asms[i].implicit  # type: ignore[union-attr]
-            exls[r, : n_exl[r]] = asms[i].explicit  # type: ignore[union-attr]
-        for i in ok[1:]:
-            if not np.array_equal(asms[i].table, ref.table):  # type: ignore[union-attr]
-                raise ValueError("simulate_batch: all actuators must share the command table "
-                                 "(same initial position); run differing ones separately")
-        # uninitialised on purpose: every row of a successful run is written, and a failed
-        # run's rows are never exposed (its result is None); filling 1000 x 1500 x 25 costs 0.4 s
-        y_outs = np.empty((m, ref.times.size, L.N_STATES))
-        statuses = np.zeros(m, dtype=np.int64)
-        t_lasts = np.zeros(m)
-        y_lasts = np.zeros((m, L.N_STATES))
-        stats = np.zeros((m, rodas.N_STATS), dtype=np.int64)
-        order = np.random.default_rng(seed).permutation(m).astype(np.int64)
-        # small chunks: run costs differ several-fold (stiff accumulators take more steps)
-        old_chunk = numba.get_parallel_chunksize()
-        numba.set_parallel_chunksize(max(1, m // (8 * numba.get_num_threads())))
-        t_wall = time.perf_counter()
-        rodas.integrate_batch(ps, ref.table, y0s, ref.times, ref.bounds, imps, n_imp, exls, n_exl, solver.rtol, atols,
-                              scales, solver.first_step, solver.max_step, solver.max_steps, order,
-                              y_outs, statuses, t_lasts, y_lasts, stats, solver.method)
-        t_wall = time.perf_counter() - t_wall
-        numba.set_parallel_chunksize(old_chunk)
-        for r, i in enumerate(ok):
-            asm = asms[i]
-            assert asm is not None
-            if statuses[r] != rodas.SUCCESS:
-                err = SimulationError(rodas.STATUS_TEXT[int(statuses[r])], float(t_lasts[r]), _named(y_lasts[r]))
-                errors[i] = str(err)
-                continue
-            results[i] = _result(asm, y_outs[r], _solver_stats(stats[r], math.nan), actuators[i], experiment)
-    return BatchResult(results=results, errors=errors, wall_time=t_wall if ok else 0.0)
+    if output not in _OUTPUTS:
+        raise ValueError(f"output must be one of {', '.join(_OUTPUTS)}, got {output!r}")
+    return _run_prepared(_prepare_batch(actuators, experiment, solver), seed, output)
 
 
 # read off the output grid (the first sample inside the band): a change of one sample

@@ -4,10 +4,14 @@ the steady initial state that the compiled solver consumes."""
 
 from __future__ import annotations
 
+import copy
 import math
+import threading
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
+
 from ..actuator import Actuator
 from ..components import Accumulator
 from ..errors import SteadyStateError
@@ -162,9 +166,75 @@ class Assembled:
     scale: np.ndarray
 
 
+#: Rest states found recently (or the reason there is none), keyed by everything they depend on:
+#: the experiments of a sweep point share one actuator and initial command, so the second
+#: experiment reuses the first one's search. Least recently used entries go first.
+_REST_CACHE: OrderedDict[bytes, RestState | SteadyStateError] = OrderedDict()
+_REST_CACHE_SIZE = 2048
+_REST_LOCK = threading.Lock()
+
+
+def _rest_key(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, scale: np.ndarray) -> bytes | None:
+    """What the rest state depends on, as bytes (``None``: do not cache).
+
+    At rest (t <= 0) the commands are the table's first column, provided the table starts
+    at t >= 0; the pulse entries of ``p`` are read only under a prescribed motion, which
+    the rest state does not have; a linear table of several nodes changes how the settling
+    fallback differentiates in time. The actuator enters through ``p``, its initial
+    position (not in ``p``), the free states and the scales.
+    """
+    if tab.shape[1] == 0 or not tab[0, 0] >= 0.0 or p[L.K_PRESCRIBED] != 0.0:
+        return None
+    q = p.copy()
+    q[L.K_DIST_T0] = q[L.K_DIST_T] = q[L.K_DIST_V] = 0.0
+    flags = np.array([float(act.piston.initial_position), float(p[L.K_CMD_MODE] > 0.5 and tab.shape[1] > 1)])
+    return b"".join((q.tobytes(), np.ascontiguousarray(tab[:, 0]).tobytes(), flags.tobytes(), free.tobytes(),
+                     scale.tobytes()))
+
+
 def steady_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, scale: np.ndarray) -> RestState:
-    """The rest state at the initial commands (:func:`hydroact.model.equilibrium.rest_state`)."""
-    return rest_state(act, p, tab, free, scale)
+    """The rest state at the initial commands (:func:`hydroact.model.equilibrium.rest_state`).
+
+    Cached: a second call with the same parameters, initial commands, free states and
+    scales returns the same rest state (a copy) or raises the same error without searching
+    again.
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator.
+    p : ndarray
+        Packed parameters, with no prescribed motion.
+    tab : ndarray
+        Command table.
+    free : ndarray
+        Indices of the states to solve for.
+    scale : ndarray
+        Typical magnitude of every state.
+
+    Returns
+    -------
+    RestState
+    """
+    key = _rest_key(act, p, tab, free, scale)
+    if key is None:
+        return rest_state(act, p, tab, free, scale)
+    with _REST_LOCK:
+        hit = _REST_CACHE.get(key)
+        if hit is not None:
+            _REST_CACHE.move_to_end(key)
+    if hit is None:
+        try:
+            hit = rest_state(act, p, tab, free, scale)
+        except SteadyStateError as exc:
+            hit = exc
+        with _REST_LOCK:
+            _REST_CACHE[key] = hit
+            while len(_REST_CACHE) > _REST_CACHE_SIZE:
+                _REST_CACHE.popitem(last=False)
+    if isinstance(hit, SteadyStateError):
+        raise copy.copy(hit)  # a fresh exception: the cached one keeps no traceback
+    return RestState(hit.y.copy(), hit.residual, hit.method)
 
 
 def assemble(act: Actuator, exp: Experiment) -> Assembled:

@@ -161,24 +161,19 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
             acts = [points[r][0] for r in rows]  # type: ignore[index]
             exp = points[rows[0]][1][name]  # type: ignore[index]
             try:
-                batch = simulate_batch(acts, exp, solver, seed=int(task["seed"]) + int(chunk_id))
-                outcomes = list(zip(batch.results, batch.errors))
+                batch = simulate_batch(acts, exp, solver, seed=int(task["seed"]) + int(chunk_id), output="metrics")
+                errors, per_run = batch.errors, batch.metrics
             except Exception:  # unexpected: run the points one by one so only the culprit fails
-                outcomes = []
-                for a in acts:
-                    try:
-                        b = simulate_batch([a], exp, solver)
-                        outcomes.append((b.results[0], b.errors[0]))
-                    except Exception as exc:
-                        outcomes.append((None, _message(exc)))
-            good = []
-            for r, (res, err) in zip(rows, outcomes):
-                if res is None:
-                    reasons[r].append(f"{name}: {' '.join(str(err or 'failed').split())}")
-                else:
-                    good.append((r, res))
-            _metrics_into(cols, n, good, reasons, name)
-            del outcomes, good
+                errors, per_run = _one_by_one(acts, exp, solver)
+            assert per_run is not None
+            good = [j for j, err in enumerate(errors) if err is None]
+            for r, err in zip(rows, errors):
+                if err is not None:
+                    reasons[r].append(f"{name}: {' '.join(str(err).split())}")
+            if good:  # an experiment's columns appear with its first successful run, as before
+                idx = np.asarray(rows, dtype=np.int64)[good]
+                for k, v in per_run.items():
+                    cols.setdefault(k, np.full(n, math.nan))[idx] = v[good]
         for k, v in cols.items():
             metrics[f"{name}.{k}"] = v
     data: dict[str, Any] = {"point": indices.astype(np.int64)}
@@ -192,65 +187,21 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
     return df
 
 
-#: States the metrics read, gathered from each run in one pass while its states are in cache.
-_METRIC_STATES = ("x", "p1", "p2", "xa1", "xa2", "valve_s1", "valve_r1", "valve_s2", "valve_r2", "energy_supply",
-                  "energy_throttle_s1", "energy_throttle_r1", "energy_throttle_s2", "energy_throttle_r2")
+def _one_by_one(acts: list[Any], exp: Any, solver: Any) -> tuple[list[str | None], dict[str, np.ndarray]]:
+    """Errors and metrics of runs simulated one at a time (after a batch raised unexpectedly)."""
+    from ..simulate import simulate_batch
 
-
-class _Stacked:
-    """Results of one batch (one time grid, one experiment) as the signal rows :func:`summaries` reads."""
-
-    def __init__(self, results: Sequence[Any]) -> None:
-        self.t = results[0].t
-        self.experiment = results[0].experiment
-        self.actuator = results[0].actuator
-        self.actuators = [r.actuator for r in results]  # the points of a sweep differ in anything
-        self._results = results
-        self._rows: dict[str, np.ndarray] = {}
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        if name not in self._rows:
-            if name in _METRIC_STATES:
-                self._gather_states()
-            else:
-                self._rows[name] = np.stack([r[name] for r in self._results])
-        return self._rows[name]
-
-    def _gather_states(self) -> None:
-        from ..model.layout import STATE_NAMES
-
-        cols = [STATE_NAMES.index(n) for n in _METRIC_STATES]
-        buf = np.empty((len(cols), len(self._results), self.t.size))
-        for b, r in enumerate(self._results):
-            buf[:, b, :] = r.states[:, cols].T
-        self._rows.update(zip(_METRIC_STATES, buf))
-
-
-def _metrics_into(cols: dict[str, np.ndarray], n: int, good: list[tuple[int, Any]], reasons: list[list[str]],
-                  name: str) -> None:
-    """Metrics of the successful runs ``good`` (row, result) into ``cols``: all at once, or one by one."""
-    from ..metrics import summaries, summary
-
-    if not good:
-        return
-    try:
-        batch = summaries(_Stacked([res for _, res in good]))
-        per_row = None
-    except Exception:  # unexpected: one by one, so only the culprit fails
-        batch = None
-        per_row = []
-        for r, res in good:
-            try:
-                per_row.append((r, summary(res)))
-            except Exception as exc:
-                reasons[r].append(f"{name}: metrics: {_message(exc)}")
-    idx = np.array([r for r, _ in good], dtype=np.int64)
-    items = batch.items() if batch is not None else []
-    for k, v in items:
-        cols.setdefault(k, np.full(n, math.nan))[idx] = v
-    for r, m in per_row or ():
-        for k, v in m.items():
-            cols.setdefault(k, np.full(n, math.nan))[r] = float(v)
+    errors: list[str | None] = []
+    per_run: dict[str, np.ndarray] = {}
+    for j, a in enumerate(acts):
+        try:
+            b = simulate_batch([a], exp, solver, output="metrics")
+            errors.append(b.errors[0])
+            for k, v in (b.metrics or {}).items():
+                per_run.setdefault(k, np.full(len(acts), math.nan))[j] = v[0]
+        except Exception as exc:
+            errors.append(_message(exc))
+    return errors, per_run
 
 
 # --------------------------------------------------------------------------- executors
@@ -271,7 +222,7 @@ def warm_up() -> str:
 
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     with _launch_guard():
-        simulate_batch([Actuator()], Step(duration=2e-3, sample_time=1e-3))
+        simulate_batch([Actuator()], Step(duration=2e-3, sample_time=1e-3), output="metrics")
     return __version__
 
 

@@ -1,0 +1,429 @@
+"""The metrics of :func:`hydroact.metrics.summary` in compiled code, for batches of runs.
+
+:func:`batch_summaries` reads the state arrays of many runs on one time grid under one
+experiment (shape ``(n_runs, n_times, n_states)``) and returns the same dict of arrays as
+:func:`hydroact.metrics.summaries`: the same definitions and, operation for operation, the
+same floating-point arithmetic, without per-run :class:`~hydroact.result.Result` objects.
+The outputs the metrics read (position command, actuator and rod forces) are evaluated
+from the states with the model's own compiled expressions (:mod:`hydroact.model.rhs`).
+
+:func:`integrate_and_measure` is the integrator's batch loop
+(:func:`hydroact.solver.rodas.integrate_batch`) with the metrics of each run computed right
+after its integration, while its states are still in the core's cache; it releases the
+GIL, so Python can prepare the next batch meanwhile. :func:`hydroact.simulate_batch` runs
+it for ``output="metrics"`` and ``"both"``.
+
+Time grids the compiled metrics do not cover (a disturbance pulse with no output sample
+inside it) get ``None`` from :func:`grid_plan`; callers then use :mod:`hydroact.metrics`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+from numba import njit, prange
+
+from .experiments import Disturbance, Experiment, SquareWave, Step
+from .metrics import _BAND, _HIGH, _LOW, SETTLING_BAND, SETTLING_WINDOW
+from .model import layout as L
+from .model.layout import E_SUPPLY, N_STATES, P1, P2, U0, XA1, XA2, V, X
+from .model.rhs import commands, mechanics
+from .solver import rodas
+
+__all__ = ["N_COLUMNS", "batch_summaries", "grid_plan", "integrate_and_measure", "measure_run", "metric_names",
+           "segment_midpoints", "to_dict"]
+
+_STEP_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error", "peak_time")
+_DISTURBANCE_KEYS = ("max_disturbance_force", "max_disturbance_force_load", "max_force_change_after_start")
+_COMMON_KEYS = ("peak_pressure_1", "peak_pressure_2", "energy_supply", "energy_throttle_s1", "energy_throttle_r1",
+                "energy_throttle_s2", "energy_throttle_r2", "energy_throttle_total", "accumulator_travel_1",
+                "accumulator_travel_fraction_1", "accumulator_travel_2", "accumulator_travel_fraction_2", "settled")
+_HEAD = len(_STEP_KEYS)
+#: Columns of the compiled metrics table: the experiment's own metrics (5 slots), then the common ones.
+N_COLUMNS = _HEAD + len(_COMMON_KEYS)
+
+# the grid plan: constants of one time grid and experiment, shared by every run
+_G_KIND, _G_NKEEP, _G_K0, _G_TSTEP, _G_TAIL0, _G_J0, _G_TD, _G_EXACT0, _G_IA, _G_IB = range(10)
+_G_LOW, _G_HIGH, _G_BAND, _G_SBAND = range(10, 14)
+_N_GRID = 14
+_KIND_STEP, _KIND_DISTURBANCE = 0.0, 1.0
+
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
+
+
+def metric_names(experiment: Experiment) -> tuple[str, ...]:
+    """The keys of :func:`hydroact.metrics.summary` for ``experiment``, in its order.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        The experiment of the runs.
+
+    Returns
+    -------
+    tuple of str
+    """
+    head = _DISTURBANCE_KEYS if isinstance(experiment, Disturbance) else _STEP_KEYS
+    return head + _COMMON_KEYS
+
+
+def _columns(experiment: Experiment) -> list[int]:
+    head = len(_DISTURBANCE_KEYS) if isinstance(experiment, Disturbance) else _HEAD
+    return list(range(head)) + list(range(_HEAD, N_COLUMNS))
+
+
+def grid_plan(experiment: Experiment, times: np.ndarray) -> np.ndarray | None:
+    """Constants of the metrics for one experiment and output grid, as :mod:`hydroact.metrics` derives them.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        The experiment.
+    times : ndarray
+        Its output grid [s], increasing.
+
+    Returns
+    -------
+    ndarray or None
+        The plan the compiled metrics read; ``None`` where they do not apply (a
+        disturbance pulse without an output sample inside it).
+    """
+    t = np.asarray(times, dtype=float)
+    g = np.zeros(_N_GRID)
+    keep = np.ones(t.size, dtype=bool)
+    if isinstance(experiment, SquareWave):
+        keep = t < 0.5 / experiment.frequency  # the first half period, as metrics.step_info and settling
+    n_keep = int(keep.sum())
+    if n_keep == 0 or not keep[:n_keep].all():
+        return None
+    t_end = float(t[keep][-1])
+    tail = keep & (t >= t_end - SETTLING_WINDOW * (t_end - float(t[0])))
+    g[_G_NKEEP] = n_keep
+    g[_G_TAIL0] = int(np.argmax(tail))
+    g[_G_LOW], g[_G_HIGH], g[_G_BAND], g[_G_SBAND] = _LOW, _HIGH, _BAND, SETTLING_BAND
+    if isinstance(experiment, Disturbance):
+        t0 = experiment.start_time
+        g[_G_KIND], g[_G_TD] = _KIND_DISTURBANCE, t0
+        # np.interp(t0, t, f): f[j] at a node (or beyond the ends), else the slope form
+        j = int(np.searchsorted(t, t0, side="right")) - 1
+        exact = j < 0 or j >= t.size - 1 or t[j] == t0
+        g[_G_J0], g[_G_EXACT0] = min(max(j, 0), t.size - 1), float(exact)
+        g[_G_IA] = int(np.searchsorted(t, t0, side="left"))  # first sample with t >= t0
+        g[_G_IB] = int(np.searchsorted(t, t0 + experiment.pulse_duration, side="right"))  # last with t <= end, +1
+        if g[_G_IB] <= g[_G_IA]:
+            return None
+    else:
+        g[_G_KIND] = _KIND_STEP
+        g[_G_TSTEP] = float(experiment.start_time) if isinstance(experiment, Step) else 0.0
+        g[_G_K0] = int(np.searchsorted(t[:n_keep], g[_G_TSTEP]))
+        if g[_G_K0] >= n_keep:
+            return None
+    return g
+
+
+@njit(**_JIT)
+def _colmax(y, c, lo, hi):
+    """``np.max(y[lo:hi, c])`` (NaN if any is NaN)."""
+    m = y[lo, c]
+    for i in range(lo + 1, hi):
+        v = y[i, c]
+        if v > m or v != v:
+            m = v
+            if v != v:
+                break
+    return m
+
+
+@njit(**_JIT)
+def _ptp(y, c, lo, hi):
+    """``np.ptp(y[lo:hi, c])`` (NaN if any is NaN)."""
+    mx = y[lo, c]
+    mn = mx
+    for i in range(lo + 1, hi):
+        v = y[i, c]
+        if v != v:
+            return v
+        if v > mx:
+            mx = v
+        if v < mn:
+            mn = v
+    return mx - mn
+
+
+@njit(**_JIT)
+def _crossing(y, t, x0, s, size, level, start, stop):
+    """:func:`hydroact.metrics._crossing` of the normalised progress ``s (x - x0) / size``."""
+    for i in range(start, stop):
+        yi = s * (y[i, X] - x0) / size
+        if yi >= level:
+            if i == 0:
+                return t[0]
+            prev = i - 1
+            y0 = s * (y[prev, X] - x0) / size
+            w = 0.0 if yi == y0 else (level - y0) / (yi - y0)
+            return t[prev] + w * (t[i] - t[prev])
+    return math.nan
+
+
+@njit(**_JIT)
+def _step(y, t, xd, g, out):
+    """:class:`~hydroact.metrics.StepInfo` fields into ``out[0:5]``; ``xd`` is the last kept position command."""
+    n_keep = int(g[_G_NKEEP])
+    k0 = int(g[_G_K0])
+    t_step = g[_G_TSTEP]
+    x0 = y[0, X]
+    step = xd - x0
+    out[3] = xd - y[n_keep - 1, X]
+    if step == 0.0:
+        return
+    s = np.sign(step)
+    size = abs(step)
+    out[0] = (_crossing(y, t, x0, s, size, g[_G_HIGH], k0, n_keep)
+              - _crossing(y, t, x0, s, size, g[_G_LOW], k0, n_keep))
+    ipk = k0  # first maximum (first NaN), as np.argmax
+    best = s * (y[k0, X] - x0) / size
+    if best == best:
+        for i in range(k0 + 1, n_keep):
+            v = s * (y[i, X] - x0) / size
+            if v != v:
+                ipk = i
+                break
+            if v > best:
+                best = v
+                ipk = i
+    over = s * (y[ipk, X] - x0) / size - 1.0
+    out[1] = (over if over > 0.0 else 0.0) * 100.0  # np.fmax(0, over): NaN gives 0
+    last = -1  # last sample outside the band
+    for i in range(n_keep - 1, k0 - 1, -1):
+        if abs(s * (y[i, X] - x0) / size - 1.0) > g[_G_BAND]:
+            last = i
+            break
+    if last < 0:
+        out[2] = 0.0
+    elif last == n_keep - 1:
+        out[2] = math.nan
+    else:
+        out[2] = t[last + 1] - t_step
+    out[4] = t[ipk] - t_step
+
+
+@njit(**_JIT)
+def _forces(y, p, t, i):
+    f_hyd, _, _, _, f_load = mechanics(t[i], y[i, X], y[i, V], y[i, P1], y[i, P2], p)
+    return f_hyd, f_load
+
+
+@njit(**_JIT)
+def _disturbance(y, p, t, g, out):
+    """:func:`hydroact.metrics.max_disturbance_force` (pulse, rod force, whole run) into ``out[0:3]``."""
+    j = int(g[_G_J0])
+    fa0, fl0 = _forces(y, p, t, j)
+    if g[_G_EXACT0] == 0.0:  # np.interp's slope form between nodes j and j + 1
+        fa1, fl1 = _forces(y, p, t, j + 1)
+        dt = t[j + 1] - t[j]
+        fa0 = (fa1 - fa0) / dt * (g[_G_TD] - t[j]) + fa0
+        fl0 = (fl1 - fl0) / dt * (g[_G_TD] - t[j]) + fl0
+    ib = int(g[_G_IB])
+    ma = ml = mall = -1.0
+    nan_a = nan_l = nan_all = False
+    for i in range(int(g[_G_IA]), t.size):
+        fa, fl = _forces(y, p, t, i)
+        da = abs(fa - fa0)
+        if da != da:
+            nan_all = True
+        elif da > mall:
+            mall = da
+        if i < ib:
+            dl = abs(fl - fl0)
+            if da != da:
+                nan_a = True
+            elif da > ma:
+                ma = da
+            if dl != dl:
+                nan_l = True
+            elif dl > ml:
+                ml = dl
+    out[0] = math.nan if nan_a else ma
+    out[1] = math.nan if nan_l else ml
+    out[2] = math.nan if nan_all else mall
+
+
+@njit(**_JIT)
+def _travel(y, p, k, c, n, out, j):
+    """Accumulator travel and its fraction (block ``k`` of ``p``, state column ``c``) into ``out[j:j+2]``."""
+    if p[k + L.A_PRESENT] == 0.0:
+        return
+    tmin = p[k + L.A_MIN]
+    tmax = p[k + L.A_MAX]
+    used = _colmax(y, c, 0, n) - (0.0 if tmin == -np.inf else tmin)
+    out[j] = used
+    if tmin != -np.inf and tmax != np.inf:
+        out[j + 1] = used / (tmax - tmin)
+
+
+@njit(**_JIT)
+def measure_run(y, p, tab, t, mids, spool, g, out):
+    """The metrics of one run into ``out`` (:data:`N_COLUMNS` entries; unused ones NaN).
+
+    ``y`` holds the run's states on the grid ``t`` (segment midpoints ``mids``), ``p`` its
+    packed parameters, ``tab`` the command table, ``spool`` whether its controller moves
+    a spool, ``g`` the :func:`grid_plan`.
+    """
+    n = t.size
+    for c in range(out.size):
+        out[c] = math.nan
+    n_keep = int(g[_G_NKEEP])
+    tail0 = int(g[_G_TAIL0])
+    band = g[_G_SBAND]
+    unsettled = False
+    if g[_G_KIND] == _KIND_DISTURBANCE:
+        _disturbance(y, p, t, g, out)
+    else:
+        xd, _ = commands(t[n_keep - 1], mids[n_keep - 1], p, tab)
+        _step(y, t, xd, g, out)
+        change = abs(xd - y[0, X])
+        unsettled |= _ptp(y, X, tail0, n_keep) > (band * change if change > 0.0 else np.inf)
+    h = _HEAD
+    out[h] = _colmax(y, P1, 0, n)
+    out[h + 1] = _colmax(y, P2, 0, n)
+    total = 0.0
+    for i in range(5):
+        e = y[n - 1, E_SUPPLY + i] - y[0, E_SUPPLY + i]
+        out[h + 2 + i] = e
+        if i > 0:
+            total += e
+    out[h + 7] = total
+    _travel(y, p, L.K_ACC1, XA1, n, out, h + 8)
+    _travel(y, p, L.K_ACC2, XA2, n, out, h + 10)
+    dp = max(p[L.K_PS1], p[L.K_PS2]) - min(p[L.K_PR1], p[L.K_PR2])
+    unsettled |= _ptp(y, P1, tail0, n_keep) > band * dp
+    unsettled |= _ptp(y, P2, tail0, n_keep) > band * dp
+    if spool:
+        unsettled |= _ptp(y, U0, tail0, n_keep) > band * p[L.K_XSMAX]
+    else:
+        for i in range(4):
+            unsettled |= _ptp(y, U0 + i, tail0, n_keep) > band * p[L.K_AMAX0 + i]
+    out[h + 12] = 0.0 if unsettled else 1.0
+
+
+@njit(parallel=True, **_JIT)
+def _measure_batch(states, rows, ps, tab, t, mids, spool, g, out):
+    for ii in prange(rows.size):
+        r = rows[ii]
+        measure_run(states[r], ps[r], tab, t, mids, spool[r], g, out[r])
+
+
+@njit(parallel=True, **_JIT)
+def integrate_and_measure(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl, rtol, atols, scales, h_init,
+                          h_max, max_steps, order, keep, y_outs, statuses, t_lasts, y_lasts, stats, method,
+                          mids, spool, g, metrics):
+    """:func:`hydroact.solver.rodas.integrate_batch`, and :func:`measure_run` on each successful run.
+
+    With ``keep`` the states go to ``y_outs[b]`` as there; without, each run integrates
+    into a buffer of its own that is dropped after its metrics (``y_outs`` unused).
+    ``metrics[b]`` is NaN for a failed run.
+    """
+    nb = ps.shape[0]
+    for ii in prange(nb):
+        b = order[ii]
+        if keep:
+            y_out = y_outs[b]
+        else:
+            y_out = np.empty((t_out.size, N_STATES))
+        st, tl, yl, sts = rodas.integrate(
+            ps[b], tab, y0s[b], t_out, bounds, imps[b, : n_imp[b]], exls[b, : n_exl[b]], rtol, atols[b], scales[b],
+            h_init, h_max, max_steps, y_out, True, method,
+        )
+        statuses[b] = st
+        t_lasts[b] = tl
+        y_lasts[b, :] = yl
+        stats[b, :] = sts
+        if st == rodas.SUCCESS:
+            measure_run(y_out, ps[b], tab, t_out, mids, spool[b], g, metrics[b])
+        else:
+            metrics[b, :] = math.nan
+
+
+def to_dict(table: np.ndarray, experiment: Experiment) -> dict[str, np.ndarray]:
+    """The compiled metrics table as :func:`hydroact.metrics.summaries` returns it (same keys, same order).
+
+    Parameters
+    ----------
+    table : ndarray, shape (n_runs, N_COLUMNS)
+        Rows written by :func:`measure_run`.
+    experiment : Experiment
+        The experiment of the runs.
+
+    Returns
+    -------
+    dict of ndarray
+    """
+    return {k: np.ascontiguousarray(table[:, c]) for k, c in zip(metric_names(experiment), _columns(experiment))}
+
+
+def segment_midpoints(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """Midpoint of the segment that holds each output time (the commands' hold time) [s].
+
+    Parameters
+    ----------
+    times : ndarray
+        Output times [s].
+    bounds : ndarray
+        Segment bounds [s], from 0 to the end.
+
+    Returns
+    -------
+    ndarray
+    """
+    seg = np.clip(np.searchsorted(bounds, times, side="right") - 1, 0, bounds.size - 2)
+    return 0.5 * (bounds[seg] + bounds[seg + 1])
+
+
+def batch_summaries(states: np.ndarray, params: np.ndarray, table: np.ndarray, times: np.ndarray,
+                    bounds: np.ndarray, experiment: Experiment, uses_spool: Sequence[bool],
+                    rows: Sequence[int] | None = None) -> dict[str, np.ndarray]:
+    """:func:`hydroact.metrics.summaries` of runs given by their state arrays, in compiled code.
+
+    Parameters
+    ----------
+    states : ndarray, shape (n_runs, n_times, n_states)
+        States of each run on ``times``.
+    params : ndarray, shape (n_runs, n_params)
+        Packed parameters of each run (:func:`hydroact.model.assembly.pack`, with the experiment).
+    table : ndarray
+        The command table shared by the runs.
+    times : ndarray
+        Output grid [s].
+    bounds : ndarray
+        Segment bounds of the experiment [s].
+    experiment : Experiment
+        Shared by the runs.
+    uses_spool : sequence of bool
+        Per run: the controller moves a spool (fixed area relationships).
+    rows : sequence of int, optional
+        Runs to measure (default all); the others get NaN.
+
+    Returns
+    -------
+    dict of ndarray
+        The keys of :func:`hydroact.metrics.summary`, each of shape ``(n_runs,)``.
+
+    Raises
+    ------
+    ValueError
+        Where :func:`grid_plan` finds the compiled metrics do not apply.
+    """
+    t = np.ascontiguousarray(times, dtype=float)
+    g = grid_plan(experiment, t)
+    if g is None:
+        raise ValueError("the compiled metrics do not apply to this grid (use hydroact.metrics.summaries)")
+    states = np.ascontiguousarray(states, dtype=float)
+    nb = states.shape[0]
+    idx = np.arange(nb, dtype=np.int64) if rows is None else np.asarray(rows, dtype=np.int64)
+    out = np.full((nb, N_COLUMNS), math.nan)
+    _measure_batch(states, idx, np.ascontiguousarray(params, dtype=float), np.ascontiguousarray(table, dtype=float),
+                   t, segment_midpoints(t, np.asarray(bounds, dtype=float)), np.asarray(uses_spool, dtype=np.bool_),
+                   g, out)
+    return to_dict(out, experiment)
