@@ -108,6 +108,10 @@ _M = np.array([0.1221224509226641e01, 0.6019134481288629e01, 0.1253708332932087e
 
 _DENSE_CONTROL = True
 _FAC_MIN = 0.2
+# after repeated rejections at one time, the order at which their errors actually fell with h
+# (a kink or contact inside the step: often 1-2, not the method's 4) sets the next cut, down to
+# this factor; the classical cut assumes order 4 and takes several more rejections there
+_FAC_MIN_OBSERVED = 0.05
 _FAC_DOMAIN = 0.25  # step cut after a step left the physical domain (no error estimate to go by)
 _FAC_MAX = 6.0
 _FAC_MAX_EXPLICIT = 10.0
@@ -358,6 +362,8 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
         tseg = 0.5 * (ta + tb)
         t = ta
         last_rejected = False
+        h_rej = 0.0  # the last rejected step at this time and its error (0: none)
+        err_rej = 0.0
         restart = s > 0
         seg_start = True
         fresh_f = True  # Tsit5 needs f(t, y) evaluated: at a segment start, after a Rodas4 step
@@ -561,6 +567,7 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         fac = min(fac, 1.0)
                     h *= fac
                     last_rejected = False
+                    h_rej = 0.0
                     if method == AUTO:
                         if explicit:
                             # limited by stability rather than accuracy, or steps so short
@@ -613,6 +620,12 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
                         fac = _FAC_DOMAIN
                     elif ok and math.isfinite(err):
                         fac = max(_FAC_MIN, _SAFETY * err ** (-0.2 if explicit else -0.25))
+                        if 0.0 < h < h_rej and 1.0 < err < err_rej:
+                            q_obs = math.log(err_rej / err) / math.log(h_rej / h)
+                            q_obs = min(5.0 if explicit else 4.0, max(1.0, q_obs))
+                            fac = min(fac, max(_FAC_MIN_OBSERVED, _SAFETY * err ** (-1.0 / q_obs)))
+                        h_rej = h
+                        err_rej = err
                     else:
                         fac = 0.1
                     h *= fac
