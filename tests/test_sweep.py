@@ -619,6 +619,21 @@ def test_experiment_keys_and_initial_position_can_be_swept(tmp_path: Path) -> No
         assert row["step.peak_pressure_1"] == pytest.approx(ref["peak_pressure_1"], rel=1e-12)
 
 
+def test_a_point_commanded_beyond_its_own_stroke_fails_with_the_reason(tmp_path: Path) -> None:
+    # each swept value alone is valid; only the combination 25 mm stroke / 20 mm step is not
+    # (the command would sit 20 mm from mid-stroke, the stroke ends at 12.5 mm)
+    plan = plan_sweep("default", ["piston.stroke=[25 mm, 100 mm]", "experiment.step.amplitude=[5 mm, 20 mm]"],
+                      overrides=list(SHORT), experiments="step")
+    df = run_sweep(plan, tmp_path / "o").table
+    for _, row in df.iterrows():
+        beyond = abs(row["experiment.step.amplitude"]) >= 0.5 * row["piston.stroke"]
+        assert (row["status"] == "failed") == beyond
+        if beyond:
+            assert "experiment.step.amplitude" in row["reason"] and "stroke" in row["reason"]
+            assert math.isnan(row["step.peak_pressure_1"])
+    assert (df["status"] == "failed").sum() == 1
+
+
 class _Stacked:
     """Results on one grid under one experiment as the (n_runs, n_times) signal rows metrics.summaries reads."""
 

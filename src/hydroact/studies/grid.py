@@ -35,8 +35,8 @@ import numpy as np
 from ..components import ParameterError
 from ..config import Config, ConfigError, read_config
 from ..errors import SweepError
-from .options import MAX_POINTS, SAMPLING_METHODS
 from ..units import UnitError, parse_value
+from .options import MAX_POINTS, SAMPLING_METHODS
 
 __all__ = ["SweepError", "ParamSpec", "parse_param", "resolve_params", "generate_points", "apply_point",
            "count_points", "GRID_KINDS", "DISTRIBUTION_KINDS", "SAMPLING_METHODS", "MAX_POINTS"]
@@ -207,7 +207,16 @@ def apply_point(cfg: Config, keys: Sequence[str], values: Sequence[float],
     exps = dict(cfg.experiments)
     for name, changes in exp_values.items():
         exps[name] = dataclasses.replace(exps[name], **changes)
+    if exp_values or _MOVES_COMMAND_LIMITS.intersection(act_values):
+        # as when a configuration is loaded: a point whose position command lies beyond its own
+        # stroke fails (jointly swept stroke and amplitude can make a combination that no single
+        # swept value shows)
+        for exp in exps.values():
+            exp.check_reachable(act.piston.initial_position, act.piston.stroke)
     return act, exps
+
+
+_MOVES_COMMAND_LIMITS = frozenset({"piston.stroke", "piston.initial_position"})
 
 
 def _to_si(spec: ParamSpec, item: str, unit: str, is_int: bool) -> float:
