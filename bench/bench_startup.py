@@ -1,11 +1,19 @@
-"""Start-up time of the hydroact command, warm (numba cache and pint's definition cache filled).
+"""Start-up time of the hydroact command, warm (numba cache and the unit cache filled).
 
-Run:  python bench/bench_startup.py [--runs N]   (from the repository root, in the project's venv)
+Run:  python bench/bench_startup.py [--runs N] [--baseline REV|DIR] [--importtime]
+      (from the repository root, in the project's venv)
 
 Runs each command N times, interleaved, and prints the median wall and CPU time (user + sys
 of the child process): ``hydroact --version``, ``hydroact presets`` and ``hydroact simulate
---json``. CPU time is the figure to compare on a loaded machine. Goals (issue 10): warm
-``--version`` <= 0.3 s and ``simulate --json`` <= 0.7 s.
+--preset default --experiment step --json``. CPU time is the figure to compare on a loaded
+machine. With ``--baseline REV`` the same commands also run from that git revision (checked
+out into a temporary worktree; or give the folder of a checkout to reuse its warm numba
+cache), interleaved with this tree's runs, and the ratios are printed; the JSON printed by
+``simulate`` must be byte-identical in both trees (it is compared, for every experiment).
+``--importtime`` prints the largest cumulative entries of ``python -X importtime`` for
+``import hydroact`` and for the ``simulate --json`` command.
+
+Goals (issue 10): warm ``--version`` <= 0.3 s and ``simulate --json`` <= 0.7 s.
 """
 
 from __future__ import annotations
@@ -13,43 +21,114 @@ from __future__ import annotations
 import argparse
 import os
 import resource
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
+REPO = Path(__file__).resolve().parents[1]
+SIMULATE = ["simulate", "--preset", "default", "--experiment", "step", "--json"]
 COMMANDS = {
     "--version": ["--version"],
     "presets": ["presets"],
-    "simulate --json": ["simulate", "--json"],
+    "simulate --json": SIMULATE,
 }
+GOALS = {"--version": 0.3, "simulate --json": 0.7}
 
 
-def _once(args: list[str]) -> tuple[float, float]:
+def _env(src: Path) -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+
+
+def _once(src: Path, args: list[str]) -> tuple[float, float, bytes]:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "hydroact", *args], check=True, stdout=subprocess.DEVNULL)
+    out = subprocess.run([sys.executable, "-m", "hydroact", *args], check=True, stdout=subprocess.PIPE,
+                         env=_env(src)).stdout
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu
+    return wall, cpu, out
+
+
+def _importtime(src: Path, argv: list[str], top: int = 12) -> str:
+    """The ``top`` largest cumulative import times [ms] of ``python -X importtime`` running ``argv``."""
+    err = subprocess.run([sys.executable, "-X", "importtime", *argv], check=True, stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, env=_env(src), text=True).stderr
+    rows = []
+    for line in err.splitlines():
+        parts = line.removeprefix("import time:").split("|")
+        if len(parts) == 3 and parts[1].strip().isdigit():
+            rows.append((int(parts[1]), int(parts[0]), parts[2].rstrip()))
+    rows.sort(reverse=True)
+    return "\n".join(f"  {cum / 1e3:7.1f} ms cumulative {own / 1e3:6.1f} ms own  {name}" for cum, own, name in rows[:top])
+
+
+def _tree(rev: str, tmp: Path) -> Path:
+    """The source folder of ``rev``: a checkout folder as given, or a temporary git worktree of the revision."""
+    given = Path(rev)
+    if (given / "src" / "hydroact").is_dir():
+        return given / "src"
+    subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", "-q", str(tmp), rev], check=True)
+    return tmp / "src"
 
 
 def main() -> None:
-    """Measure and print the medians."""
+    """Measure and print the medians (and the ratios to the baseline)."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=10)
-    runs = ap.parse_args().runs
-    for args in COMMANDS.values():  # warm the caches
-        _once(args)
-    times: dict[str, list[tuple[float, float]]] = {name: [] for name in COMMANDS}
-    for _ in range(runs):
-        for name, args in COMMANDS.items():
-            times[name].append(_once(args))
-    print(f"hydroact start-up, {runs} interleaved runs each, medians ({os.cpu_count()} cores)")
-    print(f"{'command':<18} {'wall [s]':>9} {'cpu [s]':>9}")
-    for name, vals in times.items():
-        print(f"{name:<18} {statistics.median(w for w, _ in vals):9.3f} {statistics.median(c for _, c in vals):9.3f}")
+    ap.add_argument("--baseline", default=None, metavar="REV", help="also run this git revision or checkout folder")
+    ap.add_argument("--importtime", action="store_true", help="print the top entries of python -X importtime")
+    a = ap.parse_args()
+    trees: dict[str, Path] = {"this tree": REPO / "src"}
+    tmp = Path(tempfile.mkdtemp(prefix="hydroact-bench-startup-"))
+    worktree = tmp / "tree"
+    try:
+        if a.baseline:
+            trees = {f"baseline {a.baseline}": _tree(a.baseline, worktree), **trees}
+        outputs: dict[str, dict[str, bytes]] = {label: {} for label in trees}
+        for label, src in trees.items():  # untimed: fills cold caches (numba compiles about a minute)
+            for args in COMMANDS.values():
+                _once(src, args)
+            for exp in ("step", "disturbance", "square"):
+                outputs[label][exp] = _once(src, ["simulate", "--experiment", exp, "--json"])[2]
+        times: dict[tuple[str, str], list[tuple[float, float]]] = {}
+        for _ in range(a.runs):
+            for name, args in COMMANDS.items():
+                for label, src in trees.items():
+                    times.setdefault((label, name), []).append(_once(src, args)[:2])
+        med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for k, v in times.items()}
+        print(f"hydroact start-up, {a.runs} interleaved runs each, medians ({os.cpu_count()} cores)")
+        print(f"{'command':<18} {'tree':<28} {'wall [s]':>9} {'cpu [s]':>9}")
+        for name in COMMANDS:
+            for label in trees:
+                wall, cpu = med[(label, name)]
+                print(f"{name:<18} {label:<28} {wall:9.3f} {cpu:9.3f}")
+        if a.baseline:
+            base, this = trees
+            print("\nthis tree / baseline (wall, cpu):")
+            for name in COMMANDS:
+                (bw, bc), (tw, tc) = med[(base, name)], med[(this, name)]
+                print(f"  {name:<18} {tw / bw:5.2f} {tc / bc:5.2f}")
+            same = [exp for exp in outputs[this] if outputs[this][exp] == outputs[base][exp]]
+            print(f"simulate --json output byte-identical to the baseline: {len(same)}/{len(outputs[this])} "
+                  f"experiments ({', '.join(same) or 'none'})")
+        for name, goal in GOALS.items():
+            wall = med[("this tree", name)][0]
+            print(f"goal {name} <= {goal} s: {wall:.3f} s, {'met' if wall <= goal else 'NOT met'}")
+        if a.importtime:
+            for label, src in trees.items():
+                print(f"\n{label}: python -X importtime -c 'import hydroact' (largest cumulative)")
+                print(_importtime(src, ["-c", "import hydroact"], 6))
+                print(f"{label}: python -X importtime -m hydroact {' '.join(SIMULATE)} (largest cumulative)")
+                print(_importtime(src, ["-m", "hydroact", *SIMULATE]))
+    finally:
+        if worktree.exists():
+            subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(worktree)], check=False)
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 if __name__ == "__main__":

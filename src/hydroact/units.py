@@ -13,6 +13,15 @@ only place where user units are interpreted:
   :data:`MAX_UNIT_CHARS` in the unit, and no number in the unit (an exponent or a
   factor) above :data:`MAX_UNIT_NUMBER`, so that no value takes long to parse.
 
+Conversions pint has made are remembered in a small JSON file in the user's cache folder
+(``unit-conversions-*.json`` under ``platformdirs.user_cache_dir("hydroact")``): the exact
+rational factor of each (unit text, SI unit) pair that converted without error, so that a
+later process converts the same units without importing pint (most of a command's start-up).
+The file's name is a fingerprint of this module's source and of the installed pint and its
+definitions, so any change to either starts a new file; a file that does not read back
+exactly (checksum) is ignored, and an unwritable folder only means no cache. Errors are never
+cached: every rejected value goes through pint (and the checks below) each time.
+
 Frequencies: ``Hz`` means cycles per second. A field in ``rad/s`` given in ``Hz``
 is converted with the factor 2 pi (pint alone would treat 1 Hz as 1 rad/s), and
 a field in ``Hz`` given in ``rad/s`` is divided by 2 pi. A bare ``1/s`` for such
@@ -27,11 +36,15 @@ a field is ambiguous and rejected.
 from __future__ import annotations
 
 import functools
+import hashlib
+import json
 import math
 import numbers
+import os
 import re
 import sys
 from fractions import Fraction
+from pathlib import Path
 from typing import Any
 
 from .errors import UnitError, shorten
@@ -82,7 +95,8 @@ _NUMBER = re.compile(
 _ANGULAR_NAMES = ("radian", "revolution", "turn", "cycle", "degree")
 
 
-def _units(text: str, key: str) -> Any:
+def _check_unit_text(text: str, key: str) -> None:
+    """Reject unit text that is too long or would take long to evaluate, before pint sees it."""
     if len(text) > MAX_UNIT_CHARS:
         raise UnitError(key, f"unit {shorten(text)!r} is too long ({len(text)} characters; at most {MAX_UNIT_CHARS})")
     for num in _UNIT_NUMBER.findall(text):
@@ -91,6 +105,10 @@ def _units(text: str, key: str) -> Any:
                                  f"expression (at most {MAX_UNIT_NUMBER})")
     if _NESTED_POWER.search(text):
         raise UnitError(key, f"unit {shorten(text)!r}: a power of a power is not accepted; write one exponent")
+
+
+def _units(text: str, key: str) -> Any:
+    _check_unit_text(text, key)
     ureg = _registry()
     from pint.errors import UndefinedUnitError
 
@@ -132,22 +150,144 @@ def _factor(src: Any, tgt: Any, key: str) -> Fraction:
         ) from None
 
 
-def _convert(mag: Fraction, src: Any, target: str, key: str) -> float:
+#: A conversion to an SI unit, as exact factors: ("mul", F): x F; ("hz", F): 2 pi x F (cycles to
+#: radians); ("rad", F, G): x F / (2 pi) x G (radians to cycles).
+_Recipe = tuple[Any, ...]
+
+
+def _recipe(src: Any, target: str, key: str) -> _Recipe:
+    """How a value in pint units ``src`` converts to the SI unit ``target`` (see :data:`_Recipe`)."""
     tgt = _units(target, key)
     if src == tgt:
-        return float(mag)
+        return ("mul", Fraction(1))
     if _is_frequency(tgt) and _is_frequency(src):
         s_src, s_tgt = str(src), str(tgt)
         tgt_angular = any(n in s_tgt for n in _ANGULAR_NAMES)
         src_angular = any(n in s_src for n in _ANGULAR_NAMES)
         if "hertz" in s_src and tgt_angular:
-            return 2.0 * math.pi * float(mag * _factor(src, _registry().parse_units("Hz"), key))
+            return ("hz", _factor(src, _registry().parse_units("Hz"), key))
         if src_angular and not tgt_angular:
-            omega = float(mag * _factor(src, _registry().parse_units("rad/s"), key))
-            return omega / (2.0 * math.pi) * float(_factor(_registry().parse_units("Hz"), tgt, key))
+            return ("rad", _factor(src, _registry().parse_units("rad/s"), key),
+                    _factor(_registry().parse_units("Hz"), tgt, key))
         if not ("hertz" in s_src or src_angular):
             raise UnitError(key, f"{_name(src)} is ambiguous for a frequency; write Hz (cycles/s) or rad/s")
-    return float(mag * _factor(src, tgt, key))
+    return ("mul", _factor(src, tgt, key))
+
+
+def _apply(recipe: _Recipe, mag: Fraction) -> float:
+    if recipe[0] == "hz":
+        return 2.0 * math.pi * float(mag * recipe[1])
+    if recipe[0] == "rad":
+        return float(mag * recipe[1]) / (2.0 * math.pi) * float(recipe[2])
+    return float(mag * recipe[1])
+
+
+#: Layout of the conversion cache file; part of its fingerprint.
+_CACHE_LAYOUT = 1
+#: An exact factor as the cache writes it: an integer or a ratio of integers, not too long to parse.
+_FRACTION = re.compile(r"-?\d{1,2000}(?:/\d{1,2000})?")
+
+
+@functools.cache
+def _cache_file() -> Path | None:
+    """The conversion cache file of this hydroact and pint, or None when it cannot be named."""
+    try:
+        import importlib.metadata
+        import importlib.util
+
+        from platformdirs import user_cache_dir
+
+        spec = importlib.util.find_spec("pint")
+        pint_dir = Path(spec.origin).parent  # type: ignore[union-attr, arg-type]
+        defs = (pint_dir / "default_en.txt").stat()
+        parts = [str(_CACHE_LAYOUT), hashlib.sha256(Path(__file__).read_bytes()).hexdigest(),
+                 importlib.metadata.version("pint"), str(pint_dir), str(defs.st_size), str(defs.st_mtime_ns)]
+        folder = Path(user_cache_dir("hydroact", appauthor=False))
+    except Exception:  # no pint metadata, no source file (zipped), no home folder: no cache
+        return None
+    return folder / f"unit-conversions-{hashlib.sha256(chr(0).join(parts).encode()).hexdigest()[:20]}.json"
+
+
+def _encode(recipe: _Recipe) -> list[str] | None:
+    """The recipe as the cache stores it, or None when a factor is too long to store."""
+    try:
+        out = [recipe[0], *(str(f) for f in recipe[1:])]
+    except ValueError:  # more digits than Python converts to text
+        return None
+    return out if all(_FRACTION.fullmatch(f) for f in out[1:]) else None
+
+
+def _decode(raw: Any) -> _Recipe | None:
+    """The recipe the cache stored, or None when it is not one."""
+    if not (isinstance(raw, list) and raw and raw[0] in ("mul", "hz", "rad")
+            and len(raw) == (3 if raw[0] == "rad" else 2)
+            and all(isinstance(f, str) and _FRACTION.fullmatch(f) for f in raw[1:])):
+        return None
+    try:
+        return (raw[0], *(Fraction(f) for f in raw[1:]))
+    except (ValueError, ZeroDivisionError):
+        return None
+
+
+def _checksum(entries: Any) -> str:
+    return hashlib.sha256(json.dumps(entries, sort_keys=True).encode()).hexdigest()
+
+
+def _read_cache(path: Path | None) -> dict[str, dict[str, list[str]]]:
+    """The cached conversions (SI unit -> unit text -> stored recipe); empty when absent or damaged."""
+    if path is None:
+        return {}
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        entries = data["entries"]
+        if data["sha256"] != _checksum(entries):
+            return {}
+        if all(_decode(raw) is not None for table in entries.values() for raw in table.values()):
+            return entries
+    except Exception:  # missing, unreadable, not JSON, another layout: start afresh
+        pass
+    return {}
+
+
+@functools.cache
+def _conversions() -> dict[str, dict[str, list[str]]]:
+    """This process's conversion cache: the file's, plus what this process added."""
+    return _read_cache(_cache_file())
+
+
+def _remember(text: str, target: str, recipe: _Recipe) -> None:
+    """Add a conversion to the cache and write the file (atomically; silently not, where it cannot)."""
+    raw = _encode(recipe)
+    path = _cache_file()
+    if raw is None or path is None:
+        return
+    entries = _conversions()
+    entries.setdefault(target, {})[text] = raw
+    import tempfile
+
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump({"entries": entries, "sha256": _checksum(entries)}, f)
+        os.replace(tmp, path)
+    except OSError:  # read-only or full: the next process asks pint again
+        if tmp is not None:
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+
+
+def _convert(mag: Fraction, text: str, target: str, key: str) -> float:
+    """``mag`` in the unit ``text`` converted to the SI unit ``target``: from the cache, else by pint."""
+    _check_unit_text(text, key)
+    known = _decode(_conversions().get(target, {}).get(text))
+    if known is None:
+        known = _recipe(_units(text, key), target, key)
+        _remember(text, target, known)
+    return _apply(known, mag)
 
 
 def parse_value(value: Any, unit: str, key: str) -> float:
@@ -200,7 +340,7 @@ def parse_value(value: Any, unit: str, key: str) -> float:
         mag = Fraction(m.group("num"))
         text = m.group("unit").strip()
         try:
-            out = float(mag) if not text else _convert(mag, _units(text, key), unit, key)
+            out = float(mag) if not text else _convert(mag, text, unit, key)
         except OverflowError:
             raise UnitError(key, f"{shorten(value)!r} is too large") from None
     else:

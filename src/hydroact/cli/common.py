@@ -13,8 +13,8 @@ from typing import Callable, NoReturn
 from ..errors import UserError, shorten
 
 __all__ = ["Parser", "fail", "one_line", "positive_int", "add_out_arguments", "prepare_out", "announce_compilation",
-           "compiled_code_cached", "add_source_arguments", "add_set_argument", "resolve_source",
-           "SET_HELP"]
+           "compiled_code_cached", "load_numba_registries", "add_source_arguments", "add_set_argument",
+           "resolve_source", "SET_HELP"]
 
 SET_HELP = ("change one parameter, e.g. --set accumulator_1.stiffness='2e5 N/m' or "
             "--set experiment.step.amplitude='5 mm'; repeatable. Plain numbers are SI.")
@@ -157,8 +157,47 @@ def compiled_code_cached() -> bool:
         return True
 
 
+def load_numba_registries() -> None:
+    """Load numba's implementation registries now, without importing all of ``scipy.linalg``.
+
+    numba loads them before the first compiled function comes from its cache; one of them
+    (``numba.np.arraymath``) checks for BLAS by importing ``scipy.linalg.cython_blas``, and Python
+    imports a submodule's package first: all of ``scipy.linalg`` with SciPy's array-API layer and
+    ``numpy.testing``, about a sixth of a warm ``hydroact simulate``, for a command that uses none of
+    it. So, for that one import, ``scipy.linalg`` is an empty module of its own spec (the extension
+    modules under it load as usual); then it is dropped from ``sys.modules`` with what was imported
+    under it, and a later ``import scipy.linalg`` is the ordinary import. Nothing happens when
+    either is already imported.
+    """
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    import importlib.util
+
+    try:
+        from numba.core.registry import cpu_target
+
+        refresh = cpu_target.target_context.refresh
+        spec = importlib.util.find_spec("scipy.linalg")
+    except (ImportError, AttributeError):  # numba's internals moved, or no SciPy: numba loads them itself
+        return
+    if spec is None:
+        return
+    stand_in = importlib.util.module_from_spec(spec)
+    sys.modules["scipy.linalg"] = stand_in
+    try:
+        refresh()
+    finally:
+        if sys.modules.get("scipy.linalg") is stand_in:
+            for name in [n for n in sys.modules if n == "scipy.linalg" or n.startswith("scipy.linalg.")]:
+                del sys.modules[name]
+
+
 def announce_compilation() -> None:
-    """Say on stderr, once, that the model is about to be compiled, when numba's cache is cold."""
+    """Say on stderr, once, that the model is about to be compiled, when numba's cache is cold.
+
+    Loads numba's registries first (:func:`load_numba_registries`), as the compiled code is next.
+    """
+    load_numba_registries()
     if not compiled_code_cached():
         sys.stderr.write("compiling the model (first run only, about a minute)...\n")
         sys.stderr.flush()
