@@ -17,10 +17,11 @@ Conversions pint has made are remembered in a small JSON file in the user's cach
 (``unit-conversions-*.json`` under ``platformdirs.user_cache_dir("hydroact")``): the exact
 rational factor of each (unit text, SI unit) pair that converted without error, so that a
 later process converts the same units without importing pint (most of a command's start-up).
-The file's name is a fingerprint of this module's source and of the installed pint and its
-definitions, so any change to either starts a new file; a file that does not read back
-exactly (checksum) is ignored, and an unwritable folder only means no cache. Errors are never
-cached: every rejected value goes through pint (and the checks below) each time.
+The file's name is a fingerprint of this module's source and of the installed pint (its
+folder, the size and time of its definition files), so a change to either starts a new file;
+a file that does not read back exactly (checksum) is ignored, and an unwritable folder only
+means no cache. Errors are never cached: every rejected value goes through the checks below
+and pint each time.
 
 Frequencies: ``Hz`` means cycles per second. A field in ``rad/s`` given in ``Hz``
 is converted with the factor 2 pi (pint alone would treat 1 Hz as 1 rad/s), and
@@ -192,18 +193,18 @@ _FRACTION = re.compile(r"-?\d{1,2000}(?:/\d{1,2000})?")
 def _cache_file() -> Path | None:
     """The conversion cache file of this hydroact and pint, or None when it cannot be named."""
     try:
-        import importlib.metadata
         import importlib.util
 
         from platformdirs import user_cache_dir
 
-        spec = importlib.util.find_spec("pint")
+        spec = importlib.util.find_spec("pint")  # finds, does not import
         pint_dir = Path(spec.origin).parent  # type: ignore[union-attr, arg-type]
-        defs = (pint_dir / "default_en.txt").stat()
-        parts = [str(_CACHE_LAYOUT), hashlib.sha256(Path(__file__).read_bytes()).hexdigest(),
-                 importlib.metadata.version("pint"), str(pint_dir), str(defs.st_size), str(defs.st_mtime_ns)]
+        parts = [str(_CACHE_LAYOUT), hashlib.sha256(Path(__file__).read_bytes()).hexdigest(), str(pint_dir)]
+        for name in ("__init__.py", "default_en.txt", "constants_en.txt"):  # any (re)install rewrites them
+            st = (pint_dir / name).stat()
+            parts += [name, str(st.st_size), str(st.st_mtime_ns)]
         folder = Path(user_cache_dir("hydroact", appauthor=False))
-    except Exception:  # no pint metadata, no source file (zipped), no home folder: no cache
+    except Exception:  # no pint, no source file (zipped), no home folder: no cache
         return None
     return folder / f"unit-conversions-{hashlib.sha256(chr(0).join(parts).encode()).hexdigest()[:20]}.json"
 
