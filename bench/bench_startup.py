@@ -40,7 +40,8 @@ GOALS = {"--version": 0.3, "simulate --json": 0.7}
 
 
 def _env(src: Path) -> dict[str, str]:
-    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    path = os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    return {**os.environ, "PYTHONPATH": path}
 
 
 def _once(src: Path, args: list[str]) -> tuple[float, float, bytes]:
@@ -64,7 +65,8 @@ def _importtime(src: Path, argv: list[str], top: int = 12) -> str:
         if len(parts) == 3 and parts[1].strip().isdigit():
             rows.append((int(parts[1]), int(parts[0]), parts[2].rstrip()))
     rows.sort(reverse=True)
-    return "\n".join(f"  {cum / 1e3:7.1f} ms cumulative {own / 1e3:6.1f} ms own  {name}" for cum, own, name in rows[:top])
+    return "\n".join(f"  {cum / 1e3:7.1f} ms cumulative {own / 1e3:6.1f} ms own  {name}"
+                     for cum, own, name in rows[:top])
 
 
 def _tree(rev: str, tmp: Path) -> Path:
@@ -88,7 +90,7 @@ def main() -> None:
     worktree = tmp / "tree"
     try:
         if a.baseline:
-            trees = {f"baseline {a.baseline}": _tree(a.baseline, worktree), **trees}
+            trees = {"baseline": _tree(a.baseline, worktree), **trees}
         outputs: dict[str, dict[str, bytes]] = {label: {} for label in trees}
         for label, src in trees.items():  # untimed: fills cold caches (numba compiles about a minute)
             for args in COMMANDS.values():
@@ -101,12 +103,13 @@ def main() -> None:
                 for label, src in trees.items():
                     times.setdefault((label, name), []).append(_once(src, args)[:2])
         med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for k, v in times.items()}
-        print(f"hydroact start-up, {a.runs} interleaved runs each, medians ({os.cpu_count()} cores)")
-        print(f"{'command':<18} {'tree':<28} {'wall [s]':>9} {'cpu [s]':>9}")
+        print(f"hydroact start-up, {a.runs} interleaved runs each, medians ({os.cpu_count()} cores, load average "
+              f"{os.getloadavg()[0]:.1f})" + (f"; baseline: {a.baseline}" if a.baseline else ""))
+        print(f"{'command':<18} {'tree':<10} {'wall [s]':>9} {'cpu [s]':>9}")
         for name in COMMANDS:
             for label in trees:
                 wall, cpu = med[(label, name)]
-                print(f"{name:<18} {label:<28} {wall:9.3f} {cpu:9.3f}")
+                print(f"{name:<18} {label:<10} {wall:9.3f} {cpu:9.3f}")
         if a.baseline:
             base, this = trees
             print("\nthis tree / baseline (wall, cpu):")
