@@ -158,3 +158,19 @@ def test_the_default_preset_reads_the_same_from_the_cache(cache: Path, monkeypat
     _no_pint(monkeypatch)
     cached = read_config("default", ["accumulator_1.stiffness=2e5 N/m", "experiment.step.amplitude=2 mm"])
     assert cached.actuator == by_pint.actuator and cached.experiments == by_pint.experiments
+
+
+def test_scipy_linalg_asked_for_while_numba_loads_is_the_real_one(tmp_path: Path) -> None:
+    """A numba extension that uses scipy.linalg while the registries load gets the real module."""
+    code = ("import sys, numpy as np, numba.core.cpu as cpu\n"
+            "load = cpu.CPUContext.load_additional_registries\n"
+            "def extension(self):\n"
+            "    import scipy.linalg\n"
+            "    extension.solve = scipy.linalg.solve(np.eye(2), np.array([1.0, 2.0])).tolist()\n"
+            "    return load(self)\n"
+            "cpu.CPUContext.load_additional_registries = extension\n"
+            "from hydroact.cli.common import load_numba_registries\n"
+            "load_numba_registries()\n"
+            "import scipy.linalg\n"
+            "print(extension.solve, 'scipy.linalg._basic' in sys.modules, scipy.linalg.lu_factor is not None)")
+    assert _python(code, tmp_path).split() == ["[1.0,", "2.0]", "True", "True"]

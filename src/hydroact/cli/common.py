@@ -164,30 +164,47 @@ def load_numba_registries() -> None:
     (``numba.np.arraymath``) checks for BLAS by importing ``scipy.linalg.cython_blas``, and Python
     imports a submodule's package first: all of ``scipy.linalg`` with SciPy's array-API layer and
     ``numpy.testing``, about a sixth of a warm ``hydroact simulate``, for a command that uses none of
-    it. So, for that one import, ``scipy.linalg`` is an empty module of its own spec (the extension
-    modules under it load as usual); then it is dropped from ``sys.modules`` with what was imported
-    under it, and a later ``import scipy.linalg`` is the ordinary import. Nothing happens when
-    either is already imported.
+    it. So, while the registries load, ``scipy.linalg`` is an empty module of its own spec (the
+    extension modules under it load as usual); afterwards it is dropped from ``sys.modules`` with
+    what was imported under it, and a later ``import scipy.linalg`` is the ordinary import. Should
+    anything ask the stand-in for a name meanwhile, it runs the real module first and stays. numba's
+    third-party extensions are initialised before, with the ordinary imports. Nothing happens when
+    either module is already imported.
     """
     if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
         return
     import importlib.util
 
     try:
+        from numba.core import entrypoints
         from numba.core.registry import cpu_target
 
         refresh = cpu_target.target_context.refresh
-        spec = importlib.util.find_spec("scipy.linalg")
-    except (ImportError, AttributeError):  # numba's internals moved, or no SciPy: numba loads them itself
+        entrypoints.init_all()
+    except (ImportError, AttributeError):  # numba's internals moved: numba loads them itself, as usual
         return
-    if spec is None:
+    spec = importlib.util.find_spec("scipy.linalg") if "scipy.linalg" not in sys.modules else None
+    if spec is None or spec.loader is None:
         return
     stand_in = importlib.util.module_from_spec(spec)
+    executed = False
+
+    def __getattr__(name: str) -> object:
+        nonlocal executed
+        if executed:  # asked while its own code runs: as for any module still being imported
+            raise AttributeError(f"partially initialized module 'scipy.linalg' has no attribute {name!r}")
+        executed = True
+        del stand_in.__getattr__
+        spec.loader.exec_module(stand_in)  # type: ignore[union-attr]
+        return getattr(stand_in, name)
+
+    stand_in.__getattr__ = __getattr__  # type: ignore[method-assign]
     sys.modules["scipy.linalg"] = stand_in
     try:
         refresh()
     finally:
-        if sys.modules.get("scipy.linalg") is stand_in:
+        if sys.modules.get("scipy.linalg") is stand_in and not executed:
+            del stand_in.__getattr__
             for name in [n for n in sys.modules if n == "scipy.linalg" or n.startswith("scipy.linalg.")]:
                 del sys.modules[name]
 
