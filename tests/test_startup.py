@@ -123,6 +123,13 @@ def test_an_unwritable_cache_folder_means_no_cache(tmp_path: Path, monkeypatch: 
         units._conversions.cache_clear()
 
 
+def test_the_cache_is_bounded(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(units, "MAX_CACHED_CONVERSIONS", 2)
+    values = [parse_value(v, "Pa", "k") for v in ("1 MPa", "1 bar", "1 psi")]
+    assert values[:2] == [1e6, 1e5]
+    assert sum(map(len, json.loads(cache.read_text())["entries"].values())) == 2
+
+
 def test_the_cache_is_named_for_this_source_and_pint() -> None:
     path = units._cache_file()
     assert path is not None and path.name.startswith("unit-conversions-") and path.suffix == ".json"

@@ -185,6 +185,8 @@ def _apply(recipe: _Recipe, mag: Fraction) -> float:
 
 #: Layout of the conversion cache file; part of its fingerprint.
 _CACHE_LAYOUT = 1
+#: Most conversions the cache holds (a configuration uses a few dozen); beyond, pint is asked each time.
+MAX_CACHED_CONVERSIONS = 1000
 #: An exact factor as the cache writes it: an integer or a ratio of integers, not too long to parse.
 _FRACTION = re.compile(r"-?\d{1,2000}(?:/\d{1,2000})?")
 
@@ -260,9 +262,9 @@ def _remember(text: str, target: str, recipe: _Recipe) -> None:
     """Add a conversion to the cache and write the file (atomically; silently not, where it cannot)."""
     raw = _encode(recipe)
     path = _cache_file()
-    if raw is None or path is None:
-        return
     entries = _conversions()
+    if raw is None or path is None or sum(map(len, entries.values())) >= MAX_CACHED_CONVERSIONS:
+        return
     entries.setdefault(target, {})[text] = raw
     import tempfile
 
