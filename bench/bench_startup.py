@@ -1,4 +1,4 @@
-"""Start-up time of the hydroact command, warm (numba cache and the unit cache filled).
+"""Start-up time of the hydroact command, warm (numba, unit and bytecode caches filled).
 
 Run:  python bench/bench_startup.py [--runs N] [--baseline REV|DIR] [--importtime]
       (from the repository root, in the project's venv)
@@ -10,6 +10,8 @@ machine. With ``--baseline REV`` the same commands also run from that git revisi
 out into a temporary worktree; or give the folder of a checkout to reuse its warm numba
 cache), interleaved with this tree's runs, and the ratios are printed; the JSON printed by
 ``simulate`` must be byte-identical in both trees (it is compared, for every experiment).
+Each tree's bytecode is compiled first (``compileall``, as ``pip install`` does), so that the
+figures do not depend on ``PYTHONDONTWRITEBYTECODE``.
 ``--importtime`` prints the largest cumulative entries of ``python -X importtime`` for
 ``import hydroact`` and for the ``simulate --json`` command.
 
@@ -19,6 +21,7 @@ Goals (issue 10): warm ``--version`` <= 0.3 s and ``simulate --json`` <= 0.7 s.
 from __future__ import annotations
 
 import argparse
+import compileall
 import os
 import resource
 import shutil
@@ -93,6 +96,7 @@ def main() -> None:
             trees = {"baseline": _tree(a.baseline, worktree), **trees}
         outputs: dict[str, dict[str, bytes]] = {label: {} for label in trees}
         for label, src in trees.items():  # untimed: fills cold caches (numba compiles about a minute)
+            compileall.compile_dir(str(src / "hydroact"), quiet=1)
             for args in COMMANDS.values():
                 _once(src, args)
             for exp in ("step", "disturbance", "square"):

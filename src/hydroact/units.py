@@ -37,7 +37,6 @@ a field is ambiguous and rejected.
 from __future__ import annotations
 
 import functools
-import hashlib
 import json
 import math
 import numbers
@@ -195,6 +194,7 @@ _FRACTION = re.compile(r"-?\d{1,2000}(?:/\d{1,2000})?")
 def _cache_file() -> Path | None:
     """The conversion cache file of this hydroact and pint, or None when it cannot be named."""
     try:
+        import hashlib
         import importlib.util
 
         from platformdirs import user_cache_dir
@@ -233,6 +233,8 @@ def _decode(raw: Any) -> _Recipe | None:
 
 
 def _checksum(entries: Any) -> str:
+    import hashlib
+
     return hashlib.sha256(json.dumps(entries, sort_keys=True).encode()).hexdigest()
 
 
