@@ -4,12 +4,14 @@ Run:  python bench/bench_startup.py [--runs N] [--baseline REV|DIR] [--importtim
       (from the repository root, in the project's venv)
 
 Runs each command N times, interleaved, and prints the median wall and CPU time (user + sys
-of the child process): ``hydroact --version``, ``hydroact presets`` and ``hydroact simulate
---preset default --experiment step --json``. CPU time is the figure to compare on a loaded
-machine. With ``--baseline REV`` the same commands also run from that git revision (checked
-out into a temporary worktree; or give the folder of a checkout to reuse its warm numba
-cache), interleaved with this tree's runs, and the ratios are printed; the JSON printed by
-``simulate`` must be byte-identical in both trees (it is compared, for every experiment).
+of the child process): ``hydroact --version``, ``hydroact presets``, ``hydroact simulate
+--preset default --experiment step --json``, and the floor under any command that simulates:
+importing numpy and numba and loading numba's registries, before any hydroact code runs. CPU
+time is the figure to compare on a loaded machine. With ``--baseline REV`` the same commands
+also run from that git revision (checked out into a temporary worktree; or give the folder of
+a checkout to reuse its warm numba cache), interleaved with this tree's runs, and the ratios
+are printed; the JSON printed by ``simulate`` must be byte-identical in both trees (it is
+compared, for every experiment).
 Each tree's bytecode is compiled first (``compileall``, as ``pip install`` does), so that the
 figures do not depend on ``PYTHONDONTWRITEBYTECODE``.
 ``--importtime`` prints the largest cumulative entries of ``python -X importtime`` for
@@ -34,10 +36,17 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 SIMULATE = ["simulate", "--preset", "default", "--experiment", "step", "--json"]
+#: What runs before any hydroact code can: numpy, numba and numba's registries (as the command loads them).
+FLOOR = ("import numpy, numba\n"
+         "try:\n    from hydroact.cli.common import load_numba_registries\n"
+         "except ImportError:\n    from numba.core.registry import cpu_target\n"
+         "    load_numba_registries = cpu_target.target_context.refresh\n"
+         "load_numba_registries()")
 COMMANDS = {
-    "--version": ["--version"],
-    "presets": ["presets"],
-    "simulate --json": SIMULATE,
+    "--version": ["-m", "hydroact", "--version"],
+    "presets": ["-m", "hydroact", "presets"],
+    "simulate --json": ["-m", "hydroact", *SIMULATE],
+    "floor": ["-c", FLOOR],
 }
 GOALS = {"--version": 0.3, "simulate --json": 0.7}
 
@@ -50,7 +59,7 @@ def _env(src: Path) -> dict[str, str]:
 def _once(src: Path, args: list[str]) -> tuple[float, float, bytes]:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-m", "hydroact", *args], check=True, stdout=subprocess.PIPE,
+    out = subprocess.run([sys.executable, *args], check=True, stdout=subprocess.PIPE,
                          env=_env(src)).stdout
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -100,7 +109,7 @@ def main() -> None:
             for args in COMMANDS.values():
                 _once(src, args)
             for exp in ("step", "disturbance", "square"):
-                outputs[label][exp] = _once(src, ["simulate", "--experiment", exp, "--json"])[2]
+                outputs[label][exp] = _once(src, ["-m", "hydroact", "simulate", "--experiment", exp, "--json"])[2]
         times: dict[tuple[str, str], list[tuple[float, float]]] = {}
         for _ in range(a.runs):
             for name, args in COMMANDS.items():
