@@ -19,12 +19,12 @@ from hydroact import (
     Accumulator,
     Actuator,
     Chamber,
+    Disturbance,
     FixedAreaController,
     Load,
     Piston,
     Spool,
     Step,
-    Disturbance,
     Valves,
     simulate,
 )

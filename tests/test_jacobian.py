@@ -11,7 +11,6 @@ from hydroact.model.assembly import assemble
 from hydroact.model.jacobian import actuator_jacobian
 from hydroact.model.rhs import rhs
 
-
 EPS = np.finfo(float).eps
 
 

@@ -15,13 +15,13 @@ import math
 
 import numpy as np
 import pytest
-from tests.test_solver import oscillator_exact, run
 
 from hydroact import Actuator, Rodas4, SquareWave, Step, simulate
 from hydroact.components import Load, Spool
 from hydroact.model import layout as L
 from hydroact.model.assembly import pack
 from hydroact.solver.domain import STAGE_WIDTHS, actuator_in_domain
+from tests.test_solver import oscillator_exact, run
 
 
 def cavitating_servo(duration: float = 1.5) -> tuple[Actuator, SquareWave]:

@@ -14,13 +14,13 @@ import math
 
 import numpy as np
 import pytest
-from tests.test_solver import observed_orders, oscillator_exact
-from tests.test_solver_domain import cavitating_servo
 
 from hydroact import Actuator, Rodas4, SquareWave, Step, Tsit5Rodas4, simulate, simulate_batch
 from hydroact.model import layout as L
 from hydroact.solver import rodas, tsit5
 from hydroact.solver.rodas import _spectral_radius
+from tests.test_solver import observed_orders, oscillator_exact
+from tests.test_solver_domain import cavitating_servo
 
 TAB = np.zeros((3, 1))
 

@@ -15,13 +15,13 @@ import math
 
 import numpy as np
 import pytest
-from tests.test_solver import oscillator_exact
-from tests.test_solver_domain import cavitating_servo
 
 from hydroact import Actuator, Rodas4, Step, simulate, simulate_batch
 from hydroact.errors import ParameterError
 from hydroact.simulate import Ros34PW2
 from hydroact.solver import problems, rosw
+from tests.test_solver import oscillator_exact
+from tests.test_solver_domain import cavitating_servo
 
 TAB = np.zeros((3, 1))
 NEVER = 10**9  # reuse: the first step's Jacobian to the end
