@@ -11,6 +11,11 @@ import math
 
 from numba import njit
 
+from .jitcache import ensure_consistent
+
+# before any compiled function loads from numba's cache: a cache written from other sources goes
+ensure_consistent()
+
 # no "reassoc": sums are then evaluated in source order in every compiled
 # specialisation, so a run inside simulate_batch gives bit-for-bit what simulate()
 # gives (sweeps compare and resume tables exactly); no "nnan"/"ninf", so the

@@ -15,6 +15,11 @@ import math
 
 from numba import njit
 
+from .jitcache import ensure_consistent
+
+# before any compiled function loads from numba's cache: a cache written from other sources goes
+ensure_consistent()
+
 __all__ = [
     "orifice_flow",
     "spool_edge_areas",
