@@ -77,3 +77,22 @@ def test_a_drawing_that_hangs_is_killed_and_redone_in_place(tmp_path: Path, monk
     figures.draw(p, hang_in_child_only, p, os.getpid())
     out = figures.embed(figure(p, "f"))
     assert time.monotonic() - t0 < 30.0 and p.read_bytes() == PNG and "hydroact-figure" not in out
+
+
+def test_place_subplots_puts_margins_and_gaps_in_inches() -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from hydroact.plotting import place_subplots
+
+    fig = Figure(figsize=(10.0, 5.0))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots(2, 3)
+    place_subplots(fig, left=1.0, right=0.5, bottom=0.6, top=0.4, wspace=0.3, hspace=0.2)
+    box = [[a.get_position() for a in row] for row in ax]
+    # three columns share 10 - 1 - 0.5 - 2 * 0.3 = 7.9 in, two rows 5 - 0.6 - 0.4 - 0.2 = 3.8 in
+    assert box[0][0].x0 * 10 == pytest.approx(1.0) and box[0][2].x1 * 10 == pytest.approx(9.5)
+    assert (box[0][1].x0 - box[0][0].x1) * 10 == pytest.approx(0.3)
+    assert box[0][1].width * 10 == pytest.approx(7.9 / 3)
+    assert box[1][0].y0 * 5 == pytest.approx(0.6) and box[0][0].y1 * 5 == pytest.approx(4.6)
+    assert (box[0][0].y0 - box[1][0].y1) * 5 == pytest.approx(0.2)

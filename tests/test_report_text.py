@@ -87,3 +87,13 @@ def test_unsettled_points_are_named_with_a_reason(report_text: str) -> None:
         assert int(m.group(1)) >= 1
         tail = report_text[m.end():m.end() + 400]
         assert ":" in tail
+
+
+def test_sections_appear_in_report_order(report_text: str) -> None:
+    # the sections are built in another order (BUILD_ORDER); the report keeps the order of SECTIONS
+    from hydroact.report import SECTIONS
+    from hydroact.report.assemble import BUILD_ORDER
+
+    assert sorted(s.__name__ for s in BUILD_ORDER) == sorted(s.__name__ for s in SECTIONS)
+    at = [report_text.index(f"{n}. {s.TITLE}") for n, s in enumerate(SECTIONS, start=1)]
+    assert at == sorted(at)

@@ -1,4 +1,5 @@
-"""One standard figure of a simulation: position, pressures, valve areas, forces."""
+"""One standard figure of a simulation (position, pressures, valve areas, forces), and the fixed subplot
+geometry every hydroact figure uses instead of matplotlib's tight or constrained layout."""
 
 from __future__ import annotations
 
@@ -10,7 +11,39 @@ if TYPE_CHECKING:
 
     from .signals import Signals
 
-__all__ = ["plot_result"]
+__all__ = ["place_subplots", "plot_result"]
+
+
+def place_subplots(fig: "Figure", left: float, right: float, bottom: float, top: float, wspace: float = 0.0,
+                   hspace: float = 0.0) -> None:
+    """Place a figure's subplot grid with its margins and gaps given in inches.
+
+    A fixed geometry instead of ``tight_layout`` or ``layout="constrained"``: those measure
+    every tick label and title with an extra rendering pass, which cost 30-60 % of the
+    drawing time of hydroact's figures. The margins are chosen per figure to hold its
+    tick labels, axis labels, titles and outside legends.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        A figure whose axes come from one ``subplots`` grid.
+    left, right, bottom, top : float
+        Space between the grid and the figure's edges [in].
+    wspace, hspace : float
+        Gaps between columns and between rows [in].
+    """
+    w, h = fig.get_size_inches()
+    ncols, nrows = 1, 1
+    for ax in fig.axes:
+        spec = ax.get_subplotspec() if hasattr(ax, "get_subplotspec") else None
+        if spec is not None:
+            nrows, ncols = spec.get_gridspec().get_geometry()
+            break
+    inner_w, inner_h = w - left - right, h - bottom - top
+    # matplotlib's wspace/hspace are fractions of the mean axes width/height
+    ax_w, ax_h = (inner_w - (ncols - 1) * wspace) / ncols, (inner_h - (nrows - 1) * hspace) / nrows
+    fig.subplots_adjust(left=left / w, right=1.0 - right / w, bottom=bottom / h, top=1.0 - top / h,
+                        wspace=wspace / ax_w if ncols > 1 else None, hspace=hspace / ax_h if nrows > 1 else None)
 
 
 def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 130) -> "Figure":

@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from ..plotting import place_subplots
 from .frequency import FrequencyAnalysis
 from .stability import StabilityMap
 
@@ -17,20 +18,18 @@ _HZ = 1.0 / (2.0 * math.pi)
 
 
 def _figure(nrows: int, ncols: int, size: tuple[float, float]) -> tuple[Any, Any]:
-    import matplotlib
+    # the object-oriented API on an Agg canvas: no pyplot (its import and global figure list), no GUI backend
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt.subplots(nrows, ncols, figsize=size, squeeze=False)
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    return fig, fig.subplots(nrows, ncols, squeeze=False)
 
 
 def _save(fig: Any, path: str | Path | None) -> Any:
     if path is not None:
         fig.savefig(path, dpi=120)
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
     return fig
 
 
@@ -80,7 +79,7 @@ def plot_bode(fa: FrequencyAnalysis, path: str | Path | None = None, title: str 
     ax[0, 0].legend(fontsize=8, loc="lower left")
     ax[0, 1].legend(fontsize=8, loc="lower left")
     fig.suptitle(title or "linear model about the steady operating point")
-    fig.tight_layout()
+    place_subplots(fig, left=0.9, right=0.2, bottom=0.62, top=0.72, wspace=0.9, hspace=0.45)
     return _save(fig, path)
 
 
@@ -117,7 +116,7 @@ def plot_impedance(fa: FrequencyAnalysis, path: str | Path | None = None, title:
         a.grid(True, which="both", alpha=0.3)
     ax[0, 1].legend(fontsize=8)
     fig.suptitle(title or "passive behaviour in the frequency domain")
-    fig.tight_layout()
+    place_subplots(fig, left=0.8, right=0.2, bottom=0.62, top=0.72, wspace=0.8)
     return _save(fig, path)
 
 
@@ -144,16 +143,15 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
     -------
     matplotlib.figure.Figure
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     nc = len(smap.controllers)
     ncols = min(nc, 2)
     nrows = (nc + ncols - 1) // ncols
-    fig, ax = plt.subplots(nrows, ncols, figsize=(5.4 * ncols + 1.0, 4.4 * nrows), squeeze=False,
-                           constrained_layout=True)
+    fig, ax = _figure(nrows, ncols, (5.4 * ncols + 1.0, 4.4 * nrows))
+    # fixed geometry (panels, then the colour bar in the right margin); no constrained-layout pass
+    left, right, bottom, top = 0.75, 1.45, 0.55, 0.65
+    place_subplots(fig, left=left, right=right, bottom=bottom, top=top, wspace=0.8, hspace=0.65)
+    w, h = fig.get_size_inches()
+    cax = fig.add_axes((1.0 - (right - 0.25) / w, bottom / h, 0.18 / w, 1.0 - (bottom + top) / h))
 
     def wants_log(v: np.ndarray, flag: bool | None) -> bool:
         if flag is not None:
@@ -182,7 +180,6 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
             a.set_yscale("log")
     for c in range(nc, nrows * ncols):
         ax[c // ncols, c % ncols].set_visible(False)
-    fig.colorbar(im, ax=ax.ravel().tolist(),
-                 label="damping ratio of the least damped mode (black line: stability boundary)")
+    fig.colorbar(im, cax=cax, label="damping ratio of the least damped mode (black line: stability boundary)")
     fig.suptitle(title or "closed-loop stability about the steady operating point (hatched: no steady state)")
     return _save(fig, path)

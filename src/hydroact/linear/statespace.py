@@ -30,14 +30,17 @@ so a closed valve contributes a small, exact flow-pressure coefficient.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from ..model import layout as L
 from ..model.control_laws import KIND_FIXED_AREA
 from .kernels import CORNER_INDEPENDENT, CORNER_SPOOL, NULL_BAND_LEAKS, corner_partials
 from .operating import OperatingPoint, operating_point
+
+if TYPE_CHECKING:  # python-control (and scipy.signal behind it) only when a StateSpace is asked for
+    import control
 
 __all__ = [
     "CLOSED_INPUTS",
@@ -220,6 +223,8 @@ class LinearModel:
             Deviations from the operating point, SI units; outputs ``x``, ``v``, ``p1``,
             ``p2``, ``force_load``, ``area_s1`` ... ``area_r2`` [, ``valve_command``].
         """
+        import control
+
         a, b, c, d, ins, outs = self.matrices(loop, load)
         return control.ss(a, b, c, d, states=list(self.state_names), inputs=list(ins), outputs=list(outs),
                           name=f"{self.point.actuator.name} ({loop}, {load} load)")

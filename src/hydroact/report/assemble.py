@@ -24,6 +24,10 @@ SECTIONS = (
     pareto,
     frequency,
 )
+#: The order the sections are built in: a section after those whose ``ctx.parts`` it reads, and the one with
+#: the most drawing (the frequency section's four figures) early, so its figures are drawn in the background
+#: while the other sections compute.
+BUILD_ORDER = (compliance, frequency, validation, control, design, pareto)
 
 
 @dataclass
@@ -65,12 +69,14 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
     out.mkdir(parents=True, exist_ok=True)
     cfg = read_config(preset, list(overrides))
     ctx = PaperContext(config=cfg, out=out, quick=quick, say=log or (lambda s: None))
-    sections: list[str] = []
+    built: dict[Any, str] = {}
     figures.begin()
     try:
-        for number, section in enumerate(SECTIONS, start=1):
+        for section in BUILD_ORDER:
             ctx.say(section.PROGRESS)
-            sections.append(f"\n<h2>{number}. {section.TITLE}</h2>\n{section.build(ctx)}")
+            built[section] = section.build(ctx)
+        sections = [f"\n<h2>{number}. {section.TITLE}</h2>\n{built[section]}"
+                    for number, section in enumerate(SECTIONS, start=1)]
         body = figures.embed("\n".join(sections))  # waits for the figures drawn in the background
     finally:
         figures.begin()

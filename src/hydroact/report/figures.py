@@ -8,11 +8,16 @@ a PNG not yet written, and :func:`embed` waits for the drawings and puts the ima
 The figures are the same files, drawn by the same functions. Where ``fork`` is not
 available the drawing runs in place; a drawing that fails in its child is done again in
 place, so its error surfaces as usual.
+
+Before the first fork the parent imports matplotlib and draws one small figure (text,
+mathtext, a log axis) into memory: every child then inherits the loaded modules, fonts and
+parser instead of each paying for them again.
 """
 
 from __future__ import annotations
 
 import base64
+import io
 import os
 import signal
 import time
@@ -25,8 +30,27 @@ __all__ = ["begin", "draw", "embed", "pending", "placeholder"]
 
 # the drawings of the current report: PNG path -> (child pid, the call to redo if it fails)
 _JOBS: dict[str, tuple[int, Callable[[], Any]]] = {}
-_MAX_CHILDREN = 3  # drawing processes at once (each holds a copy-on-write image of the report)
+_MAX_CHILDREN = 6  # drawing processes at once (each holds a copy-on-write image of the report)
 CHILD_TIMEOUT = 120.0  # s a drawing may take before it is killed and drawn in place
+_WARM = False  # matplotlib loaded and warmed in this process (see _warm_up)
+
+
+def _warm_up() -> None:
+    """Import matplotlib and draw one small figure (text, mathtext, log axis), once, before forking."""
+    global _WARM
+    if _WARM:
+        return
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(2.0, 1.5))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.loglog([1.0, 1e3], [1.0, 10.0], "o-", label="$x_d$ [mm$^2$]")
+    ax.legend()
+    ax.set_title("warm-up")
+    fig.savefig(io.BytesIO(), format="png", dpi=50)
+    _WARM = True
 
 
 def begin() -> None:
@@ -79,6 +103,7 @@ def draw(path: str | Path, plot: Callable[..., Any], *args: Any, **kwargs: Any) 
     if not hasattr(os, "fork"):
         plot(*args, **kwargs)
         return
+    _warm_up()
     while sum(1 for pid, _ in _JOBS.values() if pid > 0) >= _MAX_CHILDREN:
         oldest = next(k for k, (pid, _) in _JOBS.items() if pid > 0)
         _finish(oldest)

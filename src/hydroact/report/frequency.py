@@ -10,7 +10,9 @@ import pandas as pd
 from ..errors import ParameterError, SteadyStateError
 from ..linear import frequency_analysis, linear_model, stability_map
 from ..linear.plots import plot_bode, plot_impedance, plot_stability_map
+from ..plotting import place_subplots
 from ..studies.compliance import with_stiffness
+from . import figures
 from .context import PaperContext
 from .html import esc, figure, fmt, table
 
@@ -56,12 +58,12 @@ def impedance_vs_stiffness(ctx: PaperContext, grid: np.ndarray) -> pd.DataFrame:
 
 
 def _plot_force(df: pd.DataFrame, sim: pd.DataFrame, path, title: str) -> None:
-    import matplotlib
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.5, 4))
+    fig = Figure(figsize=(6.5, 4))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
     ax.loglog(df["stiffness"], df["linear_force"] / 1e3, "o-", ms=3, label="linear: |Z(j omega_d)| v_peak")
     ax.loglog(sim["stiffness"], sim["max_disturbance_force"] / 1e3, "s--", ms=3,
               label="simulated max disturbance force")
@@ -70,9 +72,8 @@ def _plot_force(df: pd.DataFrame, sim: pd.DataFrame, path, title: str) -> None:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(title)
-    fig.tight_layout()
+    place_subplots(fig, left=0.95, right=0.2, bottom=0.62, top=0.4)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
 
 
 def _hz(w: float) -> str:
@@ -109,8 +110,8 @@ def build(ctx: PaperContext) -> str:
     model = linear_model(act)
     fa = frequency_analysis(model)
     p_bode, p_imp = out / "bode.png", out / "impedance.png"
-    plot_bode(fa, p_bode, title=f"{act.name}: linear model about the set point")
-    plot_impedance(fa, p_imp, title=f"{act.name}: output impedance")
+    figures.draw(p_bode, plot_bode, fa, p_bode, title=f"{act.name}: linear model about the set point")
+    figures.draw(p_imp, plot_impedance, fa, p_imp, title=f"{act.name}: output impedance")
     files += [p_bode, p_imp]
     summ = fa.summary()
     # impedance against stiffness, next to the simulated disturbance force of the compliance study
@@ -121,7 +122,7 @@ def build(ctx: PaperContext) -> str:
         idf = impedance_vs_stiffness(ctx, grid)
         sim = curve.table[~curve.table["rigid"]]
         p_f = out / "impedance_vs_stiffness.png"
-        _plot_force(idf, sim, p_f, "disturbance force: linear impedance vs simulation")
+        figures.draw(p_f, _plot_force, idf, sim, p_f, "disturbance force: linear impedance vs simulation")
         p_csv = out / "impedance_vs_stiffness.csv"
         idf.to_csv(p_csv, index=False)
         files += [p_f, p_csv]
@@ -155,7 +156,8 @@ orders and trends, not a replacement for the simulation.</p>"""
 
     smap = dataclasses.replace(smap, x_unit="1/m", y_unit="N/m")
     p_map = out / "stability_map.png"
-    plot_stability_map(smap, p_map, title=f"{act.name}: closed-loop stability, kp x accumulator stiffness")
+    figures.draw(p_map, plot_stability_map, smap, p_map,
+                 title=f"{act.name}: closed-loop stability, kp x accumulator stiffness")
     p_mcsv = out / "stability_map.csv"
     smap.to_dataframe().to_csv(p_mcsv, index=False)
     files += [p_map, p_mcsv]

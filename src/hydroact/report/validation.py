@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from ..metrics import settling, step_info
+from ..plotting import place_subplots
 from ..result import Result
 from ..simulate import simulate_batch
+from . import figures
 from .context import PaperContext
 from .html import esc, figure, fmt, ms_text, table, unsettled_note
 
@@ -35,6 +36,50 @@ def _shape_difference(rigid: Result, with_acc: Result, amplitude: float) -> floa
     return float(np.max(np.abs(a - b)) / abs(amplitude))
 
 
+#: the two runs, in the order of the batch
+_CASES = ("no accumulator", "with accumulators")
+
+
+def _plot_responses(results: list[Result | None], rise_times: list[float], frequency: float, half: float,
+                    zoom: float, path: Path) -> None:
+    """One period of both runs and zooms on the rising and falling edges, written to ``path`` (PNG)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(11.5, 4.3))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.3, 1, 1]})
+    for res, rise, lab, col, ls in zip(results, rise_times, _CASES, ("k", "C3"), ("-", "--")):
+        if res is None:
+            continue
+        x0 = res["x"][0]
+        axes[0].plot(res.t, (res["x"] - x0) * 1e3, color=col, ls=ls, lw=1.5, label=lab)
+        for ax, t0 in ((axes[1], 0.0), (axes[2], half)):
+            sel = (res.t >= t0) & (res.t <= t0 + zoom)
+            ax.plot((res.t[sel] - t0) * 1e3, (res["x"][sel] - x0) * 1e3, color=col, ls=ls, lw=1.6,
+                    label=f"{lab}" + (f" (rise {rise * 1e3:.1f} ms)" if ax is axes[1] else ""))
+    r0 = results[0] or results[1]
+    if r0 is not None:
+        axes[0].plot(r0.t, (r0["x_command"] - r0["x"][0]) * 1e3, color="0.6", lw=1.0, ls="-.", label="command")
+        for ax, t0 in ((axes[1], 0.0), (axes[2], half)):
+            sel = (r0.t >= t0) & (r0.t <= t0 + zoom)
+            ax.plot((r0.t[sel] - t0) * 1e3, (r0["x_command"][sel] - r0["x"][0]) * 1e3, color="0.6", lw=1.0, ls="-.")
+    axes[0].set_xlabel("time [s]")
+    axes[0].set_title(f"{frequency:g} Hz square wave, one period", fontsize=10)
+    axes[1].set_title("zoom: rising edge (t = 0)", fontsize=10)
+    axes[2].set_title(f"zoom: falling edge (t = {half:g} s)", fontsize=10)
+    for ax in axes[1:]:
+        ax.set_xlabel("time after the edge [ms]")
+    for ax in axes:
+        ax.set_ylabel("position change [mm]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle("Figs. 2-3 analogue: position response without and with accumulators", fontsize=11,
+                 fontweight="bold")
+    place_subplots(fig, left=0.7, right=0.2, bottom=0.62, top=0.7, wspace=0.7)
+    fig.savefig(path, dpi=110)
+
+
 def build(ctx: PaperContext) -> str:
     """Simulate one period of the square wave without and with accumulators, draw it, describe it.
 
@@ -54,53 +99,25 @@ def build(ctx: PaperContext) -> str:
     period = 1.0 / square.frequency
     sq = dataclasses.replace(square, duration=min(square.duration, period))
     bsq = simulate_batch([rigid, with_acc], sq)
-    val_rows = []
-    fig = Figure(figsize=(11.5, 4.3))
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(1, 3, gridspec_kw={"width_ratios": [1.3, 1, 1]})
     half = 0.5 * period
     zoom = min(0.25 * half, max(6 * step_info(bsq.results[0]).rise_time if bsq.results[0] else 0.15, 0.08))
-    for res, err, lab, col, ls in ((bsq.results[0], bsq.errors[0], "no accumulator", "k", "-"),
-                                   (bsq.results[1], bsq.errors[1], "with accumulators", "C3", "--")):
+    val_rows = []
+    for res, err, lab in zip(bsq.results, bsq.errors, _CASES):
         if res is None:
             val_rows.append({"case": lab, "rise_time": math.nan, "overshoot": math.nan, "error": err})
             continue
         si = step_info(res)
         val_rows.append({"case": lab, "rise_time": si.rise_time, "overshoot": si.overshoot,
                          "settling_time": si.settling_time, "error": ""})
-        x0 = res["x"][0]
-        axes[0].plot(res.t, (res["x"] - x0) * 1e3, color=col, ls=ls, lw=1.5, label=lab)
-        for ax, t0 in ((axes[1], 0.0), (axes[2], half)):
-            sel = (res.t >= t0) & (res.t <= t0 + zoom)
-            ax.plot((res.t[sel] - t0) * 1e3, (res["x"][sel] - x0) * 1e3, color=col, ls=ls, lw=1.6,
-                    label=f"{lab}" + (f" (rise {si.rise_time * 1e3:.1f} ms)" if ax is axes[1] else ""))
-    r0 = bsq.results[0] or bsq.results[1]
-    if r0 is not None:
-        axes[0].plot(r0.t, (r0["x_command"] - r0["x"][0]) * 1e3, color="0.6", lw=1.0, ls="-.", label="command")
-        for ax, t0 in ((axes[1], 0.0), (axes[2], half)):
-            sel = (r0.t >= t0) & (r0.t <= t0 + zoom)
-            ax.plot((r0.t[sel] - t0) * 1e3, (r0["x_command"][sel] - r0["x"][0]) * 1e3, color="0.6", lw=1.0, ls="-.")
-    axes[0].set_xlabel("time [s]")
-    axes[0].set_title(f"{square.frequency:g} Hz square wave, one period", fontsize=10)
-    axes[1].set_title("zoom: rising edge (t = 0)", fontsize=10)
-    axes[2].set_title(f"zoom: falling edge (t = {half:g} s)", fontsize=10)
-    for ax in axes[1:]:
-        ax.set_xlabel("time after the edge [ms]")
-    for ax in axes:
-        ax.set_ylabel("position change [mm]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="best")
-    fig.suptitle("Figs. 2-3 analogue: position response without and with accumulators", fontsize=11,
-                 fontweight="bold")
-    fig.tight_layout()
     p_val = out / "fig2_3_validation_responses.png"
-    fig.savefig(p_val, dpi=110)
+    figures.draw(p_val, _plot_responses, bsq.results, [r["rise_time"] for r in val_rows], square.frequency, half,
+                 zoom, p_val)
     files.append(p_val)
     val_df = pd.DataFrame(val_rows)
     p = out / "validation_responses.csv"
     val_df.to_csv(p, index=False)
     files.append(p)
-    not_at_rest = [(lab, settling(res).reason) for res, lab in zip(bsq.results, ("no accumulator", "with accumulators"))
+    not_at_rest = [(lab, settling(res).reason) for res, lab in zip(bsq.results, _CASES)
                    if res is not None and not settling(res).settled]
     unsettled_html = unsettled_note([a for a, _ in not_at_rest], [b for _, b in not_at_rest],
                                     "are drawn all the same; their numbers describe responses still moving")

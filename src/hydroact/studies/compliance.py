@@ -23,6 +23,7 @@ import numpy as np
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
 from ..metrics import energy, max_disturbance_force, settling, step_info
+from ..plotting import place_subplots
 from ..simulate import Rodas4, simulate_batch
 
 if TYPE_CHECKING:
@@ -354,7 +355,7 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
         ax.legend(fontsize=8, loc="best", framealpha=0.85)
     if title:
         fig.suptitle(title, fontsize=11, fontweight="bold")
-    fig.tight_layout()
+    place_subplots(fig, left=0.9, right=0.3, bottom=0.62, top=0.72 if title else 0.4, wspace=0.95)
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
     return fig

@@ -30,6 +30,7 @@ from ..actuator import Actuator
 from ..controllers import FixedAreaController, IndependentAreaController, IndependentLaw
 from ..experiments import Disturbance, Step
 from ..metrics import energy, max_disturbance_force, step_info
+from ..plotting import place_subplots
 from ..simulate import simulate_batch
 
 if TYPE_CHECKING:
@@ -351,7 +352,7 @@ def plot_control_responses(comp: ControlComparison, condition: str, path: str | 
     cond = next((c for c in comp.conditions if c.label == condition), None)
     fig.suptitle(f"Fixed vs independent area control: {condition}"
                  + (f" ({cond.description})" if cond and cond.description else ""), fontsize=11, fontweight="bold")
-    fig.tight_layout()
+    place_subplots(fig, left=0.7, right=0.2, bottom=0.62, top=0.7, wspace=0.85, hspace=0.82)
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
     return fig
@@ -405,7 +406,7 @@ def plot_improvements(comp: ControlComparison, path: str | Path | None = None, d
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8.5, framealpha=0.9)
     fig.suptitle("Independent area control vs the fixed-area valve with the same maximum areas", fontsize=11,
                  fontweight="bold")
-    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    place_subplots(fig, left=2.05, right=0.2, bottom=0.92, top=0.7, wspace=0.3)  # the legend below the panels
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
     return fig

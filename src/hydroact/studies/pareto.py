@@ -18,6 +18,7 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
+from ..plotting import place_subplots
 from ..simulate import STUDY_RTOL, Rodas4, simulate_batch
 from .compliance import with_stiffness
 
@@ -217,7 +218,7 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
                  fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.85, borderaxespad=0.0)
-    fig.tight_layout()
+    place_subplots(fig, left=0.8, right=3.6, bottom=0.62, top=0.4)  # the legend beside the axes
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
     return fig
