@@ -184,20 +184,21 @@ from hydroact.studies import executors
 
 _dir = pathlib.Path(os.environ["HYDROACT_TEST_MARKERS"])
 _after = int(os.environ.get("HYDROACT_TEST_HOLD_AFTER", "0"))
-_real = getattr(executors.run_chunk, "real", executors.run_chunk)  # once, even if imported twice
+# the compiled stage of a chunk, which both executors run (the local one in its worker thread)
+_real = getattr(executors._compute_chunk, "real", executors._compute_chunk)  # once, even if imported twice
 _started = [0]
 
 
-def run_chunk(task, chunk_id, indices, values):
-    (_dir / f"start-{chunk_id:05d}-{os.getpid()}").touch()
+def _compute_chunk(work):
+    (_dir / f"start-{work.chunk_id:05d}-{os.getpid()}").touch()
     _started[0] += 1
     while _started[0] > _after and (_dir / "hold").exists():
         time.sleep(0.005)
-    return _real(task, chunk_id, indices, values)
+    return _real(work)
 
 
-run_chunk.real = _real
-executors.run_chunk = run_chunk
+_compute_chunk.real = _real
+executors._compute_chunk = _compute_chunk
 '''
 
 
@@ -585,18 +586,18 @@ def test_a_chunk_that_cannot_run_is_reported_and_retried_on_resume(tmp_path: Pat
     from hydroact.studies import executors
 
     plan = _plan(n=6, chunk_size=2)
-    real = executors.run_chunk
+    real = executors._compute_chunk
 
-    def flaky(task, chunk_id, indices, values):  # type: ignore[no-untyped-def]
-        if chunk_id == 1:
+    def flaky(work):  # type: ignore[no-untyped-def]
+        if work.chunk_id == 1:
             raise MemoryError("no memory for this chunk")
-        return real(task, chunk_id, indices, values)
+        return real(work)
 
-    monkeypatch.setattr(executors, "run_chunk", flaky)
+    monkeypatch.setattr(executors, "_compute_chunk", flaky)
     with pytest.raises(SweepError, match=r"1 chunk\(s\) \(2 points\).*--resume"):
         run_sweep(plan, tmp_path / "o")
     assert len(list((tmp_path / "o" / "parts").glob("chunk-*.parquet"))) == 2
-    monkeypatch.setattr(executors, "run_chunk", real)
+    monkeypatch.setattr(executors, "_compute_chunk", real)
     resumed = run_sweep(plan, tmp_path / "o", resume=True)
     assert resumed.n_computed == 2
     pd.testing.assert_frame_equal(resumed.table, run_sweep(plan, tmp_path / "straight").table, check_exact=True)

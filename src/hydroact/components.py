@@ -11,6 +11,7 @@ Element names follow Wells, Iversen, Davis & Jacobsen (1990), Fig. 1 / Table 1.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from dataclasses import dataclass, field, fields
@@ -70,9 +71,13 @@ class _Checked:
 
     def _finite(self, *names: str) -> None:
         """Each field a finite number (numpy scalars become Python numbers); ``None`` only where optional."""
-        types = {f.name: str(f.type) for f in fields(self)}  # type: ignore[arg-type]
+        types = _field_types(type(self))
         for n in names:
             v = getattr(self, n)
+            if type(v) is float and types.get(n) != "int":  # the common case (sweeps build many): no conversion
+                if not math.isfinite(v):
+                    raise ParameterError(self._key(n), "is NaN" if math.isnan(v) else "must be finite")
+                continue
             if v is None:
                 if "None" in types.get(n, ""):
                     continue
@@ -105,7 +110,19 @@ class _Checked:
                 raise ParameterError(self._key(n), f"must be >= 0, got {getattr(self, n)!r}")
 
     def _check_all_finite(self) -> None:
-        self._finite(*[f.name for f in fields(self) if f.metadata.get("unit") is not None])  # type: ignore[arg-type]
+        self._finite(*_unit_fields(type(self)))
+
+
+@functools.lru_cache(maxsize=None)
+def _field_types(cls: type) -> dict[str, str]:
+    """Field name -> annotation text of a component class (read once per class)."""
+    return {f.name: str(f.type) for f in fields(cls)}  # type: ignore[arg-type]
+
+
+@functools.lru_cache(maxsize=None)
+def _unit_fields(cls: type) -> tuple[str, ...]:
+    """Names of the fields of a component class that carry a unit (read once per class)."""
+    return tuple(f.name for f in fields(cls) if f.metadata.get("unit") is not None)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ the steady initial state that the compiled solver consumes."""
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import threading
 from collections import OrderedDict
@@ -170,34 +171,64 @@ class Assembled:
 #: the experiments of a sweep point share one actuator and initial command, so the second
 #: experiment reuses the first one's search. Least recently used entries go first.
 _REST_CACHE: OrderedDict[bytes, RestState | SteadyStateError] = OrderedDict()
-_REST_CACHE_SIZE = 2048
-_REST_LOCK = threading.Lock()
+#: What assembly derives from an actuator alone, for the actuators assembled last (by identity).
+_PARTS_CACHE: OrderedDict[int, "_Parts"] = OrderedDict()
+_CACHE_SIZE = 2048
+_LOCK = threading.Lock()
 
 
-def _rest_key(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, scale: np.ndarray) -> bytes | None:
-    """What the rest state depends on, as bytes (``None``: do not cache).
+def _rest_prefix(x0: float, p: np.ndarray, free: np.ndarray, scale: np.ndarray) -> bytes:
+    """The actuator's part of a rest-state key: ``p`` without its experiment entries, ``x0``, free states, scales.
+
+    The pulse entries of ``p`` are read only under a prescribed motion, which the rest
+    state does not have; the command mode goes into :func:`_rest_suffix`.
+    """
+    q = p.copy()
+    q[L.K_DIST_T0] = q[L.K_DIST_T] = q[L.K_DIST_V] = q[L.K_CMD_MODE] = 0.0
+    return b"".join((q.tobytes(), np.float64(x0).tobytes(), free.tobytes(), scale.tobytes()))
+
+
+def _rest_suffix(p: np.ndarray, tab: np.ndarray) -> bytes | None:
+    """The commands' part of a rest-state key (``None``: do not cache).
 
     At rest (t <= 0) the commands are the table's first column, provided the table starts
-    at t >= 0; the pulse entries of ``p`` are read only under a prescribed motion, which
-    the rest state does not have; a linear table of several nodes changes how the settling
-    fallback differentiates in time. The actuator enters through ``p``, its initial
-    position (not in ``p``), the free states and the scales.
+    at t >= 0; a linear table of several nodes changes how the settling fallback
+    differentiates in time.
     """
     if tab.shape[1] == 0 or not tab[0, 0] >= 0.0 or p[L.K_PRESCRIBED] != 0.0:
         return None
-    q = p.copy()
-    q[L.K_DIST_T0] = q[L.K_DIST_T] = q[L.K_DIST_V] = 0.0
-    flags = np.array([float(act.piston.initial_position), float(p[L.K_CMD_MODE] > 0.5 and tab.shape[1] > 1)])
-    return b"".join((q.tobytes(), np.ascontiguousarray(tab[:, 0]).tobytes(), flags.tobytes(), free.tobytes(),
-                     scale.tobytes()))
+    flags = np.array([p[L.K_CMD_MODE], float(p[L.K_CMD_MODE] > 0.5 and tab.shape[1] > 1)])
+    return np.ascontiguousarray(tab[:, 0]).tobytes() + flags.tobytes()
+
+
+def _cached_rest(key: bytes | None, act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray,
+                 scale: np.ndarray) -> RestState:
+    if key is None:
+        return rest_state(act, p, tab, free, scale)
+    with _LOCK:
+        hit = _REST_CACHE.get(key)
+        if hit is not None:
+            _REST_CACHE.move_to_end(key)
+    if hit is None:
+        try:
+            hit = rest_state(act, p, tab, free, scale)
+        except SteadyStateError as exc:
+            hit = exc
+        with _LOCK:
+            _REST_CACHE[key] = hit
+            while len(_REST_CACHE) > _CACHE_SIZE:
+                _REST_CACHE.popitem(last=False)
+    if isinstance(hit, SteadyStateError):
+        raise copy.copy(hit)  # a fresh exception: the cached one keeps no traceback
+    return RestState(hit.y.copy(), hit.residual, hit.method)
 
 
 def steady_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, scale: np.ndarray) -> RestState:
     """The rest state at the initial commands (:func:`hydroact.model.equilibrium.rest_state`).
 
-    Cached: a second call with the same parameters, initial commands, free states and
-    scales returns the same rest state (a copy) or raises the same error without searching
-    again.
+    Cached: a second call with the same parameters (experiment entries aside), initial
+    position, initial commands, free states and scales returns the same rest state (a
+    copy) or raises the same error without searching again.
 
     Parameters
     ----------
@@ -216,42 +247,91 @@ def steady_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray
     -------
     RestState
     """
-    key = _rest_key(act, p, tab, free, scale)
-    if key is None:
-        return rest_state(act, p, tab, free, scale)
-    with _REST_LOCK:
-        hit = _REST_CACHE.get(key)
-        if hit is not None:
-            _REST_CACHE.move_to_end(key)
-    if hit is None:
-        try:
-            hit = rest_state(act, p, tab, free, scale)
-        except SteadyStateError as exc:
-            hit = exc
-        with _REST_LOCK:
-            _REST_CACHE[key] = hit
-            while len(_REST_CACHE) > _REST_CACHE_SIZE:
-                _REST_CACHE.popitem(last=False)
-    if isinstance(hit, SteadyStateError):
-        raise copy.copy(hit)  # a fresh exception: the cached one keeps no traceback
-    return RestState(hit.y.copy(), hit.residual, hit.method)
+    suffix = _rest_suffix(p, tab)
+    key = None if suffix is None else _rest_prefix(act.piston.initial_position, p, free, scale) + suffix
+    return _cached_rest(key, act, p, tab, free, scale)
+
+
+@dataclass(frozen=True)
+class _Parts:
+    """What assembly derives from the actuator alone, shared by all its experiments."""
+
+    act: Actuator  # held, so that the id keying the entry stays this actuator's
+    params: np.ndarray  # pack(act): no experiment entries
+    implicit: np.ndarray
+    explicit: np.ndarray
+    scale: np.ndarray
+    rest_prefix: bytes
+
+
+def _actuator_parts(act: Actuator) -> _Parts:
+    with _LOCK:
+        hit = _PARTS_CACHE.get(id(act))
+        if hit is not None and hit.act is act:
+            _PARTS_CACHE.move_to_end(id(act))
+            return hit
+    p, imp, scale = pack(act), implicit_states(act), state_scales(act)
+    parts = _Parts(act, p, imp, explicit_states(act), scale, _rest_prefix(act.piston.initial_position, p, imp, scale))
+    with _LOCK:
+        _PARTS_CACHE[id(act)] = parts
+        while len(_PARTS_CACHE) > _CACHE_SIZE:
+            _PARTS_CACHE.popitem(last=False)
+    return parts
+
+
+def _grid(exp: Experiment) -> tuple[np.ndarray, np.ndarray]:
+    """Output times and segment bounds of ``exp``."""
+    times = exp.times()
+    bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
+    return times, bounds
+
+
+_cached_grid = functools.lru_cache(maxsize=64)(_grid)
 
 
 def assemble(act: Actuator, exp: Experiment) -> Assembled:
-    """Build the solver inputs for ``act`` under ``exp``, starting from steady state."""
+    """Build the solver inputs for ``act`` under ``exp``, starting from steady state.
+
+    What depends on the actuator alone (packed parameters, implicit states, scales) is
+    derived once per actuator object and the rest state once per actuator and initial
+    command, so the experiments of a sweep point share them.
+
+    Parameters
+    ----------
+    act : Actuator
+        The actuator.
+    exp : Experiment
+        The experiment.
+
+    Returns
+    -------
+    Assembled
+    """
+    parts = _actuator_parts(act)
     x0 = act.piston.initial_position
-    p = pack(act, exp)
+    p = parts.params.copy()
+    if exp.prescribed_motion:
+        p[L.K_PRESCRIBED] = 1.0
+        p[L.K_DIST_T0] = exp.start_time  # type: ignore[attr-defined]
+        p[L.K_DIST_T] = exp.pulse_duration  # type: ignore[attr-defined]
+        p[L.K_DIST_V] = exp.peak_velocity  # type: ignore[attr-defined]
     tab, linear = exp.command_table(x0)
     p[L.K_CMD_MODE] = 1.0 if linear else 0.0
     tab = np.ascontiguousarray(tab, dtype=np.float64)
-    imp = implicit_states(act)
-    scale = state_scales(act)
+    imp, scale = parts.implicit.copy(), parts.scale.copy()
     # the actuator starts at rest holding its load; under a prescribed motion the
     # environment takes over the load's motion only from t = 0 on
     p_rest = p.copy()
     p_rest[L.K_PRESCRIBED] = 0.0
-    y0 = steady_state(act, p_rest, tab, imp, scale).y if act.initial.mode == "steady" else given_state(act)
-    times = exp.times()
-    bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
+    if act.initial.mode == "steady":
+        suffix = _rest_suffix(p_rest, tab)
+        y0 = _cached_rest(None if suffix is None else parts.rest_prefix + suffix, act, p_rest, tab, imp, scale).y
+    else:
+        y0 = given_state(act)
+    try:
+        times, bounds = _cached_grid(exp)  # the points of a sweep share their experiments
+        times, bounds = times.copy(), bounds.copy()
+    except TypeError:  # an unhashable experiment (e.g. lists in a CommandSeries)
+        times, bounds = _grid(exp)
     return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp,
-                     explicit=explicit_states(act), scale=scale)
+                     explicit=parts.explicit.copy(), scale=scale)

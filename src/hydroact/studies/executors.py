@@ -23,6 +23,7 @@ machine; the environment variable ``NUMBA_NUM_THREADS`` of the worker caps it.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import logging
 import math
@@ -133,14 +134,44 @@ def run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.nd
 
 
 def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.ndarray) -> pd.DataFrame:
-    from ..simulate import Rodas4, simulate_batch
+    work = _prepare_chunk(task, chunk_id, indices, values)
+    _compute_chunk(work)
+    return _finish_chunk(work)
+
+
+@dataclasses.dataclass
+class _Group:
+    """The points of a chunk that run in one batch: one experiment, one command table."""
+
+    name: str
+    rows: list[int]
+    acts: list[Any]
+    exp: Any
+    prep: Any = None  # the assembled batch (simulate._Prepared); None: assembling it raised
+    batch: Any = None  # its BatchResult once computed; None: run the points one by one
+
+
+@dataclasses.dataclass
+class _ChunkWork:
+    """A chunk between its three stages: prepared (Python), computed (compiled), finished (its table)."""
+
+    task: ChunkTask
+    chunk_id: int
+    indices: np.ndarray
+    values: np.ndarray
+    reasons: list[list[str]]
+    groups: list[_Group]
+
+
+def _prepare_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.ndarray) -> _ChunkWork:
+    """Build the chunk's points and assemble their batches: the Python part of a chunk."""
+    from ..simulate import Rodas4, _prepare_batch
 
     cfg: Config = task["cfg"]
     solver = Rodas4(rtol=task["rtol"])
     keys: tuple[str, ...] = task["keys"]
     n = len(indices)
     reasons: list[list[str]] = [[] for _ in range(n)]
-    metrics: dict[str, list[float]] = {}
     points: list[tuple[Any, dict[str, Any]] | None] = []
     for r in range(n):
         try:
@@ -148,37 +179,71 @@ def _run_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: np.n
         except Exception as exc:  # a non-physical sampled value fails its point only
             points.append(None)
             reasons[r].append(f"parameters: {_message(exc)}")
+    groups: list[_Group] = []
     for name in task["experiments"]:
-        groups: dict[str, list[int]] = {}
+        by_key: dict[tuple[str, str], list[int]] = {}
+        shown: dict[int, str] = {}  # repr of each experiment object (the points share them unless swept)
         for r, pt in enumerate(points):
             if pt is None:
                 continue
             act, exps = pt
+            exp = exps[name]
+            text = shown.get(id(exp))
+            if text is None:
+                text = shown[id(exp)] = repr(exp)
             # simulate_batch needs one experiment and one command table (initial position) per call
-            groups.setdefault(repr((exps[name], act.piston.initial_position)), []).append(r)
-        cols: dict[str, np.ndarray] = {}  # metric -> values, in the order the metrics come
-        for rows in groups.values():
-            acts = [points[r][0] for r in rows]  # type: ignore[index]
-            exp = points[rows[0]][1][name]  # type: ignore[index]
+            by_key.setdefault((text, repr(act.piston.initial_position)), []).append(r)
+        for rows in by_key.values():
+            g = _Group(name, rows, [points[r][0] for r in rows], points[rows[0]][1][name])  # type: ignore[index]
             try:
-                batch = simulate_batch(acts, exp, solver, seed=int(task["seed"]) + int(chunk_id), output="metrics")
-                errors, per_run = batch.errors, batch.metrics
-            except Exception:  # unexpected: run the points one by one so only the culprit fails
-                errors, per_run = _one_by_one(acts, exp, solver)
-            assert per_run is not None
+                g.prep = _prepare_batch(g.acts, g.exp, solver)
+            except Exception:  # unexpected: the points run one by one, so only the culprit fails
+                g.prep = None
+            groups.append(g)
+    return _ChunkWork(task, chunk_id, indices, values, reasons, groups)
+
+
+def _compute_chunk(work: _ChunkWork) -> None:
+    """The compiled part of a chunk: integration and metrics of every batch (releases the GIL)."""
+    from ..simulate import _run_prepared
+
+    for g in work.groups:
+        if g.prep is None:
+            continue
+        try:
+            g.batch = _run_prepared(g.prep, int(work.task["seed"]) + int(work.chunk_id), "metrics")
+        except Exception:  # unexpected: the points run one by one, so only the culprit fails
+            g.batch = None
+        g.prep = None
+
+
+def _finish_chunk(work: _ChunkWork) -> pd.DataFrame:
+    """The chunk's table from its computed batches (points of a batch that raised run one by one here)."""
+    from ..simulate import Rodas4
+
+    task, n, reasons = work.task, len(work.indices), work.reasons
+    metrics: dict[str, np.ndarray] = {}
+    for name in task["experiments"]:
+        cols: dict[str, np.ndarray] = {}  # metric -> values, in the order the metrics come
+        for g in (g for g in work.groups if g.name == name):
+            if g.batch is not None:
+                errors, per_run = g.batch.errors, g.batch.metrics
+            else:
+                with _launch_guard():
+                    errors, per_run = _one_by_one(g.acts, g.exp, Rodas4(rtol=task["rtol"]))
             good = [j for j, err in enumerate(errors) if err is None]
-            for r, err in zip(rows, errors):
+            for r, err in zip(g.rows, errors):
                 if err is not None:
                     reasons[r].append(f"{name}: {' '.join(str(err).split())}")
-            if good:  # an experiment's columns appear with its first successful run, as before
-                idx = np.asarray(rows, dtype=np.int64)[good]
+            if good:  # an experiment's columns appear with its first successful run
+                idx = np.asarray(g.rows, dtype=np.int64)[good]
                 for k, v in per_run.items():
                     cols.setdefault(k, np.full(n, math.nan))[idx] = v[good]
         for k, v in cols.items():
             metrics[f"{name}.{k}"] = v
-    data: dict[str, Any] = {"point": indices.astype(np.int64)}
-    for j, k in enumerate(keys):
-        data[k] = values[:, j].astype(float)
+    data: dict[str, Any] = {"point": work.indices.astype(np.int64)}
+    for j, k in enumerate(task["keys"]):
+        data[k] = work.values[:, j].astype(float)
     data["status"] = ["failed" if rs else "ok" for rs in reasons]
     data["reason"] = pd.array(["; ".join(rs) if rs else None for rs in reasons], dtype="string")
     data.update(metrics)
@@ -230,7 +295,12 @@ Work = Sequence[tuple[int, np.ndarray, np.ndarray]]  # (chunk id, point indices,
 
 
 class LocalExecutor:
-    """Chunks one after another in this process, each parallel over all cores."""
+    """Chunks one after another in this process, each parallel over all cores.
+
+    Pipelined: while a worker thread runs the compiled integration and metrics of one
+    chunk (which release the GIL), this thread builds and assembles the next chunk's
+    points, and the finished chunk's table is made and stored. Tables come in chunk order.
+    """
 
     name = "local"
 
@@ -246,12 +316,40 @@ class LocalExecutor:
         return None
 
     def run(self, task: ChunkTask, work: Work) -> Iterator[tuple[int, "pd.DataFrame | ChunkFailure"]]:
-        for cid, idx, vals in work:
+        from concurrent.futures import Future, ThreadPoolExecutor
+
+        items = list(work)
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hydroact-chunk")
+
+        def compute(cw: _ChunkWork) -> None:
+            with _launch_guard():
+                _compute_chunk(cw)
+
+        def start(i: int) -> tuple[int, "_ChunkWork | ChunkFailure", Future[None] | None]:
+            cid, idx, vals = items[i]
             try:
-                out: pd.DataFrame | ChunkFailure = run_chunk(task, cid, idx, vals)
+                cw = _prepare_chunk(task, cid, np.asarray(idx, dtype=np.int64), np.asarray(vals, dtype=float))
             except (MemoryError, RecursionError) as exc:  # anything else fails single points, not chunks
-                out = ChunkFailure(exc)
-            yield cid, out
+                return cid, ChunkFailure(exc), None
+            return cid, cw, pool.submit(compute, cw)  # queued behind the chunk being computed
+
+        try:
+            nxt = start(0) if items else None
+            for i in range(len(items)):
+                assert nxt is not None
+                cid, cw, fut = nxt
+                nxt = start(i + 1) if i + 1 < len(items) else None  # while chunk i computes
+                out: pd.DataFrame | ChunkFailure = cw if isinstance(cw, ChunkFailure) else ChunkFailure(
+                    RuntimeError("not computed"))
+                if fut is not None and isinstance(cw, _ChunkWork):
+                    try:
+                        fut.result()
+                        out = _finish_chunk(cw)  # while chunk i + 1 computes
+                    except (MemoryError, RecursionError) as exc:
+                        out = ChunkFailure(exc)
+                yield cid, out
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 #: Seconds between checks of the cluster while no chunk finishes.
