@@ -249,6 +249,10 @@ def main() -> None:
             print(f"{label}: the sweep runs at {share:.0%} of the integration-only rate (best rounds: "
                   f"{share_best:.0%}; all sweep runs: {', '.join(f'{v:.0f}' for v in runs[(label, 'sweep')])} "
                   f"points/s)")
+            if (label, "fused") in med:
+                print(f"{label}: ... and at {med[(label, 'sweep')] / med[(label, 'fused')]:.0%} of its own compiled "
+                      f"loop (integration + metrics, no time series kept) alone (best rounds: "
+                      f"{best[(label, 'sweep')] / best[(label, 'fused')]:.0%})")
             if a.dask:
                 print(f"{label}: dask / local per-core throughput = "
                       f"{med[(label, 'dask')] / a.workers / (med[(label, 'sweep')] / (os.cpu_count() or 1)):.2f}")

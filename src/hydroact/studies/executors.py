@@ -1,15 +1,18 @@
 """Running the chunks of a sweep: in this process, or as tasks on a Dask cluster.
 
 A chunk is a few hundred points. :func:`run_chunk` simulates every point of a chunk
-with :func:`hydroact.simulate_batch` (one call per experiment, parallel over the
-cores with numba threads) and reduces the results to a metrics table at once, so
-no time series outlives its chunk.
+with :func:`hydroact.simulate_batch` (one batch per experiment, parallel over the
+cores with numba threads, ``output="metrics"``: each run's metrics are computed in
+compiled code right after its integration), so no time series outlives its run.
+A chunk goes through three stages: prepared (points built and assembled: Python),
+computed (integration and metrics: compiled, without the GIL) and finished (its table).
 
 Executors yield ``(chunk_id, table)`` as chunks finish (a :class:`ChunkFailure` instead of
 the table if the chunk's task itself failed, e.g. its workers kept dying):
 
 - :class:`LocalExecutor` runs the chunks one after another in this process, each
-  parallel over all cores;
+  parallel over all cores, the compiled stage of one chunk in a worker thread while
+  this thread prepares the next chunk and finishes the previous one;
 - :class:`DaskExecutor` submits one task per chunk to a ``dask.distributed``
   cluster: an existing one (``address``) or a :class:`~distributed.LocalCluster`
   of ``n_workers`` single-threaded worker processes on the loopback interface.
