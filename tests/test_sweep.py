@@ -385,7 +385,10 @@ def test_resume_after_a_kill_gives_the_uninterrupted_table(tmp_path: Path, monke
         with open(tmp_path / "stderr.txt", "wb") as err:
             proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=err)
         try:
-            _wait_until(lambda: len(_started(markers)) == 3 or proc.poll() is not None, "the third chunk")
+            # the third chunk's compiled stage is held; the chunks before it are stored meanwhile (the local
+            # executor finishes and stores a chunk while the next one computes)
+            _wait_until(lambda: (len(_started(markers)) == 3 and len(_parts(out)) == 2) or proc.poll() is not None,
+                        "the third chunk")
             assert proc.poll() is None, (tmp_path / "stderr.txt").read_text()
             started = [c for c, _ in _started(markers)]
             # a second sweep into the same folder is refused while the first one runs
