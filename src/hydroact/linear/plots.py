@@ -149,7 +149,7 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
     fig, ax = _figure(nrows, ncols, (5.4 * ncols + 1.0, 4.4 * nrows))
     # fixed geometry (panels, then the colour bar in the right margin); no constrained-layout pass
     left, right, bottom, top = 0.75, 1.45, 0.55, 0.65
-    place_subplots(fig, left=left, right=right, bottom=bottom, top=top, wspace=0.8, hspace=0.65)
+    place_subplots(fig, left=left, right=right, bottom=bottom, top=top, wspace=0.8, hspace=0.85)
     w, h = fig.get_size_inches()
     cax = fig.add_axes((1.0 - (right - 0.25) / w, bottom / h, 0.18 / w, 1.0 - (bottom + top) / h))
 
