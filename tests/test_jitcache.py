@@ -72,3 +72,22 @@ def test_every_compiled_module_of_the_package_is_watched() -> None:
     assert compiled == set(jitcache.COMPILED_MODULES)
     digest = jitcache.sources_digest(pkg, jitcache.COMPILED_MODULES)
     assert digest == jitcache.sources_digest(pkg, jitcache.COMPILED_MODULES) and len(digest) == 64
+
+
+def test_sources_are_not_recorded_while_a_stale_cache_file_could_not_be_removed(tmp_path: Path,
+                                                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    root = _package(tmp_path)
+    files = _caches(root)
+    real_unlink = Path.unlink
+
+    def refuse(self: Path, missing_ok: bool = False) -> None:
+        if self.name.endswith(".nbc"):
+            raise PermissionError(13, "Permission denied", str(self))
+        real_unlink(self, missing_ok=missing_ok)
+
+    monkeypatch.setattr(Path, "unlink", refuse)
+    _check(root)
+    assert files[1].exists() and not (root / "__pycache__" / jitcache._STAMP).exists()
+    monkeypatch.setattr(Path, "unlink", real_unlink)
+    assert _check(root)  # the next process tries again, and records the sources once it could
+    assert not any(f.exists() for f in files) and (root / "__pycache__" / jitcache._STAMP).exists()

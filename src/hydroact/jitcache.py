@@ -104,13 +104,18 @@ def ensure_consistent(root: Path = _PACKAGE, modules: Sequence[str] = COMPILED_M
     if not os.access(root, os.W_OK):
         return False
     removed = False
+    kept = False
     for pattern in ("*.nbi", "*.nbc"):
         for f in root.rglob(f"__pycache__/{pattern}"):
             try:
                 f.unlink()
                 removed = True
-            except OSError:  # another process removed it first, or it is not ours to remove
+            except FileNotFoundError:  # another process removed it first
                 pass
+            except OSError:  # not ours to remove: it may be stale, so the sources are not recorded as cached
+                kept = True
+    if kept:
+        return removed
     try:
         stamp.parent.mkdir(exist_ok=True)
         tmp = stamp.with_name(f"{_STAMP}.{os.getpid()}.tmp")
