@@ -181,3 +181,17 @@ def test_scipy_linalg_asked_for_while_numba_loads_is_the_real_one(tmp_path: Path
             "import scipy.linalg\n"
             "print(extension.solve, 'scipy.linalg._basic' in sys.modules, scipy.linalg.lu_factor is not None)")
     assert _python(code, tmp_path).split() == ["[1.0,", "2.0]", "True", "True"]
+
+
+def test_listing_the_presets_imports_neither_numpy_nor_the_configuration(tmp_path: Path) -> None:
+    code = ("import io, json, sys, contextlib; from hydroact.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()) as out: rc = main(['presets'])\n"
+            "print(json.dumps({'rc': rc, 'out': out.getvalue(), "
+            "'loaded': sorted(m for m in ('numpy', 'hydroact.config', 'pint') if m in sys.modules)}))")
+    got = json.loads(_python(code, tmp_path))
+    from hydroact.config import preset_names, preset_source  # the configuration's own names, re-exported
+
+    assert got["rc"] == 0 and got["loaded"] == []
+    width = max(len(n) for n in preset_names())
+    assert got["out"].splitlines() == [f"{n:<{width}}  {preset_source(n)}" for n in preset_names()]
+    assert {"default", "robot_joint"} <= set(preset_names())

@@ -37,7 +37,6 @@ import difflib
 import enum
 import tomllib
 from dataclasses import dataclass, field, fields
-from importlib import resources
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
@@ -61,6 +60,7 @@ from .components import (
 from .controllers import CONTROLLER_KINDS, Controller
 from .experiments import Disturbance, Experiment, SquareWave, Step
 from .errors import ConfigError, shorten
+from .presets import preset_names, preset_path, preset_source  # re-exported; no NumPy there
 from .units import UnitError, format_value, parse_value
 
 __all__ = [
@@ -74,6 +74,7 @@ __all__ = [
     "apply_overrides",
     "preset_names",
     "preset_path",
+    "preset_source",
     "CONFIG_EXPERIMENTS",
 ]
 
@@ -112,28 +113,6 @@ class Config:
             TOML that reloads to the same actuator and experiments.
         """
         return to_toml(self.actuator, self.experiments, self.source, self.spelled)
-
-
-# --------------------------------------------------------------------------- presets
-
-def preset_names() -> list[str]:
-    """Names of the bundled presets (``default``, ``robot_joint``, ...)."""
-    base = resources.files("hydroact").joinpath("presets")
-    return sorted(p.name[:-5] for p in base.iterdir() if p.name.endswith(".toml"))
-
-
-def preset_path(name: str) -> Path:
-    """File of the bundled preset ``name``; :class:`ConfigError` if there is none."""
-    if name not in preset_names():
-        hint = _suggest(name, preset_names())
-        raise ConfigError(f"unknown preset {name!r}{hint}; available: {', '.join(preset_names())}")
-    return Path(str(resources.files("hydroact").joinpath("presets", f"{name}.toml")))
-
-
-def preset_source(name: str) -> str:
-    """The ``source`` note of a bundled preset."""
-    doc = tomllib.loads(preset_path(name).read_text(encoding="utf-8"))
-    return str(doc.get("source", ""))
 
 
 # --------------------------------------------------------------------------- internals

@@ -267,7 +267,7 @@ def resolve_source(config: str | None, preset: str | None) -> tuple[str, str | N
     UserError
         Both given, or an unknown preset (with suggestions).
     """
-    from ..config import preset_names, preset_path
+    from ..presets import preset_names, preset_path
 
     if config is not None and preset is not None:
         raise UserError("give either FILE or --preset, not both")

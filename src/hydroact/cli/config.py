@@ -50,7 +50,7 @@ def cmd_presets(args: argparse.Namespace) -> int:
     int
         The exit code (0).
     """
-    from ..config import preset_names, preset_source
+    from ..presets import preset_names, preset_source
 
     names = preset_names()
     width = max(len(n) for n in names)
