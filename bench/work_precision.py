@@ -19,7 +19,8 @@ and writing the same output grid:
   problem is not stiff, Rodas4 where it is) at the same tolerances; hydroact Ros34PW2 (the
   opt-in Rosenbrock-W method, Jacobian kept over up to 8 steps: ``hydroact-w``) and the same
   with a fresh Jacobian every step (``hydroact-w1``), at rtol 1e-3 .. 1e-9 (order 3: it needs
-  tighter tolerances for the same error);
+  tighter tolerances for the same error); hydroact Rodas5P (order 5, opt-in: ``hydroact-5p``) at
+  rtol 1e-3 .. 1e-9;
 - numbalsoda LSODA (C++) on hydroact's compiled RHS as a numba cfunc, on the states scaled
   by hydroact's state scales so that its scalar atol equals hydroact's per-state one;
 - SUNDIALS CVODE (BDF, dense, hydroact's analytic Jacobian) through scikit-sundae; its
@@ -66,6 +67,10 @@ try:
     from hydroact.simulate import Ros34PW2
 except ImportError:  # releases before it (--solvers hydroact on an old checkout)
     Ros34PW2 = None
+try:
+    from hydroact.simulate import Rodas5P
+except ImportError:
+    Rodas5P = None
 from hydroact.solver import rodas
 
 try:
@@ -308,6 +313,8 @@ def configurations(act: h.Actuator, exp: h.Experiment, asm: Assembled, quick: bo
                 for r in rw]
         cfg += [("hydroact-w1", f"rtol {r:g}",
                  (lambda r=r: run_hydroact(asm, Ros34PW2(r, max_steps=big, jacobian_reuse=1)))) for r in rw]
+    if Rodas5P is not None:
+        cfg += [("hydroact-5p", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, Rodas5P(r)))) for r in (*rt, 1e-9)]
     if numbalsoda is not None:
         cfg += [("numbalsoda", f"rtol {r:g}", (lambda r=r: run_numbalsoda(asm, r))) for r in rt]
     if CVODE is not None:
@@ -385,7 +392,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=None, help="interleaved timing rounds (default 9, quick 3)")
     ap.add_argument("--only", default=None, help="comma-separated workloads (step,disturbance,servo,square5)")
     ap.add_argument("--solvers", default=None,
-                    help="comma-separated solver families (hydroact,hydroact-auto,hydroact-w,hydroact-w1,numbalsoda,"
+                    help="comma-separated solver families (hydroact,hydroact-auto,hydroact-w,hydroact-w1,hydroact-5p,"
+                         "numbalsoda,"
                          "cvode,scipy-lsoda,"
                          "scipy-radau,rk4-fixed,rodas4-fixed); default all")
     args = ap.parse_args()

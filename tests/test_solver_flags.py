@@ -17,7 +17,7 @@ import pytest
 from numba.core.registry import CPUDispatcher
 
 SOLVER = ["hydroact.solver.domain", "hydroact.solver.problems", "hydroact.solver.rodas", "hydroact.solver.tsit5",
-          "hydroact.solver.rosw", "hydroact.linalg"]
+          "hydroact.solver.rosw", "hydroact.solver.rodas5", "hydroact.linalg"]
 MODEL = ["hydroact.physics", "hydroact.model.rhs", "hydroact.model.jacobian", "hydroact.model.control_laws",
          "hydroact.model.steady"]
 

@@ -38,6 +38,7 @@ COMPILED_MODULES = (
     "solver/domain.py",
     "solver/problems.py",
     "solver/rodas.py",
+    "solver/rodas5.py",
     "solver/rosw.py",
     "solver/tsit5.py",
 )

@@ -2,7 +2,8 @@
 
 Solvers are small strategy objects: :class:`Rodas4` (the compiled default),
 :class:`Tsit5Rodas4` (the same integrator, explicit where the problem is not stiff),
-:class:`Ros34PW2` (opt-in: a Rosenbrock-W method that reuses its Jacobian over steps) and
+:class:`Ros34PW2` (opt-in: a Rosenbrock-W method that reuses its Jacobian over steps),
+:class:`Rodas5P` (opt-in: an order-5 Rosenbrock method for tight tolerances) and
 :class:`ScipyReference` (SciPy's ``solve_ivp`` over the same compiled equations,
 kept as an independent check of the integrator).
 """
@@ -24,13 +25,14 @@ from .model import layout as L
 from .model.assembly import Assembled, assemble
 from .model.rhs import evaluate_light, evaluate_outputs, rhs
 from .result import Result, SimulationError, SolverStats
-from .solver import rodas, rosw, tolerances
+from .solver import rodas, rodas5, rosw, tolerances
 
 __all__ = [
     "STUDY_RTOL",
     "BatchResult",
     "Convergence",
     "Rodas4",
+    "Rodas5P",
     "Ros34PW2",
     "ScipyReference",
     "Tsit5Rodas4",
@@ -192,6 +194,41 @@ class Ros34PW2(Rodas4):
 
 
 @dataclass(frozen=True)
+class Rodas5P(Rodas4):
+    """Compiled Rodas5P (Steinebach 2023), a Rosenbrock method of order 5, opt-in.
+
+    Eight stages (two more than :class:`Rodas4`), an embedded order-4 error estimate,
+    L-stable and stiffly accurate, with a continuous extension of order 4 for the outputs
+    between steps; a fresh Jacobian every step. Error control, the control of the outputs
+    between steps, the step control and the physical-domain checks are those of
+    :class:`Rodas4`.
+
+    Measured (bench/work_precision.py): MEASURED_VERDICT
+
+    Parameters
+    ----------
+    rtol : float
+        Relative tolerance.
+    atol_factor : float
+        As for :class:`Rodas4`.
+    max_steps : int
+        Step budget per simulation.
+    first_step : float
+        Initial step [s].
+    max_step : float
+        Largest step [s].
+    """
+
+    def __post_init__(self) -> None:
+        _check_options(self, ints=("max_steps",), positive=("atol_factor", "first_step", "max_step"),
+                       infinite=("max_step",))
+        if not (0.0 < self.rtol < 1.0):
+            raise ParameterError("Rodas5P.rtol", f"must lie in (0, 1), got {self.rtol}")
+        if self.max_steps < 1:
+            raise ParameterError("Rodas5P.max_steps", f"must be >= 1, got {self.max_steps}")
+
+
+@dataclass(frozen=True)
 class ScipyReference:
     """SciPy ``solve_ivp`` on the same compiled equations (a reference backend).
 
@@ -266,6 +303,11 @@ def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
         status, t_last, y_last, st = rosw.integrate_w(
             asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
             asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True, opt.jacobian_reuse,
+        )
+    elif isinstance(opt, Rodas5P):
+        status, t_last, y_last, st = rodas5.integrate5(
+            asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
+            asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True,
         )
     else:
         status, t_last, y_last, st = rodas.integrate(
@@ -392,7 +434,7 @@ def _prepare_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
     """Check the arguments, assemble every run (a failing one fails alone) and stack the solver inputs."""
     solver = Rodas4() if solver is None else solver
     if not isinstance(solver, Rodas4) or isinstance(solver, Ros34PW2):
-        raise TypeError("simulate_batch runs the compiled Rodas4 and Tsit5Rodas4 solvers only")
+        raise TypeError("simulate_batch runs the compiled Rodas4, Tsit5Rodas4 and Rodas5P solvers only")
     if not isinstance(experiment, Experiment):  # as simulate(): a wrong type is the caller's error, not a point's
         raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
     if isinstance(actuators, Actuator) or not all(isinstance(a, Actuator) for a in actuators):
@@ -444,7 +486,9 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> Ba
     ref = prep.asms[ok[0]]
     assert ref is not None
     m = len(ok)
-    plan = None if output == "results" else metrics_batch.grid_plan(experiment, ref.times)
+    # Rodas5P's runs keep their results and take the metrics from them (the fused loop runs rodas.integrate)
+    plan = None if output == "results" or isinstance(solver, Rodas5P) else metrics_batch.grid_plan(experiment,
+                                                                                                   ref.times)
     fused = plan is not None
     keep = output != "metrics" or not fused
     # uninitialised on purpose: every row of a successful run is written, and a failed
@@ -470,7 +514,10 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> Ba
                                             table)
     else:
         numba.set_parallel_chunksize(max(1, m // (8 * numba.get_num_threads())))
-        rodas.integrate_batch(*common, y_outs, statuses, t_lasts, y_lasts, stats, solver.method)
+        if isinstance(solver, Rodas5P):
+            rodas5.integrate5_batch(*common, y_outs, statuses, t_lasts, y_lasts, stats)
+        else:
+            rodas.integrate_batch(*common, y_outs, statuses, t_lasts, y_lasts, stats, solver.method)
     t_wall = time.perf_counter() - t_wall
     numba.set_parallel_chunksize(old_chunk)
     for r, i in enumerate(ok):
