@@ -203,7 +203,14 @@ class Rodas5P(Rodas4):
     between steps, the step control and the physical-domain checks are those of
     :class:`Rodas4`.
 
-    Measured (bench/work_precision.py): MEASURED_VERDICT
+    Measured (bench/work_precision.py, CPU-time medians side by side with :class:`Rodas4`, two
+    runs): at the same rtol 1e-6 .. 1e-8 it takes 0.64-0.95x Rodas4's time on all four workloads
+    (about half the steps); at 1e-3 .. 1e-5 0.6-1.25x (slower on the cavitating servo). At equal
+    position error it is faster than Rodas4 from 1e-4 mm down on the step, the servo and the
+    5 Hz square wave (0.48-0.93x; the fastest solver on the square wave there), but 0.9-1.9x
+    its time at 0.01-1 mm on the long runs; its position error per tolerance is 2-4.5x Rodas4's
+    on the long runs (still within 10x the tolerance-implied error). Hence opt-in, for tight
+    tolerances.
 
     Parameters
     ----------
