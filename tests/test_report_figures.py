@@ -96,3 +96,46 @@ def test_place_subplots_puts_margins_and_gaps_in_inches() -> None:
     assert box[0][1].width * 10 == pytest.approx(7.9 / 3)
     assert box[1][0].y0 * 5 == pytest.approx(0.6) and box[0][0].y1 * 5 == pytest.approx(4.6)
     assert (box[0][0].y0 - box[1][0].y1) * 5 == pytest.approx(0.2)
+
+
+def _log_figure(compact: bool, labels: bool, x: tuple[float, float] = (0.03, 2e3)):
+    """A log-log figure with minor gridlines, rendered; with its minor ticks compacted or as matplotlib draws them."""
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from hydroact.plotting import compact_log_ticks
+
+    fig = Figure(figsize=(4.0, 3.0))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    ax.loglog(list(x), [1e-2, 5e4])
+    ax.grid(True, which="both", alpha=0.3)
+    ax.tick_params(labelbottom=labels, labelleft=labels)
+    if compact:
+        compact_log_ticks(fig)
+    fig.canvas.draw()
+    return fig, ax, np.asarray(fig.canvas.buffer_rgba()).astype(int)
+
+
+def test_compact_log_ticks_draws_the_pixels_of_matplotlibs_minor_ticks() -> None:
+    import numpy as np
+    from matplotlib.ticker import NullLocator
+
+    _, ax, compact = _log_figure(True, labels=False)
+    _, _, reference = _log_figure(False, labels=False)
+    assert isinstance(ax.xaxis.get_minor_locator(), NullLocator)  # no Tick objects any more
+    assert np.abs(compact - reference).max() <= 8  # minor marks and gridlines where matplotlib puts them
+
+
+def test_compact_log_ticks_labels_decades_in_plain_text_and_keeps_labelled_minor_ticks() -> None:
+    from matplotlib.ticker import NullLocator
+
+    fig, ax, _ = _log_figure(True, labels=True)
+    texts = {t.get_text() for t in ax.get_xticklabels() + ax.get_yticklabels()}
+    assert {"10\u207b\u00b9", "10\u2070", "10\u00b3", "10\u207b\u00b2", "10\u2074"} <= texts
+    assert not any("$" in t for t in texts)
+    # less than a decade: matplotlib labels minor ticks (3 x 10^1 ...), which stay as they are
+    fig, ax, _ = _log_figure(True, labels=True, x=(12.0, 80.0))
+    assert not isinstance(ax.xaxis.get_minor_locator(), NullLocator)
+    assert any(t.get_text() for t in ax.xaxis.get_minorticklabels())

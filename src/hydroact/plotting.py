@@ -3,15 +3,19 @@ geometry every hydroact figure uses instead of matplotlib's tight or constrained
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
     from .signals import Signals
 
-__all__ = ["place_subplots", "plot_result"]
+__all__ = ["compact_log_ticks", "place_subplots", "plot_result"]
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+_MATH_DECADE = re.compile(r"^\$\\mathdefault\{(\u2212|-)?10\^\{(-?\d+)\}\}\$$")
 
 
 def place_subplots(fig: "Figure", left: float, right: float, bottom: float, top: float, wspace: float = 0.0,
@@ -44,6 +48,83 @@ def place_subplots(fig: "Figure", left: float, right: float, bottom: float, top:
     ax_w, ax_h = (inner_w - (ncols - 1) * wspace) / ncols, (inner_h - (nrows - 1) * hspace) / nrows
     fig.subplots_adjust(left=left / w, right=1.0 - right / w, bottom=bottom / h, top=1.0 - top / h,
                         wspace=wspace / ax_w if ncols > 1 else None, hspace=hspace / ax_h if nrows > 1 else None)
+
+
+def _decade_text(label: str) -> str:
+    """``$\\mathdefault{10^{-2}}$`` as plain text with superscript digits (no mathtext layout); others as they are."""
+    m = _MATH_DECADE.match(label)
+    if m is None:
+        return label
+    return ("\u2212" if m.group(1) else "") + "10" + m.group(2).translate(_SUPERSCRIPT)
+
+
+def _plain_decades(inner: Any) -> Any:
+    """A tick formatter that writes what ``inner`` writes, its decades ``10^n`` as plain text."""
+    from matplotlib.ticker import Formatter
+
+    class PlainDecades(Formatter):
+        def set_locs(self, locs: Any) -> None:
+            inner.set_locs(locs)
+
+        def __call__(self, x: float, pos: int | None = None) -> str:
+            return _decade_text(inner(x, pos))
+
+    return PlainDecades()
+
+
+def compact_log_ticks(fig: "Figure") -> None:
+    """Draw the unlabelled minor ticks of every log axis as one artist each, and label decades in plain text.
+
+    matplotlib makes one ``Tick`` (two marks, a gridline, two labels) per minor tick:
+    about 56 per log axis of five decades, most of a log figure's drawing time. For each
+    log axis whose minor ticks carry no labels, their marks and (if shown) gridlines are
+    drawn instead as one line of markers and one line collection, styled from the axis's
+    own minor tick, at the same places. Decade labels become the same text without
+    mathtext (``10`` and superscript digits). Call it after the last change of the
+    axes' limits, scales and grids, before saving.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure, its axes' limits final.
+    """
+    import numpy as np
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import LogFormatter, NullLocator
+
+    for ax in fig.axes:
+        for axis, along_x in ((ax.xaxis, True), (ax.yaxis, False)):
+            if axis.get_scale() != "log":
+                continue
+            if isinstance(axis.get_major_formatter(), LogFormatter):
+                axis.set_major_formatter(_plain_decades(axis.get_major_formatter()))
+            if isinstance(axis.get_minor_locator(), NullLocator):
+                continue
+            locs = np.asarray(axis.get_minorticklocs(), dtype=float)
+            lo, hi = sorted(axis.get_view_interval())
+            locs = locs[(locs > 0) & (locs >= lo * (1 - 1e-10)) & (locs <= hi * (1 + 1e-10))]
+            if any(axis.get_minor_formatter().format_ticks(locs)):
+                continue  # labelled minor ticks (an axis of less than a decade or so): matplotlib's own
+            proto = axis.get_minor_ticks(1)[0]  # the axis's minor style (rc, tick_params, grid(which=...))
+            axis.set_minor_locator(NullLocator())
+            if not locs.size:
+                continue
+            z = axis.get_zorder()
+            for line, at in ((proto.tick1line, 0.0), (proto.tick2line, 1.0)):
+                if line.get_visible():
+                    marks = Line2D(*((locs, np.full(locs.size, at)) if along_x else (np.full(locs.size, at), locs)))
+                    marks.update_from(line)
+                    marks.set_zorder(z)
+                    ax.add_artist(marks)
+                    marks.set_clip_on(False)  # outside the axes, as the ticks (add_artist clips to the axes)
+            g = proto.gridline
+            if g.get_visible():
+                seg = [((v, 0.0), (v, 1.0)) if along_x else ((0.0, v), (1.0, v)) for v in locs]
+                grid = LineCollection(seg, colors=[g.get_color()], linewidths=g.get_linewidth(),
+                                      linestyles=g.get_linestyle(), alpha=g.get_alpha(), zorder=z,
+                                      transform=g.get_transform())
+                ax.add_collection(grid, autolim=False)
 
 
 def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 130) -> "Figure":

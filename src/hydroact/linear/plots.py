@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ..plotting import place_subplots
+from ..plotting import compact_log_ticks, place_subplots
 from .frequency import FrequencyAnalysis
 from .stability import StabilityMap
 
@@ -28,6 +28,7 @@ def _figure(nrows: int, ncols: int, size: tuple[float, float]) -> tuple[Any, Any
 
 
 def _save(fig: Any, path: str | Path | None) -> Any:
+    compact_log_ticks(fig)
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig

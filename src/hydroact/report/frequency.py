@@ -10,7 +10,7 @@ import pandas as pd
 from ..errors import ParameterError, SteadyStateError
 from ..linear import frequency_analysis, linear_model, stability_map
 from ..linear.plots import plot_bode, plot_impedance, plot_stability_map
-from ..plotting import place_subplots
+from ..plotting import compact_log_ticks, place_subplots
 from ..studies.compliance import with_stiffness
 from . import figures
 from .context import PaperContext
@@ -73,6 +73,7 @@ def _plot_force(df: pd.DataFrame, sim: pd.DataFrame, path, title: str) -> None:
     ax.legend(fontsize=8)
     ax.set_title(title)
     place_subplots(fig, left=0.95, right=0.2, bottom=0.62, top=0.4)
+    compact_log_ticks(fig)
     fig.savefig(path, dpi=120)
 
 

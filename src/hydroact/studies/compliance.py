@@ -23,7 +23,7 @@ import numpy as np
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
 from ..metrics import energy, max_disturbance_force, settling, step_info
-from ..plotting import place_subplots
+from ..plotting import compact_log_ticks, place_subplots
 from ..simulate import Rodas4, simulate_batch
 
 if TYPE_CHECKING:
@@ -356,6 +356,7 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     if title:
         fig.suptitle(title, fontsize=11, fontweight="bold")
     place_subplots(fig, left=0.9, right=0.3, bottom=0.62, top=0.72 if title else 0.4, wspace=0.95)
+    compact_log_ticks(fig)
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
     return fig
