@@ -129,6 +129,33 @@ def test_refined_boundaries_match_a_fine_grid_of_simulations() -> None:
     assert d.optimum is not None and d.optimum.max_disturbance_force <= fmax and d.optimum.rise_time <= rmax
 
 
+def test_shared_simulations_give_each_design_its_own_answer_and_simulate_shared_points_once() -> None:
+    from dataclasses import asdict
+
+    from hydroact.studies.design import StiffnessSimulations
+
+    act = Actuator()
+    grid = stiffness_grid(1e4, 1e8, 6)
+    cases = [(0.030, 9000.0, "speed"), (0.030, 9000.0, "compliance"), (0.0275, 9000.0, "speed")]
+    sims = StiffnessSimulations(act)
+    simulated, used = [], []
+    for rmax, fmax, prio in cases:
+        alone = design_compliance(act, rmax, fmax, prio, grid)      # simulates everything itself
+        shared = design_compliance(sims, rmax, fmax, prio, grid)
+        a, b = asdict(alone), asdict(shared)
+        for key in a:
+            np.testing.assert_equal(b[key], a[key], err_msg=key)
+        simulated.append(sims.simulated)
+        used.append(alone.evaluations)
+    # the same limits refine the same brackets: the second design simulates nothing new; the third only
+    # its own refinements (the grid and the rigid limit are shared)
+    assert simulated[0] == used[0]
+    assert simulated[1] == simulated[0]
+    assert simulated[0] < simulated[2] <= sum(used) - 2 * (grid.size + 1)
+    with pytest.raises(ValueError, match="StiffnessSimulations"):
+        design_compliance(sims, 0.03, 9000.0, "speed", grid, rtol=1e-5)
+
+
 # ----------------------------------------------------------------------------- Pareto
 
 def _dominated_brute(p: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ import math
 import pandas as pd
 
 from ..studies.compliance import plot_compliance
-from ..studies.design import design_compliance
+from ..studies.design import StiffnessSimulations, design_compliance
 from . import figures
 from .compliance import ComplianceCurve
 from .context import PaperContext
@@ -46,9 +46,10 @@ def build(ctx: PaperContext) -> str:
     design_text = []
     p_design = out / "design_example.png"
     first = None
+    sims = StiffnessSimulations(act, step, dist)  # the four designs share the grid's simulations
     for label, rmax, fmax in examples:
         for prio in ("speed", "compliance"):
-            d = design_compliance(act, rmax, fmax, prio, grid, step=step, disturbance=dist)
+            d = design_compliance(sims, rmax, fmax, prio, grid)
             first = first or d
             o = d.optimum or d.closest
             design_rows.append({"requirement": label, "max rise [ms]": rmax * 1e3, "max force [kN]": fmax / 1e3,

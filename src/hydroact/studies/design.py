@@ -39,6 +39,7 @@ from .compliance import RIGID, evaluate_stiffnesses, stiffness_grid
 __all__ = [
     "DesignPoint",
     "DesignResult",
+    "StiffnessSimulations",
     "curve_evaluator",
     "design_compliance",
 ]
@@ -299,21 +300,75 @@ def curve_evaluator(stiffness: Sequence[float], rise: Sequence[float], force: Se
     return ev
 
 
-def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None,
-                  rtol: float) -> tuple[Evaluator, bool]:
-    """(evaluator, is_simulation)."""
-    if isinstance(source, Actuator):
-        def ev(ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
-            r, f, extra = evaluate_stiffnesses(source, list(ks), step, disturbance, rtol=rtol)
-            aux = [{"settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
+class StiffnessSimulations:
+    """An actuator's simulated rise time, force and behaviour at accumulator stiffnesses, each simulated once.
+
+    A design source for :func:`design_compliance` (the same as passing the actuator) that
+    keeps every stiffness it has simulated: several designs on one grid (other limits or
+    priorities) then simulate the grid and any refinement point they share only once.
+    The numbers are those each design would simulate on its own (every point is an
+    independent simulation of the same actuator, experiments and tolerance).
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The base actuator (both accumulators set to each stiffness).
+    step, disturbance : experiments, optional
+        Defaults: ``Step()``, ``Disturbance()``.
+    rtol : float, optional
+        Solver tolerance; default ``hydroact.simulate.STUDY_RTOL``.
+    """
+
+    def __init__(self, actuator: Actuator, step: Step | None = None, disturbance: Disturbance | None = None,
+                 rtol: float | None = None) -> None:
+        self.actuator, self.step, self.disturbance = actuator, step, disturbance
+        self.rtol = STUDY_RTOL if rtol is None else rtol
+        self._done: _Store = {}
+        self._simulated = 0
+
+    @property
+    def simulated(self) -> int:
+        """How many stiffnesses were simulated so far."""
+        return self._simulated
+
+    def __call__(self, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Rise times [s], forces [N] and per-point behaviour at ``ks`` [N/m], simulating the new ones in one batch.
+
+        Parameters
+        ----------
+        ks : ndarray
+            Stiffnesses [N/m] (``inf``: no accumulators).
+
+        Returns
+        -------
+        rise, force : ndarray
+        behaviour : list of dict
+            ``settled``, ``reason``, ``on_stop``, ``overshoot``, ``settling_time``, ``damping_ratio``.
+        """
+        keys = [float(k) for k in ks]
+        new = list(dict.fromkeys(k for k in keys if k not in self._done))
+        if new:
+            r, f, extra = evaluate_stiffnesses(self.actuator, new, self.step, self.disturbance, rtol=self.rtol)
+            self._simulated += len(new)
+            for i, k in enumerate(new):
+                self._done[k] = (float(r[i]), float(f[i]), {
+                    "settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
                     "on_stop": bool(extra["step_rows"][i].get("rest_on_stop", False)),
                     "overshoot": extra["step_rows"][i].get("overshoot", math.nan),
                     "settling_time": extra["step_rows"][i].get("settling_time", math.nan),
-                    "damping_ratio": float(extra["stability"].min_damping_ratio[i])}
-                   for i in range(len(ks))]
-            return r, f, aux
+                    "damping_ratio": float(extra["stability"].min_damping_ratio[i])})
+        got = [self._done[k] for k in keys]
+        return (np.array([g[0] for g in got], dtype=float), np.array([g[1] for g in got], dtype=float),
+                [dict(g[2]) for g in got])
 
-        return ev, True
+
+def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None,
+                  rtol: float) -> tuple[Evaluator, bool]:
+    """(evaluator, is_simulation)."""
+    if isinstance(source, StiffnessSimulations):
+        return source, True
+    if isinstance(source, Actuator):
+        return StiffnessSimulations(source, step, disturbance, rtol), True
     if isinstance(source, tuple) and len(source) == 2 and all(callable(s) for s in source):
         rf, ff = source
 
@@ -399,12 +454,13 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
 
     Parameters
     ----------
-    source : Actuator, callable or curves
+    source : Actuator, StiffnessSimulations, callable or curves
         An :class:`~hydroact.Actuator` (both accumulators set to each stiffness and
-        simulated), a callable ``k -> (rise_time, force)``, a pair of callables
-        ``(rise(k), force(k))``, or precomputed curves ``(stiffness, rise, force)``
-        (interpolated linearly in log k). Analytic sources carry no dynamics: only the
-        rise-time and force limits apply to them.
+        simulated), a :class:`StiffnessSimulations` of one (the same, sharing its
+        simulations with other designs; it holds the experiments and tolerance), a
+        callable ``k -> (rise_time, force)``, a pair of callables ``(rise(k), force(k))``,
+        or precomputed curves ``(stiffness, rise, force)`` (interpolated linearly in log k).
+        Analytic sources carry no dynamics: only the rise-time and force limits apply to them.
     max_rise_time : float
         Largest acceptable 10-90 % rise time [s].
     max_disturbance_force : float
@@ -443,6 +499,9 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
+    if isinstance(source, StiffnessSimulations) and not (step is disturbance is rtol is None):
+        raise ValueError("step, disturbance and rtol belong to the StiffnessSimulations source, not to "
+                         "design_compliance")
     ev, is_sim = _as_evaluator(source, step, disturbance, STUDY_RTOL if rtol is None else rtol)
     if not is_sim and (max_overshoot is not None or max_settling_time is not None or min_damping_ratio is not None):
         raise ValueError("max_overshoot, max_settling_time and min_damping_ratio need an Actuator source "
