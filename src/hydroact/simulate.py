@@ -208,9 +208,9 @@ class Rodas5P(Rodas4):
     (about half the steps); at 1e-3 .. 1e-5 0.6-1.25x (slower on the cavitating servo). At equal
     position error it is faster than Rodas4 from 1e-4 mm down on the step, the servo and the
     5 Hz square wave (0.48-0.93x; the fastest solver on the square wave there), but 0.9-1.9x
-    its time at 0.01-1 mm on the long runs; its position error per tolerance is 2-4.5x Rodas4's
-    on the long runs (still within 10x the tolerance-implied error). Hence opt-in, for tight
-    tolerances.
+    its time at 0.01-1 mm on the long runs; its position error per tolerance is up to 4.5x
+    Rodas4's on the long runs (still within 10x the tolerance-implied error). Hence opt-in, for
+    tight tolerances.
 
     Parameters
     ----------
