@@ -15,17 +15,22 @@ import numbers
 import time
 from dataclasses import dataclass, fields, replace
 
-import numba
 import numpy as np
 
+from . import aot
 from .actuator import Actuator
 from .errors import ParameterError
 from .experiments import Experiment
 from .model import layout as L
 from .model.assembly import Assembled, assemble
-from .model.rhs import evaluate_light, evaluate_outputs, rhs
 from .result import Result, SimulationError, SolverStats
-from .solver import rodas, rodas5, rosw, tolerances
+from .solver import tolerances
+
+# the compiled entry points: the ahead-of-time core's when one matches the sources, else numba's (hydroact.aot)
+rodas = aot.lazy("solver.rodas")
+rodas5 = aot.lazy("solver.rodas5")
+rosw = aot.lazy("solver.rosw")
+_rhs = aot.lazy("model.rhs")
 
 __all__ = [
     "STUDY_RTOL",
@@ -274,7 +279,8 @@ def outputs_of(asm: Assembled, states: np.ndarray) -> np.ndarray:
     """Outputs at every output time from the states there."""
     out = np.empty((states.shape[0], L.N_OUTPUTS))
     times = asm.times[: states.shape[0]]
-    evaluate_outputs(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds), out)
+    _rhs.evaluate_outputs(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds),
+                          out)
     return out
 
 
@@ -282,7 +288,8 @@ def light_outputs_of(asm: Assembled, states: np.ndarray) -> dict[str, np.ndarray
     """The cheap outputs (commands, actuator force) used by the metrics."""
     times = asm.times[: states.shape[0]]
     out = np.empty((states.shape[0], 4))
-    evaluate_light(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds), out)
+    _rhs.evaluate_light(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds),
+                        out)
     return {"x_command": out[:, 0], "force_command": out[:, 1], "force_actuator": out[:, 2], "force_load": out[:, 3]}
 
 
@@ -343,7 +350,7 @@ def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverS
         dy = np.empty(L.N_STATES)
 
         def f(t: float, yy: np.ndarray, mid: float = mid, dy: np.ndarray = dy) -> np.ndarray:
-            rhs(t, yy, asm.params, asm.table, mid, dy)
+            _rhs.rhs(t, yy, asm.params, asm.table, mid, dy)
             return dy.copy()
 
         sel = (asm.times >= a) & ((asm.times < b) | (b == asm.bounds[-1]))
@@ -481,6 +488,8 @@ def _prepare_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
 
 def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> BatchResult:
     """The compiled parallel loop over a prepared batch, then the results and metrics (see :func:`simulate_batch`)."""
+    import numba
+
     from . import metrics_batch
 
     nb = len(prep.actuators)

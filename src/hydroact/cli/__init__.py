@@ -18,14 +18,14 @@ import warnings
 from typing import Sequence
 
 from ..errors import RunError, UserError
-from . import config, design, fit, linearize, paper, simulate, stability, sweep
+from . import compile, config, design, fit, linearize, paper, simulate, stability, sweep
 from .common import Parser, fail, one_line
 from .simulate import metrics_table
 
 __all__ = ["main", "build_parser", "metrics_table", "UserError", "COMMANDS"]
 
 #: The command modules, in the order of ``hydroact --help``.
-COMMANDS = (config, simulate, sweep, design, fit, linearize, stability, paper)
+COMMANDS = (config, simulate, sweep, design, fit, linearize, stability, paper, compile)
 
 
 def _version() -> str:

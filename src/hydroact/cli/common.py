@@ -209,15 +209,33 @@ def load_numba_registries() -> None:
                 del sys.modules[name]
 
 
-def announce_compilation() -> None:
+def announce_compilation(uses_core: bool = False) -> bool:
     """Say on stderr, once, that the model is about to be compiled, when numba's cache is cold.
 
     Loads numba's registries first (:func:`load_numba_registries`), as the compiled code is next.
+
+    Parameters
+    ----------
+    uses_core : bool
+        The command runs only what the ahead-of-time core holds (:mod:`hydroact.aot`): with a
+        matching core there is nothing to compile and numba is not loaded.
+
+    Returns
+    -------
+    bool
+        True when numba's cache was cold (this run compiles).
     """
+    if uses_core:
+        from .. import aot
+
+        if aot.active():
+            return False
     load_numba_registries()
     if not compiled_code_cached():
         sys.stderr.write("compiling the model (first run only, about a minute)...\n")
         sys.stderr.flush()
+        return True
+    return False
 
 
 def add_source_arguments(p: argparse.ArgumentParser) -> None:

@@ -15,6 +15,7 @@ from .common import (
     add_set_argument,
     add_source_arguments,
     announce_compilation,
+    one_line,
     positive_int,
     prepare_out,
     resolve_source,
@@ -185,7 +186,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     cfg = read_config(source, args.overrides)
     exp = cfg.experiments[args.experiment]
     prepare_out(args.out, args.overwrite)
-    announce_compilation()
+    cold = announce_compilation(uses_core=True)
     try:
         result = simulate(cfg.actuator, exp, solver)
         conv = check_convergence(cfg.actuator, exp, solver, result=result) if args.check_convergence else None
@@ -215,6 +216,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         written = [out / n for n in ("timeseries.csv", "metrics.json", "config.toml", "figure.png")]
     if args.json:
         sys.stdout.write(json.dumps(report) + "\n")
+        sys.stdout.flush()
+        _build_core_after(cold)
         return 0
     label = preset if preset is not None else config
     print(f"{cfg.actuator.name} ({label}), {args.experiment} experiment, {exp.duration * 1e3:g} ms simulated")
@@ -225,4 +228,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               f"{conv.max_change:.2g} (relative, {conv.worst}): {verdict} (threshold 1e-3)")
     for p in written:
         print(f"wrote {p}")
+    sys.stdout.flush()
+    _build_core_after(cold)
     return 0
+
+
+def _build_core_after(cold: bool) -> None:
+    """After a run that compiled numba's code (a cold start), build the ahead-of-time core too.
+
+    It then costs 10-20 s against the minute the run spent compiling, and later runs start
+    without numba (:mod:`hydroact.aot`). Off with ``HYDROACT_NO_AOT=1``; a failure (no C
+    compiler) is one line on stderr and changes nothing else.
+    """
+    from .. import aot
+
+    if not cold or aot.disabled():
+        return
+    from ..aot.build import BuildError, build
+
+    sys.stderr.write(f"building the ahead-of-time core once, for a faster start (10-20 s; {aot.ENV_OFF}=1 turns "
+                     "this off)...\n")
+    sys.stderr.flush()
+    try:
+        built = build()
+    except BuildError as exc:
+        sys.stderr.write(f"note: {one_line(exc)}\n")
+        return
+    sys.stderr.write(f"built {built.path} in {built.seconds:.0f} s\n")

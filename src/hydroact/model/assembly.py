@@ -13,15 +13,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import aot
 from ..actuator import Actuator
 from ..components import Accumulator
 from ..errors import SteadyStateError
 from ..experiments import Experiment
 from . import layout as L
-from .control_laws import KIND_FIXED_AREA
 from .equilibrium import RestState, given_state, rest_state
 
 __all__ = ["Assembled", "assemble", "pack", "SteadyStateError"]
+
+_laws = aot.lazy("model.control_laws")  # its constants without numba when the ahead-of-time core runs
 
 
 def _pack_accumulator(p: np.ndarray, k: int, acc: Accumulator | None) -> None:
@@ -104,7 +106,7 @@ def implicit_states(act: Actuator) -> np.ndarray:
         idx += [L.XA1, L.VA1]
     if act.accumulator_2 is not None:
         idx += [L.XA2, L.VA2]
-    nch = 1 if act.controller.kind == KIND_FIXED_AREA else 4
+    nch = 1 if act.controller.kind == _laws.KIND_FIXED_AREA else 4
     idx += [L.U0 + i for i in range(nch)]
     if act.servovalve.order == 2:
         idx += [L.UD0 + i for i in range(nch)]
@@ -141,7 +143,7 @@ def state_scales(act: Actuator) -> np.ndarray:
         xs = ps * acc.area / acc.stiffness
         sc[ix] = xs
         sc[iv] = xs * math.sqrt(acc.stiffness / acc.mass)
-    if act.controller.kind == KIND_FIXED_AREA:
+    if act.controller.kind == _laws.KIND_FIXED_AREA:
         u = act.spool.max_stroke
     else:
         u = max(act.independent_valves.resolved(act.spool))

@@ -14,13 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import aot
 from ..actuator import Actuator
 from ..errors import SteadyStateError
-from ..physics import orifice_flow
 from . import layout as L
-from .control_laws import KIND_FIXED_AREA
-from .rhs import evaluate
-from .steady import CONVERGED, bracket_rest, newton, rest_residual, solve_rest
 
 __all__ = ["SteadyStateError", "RestState", "rest_state", "given_state", "rest_eigenvalues", "holding_range",
            "start_point", "residual_scales", "TOLERANCE"]
@@ -31,6 +28,13 @@ TOLERANCE = 1e-12
 #: Accepted for a bracketed rest state that Newton cannot polish (a kink at the root):
 #: the brackets end at 1e-7 Pa and 1e-15 of the stroke, far below anything that drifts.
 BRACKET_TOLERANCE = 1e-9
+
+# the compiled functions: the ahead-of-time core's when one matches the sources, else numba's (hydroact.aot)
+_physics = aot.lazy("physics")
+_laws = aot.lazy("model.control_laws")
+_rhs = aot.lazy("model.rhs")
+_steady = aot.lazy("model.steady")
+_rodas = aot.lazy("solver.rodas")
 
 
 @dataclass(frozen=True)
@@ -76,7 +80,7 @@ def holding_range(act: Actuator) -> tuple[float, float]:
 
     s, pi, f, v = act.supply, act.piston, act.fluid, act.valves
     pa = f.ambient_pressure
-    if act.controller.kind == KIND_FIXED_AREA:
+    if act.controller.kind == _laws.KIND_FIXED_AREA:
         amax = act.spool.max_areas()
     else:
         amax = act.independent_valves.resolved(act.spool)
@@ -84,7 +88,7 @@ def holding_range(act: Actuator) -> tuple[float, float]:
     cl = pi.leakage_coefficient
 
     def q(area: float, dp: float) -> float:
-        return orifice_flow(area, dp, v.discharge_coefficient, f.density, v.laminar_pressure)
+        return _physics.orifice_flow(area, dp, v.discharge_coefficient, f.density, v.laminar_pressure)
 
     def force(extend: bool) -> float:
         # extending: s1 and r2 fully open, r1 and s2 closed; retracting the mirror
@@ -193,7 +197,7 @@ def residual_scales(act: Actuator, p: np.ndarray, free: np.ndarray, scale: np.nd
     ps_max = max(s.supply_pressure_1, s.supply_pressure_2)
     pr_min = min(s.return_pressure_1, s.return_pressure_2)
     dp = ps_max - pr_min
-    amax = max(p[L.K_AMAX0:L.K_AMAX0 + 4]) if act.controller.kind != KIND_FIXED_AREA else max(
+    amax = max(p[L.K_AMAX0:L.K_AMAX0 + 4]) if act.controller.kind != _laws.KIND_FIXED_AREA else max(
         act.spool.max_areas())
     q_full = act.valves.discharge_coefficient * amax * math.sqrt(2.0 * dp / f.density)
     f_full = dp * max(pi.area_1, pi.area_2)
@@ -235,7 +239,7 @@ def _check(act: Actuator, p: np.ndarray, tab: np.ndarray, y: np.ndarray) -> None
             )
     dy = np.empty(L.N_STATES)
     out = np.empty(L.N_OUTPUTS)
-    evaluate(-1.0, y, p, tab, -1.0, dy, out, True)
+    _rhs.evaluate(-1.0, y, p, tab, -1.0, dy, out, True)
     if abs(out[L.O_U]) >= 1.0:
         need = act.load.stiffness * out[L.O_XD] - act.piston.external_force
         raise SteadyStateError(
@@ -287,14 +291,12 @@ def _no_rest_state(act: Actuator, x0: float, detail: str) -> SteadyStateError:
 def _settled(p: np.ndarray, tab: np.ndarray, y0: np.ndarray, imp: np.ndarray, scale: np.ndarray,
              duration: float) -> np.ndarray | None:
     """State after ``duration`` seconds of holding the initial commands (``None`` if that fails)."""
-    from ..solver import rodas
-
     bounds = np.array([-duration, 0.0])
     y_out = np.zeros((1, L.N_STATES))
     expl = np.array([i for i in range(L.N_STATES) if i not in set(imp.tolist()) and i >= L.Z], dtype=np.int64)
-    status, _, y_last, _ = rodas.integrate(p, tab, y0, np.array([0.0]), bounds, imp, expl, 1e-7,
+    status, _, y_last, _ = _rodas.integrate(p, tab, y0, np.array([0.0]), bounds, imp, expl, 1e-7,
                                            1e-9 * scale, scale, 1e-6, np.inf, 500_000, y_out)
-    return np.asarray(y_last) if status == rodas.SUCCESS else None
+    return np.asarray(y_last) if status == _rodas.SUCCESS else None
 
 
 def _easy(act: Actuator, p: np.ndarray) -> np.ndarray:
@@ -326,17 +328,17 @@ def _continued(act: Actuator, p: np.ndarray, tab: np.ndarray, start: np.ndarray,
                row: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[int, np.ndarray, float]:
     """Continuation from the well-conditioned neighbour (:func:`_easy`) to the actual valves."""
     p_easy = _easy(act, p)
-    status, y, worst, _ = solve_rest(p_easy, tab, start, free, row, scale, lo, hi, 1e-10)
-    if status != CONVERGED:
+    status, y, worst, _ = _steady.solve_rest(p_easy, tab, start, free, row, scale, lo, hi, 1e-10)
+    if status != _steady.CONVERGED:
         return status, y, worst
     zero = np.zeros(free.size)
     lam, dlam = 0.0, 0.1
     while lam < 1.0:
         target = min(1.0, lam + dlam)
         y_try = np.array(y)
-        st, _, iters = newton(y_try, _between(p_easy, p, target), tab, free, row, scale, lo, hi, zero, 0.0,
-                               1e-10, 15)
-        if st == CONVERGED:
+        st, _, iters = _steady.newton(y_try, _between(p_easy, p, target), tab, free, row, scale, lo, hi, zero,
+                                      0.0, 1e-10, 15)
+        if st == _steady.CONVERGED:
             y, lam = y_try, target
             if iters <= 5:
                 dlam = min(2.0 * dlam, 0.5)
@@ -344,7 +346,7 @@ def _continued(act: Actuator, p: np.ndarray, tab: np.ndarray, start: np.ndarray,
             dlam *= 0.3
             if dlam < 1e-5:
                 return st, y, np.inf
-    status, y, worst, _ = solve_rest(p, tab, y, free, row, scale, lo, hi, TOLERANCE)
+    status, y, worst, _ = _steady.solve_rest(p, tab, y, free, row, scale, lo, hi, TOLERANCE)
     return status, y, worst
 
 
@@ -361,18 +363,18 @@ def _bracketed(act: Actuator, p: np.ndarray, tab: np.ndarray, start: np.ndarray,
     a = int(np.nonzero(free == L.X)[0][0])
     tries.append((start, L.X, lo[a], hi[a]))
     for guess, outer, a_lo, a_hi in tries:
-        ok, y = bracket_rest(p, tab, guess, outer, a_lo, a_hi)
+        ok, y = _steady.bracket_rest(p, tab, guess, outer, a_lo, a_hi)
         if not ok:
             continue
         y = np.array(y)
         for acc, k, pres in ((act.accumulator_1, L.XA1, y[L.P1]), (act.accumulator_2, L.XA2, y[L.P2])):
             if acc is not None:
                 y[k] = _static_accumulator(acc, pres, pamb)
-        status, y_pol, worst, _ = solve_rest(p, tab, y, free, row, scale, lo, hi, TOLERANCE)
-        if status == CONVERGED:
+        status, y_pol, worst, _ = _steady.solve_rest(p, tab, y, free, row, scale, lo, hi, TOLERANCE)
+        if status == _steady.CONVERGED:
             return RestState(np.asarray(y_pol), float(worst), "bracketing")
         r = np.empty(free.size)
-        worst = rest_residual(y, p, tab, free, row, np.empty(L.N_STATES), r)
+        worst = _steady.rest_residual(y, p, tab, free, row, np.empty(L.N_STATES), r)
         if worst <= BRACKET_TOLERANCE:
             return RestState(y, float(worst), "bracketing")
     return None
@@ -402,11 +404,11 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
     row, lo, hi = residual_scales(act, p, free, scale)
     last = "no start point converged"
     start = start_point(act, p, tab, x0, 0.5)
-    if rest_residual(start, p, tab, free, row, np.empty(L.N_STATES), np.empty(free.size)) == np.inf:
+    if _steady.rest_residual(start, p, tab, free, row, np.empty(L.N_STATES), np.empty(free.size)) == np.inf:
         raise SteadyStateError("no steady state: the model's rates overflow (are not finite) at the start point; "
                                "check for extreme parameter values")
-    status, y, worst, _ = solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
-    if status == CONVERGED:
+    status, y, worst, _ = _steady.solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
+    if status == _steady.CONVERGED:
         _check(act, p, tab, y)
         return RestState(np.asarray(y), float(worst), "newton")
     found = _bracketed(act, p, tab, start, free, row, scale, lo, hi)
@@ -415,12 +417,12 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
         return found
     for split in (0.5, 0.25, 0.75):
         start = start_point(act, p, tab, x0, split)
-        status, y, worst, method = solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
-        if status == CONVERGED:
+        status, y, worst, method = _steady.solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
+        if status == _steady.CONVERGED:
             _check(act, p, tab, y)
             return RestState(np.asarray(y), float(worst), "newton" if method == 0 else "homotopy")
         status, y, worst = _continued(act, p, tab, start, free, row, scale, lo, hi)
-        if status == CONVERGED:
+        if status == _steady.CONVERGED:
             _check(act, p, tab, y)
             return RestState(np.asarray(y), float(worst), "continuation")
         last = f"largest scaled residual {worst:.3g}"
@@ -428,13 +430,13 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
     # a settled state that is not a root (a drift, a limit cycle) is never returned
     y_set = _settled(p, tab, start_point(act, p, tab, x0, 0.5), free, scale, 2.0)
     if y_set is not None:
-        status, y, worst, _ = solve_rest(p, tab, y_set, free, row, scale, lo, hi, TOLERANCE)
-        if status == CONVERGED:
+        status, y, worst, _ = _steady.solve_rest(p, tab, y_set, free, row, scale, lo, hi, TOLERANCE)
+        if status == _steady.CONVERGED:
             _check(act, p, tab, y)
             return RestState(np.asarray(y), float(worst), "settle")
         dy = np.empty(L.N_STATES)
         r = np.empty(free.size)
-        drift = rest_residual(y_set, p, tab, free, row, dy, r)
+        drift = _steady.rest_residual(y_set, p, tab, free, row, dy, r)
         last += f"; after 2 s of settling the state still moves (largest scaled residual {drift:.3g})"
     raise _no_rest_state(act, x0, last)
 
@@ -468,7 +470,7 @@ def given_state(act: Actuator) -> np.ndarray:
         given = getattr(ini, f"accumulator_{i}_position")
         y[k] = _static_accumulator(acc, pres, act.fluid.ambient_pressure) if given is None else given
         y[k + 1] = getattr(ini, f"accumulator_{i}_velocity")
-    if act.controller.kind == KIND_FIXED_AREA:
+    if act.controller.kind == _laws.KIND_FIXED_AREA:
         y[L.U0:L.U0 + 4] = ini.spool_position
     else:
         y[L.U0:L.U0 + 4] = (ini.area_s1, ini.area_r1, ini.area_s2, ini.area_r2)
