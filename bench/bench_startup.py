@@ -17,6 +17,11 @@ figures do not depend on ``PYTHONDONTWRITEBYTECODE``.
 ``--importtime`` prints the largest cumulative entries of ``python -X importtime`` for
 ``import hydroact`` and for the ``simulate --json`` command.
 
+``simulate --json`` runs on the ahead-of-time compiled core where the tree has one (built
+first with ``hydroact compile`` into the user cache folder; no numba is loaded), and the row
+``simulate, JIT`` runs the same command on numba's JIT (``HYDROACT_NO_AOT=1``), interleaved;
+the JSON of both must be byte-identical for every experiment (printed).
+
 Goals (issue 10): warm ``--version`` <= 0.3 s and ``simulate --json`` <= 0.7 s.
 """
 
@@ -42,25 +47,29 @@ FLOOR = ("import numpy, numba\n"
          "except ImportError:\n    from numba.core.registry import cpu_target\n"
          "    load_numba_registries = cpu_target.target_context.refresh\n"
          "load_numba_registries()")
-COMMANDS = {
-    "--version": ["-m", "hydroact", "--version"],
-    "presets": ["-m", "hydroact", "presets"],
-    "simulate --json": ["-m", "hydroact", *SIMULATE],
-    "floor": ["-c", FLOOR],
+JIT = {"HYDROACT_NO_AOT": "1"}
+#: name -> (arguments of python, extra environment)
+COMMANDS: dict[str, tuple[list[str], dict[str, str]]] = {
+    "--version": (["-m", "hydroact", "--version"], {}),
+    "presets": (["-m", "hydroact", "presets"], {}),
+    "simulate --json": (["-m", "hydroact", *SIMULATE], {}),
+    "simulate, JIT": (["-m", "hydroact", *SIMULATE], JIT),
+    "floor": (["-c", FLOOR], {}),
 }
 GOALS = {"--version": 0.3, "simulate --json": 0.7}
 
 
-def _env(src: Path) -> dict[str, str]:
+def _env(src: Path, extra: dict[str, str] | None = None) -> dict[str, str]:
     path = os.pathsep.join([str(src), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-    return {**os.environ, "PYTHONPATH": path}
+    env = {k: v for k, v in os.environ.items() if k != "HYDROACT_NO_AOT"}
+    return {**env, "PYTHONPATH": path, **(extra or {})}
 
 
-def _once(src: Path, args: list[str]) -> tuple[float, float, bytes]:
+def _once(src: Path, args: list[str], extra: dict[str, str] | None = None) -> tuple[float, float, bytes]:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, *args], check=True, stdout=subprocess.PIPE,
-                         env=_env(src)).stdout
+                         env=_env(src, extra)).stdout
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -103,18 +112,21 @@ def main() -> None:
     try:
         if a.baseline:
             trees = {"baseline": _tree(a.baseline, worktree), **trees}
-        outputs: dict[str, dict[str, bytes]] = {label: {} for label in trees}
+        outputs: dict[str, dict[str, bytes]] = {}
         for label, src in trees.items():  # untimed: fills cold caches (numba compiles about a minute)
             compileall.compile_dir(str(src / "hydroact"), quiet=1)
-            for args in COMMANDS.values():
-                _once(src, args)
-            for exp in ("step", "disturbance", "square"):
-                outputs[label][exp] = _once(src, ["-m", "hydroact", "simulate", "--experiment", exp, "--json"])[2]
+            for args, extra in COMMANDS.values():
+                _once(src, args, extra)
+            if (src / "hydroact" / "cli" / "compile.py").exists():
+                _once(src, ["-m", "hydroact", "compile"])
+            for mode, extra in (("", {}), (", JIT", JIT)):
+                outputs[label + mode] = {exp: _once(src, ["-m", "hydroact", "simulate", "--experiment", exp, "--json"],
+                                                    extra)[2] for exp in ("step", "disturbance", "square")}
         times: dict[tuple[str, str], list[tuple[float, float]]] = {}
         for _ in range(a.runs):
-            for name, args in COMMANDS.items():
+            for name, (args, extra) in COMMANDS.items():
                 for label, src in trees.items():
-                    times.setdefault((label, name), []).append(_once(src, args)[:2])
+                    times.setdefault((label, name), []).append(_once(src, args, extra)[:2])
         med = {k: (statistics.median(w for w, _ in v), statistics.median(c for _, c in v)) for k, v in times.items()}
         print(f"hydroact start-up, {a.runs} interleaved runs each, medians ({os.cpu_count()} cores, load average "
               f"{os.getloadavg()[0]:.1f})" + (f"; baseline: {a.baseline}" if a.baseline else ""))
@@ -132,6 +144,13 @@ def main() -> None:
             same = [exp for exp in outputs[this] if outputs[this][exp] == outputs[base][exp]]
             print(f"simulate --json output byte-identical to the baseline: {len(same)}/{len(outputs[this])} "
                   f"experiments ({', '.join(same) or 'none'})")
+        print("\nsimulate --json, this tree / its JIT run (wall, cpu): "
+              + " ".join(f"{med[('this tree', 'simulate --json')][i] / med[('this tree', 'simulate, JIT')][i]:5.2f}"
+                         for i in (0, 1)))
+        this = outputs["this tree"]
+        same = [exp for exp in this if this[exp] == outputs["this tree, JIT"][exp]]
+        print(f"simulate --json output byte-identical to its JIT run: {len(same)}/{len(this)} experiments "
+              f"({', '.join(same) or 'none'})")
         for name, goal in GOALS.items():
             wall = med[("this tree", name)][0]
             print(f"goal {name} <= {goal} s: {wall:.3f} s, {'met' if wall <= goal else 'NOT met'}")
