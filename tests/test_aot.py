@@ -66,9 +66,18 @@ def core(built: Path, monkeypatch: pytest.MonkeyPatch) -> aot.Core:
     return found
 
 
+@pytest.fixture(autouse=True)
+def _same_backend_after() -> Iterator[None]:
+    """The process runs what it ran before the test (the JIT: see conftest.py)."""
+    saved = list(aot._decided)
+    yield
+    aot._use(saved[0] if saved else None)
+    aot._decided[:] = saved
+
+
 def _runs(c: aot.Core | None, monkeypatch: pytest.MonkeyPatch) -> None:
     """Make this process run the core ``c`` (``None``: the JIT), with the assembly caches empty."""
-    monkeypatch.setattr(aot, "_loaded", [c])
+    aot._use(c)
     assembly._REST_CACHE.clear()
     assembly._PARTS_CACHE.clear()
 
@@ -199,7 +208,7 @@ def test_a_warm_simulate_command_on_the_core_loads_no_numba_and_prints_the_same_
             "sys.stdout.write(str(sorted(m for m in ('numba', 'scipy', 'pint') if m in sys.modules)) + '\\n')\n"
             "sys.stdout.write(out.getvalue())")
     runs = {}
-    for label, extra in (("aot", {}), ("jit", {aot.ENV_OFF: "1"})):
+    for label, extra in (("jit", {aot.ENV_OFF: "1"}), ("aot", {})):  # the first run fills the unit cache too
         proc = subprocess.run([sys.executable, "-c", code, experiment], capture_output=True, text=True,
                               env=_env(built, **extra), timeout=600, check=True)
         runs[label] = proc.stdout.split("\n", 1)
@@ -278,12 +287,14 @@ def test_a_damaged_or_partial_core_is_ignored(how: str, core: aot.Core, tmp_path
 
 
 def test_no_aot_turns_the_core_off(core: aot.Core, monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(aot, "_loaded", [])
     monkeypatch.setenv(aot.ENV_OFF, "1")
+    aot._decided.clear()  # a new process
     assert aot.core() is None
     monkeypatch.delenv(aot.ENV_OFF)
+    aot._decided.clear()
     assert aot.core() is not None
     monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")  # the pure-Python run asked for
+    aot._decided.clear()
     assert aot.core() is None
 
 

@@ -250,21 +250,26 @@ def find_core(root: Path = _PACKAGE, folder: Path | None = None) -> Core | None:
         return None
 
 
-_loaded: list[Core | None] = []
+_decided: list[Core | None] = []  # the process's core, once looked for
 
 
 def core() -> Core | None:
-    """The core of this process (looked for once), or ``None`` when there is none or it is turned off.
+    """The core of this process, or ``None`` when there is none or it is turned off (decided once, at first use).
 
     Returns
     -------
     Core or None
     """
-    if disabled():
-        return None
-    if not _loaded:
-        _loaded.append(find_core())
-    return _loaded[0]
+    if not _decided:
+        _use(None if disabled() else find_core())
+    return _decided[0]
+
+
+def _use(c: Core | None) -> None:
+    """Let this process run core ``c`` (``None``: the JIT); the stand-ins forget what they resolved."""
+    _decided[:] = [c]
+    for m in _STAND_INS:
+        m._forget()
 
 
 def active() -> bool:
@@ -434,8 +439,15 @@ CONSTANTS: dict[str, tuple[str, ...]] = {
 }
 
 
+_STAND_INS: list[LazyModule] = []
+_MISSING = object()
+
+
 class LazyModule:
     """Stands for ``hydroact.<name>``: the core's entry points and constants, everything else from the module.
+
+    A name is resolved on its first use and kept (an attribute of the stand-in, as fast to read as
+    a module's), so a later change of the module's attribute (a test's monkeypatch) is not seen.
 
     Parameters
     ----------
@@ -445,25 +457,28 @@ class LazyModule:
 
     def __init__(self, name: str) -> None:
         self._name = name
-        self._made: dict[str, tuple[Core, Callable[..., Any]]] = {}
+        _STAND_INS.append(self)
+
+    def _forget(self) -> None:
+        for attr in [a for a in vars(self) if a != "_name"]:
+            delattr(self, attr)
 
     def __getattr__(self, attr: str) -> Any:
         if attr.startswith("__"):
             raise AttributeError(attr)
         c = core()
+        value: Any = _MISSING
         if c is not None:
-            made = self._made.get(attr)
-            if made is not None and made[0] is c:
-                return made[1]
             make = _ADAPTERS.get(self._name, {}).get(attr)
-            if make is not None:
-                fn = make(c)
-                self._made[attr] = (c, fn)
-                return fn
             consts = c.constants.get(self._name, {})
-            if attr in consts:
-                return consts[attr]
-        return getattr(importlib.import_module(f"hydroact.{self._name}"), attr)
+            if make is not None:
+                value = make(c)
+            elif attr in consts:
+                value = consts[attr]
+        if value is _MISSING:
+            value = getattr(importlib.import_module(f"hydroact.{self._name}"), attr)
+        setattr(self, attr, value)
+        return value
 
     def __repr__(self) -> str:
         return f"<hydroact.{self._name}, {'ahead-of-time core' if active() else 'JIT'}>"
