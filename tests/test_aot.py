@@ -119,6 +119,22 @@ def test_a_simulation_on_the_core_equals_the_jit_bit_for_bit(preset: str, experi
     assert aot_run[5] == jit_run[5]
 
 
+def test_what_the_core_does_not_hold_runs_on_the_jit_beside_it(core: aot.Core,
+                                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    from hydroact.simulate import Rodas5P, Ros34PW2, simulate_batch
+
+    cfg = read_config("default")
+    exp = cfg.experiments["step"]
+
+    def run() -> list[np.ndarray]:
+        out = [simulate(cfg.actuator, exp, s).states for s in (Ros34PW2(), Rodas5P())]
+        batch = simulate_batch([cfg.actuator, cfg.actuator.with_values(**{"load.mass": 2.0})], exp)
+        return out + [r.states for r in batch.results]  # type: ignore[union-attr]
+
+    aot_run, jit_run = _both(run, core, monkeypatch)
+    assert len(aot_run) == 4 and all(np.array_equal(a, j) for a, j in zip(aot_run, jit_run))
+
+
 def _inputs() -> dict[str, object]:
     from hydroact.model import layout as L
     from hydroact.model.equilibrium import residual_scales, start_point
