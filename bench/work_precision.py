@@ -15,20 +15,21 @@ The reference of each workload is hydroact at rtol 1e-10 (its own change against
 is printed). Solvers, each integrating segment by segment between the same breakpoints
 and writing the same output grid:
 
-- hydroact Rodas4 at rtol 1e-3 .. 1e-8, and hydroact Tsit5Rodas4 (Tsitouras 5(4) where the
+- hydroact Rodas4 at rtol 1e-3 .. 1e-8 in half decades (1e-3, 3e-4, 1e-4, ...), and hydroact Tsit5Rodas4 (Tsitouras 5(4) where the
   problem is not stiff, Rodas4 where it is) at the same tolerances; hydroact Ros34PW2 (the
   opt-in Rosenbrock-W method, Jacobian kept over up to 8 steps: ``hydroact-w``) and the same
   with a fresh Jacobian every step (``hydroact-w1``), at rtol 1e-3 .. 1e-9 (order 3: it needs
-  tighter tolerances for the same error); hydroact Rodas5P (order 5, opt-in: ``hydroact-5p``) at
-  rtol 1e-3 .. 1e-9;
+  tighter tolerances for the same error) in decades; hydroact Rodas5P (order 5, opt-in:
+  ``hydroact-5p``) at rtol 1e-3 .. 1e-8 in half decades and 1e-9;
 - numbalsoda LSODA (C++) on hydroact's compiled RHS as a numba cfunc, on the states scaled
-  by hydroact's state scales so that its scalar atol equals hydroact's per-state one;
+  by hydroact's state scales so that its scalar atol equals hydroact's per-state one, at rtol
+  1e-3 .. 1e-8 in half decades;
 - SUNDIALS CVODE (BDF, dense, hydroact's analytic Jacobian) through scikit-sundae; its
   right-hand side and Jacobian are Python callbacks into the compiled model (so this
   measures CVODE plus about 1-2 us of Python per call, not a C driver);
 - SciPy solve_ivp LSODA and Radau on the compiled RHS (``hydroact.ScipyReference``);
-- fixed-step classical RK4 (explicit, compiled) and fixed-step Rodas4 (implicit) at several
-  step sizes dividing the output spacing.
+- fixed-step classical RK4 (explicit, compiled) at the output spacing divided by 1, 2, 3, 4, 8,
+  16 and 64, and fixed-step Rodas4 (implicit) divided by 1, 4 and 16.
 
 For each workload it prints every run (time, max position error, and the rise-time or
 disturbance-force error), then, for each error level from 1 mm to 1e-6 mm (for the
@@ -302,8 +303,13 @@ def run_fixed_rodas(asm: Assembled, hstep: float) -> tuple[float, np.ndarray]:
 # --------------------------------------------------------------------------------------- driver
 def configurations(act: h.Actuator, exp: h.Experiment, asm: Assembled, quick: bool) -> list[tuple[str, str, Callable]]:
     rt = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+    # the leading families also at half decades, and the fixed steps at every divisor up to 4 of the
+    # output spacing: with decades and 4x steps only, a run a level asks for may fall between two
+    # samples and the table credit a family with the next, more expensive one (the 5 Hz square wave at
+    # 1e-2 mm: RK4 at 500 us beats Rodas4 at rtol 1e-3; with 1 ms and 250 us only it did not show)
+    rt_fine = tuple(sorted({*rt, *(3.0 * r for r in rt[1:])}, reverse=True))
     cfg: list[tuple[str, str, Callable]] = [("hydroact", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, h.Rodas4(r))))
-                                            for r in rt]
+                                            for r in rt_fine]
     if hasattr(h, "Tsit5Rodas4"):  # absent in releases before it (--solvers hydroact on an old checkout)
         cfg += [("hydroact-auto", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, h.Tsit5Rodas4(r)))) for r in rt]
     if Ros34PW2 is not None:
@@ -314,16 +320,16 @@ def configurations(act: h.Actuator, exp: h.Experiment, asm: Assembled, quick: bo
         cfg += [("hydroact-w1", f"rtol {r:g}",
                  (lambda r=r: run_hydroact(asm, Ros34PW2(r, max_steps=big, jacobian_reuse=1)))) for r in rw]
     if Rodas5P is not None:
-        cfg += [("hydroact-5p", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, Rodas5P(r)))) for r in (*rt, 1e-9)]
+        cfg += [("hydroact-5p", f"rtol {r:g}", (lambda r=r: run_hydroact(asm, Rodas5P(r)))) for r in (*rt_fine, 1e-9)]
     if numbalsoda is not None:
-        cfg += [("numbalsoda", f"rtol {r:g}", (lambda r=r: run_numbalsoda(asm, r))) for r in rt]
+        cfg += [("numbalsoda", f"rtol {r:g}", (lambda r=r: run_numbalsoda(asm, r))) for r in rt_fine]
     if CVODE is not None:
         cfg += [("cvode", f"rtol {r:g}", (lambda r=r: run_cvode(asm, r))) for r in (rt[::2] if quick else rt)]
     sp = (1e-3, 1e-5) if quick else (1e-3, 1e-5, 1e-7)
     cfg += [("scipy-lsoda", f"rtol {r:g}", (lambda r=r: run_scipy(asm, "LSODA", r))) for r in sp]
     cfg += [("scipy-radau", f"rtol {r:g}", (lambda r=r: run_scipy(asm, "Radau", r))) for r in sp]
     dt = float(asm.times[1] - asm.times[0])
-    cfg += [("rk4-fixed", f"h {dt / m * 1e6:.3g} us", (lambda m=m: run_rk4(asm, m))) for m in (1, 4, 16, 64)]
+    cfg += [("rk4-fixed", f"h {dt / m * 1e6:.3g} us", (lambda m=m: run_rk4(asm, m))) for m in (1, 2, 3, 4, 8, 16, 64)]
     cfg += [("rodas4-fixed", f"h {dt / m * 1e6:.3g} us", (lambda m=m: run_fixed_rodas(asm, dt / m)))
             for m in (1, 4, 16)]
     return cfg

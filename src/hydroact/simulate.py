@@ -82,9 +82,11 @@ class Rodas4:
         Absolute tolerance of each state is ``atol_factor * rtol`` times its typical
         magnitude (1 cm for the position, 1 MPa for pressures, the deflection range
         of an accumulator, the maximum opening of a valve: see
-        :func:`hydroact.model.assembly.state_scales`). With the default 1 and rtol 1e-6
-        the metrics agree with an rtol 1e-10 solution to better than 1e-6 relative on
-        the default actuator across accumulator stiffnesses 1e4-1e8 N/m.
+        :func:`hydroact.model.assembly.state_scales`). With the default 1 and rtol 1e-6,
+        on the default actuator across accumulator stiffnesses 1e4-1e8 N/m, the metrics
+        (:func:`metric_changes` against an rtol 1e-10 solution) agree to better than
+        7e-7 relative on the step, 1.1e-6 for the disturbance's force, travel and peak
+        metrics, and 1.3e-5 for its energies (relative to the run's largest energy).
     max_steps : int
         Step budget per simulation.
     first_step : float
