@@ -15,8 +15,8 @@ The reference of each workload is hydroact at rtol 1e-10 (its own change against
 is printed). Solvers, each integrating segment by segment between the same breakpoints
 and writing the same output grid:
 
-- hydroact Rodas4 at rtol 1e-3 .. 1e-8 in half decades (1e-3, 3e-4, 1e-4, ...), and hydroact Tsit5Rodas4 (Tsitouras 5(4) where the
-  problem is not stiff, Rodas4 where it is) at the same tolerances; hydroact Ros34PW2 (the
+- hydroact Rodas4 at rtol 1e-3 .. 1e-8 in half decades (1e-3, 3e-4, 1e-4, ...), and hydroact
+  Tsit5Rodas4 (Tsitouras 5(4) where the problem is not stiff, Rodas4 where it is) in decades; hydroact Ros34PW2 (the
   opt-in Rosenbrock-W method, Jacobian kept over up to 8 steps: ``hydroact-w``) and the same
   with a fresh Jacobian every step (``hydroact-w1``), at rtol 1e-3 .. 1e-9 (order 3: it needs
   tighter tolerances for the same error) in decades; hydroact Rodas5P (order 5, opt-in:
