@@ -97,6 +97,7 @@ CATALOGUE: dict[str, tuple[dict[str, str], list[str], list[str]]] = {
                        [*_SIM, "--experiment", "disturbance"], ["experiment.disturbance.pulse_duration"]),
     "unknown_experiment_table": ({"cfg.toml": "[experiment.stepp]\n"}, _SIM, ["experiment.stepp", "'step'"]),
     "out_is_a_file": ({"taken": "x"}, ["simulate", "--out", "taken"], ["cannot write output", "taken"]),
+    "unknown_solver": ({}, ["simulate", "--solver", "rodas6"], ["--solver", "rodas6"]),
 }
 
 
@@ -258,3 +259,21 @@ def test_metrics_table_shows_every_summary_metric_with_its_unit() -> None:
         assert float(travel[1]) == pytest.approx(metrics["accumulator_travel_1"] * 1e3, rel=1e-3)
         assert any(r[-1] in ("yes", "no") and r[0].startswith("at rest") for r in
                    (line.rsplit(None, 1) for line in table.splitlines()))
+
+
+@pytest.mark.parametrize(("argv", "kind"), [
+    ([], h.Rodas4), (["--rtol", "1e-8"], h.Rodas5P), (["--rtol", "1e-7"], h.Rodas5P),
+    (["--rtol", "1e-8", "--solver", "rodas4"], h.Rodas4), (["--solver", "tsit5rodas4"], h.Tsit5Rodas4),
+])
+def test_solver_choice(argv: list[str], kind: type, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--solver auto`` takes Rodas5P at rtol 1e-7 and tighter; the report names what ran and its metrics
+    are that solver's (bit for bit the API's) and the converged ones (rtol 1e-10) to within 1e-5."""
+    assert main(["simulate", "--json", *argv]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["solver"] == kind.__name__
+    act, exps = load_config("default")
+    got = h.simulate(act, exps["step"], kind(rtol=report["rtol"])).metrics()
+    converged = h.simulate(act, exps["step"], h.Rodas4(rtol=1e-10)).metrics()
+    for k in ("rise_time", "overshoot", "peak_pressure_1", "energy_supply"):
+        assert _close(report["metrics"][k], got[k]), k
+        assert report["metrics"][k] == pytest.approx(converged[k], rel=1e-5, abs=1e-9), k

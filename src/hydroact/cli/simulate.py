@@ -59,6 +59,11 @@ METRIC_UNITS = {
 }
 
 _EXPERIMENT_CHOICES = ("step", "disturbance", "square")
+#: ``--solver`` names (lower case) of the option classes of :mod:`hydroact.simulate`, and ``auto``.
+SOLVERS = ("auto", "rodas4", "rodas5p", "tsit5rodas4", "ros34pw2")
+#: ``--solver auto`` takes Rodas5P at this rtol and tighter (bench/work_precision.py: 0.64-0.90x Rodas4's
+#: time at rtol 1e-7 .. 1e-8 on every workload; at the default 1e-6 it would change every default run).
+AUTO_RODAS5P_RTOL = 1e-7
 
 
 def register(sub: Any) -> None:
@@ -84,6 +89,9 @@ def register(sub: Any) -> None:
                    help="the solver's step budget (default 200000); raise it for long runs, e.g. a 1000 s "
                         "square wave")
     p.add_argument("--rtol", default=None, metavar="TOL", help="relative tolerance of the solver (default 1e-6)")
+    p.add_argument("--solver", default="auto", choices=SOLVERS,
+                   help=f"the integrator (default auto: Rodas5P at --rtol {AUTO_RODAS5P_RTOL:g} and tighter, where "
+                        "it measured 0.6-0.9x Rodas4's time, else Rodas4)")
     p.add_argument("--check-convergence", action="store_true",
                    help="rerun at a tenth of the tolerance and report how much each metric changed")
     p.set_defaults(func=cmd_simulate)
@@ -101,6 +109,16 @@ def _rtol(text: str | None) -> float:
     if not 1e-13 <= value < 1.0:
         raise UserError(f"--rtol: {text} must lie in [1e-13, 1)")
     return value
+
+
+def _solver(name: str, rtol: float, max_steps: int | None) -> Any:
+    """The option object of ``--solver name`` at ``rtol`` (and ``--max-steps``)."""
+    from ..simulate import Rodas4, Rodas5P, Ros34PW2, Tsit5Rodas4
+
+    if name == "auto":
+        name = "rodas5p" if rtol <= AUTO_RODAS5P_RTOL else "rodas4"
+    kind = {"rodas4": Rodas4, "rodas5p": Rodas5P, "tsit5rodas4": Tsit5Rodas4, "ros34pw2": Ros34PW2}[name]
+    return kind(rtol=rtol, **({} if max_steps is None else {"max_steps": max_steps}))
 
 
 def _fmt(value: float, factor: float) -> str:
@@ -179,14 +197,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """
     from ..config import read_config
     from ..errors import RunError
-    from ..simulate import Rodas4, check_convergence, simulate
+    from ..simulate import Rodas4, Tsit5Rodas4, check_convergence, simulate
 
-    solver = Rodas4(rtol=_rtol(args.rtol), **({} if args.max_steps is None else {"max_steps": args.max_steps}))
+    solver = _solver(args.solver, _rtol(args.rtol), args.max_steps)
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
     exp = cfg.experiments[args.experiment]
     prepare_out(args.out, args.overwrite)
-    cold = announce_compilation(uses_core=True)
+    cold = announce_compilation(uses_core=type(solver) in (Rodas4, Tsit5Rodas4))  # what the core holds
     try:
         result = simulate(cfg.actuator, exp, solver)
         conv = check_convergence(cfg.actuator, exp, solver, result=result) if args.check_convergence else None
@@ -202,6 +220,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "metrics": _jsonable(metrics),
         "units": {k: _si_unit(k) for k in metrics},
         "rtol": solver.rtol,
+        "solver": type(solver).__name__,
     }
     if conv is not None:
         report["convergence"] = {"reference_rtol": conv.reference_rtol, "max_change": conv.max_change,
