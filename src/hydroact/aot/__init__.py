@@ -8,7 +8,7 @@ builds anything.
 
 A core is used only when it was built from exactly what the JIT would run now. Its key
 (:func:`core_key`) is a digest of the compiled sources (the modules of
-:data:`hydroact.jitcache.COMPILED_MODULES` and the export list), the numba, llvmlite and
+:data:`hydroact.jitcache.COMPILED_MODULES` and the three modules of this package), the numba, llvmlite and
 numpy installations, the Python ABI, the ``NUMBA_*`` environment and the CPU as numba's JIT
 sees it (name, features and target triple, which the build passes to the compiler, so that
 the core's machine code is the JIT's: results are equal bit for bit). A core folder holds
@@ -46,7 +46,7 @@ __all__ = ["ENV_OFF", "EXPORTED_SOURCES", "LazyModule", "active", "cache_root", 
 #: Environment variable that turns the ahead-of-time core off (any value but "", "0").
 ENV_OFF = "HYDROACT_NO_AOT"
 #: Sources whose content the core's key covers, relative to the package.
-EXPORTED_SOURCES = (*COMPILED_MODULES, "aot/build.py", "aot/exports.py")
+EXPORTED_SOURCES = (*COMPILED_MODULES, "aot/__init__.py", "aot/build.py", "aot/exports.py")
 #: Version of the folder layout and manifest.
 LAYOUT = 1
 
