@@ -364,3 +364,18 @@ def test_a_cold_simulate_builds_the_core_after_the_run_unless_turned_off(tmp_pat
     monkeypatch.setattr(build_module, "build", fails)
     cli_simulate._build_core_after(True)  # a note, no error
     assert capsys.readouterr().err.endswith(f"note: {build_module.NO_COMPILER}\n")
+
+
+def test_old_cores_and_leftovers_of_interrupted_builds_are_pruned(tmp_path: Path) -> None:
+    from hydroact.aot.build import prune
+
+    root = tmp_path / "cores"
+    for i in range(5):
+        (root / f"core-{i}").mkdir(parents=True)
+        os.utime(root / f"core-{i}", (1000.0 + i, 1000.0 + i))  # core-4 the newest
+    (root / ".build-old").mkdir()
+    os.utime(root / ".build-old", (1000.0, 1000.0))
+    (root / ".build-running").mkdir()  # a build in progress: young
+    removed = prune(root, keep=2)
+    assert sorted(p.name for p in removed) == [".build-old", "core-0", "core-1", "core-2"]
+    assert sorted(p.name for p in root.iterdir()) == [".build-running", "core-3", "core-4"]

@@ -34,13 +34,16 @@ from pathlib import Path
 
 from . import CONSTANTS, LAYOUT, cache_root, core_dir, core_key, find_core, module_name
 
-__all__ = ["NO_COMPILER", "BuildError", "Built", "build", "compiler_available", "main"]
+__all__ = ["KEEP", "NO_COMPILER", "BuildError", "Built", "build", "compiler_available", "main", "prune"]
 
 #: What a build without a working C compiler says.
 NO_COMPILER = "no C compiler found; hydroact runs as before (JIT)"
 _EXIT_NO_COMPILER = 3
 _EXIT_STALE = 4
 _INFO = "build.json"
+#: Cores kept in the cache folder (the newest; see :func:`prune`).
+KEEP = 8
+_TIMEOUT = 3600  # [s]: a cold numba compile takes about a minute, the core 10-20 s more
 
 
 class BuildError(Exception):
@@ -166,8 +169,11 @@ def build(folder: Path | None = None, force: bool = False) -> Built:
         raise BuildError(f"cannot write the core to {root}: {exc.strerror or exc}") from None
     try:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONWARNINGS"}
-        proc = subprocess.run([sys.executable, "-m", "hydroact.aot.build", str(tmp), key], env=env,
-                              capture_output=True, text=True)
+        try:
+            proc = subprocess.run([sys.executable, "-m", "hydroact.aot.build", str(tmp), key], env=env,
+                                  capture_output=True, text=True, timeout=_TIMEOUT)
+        except subprocess.TimeoutExpired:
+            raise BuildError(f"building the ahead-of-time core took more than {_TIMEOUT} s; stopped") from None
         if proc.returncode == _EXIT_NO_COMPILER:
             raise BuildError(NO_COMPILER)
         if proc.returncode == _EXIT_STALE:
@@ -199,7 +205,44 @@ def build(folder: Path | None = None, force: bool = False) -> Built:
         raise BuildError(f"cannot write the core to {root}: {exc.strerror or exc}") from None
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    prune(root)
     return Built(dest / ext[0].name, key, time.perf_counter() - t0, True)
+
+
+def prune(root: Path, keep: int = KEEP, stale_after: float = 3600.0) -> list[Path]:
+    """Remove all but the ``keep`` newest cores under ``root``, and what interrupted builds left.
+
+    Every change of the compiled sources (or of numba, numpy, Python) makes a new core of about
+    1 MB; another installation whose core goes simply runs on the JIT until it builds one again.
+
+    Parameters
+    ----------
+    root : Path
+        Folder of the cores.
+    keep : int
+        Cores kept.
+    stale_after : float
+        Age after which a temporary folder (``.build-*``, ``.old-*``) is a leftover [s].
+
+    Returns
+    -------
+    list of Path
+        The folders removed.
+    """
+    removed: list[Path] = []
+    try:
+        entries = [(p.stat().st_mtime, p) for p in Path(root).iterdir() if p.is_dir()]
+    except OSError:
+        return removed
+    cores = sorted((e for e in entries if e[1].name.startswith("core-")), reverse=True)
+    old = [p for _, p in cores[keep:]]
+    now = time.time()
+    old += [p for m, p in entries if p.name.startswith((".build-", ".old-")) and now - m > stale_after]
+    for p in old:
+        shutil.rmtree(p, ignore_errors=True)
+        if not p.exists():
+            removed.append(p)
+    return removed
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -62,6 +62,10 @@ def cmd_compile(args: argparse.Namespace) -> int:
         built = build(force=args.force)
     except BuildError as exc:
         raise UserError(str(exc)) from None
+    from .. import aot
+
+    if aot.disabled():
+        print(f"note: {aot.ENV_OFF} (or NUMBA_DISABLE_JIT) is set, so runs do not use it")
     if built.built:  # else another process built it meanwhile
         print(f"built the ahead-of-time core (model, rest-state search, Rodas4/Tsit5Rodas4 integrator, outputs) "
               f"in {built.seconds:.0f} s: {built.path}")
