@@ -21,7 +21,7 @@ import pytest
 from hydroact import aot
 from hydroact.config import read_config
 from hydroact.model import assembly
-from hydroact.simulate import Rodas4, Tsit5Rodas4, light_outputs_of, simulate
+from hydroact.simulate import Rodas4, Rodas5P, Tsit5Rodas4, light_outputs_of, simulate
 
 LINUX = sys.platform.startswith("linux")  # the user cache folder moves with XDG_CACHE_HOME
 NO_COMPILER_LINE = "error: no C compiler found; hydroact runs as before (JIT)\n"
@@ -91,7 +91,8 @@ def _both(fn, c: aot.Core, monkeypatch: pytest.MonkeyPatch) -> Iterator[object]:
 
 CASES = [("default", "step", Rodas4()), ("default", "disturbance", Rodas4()), ("default", "square", Rodas4()),
          ("robot_joint", "step", Rodas4()), ("robot_joint", "disturbance", Rodas4()),
-         ("default", "step", Tsit5Rodas4()), ("robot_joint", "square", Tsit5Rodas4(rtol=1e-4))]
+         ("default", "step", Tsit5Rodas4()), ("robot_joint", "square", Tsit5Rodas4(rtol=1e-4)),
+         ("default", "disturbance", Rodas5P(rtol=1e-7)), ("robot_joint", "step", Rodas5P())]
 
 
 @pytest.mark.parametrize("preset, experiment, solver", CASES, ids=lambda v: v if isinstance(v, str) else "")
@@ -121,18 +122,20 @@ def test_a_simulation_on_the_core_equals_the_jit_bit_for_bit(preset: str, experi
 
 def test_what_the_core_does_not_hold_runs_on_the_jit_beside_it(core: aot.Core,
                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    from hydroact.simulate import Rodas5P, Ros34PW2, simulate_batch
+    from hydroact.simulate import Ros34PW2, simulate_batch
 
     cfg = read_config("default")
     exp = cfg.experiments["step"]
 
     def run() -> list[np.ndarray]:
-        out = [simulate(cfg.actuator, exp, s).states for s in (Ros34PW2(), Rodas5P())]
-        batch = simulate_batch([cfg.actuator, cfg.actuator.with_values(**{"load.mass": 2.0})], exp)
-        return out + [r.states for r in batch.results]  # type: ignore[union-attr]
+        out = [simulate(cfg.actuator, exp, Ros34PW2()).states]
+        for solver in (Rodas4(), Rodas5P()):
+            batch = simulate_batch([cfg.actuator, cfg.actuator.with_values(**{"load.mass": 2.0})], exp, solver)
+            out += [r.states for r in batch.results]  # type: ignore[union-attr]
+        return out
 
     aot_run, jit_run = _both(run, core, monkeypatch)
-    assert len(aot_run) == 4 and all(np.array_equal(a, j) for a, j in zip(aot_run, jit_run))
+    assert len(aot_run) == 5 and all(np.array_equal(a, j) for a, j in zip(aot_run, jit_run))
 
 
 def _inputs() -> dict[str, object]:
@@ -206,6 +209,16 @@ def test_every_export_equals_its_jit_function(core: aot.Core, monkeypatch: pytes
     assert all(v == jit_out["orifice_flow"][i] for i, v in enumerate(aot_out["orifice_flow"]))
 
 
+def test_with_a_core_every_export_comes_from_it(core: aot.Core) -> None:
+    aot._use(core)
+    for mod, names in aot._ADAPTERS.items():
+        for name in names:
+            fn = getattr(aot.lazy(mod), name)
+            assert not hasattr(fn, "py_func") and fn.__module__ == "hydroact.aot", (mod, name)  # not numba's
+    aot._use(None)
+    assert hasattr(aot.lazy("solver.rodas5").integrate5, "py_func")
+
+
 def test_the_core_records_the_modules_constants(core: aot.Core) -> None:
     from hydroact.model import control_laws, steady
     from hydroact.solver import rodas, rosw
@@ -216,16 +229,17 @@ def test_the_core_records_the_modules_constants(core: aot.Core) -> None:
             assert core.constants[mod][n] == getattr(mods[mod], n), (mod, n)
 
 
-@pytest.mark.parametrize("experiment", ["step", "disturbance", "square"])
+@pytest.mark.parametrize("args", [["-e", "step"], ["-e", "disturbance"], ["-e", "square"],
+                                  ["-e", "step", "--rtol", "1e-7"]], ids=" ".join)  # the last: Rodas5P
 def test_a_warm_simulate_command_on_the_core_loads_no_numba_and_prints_the_same_json(built: Path,
-                                                                                  experiment: str) -> None:
+                                                                                  args: list[str]) -> None:
     code = ("import io, sys, contextlib; from hydroact.cli import main\n"
-            "with contextlib.redirect_stdout(io.StringIO()) as out: main(['simulate', '-e', sys.argv[1], '--json'])\n"
+            "with contextlib.redirect_stdout(io.StringIO()) as out: main(['simulate', *sys.argv[1:], '--json'])\n"
             "sys.stdout.write(str(sorted(m for m in ('numba', 'scipy', 'pint') if m in sys.modules)) + '\\n')\n"
             "sys.stdout.write(out.getvalue())")
     runs = {}
     for label, extra in (("jit", {aot.ENV_OFF: "1"}), ("aot", {})):  # the first run fills the unit cache too
-        proc = subprocess.run([sys.executable, "-c", code, experiment], capture_output=True, text=True,
+        proc = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
                               env=_env(built, **extra), timeout=600, check=True)
         runs[label] = proc.stdout.split("\n", 1)
     assert runs["aot"][0] == "[]" and "numba" in runs["jit"][0]

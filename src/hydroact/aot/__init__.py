@@ -322,6 +322,28 @@ def _integrate(c: Core) -> Callable[..., Any]:
     return integrate
 
 
+def _integrate5(c: Core) -> Callable[..., Any]:
+    n_stats = c.constants["solver.rodas"]["N_STATS"]
+
+    def integrate5(p: np.ndarray, tab: np.ndarray, y0: np.ndarray, t_out: np.ndarray, bounds: np.ndarray,
+                   imp: np.ndarray, exl: np.ndarray, rtol: float, atol: np.ndarray, scale: np.ndarray,
+                   h_init: float, h_max: float, max_steps: int, y_out: np.ndarray,
+                   use_analytic: bool = True) -> tuple[int, float, np.ndarray, np.ndarray]:
+        if not (_ok(p, _F, 1) and _ok(tab, _F, 2) and _ok(y0, _F, 1) and _ok(t_out, _F, 1) and _ok(bounds, _F, 1)
+                and _ok(imp, _I, 1) and _ok(exl, _I, 1) and _ok(atol, _F, 1) and _ok(scale, _F, 1)
+                and _ok(y_out, _F, 2)):
+            return _jit("solver.rodas5", "integrate5")(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale,
+                                                        h_init, h_max, max_steps, y_out, use_analytic)
+        y_last = np.empty(y0.size)
+        stats = np.empty(n_stats, dtype=_I)
+        info = np.empty(2)
+        c.module.integrate5(p, tab, y0, t_out, bounds, imp, exl, float(rtol), atol, scale, float(h_init),
+                            float(h_max), int(max_steps), y_out, bool(use_analytic), y_last, stats, info)
+        return int(info[0]), float(info[1]), y_last, stats
+
+    return integrate5
+
+
 def _solve_rest(c: Core) -> Callable[..., Any]:
     def solve_rest(p: np.ndarray, tab: np.ndarray, guess: np.ndarray, free: np.ndarray, row: np.ndarray,
                    scale: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float) -> tuple[int, np.ndarray, float, int]:
@@ -423,6 +445,7 @@ def _orifice_flow(c: Core) -> Callable[..., Any]:
 #: module -> name -> adapter factory: everything the core exports (the build exports the same names).
 _ADAPTERS: dict[str, dict[str, Callable[[Core], Callable[..., Any]]]] = {
     "solver.rodas": {"integrate": _integrate},
+    "solver.rodas5": {"integrate5": _integrate5},
     "model.steady": {"solve_rest": _solve_rest, "newton": _newton, "bracket_rest": _bracket_rest,
                      "rest_residual": _rest_residual},
     "model.rhs": {"evaluate": _evaluate, "rhs": _rhs, "evaluate_light": _rows("evaluate_light"),

@@ -16,6 +16,7 @@ from .. import physics as _physics
 from ..model import rhs as _rhs
 from ..model import steady as _steady
 from ..solver import rodas as _rodas
+from ..solver import rodas5 as _rodas5
 
 __all__ = ["SIGNATURES"]
 
@@ -31,6 +32,17 @@ def integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_
     """:func:`hydroact.solver.rodas.integrate`; ``info`` = (status, t_last)."""
     status, t, y, st = _rodas.integrate(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max,
                                         max_steps, y_out, use_analytic, method)
+    y_last[:] = y
+    stats[:] = st
+    info[0] = status
+    info[1] = t
+
+
+def integrate5(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max, max_steps, y_out,
+               use_analytic, y_last, stats, info):
+    """:func:`hydroact.solver.rodas5.integrate5`; ``info`` = (status, t_last)."""
+    status, t, y, st = _rodas5.integrate5(p, tab, y0, t_out, bounds, imp, exl, rtol, atol, scale, h_init, h_max,
+                                          max_steps, y_out, use_analytic)
     y_last[:] = y
     stats[:] = st
     info[0] = status
@@ -95,6 +107,8 @@ def orifice_flow(area, dp, cd, rho, p_lam):
 SIGNATURES = {
     "integrate": (integrate, _void(_A1, _A2, _A1, _A1, _A1, _I1, _I1, "f8", _A1, _A1, "f8", "f8", "i8", _A2, "b1",
                                    "i8", _A1, _I1, _A1)),
+    "integrate5": (integrate5, _void(_A1, _A2, _A1, _A1, _A1, _I1, _I1, "f8", _A1, _A1, "f8", "f8", "i8", _A2, "b1",
+                                     _A1, _I1, _A1)),
     "solve_rest": (solve_rest, _void(_A1, _A2, _A1, _I1, _A1, _A1, _A1, _A1, "f8", _A1, _A1)),
     "newton": (newton, _void(_A1, _A1, _A2, _I1, _A1, _A1, _A1, _A1, _A1, "f8", "f8", "i8", _A1)),
     "bracket_rest": (bracket_rest, f"b1({_A1}, {_A2}, {_A1}, i8, f8, f8, {_A1})"),

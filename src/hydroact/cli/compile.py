@@ -67,8 +67,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
     if aot.disabled():
         print(f"note: {aot.ENV_OFF} (or NUMBA_DISABLE_JIT) is set, so runs do not use it")
     if built.built:  # else another process built it meanwhile
-        print(f"built the ahead-of-time core (model, rest-state search, Rodas4/Tsit5Rodas4 integrator, outputs) "
-              f"in {built.seconds:.0f} s: {built.path}")
+        print(f"built the ahead-of-time core (model, rest-state search, Rodas4/Tsit5Rodas4/Rodas5P integrators, "
+              f"outputs) in {built.seconds:.0f} s: {built.path}")
     else:
         print(f"the ahead-of-time core is up to date: {built.path}")
     return 0

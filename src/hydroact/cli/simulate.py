@@ -197,14 +197,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """
     from ..config import read_config
     from ..errors import RunError
-    from ..simulate import Rodas4, Tsit5Rodas4, check_convergence, simulate
+    from ..simulate import Rodas4, Rodas5P, Tsit5Rodas4, check_convergence, simulate
 
     solver = _solver(args.solver, _rtol(args.rtol), args.max_steps)
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
     exp = cfg.experiments[args.experiment]
     prepare_out(args.out, args.overwrite)
-    cold = announce_compilation(uses_core=type(solver) in (Rodas4, Tsit5Rodas4))  # what the core holds
+    cold = announce_compilation(uses_core=type(solver) in (Rodas4, Tsit5Rodas4, Rodas5P))  # what the core holds
     try:
         result = simulate(cfg.actuator, exp, solver)
         conv = check_convergence(cfg.actuator, exp, solver, result=result) if args.check_convergence else None
