@@ -102,12 +102,14 @@ class Rodas4:
     max_step: float = math.inf
 
     def __post_init__(self) -> None:
-        _check_options(self, ints=("max_steps",), positive=("atol_factor", "first_step", "max_step"),
-                       infinite=("max_step",))
+        # every solver option class shares these checks; its errors name the class itself
+        name = type(self).__name__
+        _check_options(self, ints=tuple(f.name for f in fields(self) if str(f.type) == "int"),
+                       positive=("atol_factor", "first_step", "max_step"), infinite=("max_step",))
         if not (0.0 < self.rtol < 1.0):
-            raise ParameterError("Rodas4.rtol", f"must lie in (0, 1), got {self.rtol}")
+            raise ParameterError(f"{name}.rtol", f"must lie in (0, 1), got {self.rtol}")
         if self.max_steps < 1:
-            raise ParameterError("Rodas4.max_steps", f"must be >= 1, got {self.max_steps}")
+            raise ParameterError(f"{name}.max_steps", f"must be >= 1, got {self.max_steps}")
 
     @property
     def method(self) -> int:
@@ -189,12 +191,7 @@ class Ros34PW2(Rodas4):
     jacobian_reuse: int = rosw.DEFAULT_REUSE
 
     def __post_init__(self) -> None:
-        _check_options(self, ints=("max_steps", "jacobian_reuse"), positive=("atol_factor", "first_step", "max_step"),
-                       infinite=("max_step",))
-        if not (0.0 < self.rtol < 1.0):
-            raise ParameterError("Ros34PW2.rtol", f"must lie in (0, 1), got {self.rtol}")
-        if self.max_steps < 1:
-            raise ParameterError("Ros34PW2.max_steps", f"must be >= 1, got {self.max_steps}")
+        super().__post_init__()
         if not 1 <= self.jacobian_reuse <= rosw.MAX_REUSE:
             raise ParameterError("Ros34PW2.jacobian_reuse", f"must lie in 1 .. {rosw.MAX_REUSE} (longer reuse was "
                                  f"measured outside the tolerance-implied error), got {self.jacobian_reuse}")
@@ -232,14 +229,6 @@ class Rodas5P(Rodas4):
     max_step : float
         Largest step [s].
     """
-
-    def __post_init__(self) -> None:
-        _check_options(self, ints=("max_steps",), positive=("atol_factor", "first_step", "max_step"),
-                       infinite=("max_step",))
-        if not (0.0 < self.rtol < 1.0):
-            raise ParameterError("Rodas5P.rtol", f"must lie in (0, 1), got {self.rtol}")
-        if self.max_steps < 1:
-            raise ParameterError("Rodas5P.max_steps", f"must be >= 1, got {self.max_steps}")
 
 
 @dataclass(frozen=True)
