@@ -79,6 +79,31 @@ def test_a_drawing_that_hangs_is_killed_and_redone_in_place(tmp_path: Path, monk
     assert time.monotonic() - t0 < 30.0 and p.read_bytes() == PNG and "hydroact-figure" not in out
 
 
+def where_computed(parent: int, fail_in_child: bool = False) -> tuple[str, list[float]]:
+    if os.getpid() != parent and fail_in_child:
+        raise RuntimeError("computation failed")
+    return ("child" if os.getpid() != parent else "parent"), [0.1 * i for i in range(1000)]
+
+
+def test_a_computation_runs_in_a_child_and_its_value_comes_back_whole() -> None:
+    import tempfile
+
+    before = {p.name for p in Path(tempfile.gettempdir()).glob("hydroact-report-*")}
+    job = figures.compute(where_computed, os.getpid())
+    where, value = job.result()
+    assert where == ("child" if hasattr(os, "fork") else "parent") and value == [0.1 * i for i in range(1000)]
+    assert job.result() is job.result()  # read once
+    assert {p.name for p in Path(tempfile.gettempdir()).glob("hydroact-report-*")} <= before  # file removed
+
+
+def test_a_computation_that_fails_in_its_child_is_redone_in_place_and_one_failing_everywhere_raises() -> None:
+    where, _ = figures.compute(where_computed, os.getpid(), fail_in_child=True).result()
+    assert where == "parent"
+    job = figures.compute(always_fail, Path("unused"))
+    with pytest.raises(ValueError, match="broken plot"):
+        job.result()
+
+
 def test_place_subplots_puts_margins_and_gaps_in_inches() -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure

@@ -72,6 +72,9 @@ def run_paper(out_dir: str | Path, preset: str = "default", quick: bool = False,
     built: dict[Any, str] = {}
     figures.begin()
     try:
+        for section in BUILD_ORDER:  # pure-Python preparations start in the background first
+            if hasattr(section, "prepare"):
+                section.prepare(ctx)
         for section in BUILD_ORDER:
             ctx.say(section.PROGRESS)
             built[section] = section.build(ctx)

@@ -1,4 +1,5 @@
-"""The report's figures drawn in forked processes while its sections go on computing.
+"""The report's figures drawn, and its pure-Python preparations computed, in forked processes while its
+sections go on computing.
 
 Drawing with matplotlib (text layout, rasterising) took about 60 % of a warm ``hydroact
 paper`` on one core while the other waited. :func:`draw` calls a plot function in a
@@ -8,6 +9,11 @@ a PNG not yet written, and :func:`embed` waits for the drawings and puts the ima
 The figures are the same files, drawn by the same functions. Where ``fork`` is not
 available the drawing runs in place; a drawing that fails in its child is done again in
 place, so its error surfaces as usual.
+
+:func:`compute` runs a pure-Python call (no compiled parallel code: a forked child must not
+use the parent's OpenMP thread pool) in a child and returns a :class:`Pending` whose
+``result()`` waits for it and reads its pickled value; a child that fails is done again in
+place.
 
 Before the first fork the parent imports matplotlib and draws one small figure (text,
 mathtext, a log axis) into memory: every child then inherits the loaded modules, fonts and
@@ -19,20 +25,23 @@ from __future__ import annotations
 import base64
 import io
 import os
+import pickle
 import signal
+import tempfile
 import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-__all__ = ["begin", "draw", "embed", "pending", "placeholder"]
+__all__ = ["Pending", "begin", "compute", "draw", "embed", "pending", "placeholder"]
 
 # the drawings of the current report: PNG path -> (child pid, the call to redo if it fails)
 _JOBS: dict[str, tuple[int, Callable[[], Any]]] = {}
 _MAX_CHILDREN = 6  # drawing processes at once (each holds a copy-on-write image of the report)
 CHILD_TIMEOUT = 120.0  # s a drawing may take before it is killed and drawn in place
 _WARM = False  # matplotlib loaded and warmed in this process (see _warm_up)
+_NOTHING = object()
 
 
 def _warm_up() -> None:
@@ -53,12 +62,107 @@ def _warm_up() -> None:
     _WARM = True
 
 
+def _fork(work: Callable[[], None]) -> int:
+    """Run ``work()`` in a forked child, which exits with status 0 if it returned, 1 if it raised; its pid."""
+    with warnings.catch_warnings():  # Python >= 3.12 warns about forking a process with threads
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid == 0:  # the child: leave without running the parent's exit handlers
+        code = 1
+        try:
+            work()
+            code = 0
+        finally:
+            os._exit(code)
+    return pid
+
+
+class Pending:
+    """A call running in a forked child (see :func:`compute`); :meth:`result` waits for its value.
+
+    Parameters
+    ----------
+    call : callable
+        The call, without arguments; its value must pickle.
+    """
+
+    def __init__(self, call: Callable[[], Any]) -> None:
+        self._call = call
+        self._pid, self._path, self._value = 0, "", _NOTHING
+        if not hasattr(os, "fork"):
+            self._value = call()
+            return
+        fd, self._path = tempfile.mkstemp(prefix="hydroact-report-", suffix=".pickle")
+        os.close(fd)
+
+        def work() -> None:
+            with open(self._path, "wb") as f:
+                pickle.dump(call(), f, protocol=pickle.HIGHEST_PROTOCOL)
+
+        self._pid = _fork(work)
+        _PENDING.append(self)
+
+    def _collect(self) -> bool:
+        """Wait for the child; whether it wrote its value (read into ``_value``). Removes its file."""
+        ok = False
+        try:
+            if self._pid > 0 and _reap(self._pid):
+                with open(self._path, "rb") as f:
+                    self._value = pickle.load(f)
+                ok = True
+        finally:
+            self._pid = 0
+            if self._path:
+                os.unlink(self._path)
+                self._path = ""
+        return ok
+
+    def result(self) -> Any:
+        """The call's value: from the child, or computed in place if the child failed (its error raised here).
+
+        Returns
+        -------
+        Any
+        """
+        if self._value is _NOTHING and not self._collect():
+            self._value = self._call()
+        return self._value
+
+
+# computations started by compute() and not yet collected
+_PENDING: list[Pending] = []
+
+
+def compute(call: Callable[..., Any], *args: Any, **kwargs: Any) -> Pending:
+    """Start ``call(*args, **kwargs)`` in a forked child; its value comes from :meth:`Pending.result`.
+
+    Only for pure-Python work (a forked child must not run the parent's compiled parallel
+    loops) whose value pickles; where ``fork`` is not available the call runs at once.
+
+    Parameters
+    ----------
+    call : callable
+        The function.
+    *args : Any
+        Its positional arguments.
+    **kwargs : Any
+        Its keyword arguments.
+
+    Returns
+    -------
+    Pending
+    """
+    return Pending(lambda: call(*args, **kwargs))
+
+
 def begin() -> None:
-    """Start a report: wait for any drawing left from one that stopped early, forget it."""
+    """Start a report: wait for any drawing or computation left from one that stopped early, forget it."""
     for pid, _ in _JOBS.values():
         if pid > 0:  # 0: finished (waitpid(0) would wait for any child of the process)
             _reap(pid)
     _JOBS.clear()
+    while _PENDING:
+        _PENDING.pop()._collect()
 
 
 def _reap(pid: int) -> bool:
@@ -107,17 +211,7 @@ def draw(path: str | Path, plot: Callable[..., Any], *args: Any, **kwargs: Any) 
     while sum(1 for pid, _ in _JOBS.values() if pid > 0) >= _MAX_CHILDREN:
         oldest = next(k for k, (pid, _) in _JOBS.items() if pid > 0)
         _finish(oldest)
-    with warnings.catch_warnings():  # Python >= 3.12 warns about forking a process with threads
-        warnings.simplefilter("ignore", DeprecationWarning)
-        pid = os.fork()
-    if pid == 0:  # the child: draw, write, leave without running the parent's exit handlers
-        code = 1
-        try:
-            plot(*args, **kwargs)
-            code = 0
-        finally:
-            os._exit(code)
-    _JOBS[key] = (pid, lambda: plot(*args, **kwargs))
+    _JOBS[key] = (_fork(lambda: plot(*args, **kwargs)), lambda: plot(*args, **kwargs))
 
 
 def _finish(key: str) -> None:

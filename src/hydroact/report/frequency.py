@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError, SteadyStateError
-from ..linear import frequency_analysis, linear_model, stability_map
+from ..linear import frequency_analysis, linear_model, prepare_stability_map, stability_map
 from ..linear.plots import plot_bode, plot_impedance, plot_stability_map
 from ..plotting import compact_log_ticks, place_subplots
 from ..studies.compliance import with_stiffness
@@ -16,7 +16,7 @@ from . import figures
 from .context import PaperContext
 from .html import esc, figure, fmt, table
 
-__all__ = ["PROGRESS", "TITLE", "build", "impedance_vs_stiffness"]
+__all__ = ["PROGRESS", "TITLE", "build", "impedance_vs_stiffness", "prepare"]
 
 #: The section's heading (the assembler numbers it).
 TITLE = "Frequency domain: bandwidth, output impedance, stability"
@@ -92,6 +92,30 @@ def _deg(ph: float) -> str:
     return f"{ph:.0f} deg" if math.isfinite(ph) else "unbounded (no 0 dB crossing)"
 
 
+#: The controllers of the stability map.
+_LAWS = ("fixed_area", "pressure_compensated", "flow_matched", "proportional")
+
+
+def _map_grid(ctx: PaperContext) -> tuple[np.ndarray, np.ndarray]:
+    """The stability map's grid: kp over two decades about the preset's, accumulator stiffness 1e4..1e8 N/m."""
+    n = 24 if ctx.quick else 60
+    kp0 = ctx.with_accumulators()[0].controller.kp
+    return np.geomspace(kp0 / 10.0, kp0 * 10.0, n), np.geomspace(1e4, 1e8, n)
+
+
+def prepare(ctx: PaperContext) -> None:
+    """Start the stability map's per-point preparation (pure Python) in a forked child, before any section.
+
+    Parameters
+    ----------
+    ctx : PaperContext
+        The report run.
+    """
+    kps, ks = _map_grid(ctx)
+    ctx.parts["frequency_map"] = figures.compute(prepare_stability_map, ctx.with_accumulators()[0], "controller.kp",
+                                                 kps, "accumulators.stiffness", ks, _LAWS)
+
+
 def build(ctx: PaperContext) -> str:
     """Linearise the configuration's actuator, draw its Bode and impedance, its impedance against
     accumulator stiffness and its stability map (fixed vs independent area control), and describe them.
@@ -147,12 +171,11 @@ the log-log correlation of the two curves is {corr:.2f}:
 The sin² pulse is not a single frequency and the valve is not linear over the pulse, so this is a check of
 orders and trends, not a replacement for the simulation.</p>"""
     # stability map: controller gain x accumulator stiffness, fixed vs independent area control
-    n = 24 if ctx.quick else 60
-    kp0 = act.controller.kp
-    kps = np.geomspace(kp0 / 10.0, kp0 * 10.0, n)
-    ks = np.geomspace(1e4, 1e8, n)
-    laws = ("fixed_area", "pressure_compensated", "flow_matched", "proportional")
-    smap = stability_map(act, "controller.kp", kps, "accumulators.stiffness", ks, laws)
+    kps, ks = _map_grid(ctx)
+    n, laws = kps.size, _LAWS
+    pending = ctx.parts.pop("frequency_map", None)
+    smap = stability_map(act, "controller.kp", kps, "accumulators.stiffness", ks, laws,
+                         prepared=None if pending is None else pending.result())
     import dataclasses
 
     smap = dataclasses.replace(smap, x_unit="1/m", y_unit="N/m")
