@@ -14,7 +14,9 @@ The breakdown (this tree only, in one process, after a warm-up report) times eac
 section's build in the main process, and every figure drawn in place instead of in a
 background child: ``compute`` is the section's time without its figures, ``drawing`` the
 CPU time its figures take (in a normal run they are drawn in forked children while the
-next sections compute, so the wall time is less than the sum).
+next sections compute, so the wall time is less than the sum). Preparations that a
+normal run computes in a forked child (``figures.compute``) run in place and are listed
+apart.
 """
 
 from __future__ import annotations
@@ -93,6 +95,18 @@ def breakdown(quick: bool) -> None:
         drawing[Path(path).name] = time.perf_counter() - t
         section_of[Path(path).name] = current[0]
 
+    background: dict[str, float] = {}
+
+    def compute_in_place(call, *args, **kwargs):
+        t = time.perf_counter()
+        value = call(*args, **kwargs)
+        background[getattr(call, "__name__", "call")] = time.perf_counter() - t
+
+        class Done:
+            def result(self):
+                return value
+        return Done()
+
     builds: dict[str, float] = {}
     for section in assemble.SECTIONS:
         def timed(ctx, build=section.build, name=section.__name__.rsplit(".", 1)[-1]):
@@ -103,9 +117,11 @@ def breakdown(quick: bool) -> None:
             return html
         section.build = timed
     figures.draw = draw_in_place
+    figures.compute = compute_in_place
     with tempfile.TemporaryDirectory() as tmp:
         assemble.run_paper(Path(tmp) / "warm", quick=quick)  # warm: compiled code loaded, fonts, text caches
         drawing.clear()
+        background.clear()
         t = time.perf_counter()
         assemble.run_paper(Path(tmp) / "out", quick=quick)
         total = time.perf_counter() - t
@@ -119,6 +135,8 @@ def breakdown(quick: bool) -> None:
         tot_c, tot_d = tot_c + dt - d, tot_d + d
         print(f"{name:12s}{dt - d:9.2f}{d:9.2f}  " + ", ".join(f"{f} {v:.2f}" for f, v in figs.items()))
     print(f"{'total':12s}{tot_c:9.2f}{tot_d:9.2f}  (run_paper {total:.2f})")
+    print("computed in a forked child in a normal run (here in place, before the sections): "
+          + (", ".join(f"{n} {v:.2f}" for n, v in background.items()) or "none"))
 
 
 def main() -> None:

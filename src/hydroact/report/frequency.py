@@ -77,6 +77,12 @@ def _plot_force(df: pd.DataFrame, sim: pd.DataFrame, path, title: str) -> None:
     fig.savefig(path, dpi=120)
 
 
+def _write_map(smap, p_csv, p_png, title: str) -> None:
+    """The stability map's table and figure (in a drawing child: its 4 n^2 rows are formatted off the main path)."""
+    smap.to_dataframe().to_csv(p_csv, index=False)
+    plot_stability_map(smap, p_png, title=title)
+
+
 def _hz(w: float) -> str:
     """A frequency [rad/s] in Hz, or why there is none."""
     return f"{w * _HZ:.1f} Hz" if math.isfinite(w) else "none (no crossing in the frequency range)"
@@ -179,11 +185,9 @@ orders and trends, not a replacement for the simulation.</p>"""
     import dataclasses
 
     smap = dataclasses.replace(smap, x_unit="1/m", y_unit="N/m")
-    p_map = out / "stability_map.png"
-    figures.draw(p_map, plot_stability_map, smap, p_map,
-                 title=f"{act.name}: closed-loop stability, kp x accumulator stiffness")
-    p_mcsv = out / "stability_map.csv"
-    smap.to_dataframe().to_csv(p_mcsv, index=False)
+    p_map, p_mcsv = out / "stability_map.png", out / "stability_map.csv"
+    figures.draw(p_map, _write_map, smap, p_mcsv, p_map,
+                 f"{act.name}: closed-loop stability, kp x accumulator stiffness")
     files += [p_map, p_mcsv]
     frac = smap.stable_fraction()
     ctx.numbers["stable_fraction"] = frac
