@@ -339,34 +339,25 @@ def test_stability_refuses_without_steady_state() -> None:
     assert scan.stable[1] and scan.reason[1] is None
 
 
-def test_prepared_stability_map_from_another_process_equals_a_scan_of_each_point() -> None:
-    import os
-    import pickle
-
-    from hydroact.linear import controller_variant, prepare_stability_map, stability_map
+def test_stability_map_on_one_thread_in_another_process_equals_a_parallel_scan_of_each_point() -> None:
+    from hydroact.linear import controller_variant, stability_map
     from hydroact.report import figures
 
     base = h.Actuator()
-    forces = np.array([-0.3, 0.0, 0.4, 3.0]) * base.stall_force   # 3 x stall: no steady state (the fallback)
+    forces = np.array([-0.3, 0.0, 0.4, 3.0]) * base.stall_force   # 3 x stall: the spool has no steady state
     kps = np.array([300.0, 900.0, 2000.0])
     laws = ("fixed_area", "pressure_compensated")
     args = (base, "piston.external_force", forces, "controller.kp", kps, laws)
-    pending = figures.compute(prepare_stability_map, *args)        # built in a forked child, pickled back
-    assert pending._pid > 0 or not hasattr(os, "fork")
-    prepared = pending.result()
-    smap = stability_map(*args, prepared=prepared)
-    again = stability_map(*args, prepared=pickle.loads(pickle.dumps(prepare_stability_map(*args))))
+    forked = figures.compute(stability_map, *args, parallel=False).result()  # one thread, forked, pickled back
     for c, name in enumerate(laws):
         acts = [controller_variant(base, name).with_values(**{"piston.external_force": float(f), "controller.kp": k})
                 for f in forces for k in kps]
-        scan = stability_scan(acts)
-        for got in (smap, again):
-            np.testing.assert_array_equal(got.max_real_part[c].ravel(), scan.max_real_part)
-            np.testing.assert_array_equal(got.min_damping_ratio[c].ravel(), scan.min_damping_ratio)
-            assert list(got.reason[c].ravel()) == scan.reason
-    assert all(smap.reason[0, -1]) and np.isnan(smap.max_real_part[0, -1]).all()  # the spool cannot hold it
-    with pytest.raises(ValueError, match="other arguments"):
-        stability_map(base, "piston.external_force", forces[:2], "controller.kp", kps, laws, prepared=prepared)
+        scan = stability_scan(acts)                                 # all cores, actuators built another way
+        np.testing.assert_array_equal(forked.max_real_part[c].ravel(), scan.max_real_part)
+        np.testing.assert_array_equal(forked.min_damping_ratio[c].ravel(), scan.min_damping_ratio)
+        assert list(forked.reason[c].ravel()) == scan.reason
+    assert all(forked.reason[0, -1]) and np.isnan(forked.max_real_part[0, -1]).all()
+    assert np.isfinite(forked.max_real_part[:, :-1]).all()
 
 
 def test_frequency_analysis_margins_agree_with_python_control() -> None:

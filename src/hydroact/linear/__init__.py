@@ -7,13 +7,11 @@ from .frequency import FrequencyAnalysis, frequency_analysis, frequency_response
 from .modes import Mode, hydraulic_mode, modes
 from .operating import OperatingPoint, operating_point, point_at, state_at
 from .stability import (
-    PreparedMap,
     Stability,
     StabilityMap,
     StabilityScan,
     closed_loop_stability,
     controller_variant,
-    prepare_stability_map,
     stability_map,
     stability_scan,
 )
@@ -21,9 +19,8 @@ from .statespace import LinearModel, linear_model, linearize
 from .valve import ValveCoefficients, valve_coefficients
 
 __all__ = [
-    "FrequencyAnalysis", "LinearModel", "Mode", "OperatingPoint", "PreparedMap", "Stability", "StabilityMap",
-    "StabilityScan",
+    "FrequencyAnalysis", "LinearModel", "Mode", "OperatingPoint", "Stability", "StabilityMap", "StabilityScan",
     "ValveCoefficients", "closed_loop_stability", "controller_variant", "frequency_analysis", "frequency_response",
-    "hydraulic_mode", "linear_model", "linearize", "modes", "operating_point", "point_at",
-    "prepare_stability_map", "stability_map", "stability_scan", "state_at", "valve_coefficients",
+    "hydraulic_mode", "linear_model", "linearize", "modes", "operating_point", "point_at", "stability_map",
+    "stability_scan", "state_at", "valve_coefficients",
 ]

@@ -135,6 +135,52 @@ def corner_partials(t, y, p, tab, t_seg, jac, bu, kfb, dfl, darea):
     return 0.5 * (dfe + dfe2), 0.5 * (dz + dz2), code
 
 
+@njit(**_JIT)
+def _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
+                   max_real, min_zeta, corner):
+    """Row ``r`` of :func:`stability_batch`."""
+    nst = guesses.shape[1]
+    p = params[r]
+    tab = np.zeros((3, 1))
+    tab[1, 0] = x0s[r]
+    free = frees[r, :n_free[r]].copy()
+    scale = scales[r]
+    nf = n_free[r]
+    st, y, _, _ = solve_rest(p, tab, guesses[r], free, rows[r, :nf].copy(), scale, los[r, :nf].copy(),
+                             his[r, :nf].copy(), 1e-12)
+    if st != CONVERGED:
+        status[r] = NEWTON_FAILED
+        return
+    if y[P1] < p[K_PVAP] or y[P2] < p[K_PVAP]:
+        status[r] = BELOW_VAPOUR
+        return
+    for i in range(nst):
+        states[r, i] = y[i]
+    jac = np.zeros((nst, nst))
+    bu = np.empty(nst)
+    kfb = np.empty(nst)
+    dfl = np.empty(nst)
+    darea = np.empty(4)
+    _, _, code = corner_partials(-1.0, y, p, tab, -1.0, jac, bu, kfb, dfl, darea)
+    corner[r] = code
+    k = n_idx[r]
+    a = np.empty((k, k), dtype=np.complex128)  # numba's real eigvals refuses complex eigenvalues
+    for i in range(k):
+        for j in range(k):
+            a[i, j] = jac[idxs[r, i], idxs[r, j]]
+    ev = np.linalg.eigvals(a)
+    mr = -np.inf
+    mz = np.inf
+    for e in ev:
+        mr = max(mr, e.real)
+        mag = abs(e)
+        if mag > 1e-12:
+            mz = min(mz, -e.real / mag)
+    max_real[r] = mr
+    min_zeta[r] = mz
+    status[r] = OK
+
+
 @njit(parallel=True, **_JIT)
 def stability_batch(params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
                     max_real, min_zeta, corner):
@@ -147,45 +193,15 @@ def stability_batch(params, x0s, guesses, frees, n_free, scales, rows, los, his,
     :data:`BELOW_VAPOUR`), the steady ``states``, the largest real part of the
     eigenvalues, the smallest damping ratio and the corner code.
     """
-    m = params.shape[0]
-    nst = guesses.shape[1]
-    for r in prange(m):
-        p = params[r]
-        tab = np.zeros((3, 1))
-        tab[1, 0] = x0s[r]
-        free = frees[r, :n_free[r]].copy()
-        scale = scales[r]
-        nf = n_free[r]
-        st, y, _, _ = solve_rest(p, tab, guesses[r], free, rows[r, :nf].copy(), scale, los[r, :nf].copy(),
-                                 his[r, :nf].copy(), 1e-12)
-        if st != CONVERGED:
-            status[r] = NEWTON_FAILED
-            continue
-        if y[P1] < p[K_PVAP] or y[P2] < p[K_PVAP]:
-            status[r] = BELOW_VAPOUR
-            continue
-        for i in range(nst):
-            states[r, i] = y[i]
-        jac = np.zeros((nst, nst))
-        bu = np.empty(nst)
-        kfb = np.empty(nst)
-        dfl = np.empty(nst)
-        darea = np.empty(4)
-        _, _, code = corner_partials(-1.0, y, p, tab, -1.0, jac, bu, kfb, dfl, darea)
-        corner[r] = code
-        k = n_idx[r]
-        a = np.empty((k, k), dtype=np.complex128)  # numba's real eigvals refuses complex eigenvalues
-        for i in range(k):
-            for j in range(k):
-                a[i, j] = jac[idxs[r, i], idxs[r, j]]
-        ev = np.linalg.eigvals(a)
-        mr = -np.inf
-        mz = np.inf
-        for e in ev:
-            mr = max(mr, e.real)
-            mag = abs(e)
-            if mag > 1e-12:
-                mz = min(mz, -e.real / mag)
-        max_real[r] = mr
-        min_zeta[r] = mz
-        status[r] = OK
+    for r in prange(params.shape[0]):
+        _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
+                       max_real, min_zeta, corner)
+
+
+@njit(**_JIT)
+def stability_batch_serial(params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status,
+                           states, max_real, min_zeta, corner):
+    """:func:`stability_batch` on one thread, row after row (no thread pool: fit for a forked process)."""
+    for r in range(params.shape[0]):
+        _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
+                       max_real, min_zeta, corner)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -29,13 +29,11 @@ from .statespace import linear_model
 
 __all__ = [
     "CONTROLLER_CHOICES",
-    "PreparedMap",
     "Stability",
     "StabilityMap",
     "StabilityScan",
     "closed_loop_stability",
     "controller_variant",
-    "prepare_stability_map",
     "stability_map",
     "stability_scan",
 ]
@@ -134,25 +132,22 @@ class StabilityScan:
         return Stability(bool(self.stable[i]), float(self.max_real_part[i]), float(self.min_damping_ratio[i]))
 
 
-class _ScanInputs(NamedTuple):
-    """What the compiled scan needs of each actuator (rows of arrays), built in Python; picklable."""
+def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True) -> StabilityScan:
+    """Closed-loop stability of many actuators, compiled and in parallel over all cores.
 
-    params: np.ndarray
-    x0s: np.ndarray
-    guesses: np.ndarray
-    frees: np.ndarray
-    n_free: np.ndarray
-    scales: np.ndarray
-    rowf: np.ndarray
-    los: np.ndarray
-    his: np.ndarray
-    idxs: np.ndarray
-    valid: np.ndarray
-    reason: list[str | None]
+    Parameters
+    ----------
+    actuators : sequence of Actuator or None
+        The actuators (``None`` entries are skipped and reported as invalid).
+    parallel : bool
+        On all cores (default); ``False``: on one thread with no thread pool, so that a
+        forked process may scan while its parent works on (the same numbers).
 
-
-def _scan_inputs(actuators: Sequence[Actuator | None]) -> _ScanInputs:
-    """The per-actuator preparation of :func:`stability_scan` (pure Python, no compiled code)."""
+    Returns
+    -------
+    StabilityScan
+        One entry per actuator.
+    """
     m = len(actuators)
     n = L.N_STATES
     params = np.zeros((m, L.N_PARAMS))
@@ -178,29 +173,22 @@ def _scan_inputs(actuators: Sequence[Actuator | None]) -> _ScanInputs:
         n_free[r] = free.size
         idxs[r, :free.size] = np.sort(free)
         valid[r] = True
-    return _ScanInputs(params, x0s, guesses, frees, n_free, scales, rowf, los, his, idxs, valid, reason)
-
-
-def _scan(inp: _ScanInputs, actuator_of: Callable[[int], Actuator | None]) -> StabilityScan:
-    """The compiled scan of prepared actuators; ``actuator_of(r)`` gives actuator ``r`` where Newton gave up."""
-    m, n = inp.valid.size, L.N_STATES
-    reason = list(inp.reason)
     status = np.full(m, -1, dtype=np.int64)
     states = np.zeros((m, n))
     max_real = np.full(m, np.nan)
     min_zeta = np.full(m, np.nan)
     corner = np.zeros(m, dtype=np.int64)
-    rows = np.nonzero(inp.valid)[0]
+    rows = np.nonzero(valid)[0]
     if rows.size:
         st, sy, mr, mz, co = (np.full(rows.size, -1, dtype=np.int64), np.zeros((rows.size, n)),
                               np.full(rows.size, np.nan), np.full(rows.size, np.nan),
                               np.zeros(rows.size, dtype=np.int64))
-        kernels.stability_batch(inp.params[rows], inp.x0s[rows], inp.guesses[rows], inp.frees[rows],
-                                inp.n_free[rows], inp.scales[rows], inp.rowf[rows], inp.los[rows], inp.his[rows],
-                                inp.idxs[rows], inp.n_free[rows], st, sy, mr, mz, co)
+        kernel = kernels.stability_batch if parallel else kernels.stability_batch_serial
+        kernel(params[rows], x0s[rows], guesses[rows], frees[rows], n_free[rows], scales[rows], rowf[rows], los[rows],
+               his[rows], idxs[rows], n_free[rows], st, sy, mr, mz, co)
         status[rows], states[rows], max_real[rows], min_zeta[rows], corner[rows] = st, sy, mr, mz, co
-    for r in np.nonzero(inp.valid & (status != kernels.OK))[0]:
-        act = actuator_of(int(r))
+    for r in np.nonzero(valid & (status != kernels.OK))[0]:
+        act = actuators[r]
         assert act is not None
         try:  # the full rest-state search (bracketing, continuation, settling) where Newton gave up
             model = linear_model(act)
@@ -213,22 +201,6 @@ def _scan(inp: _ScanInputs, actuator_of: Callable[[int], Actuator | None]) -> St
     stable = np.isfinite(max_real) & (max_real < 0.0)
     return StabilityScan(stable=stable, max_real_part=max_real, min_damping_ratio=min_zeta, reason=reason,
                          corner=corner)
-
-
-def stability_scan(actuators: Sequence[Actuator | None]) -> StabilityScan:
-    """Closed-loop stability of many actuators, compiled and in parallel over all cores.
-
-    Parameters
-    ----------
-    actuators : sequence of Actuator or None
-        The actuators (``None`` entries are skipped and reported as invalid).
-
-    Returns
-    -------
-    StabilityScan
-        One entry per actuator.
-    """
-    return _scan(_scan_inputs(actuators), actuators.__getitem__)
 
 
 def controller_variant(actuator: Actuator, name: str) -> Actuator:
@@ -372,88 +344,9 @@ class StabilityMap:
         })
 
 
-@dataclass(frozen=True)
-class PreparedMap:
-    """The per-point preparation of a :func:`stability_map` (pure Python, picklable).
-
-    Made by :func:`prepare_stability_map`, possibly in another process, and passed to
-    :func:`stability_map` with the same arguments, which then only runs the compiled scan.
-
-    Attributes
-    ----------
-    actuator : Actuator
-        The base actuator.
-    x_key, y_key : str
-        The dotted configuration keys.
-    x, y : ndarray
-        Their SI values.
-    controllers : tuple of str
-        Controller names.
-    inputs : tuple
-        Per controller, the compiled scan's inputs of every grid point (x slowest).
-    errors : tuple
-        Per controller, why each grid point has invalid parameters (None where valid).
-    """
-
-    actuator: Actuator
-    x_key: str
-    y_key: str
-    x: np.ndarray
-    y: np.ndarray
-    controllers: tuple[str, ...]
-    inputs: tuple[_ScanInputs, ...]
-    errors: tuple[list[str | None], ...]
-
-
-def _map_arguments(x_key: str, x_values: Sequence[float], y_key: str, y_values: Sequence[float],
-                   controllers: Sequence[str]) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
-    if x_key == y_key:
-        raise ValueError(f"x and y must be different keys, both are {x_key!r}")
-    return np.asarray(x_values, dtype=float), np.asarray(y_values, dtype=float), tuple(controllers)
-
-
-def prepare_stability_map(actuator: Actuator, x_key: str, x_values: Sequence[float], y_key: str,
-                          y_values: Sequence[float],
-                          controllers: Sequence[str] = ("fixed_area", "pressure_compensated")) -> PreparedMap:
-    """Build every grid point's actuator and steady-state inputs for :func:`stability_map` (no compiled code).
-
-    This is the Python part of a map (most of its time on a large grid); it runs no
-    compiled or threaded code, so it may run in a forked process while the caller does
-    other work.
-
-    Parameters
-    ----------
-    actuator : Actuator
-        The base actuator.
-    x_key, y_key : str
-        Dotted configuration keys.
-    x_values, y_values : sequence of float
-        SI values of each key.
-    controllers : sequence of str
-        From :data:`CONTROLLER_CHOICES`.
-
-    Returns
-    -------
-    PreparedMap
-
-    Raises
-    ------
-    ValueError
-        For an unknown controller, or the same key twice.
-    """
-    vx, vy, names = _map_arguments(x_key, x_values, y_key, y_values, controllers)
-    inputs, errors = [], []
-    for name in names:
-        acts, errs = _grid_actuators(controller_variant(actuator, name), x_key, vx.tolist(), y_key, vy.tolist())
-        inputs.append(_scan_inputs(acts))
-        errors.append(errs)
-    return PreparedMap(actuator=actuator, x_key=x_key, y_key=y_key, x=vx, y=vy, controllers=names,
-                       inputs=tuple(inputs), errors=tuple(errors))
-
-
 def stability_map(actuator: Actuator, x_key: str, x_values: Sequence[float], y_key: str,
                   y_values: Sequence[float], controllers: Sequence[str] = ("fixed_area", "pressure_compensated"),
-                  prepared: PreparedMap | None = None) -> StabilityMap:
+                  parallel: bool = True) -> StabilityMap:
     """Largest closed-loop real part and smallest damping ratio over a 2-D parameter grid.
 
     Parameters
@@ -468,9 +361,8 @@ def stability_map(actuator: Actuator, x_key: str, x_values: Sequence[float], y_k
         which converts units and validates).
     controllers : sequence of str
         From :data:`CONTROLLER_CHOICES`.
-    prepared : PreparedMap, optional
-        From :func:`prepare_stability_map` with the same arguments (refused otherwise):
-        only the compiled scan is left to do.
+    parallel : bool
+        On all cores (default) or on one thread (see :func:`stability_scan`).
 
     Returns
     -------
@@ -479,28 +371,19 @@ def stability_map(actuator: Actuator, x_key: str, x_values: Sequence[float], y_k
     Raises
     ------
     ValueError
-        For an unknown controller, the same key twice, or a ``prepared`` map of other arguments.
+        For an unknown controller, or the same key twice.
     """
-    vx, vy, names = _map_arguments(x_key, x_values, y_key, y_values, controllers)
-    if prepared is None:
-        prepared = prepare_stability_map(actuator, x_key, vx, y_key, vy, names)
-    elif not (prepared.x_key == x_key and prepared.y_key == y_key and prepared.controllers == names
-              and np.array_equal(prepared.x, vx) and np.array_equal(prepared.y, vy)
-              and prepared.actuator == actuator):
-        raise ValueError("the prepared stability map was made with other arguments (actuator, keys, values or "
-                         "controllers)")
+    if x_key == y_key:
+        raise ValueError(f"x and y must be different keys, both are {x_key!r}")
+    vx, vy = np.asarray(x_values, dtype=float), np.asarray(y_values, dtype=float)
+    names = tuple(controllers)
     shape = (len(names), vx.size, vy.size)
     mr, mz = np.full(shape, np.nan), np.full(shape, np.nan)
     why = np.empty(shape, dtype=object)
     for c, name in enumerate(names):
         base = controller_variant(actuator, name)
-
-        def actuator_of(r: int, base: Actuator = base) -> Actuator | None:
-            i, j = divmod(r, vy.size)  # the point's actuator, built as in the grid
-            return _grid_actuators(base, x_key, [float(vx[i])], y_key, [float(vy[j])])[0][0]
-
-        scan = _scan(prepared.inputs[c], actuator_of)
-        errs = prepared.errors[c]
+        acts, errs = _grid_actuators(base, x_key, vx.tolist(), y_key, vy.tolist())
+        scan = stability_scan(acts, parallel)
         mr[c] = scan.max_real_part.reshape(vx.size, vy.size)
         mz[c] = scan.min_damping_ratio.reshape(vx.size, vy.size)
         why[c] = np.array([e or r for e, r in zip(errs, scan.reason)], dtype=object).reshape(vx.size, vy.size)

@@ -24,10 +24,10 @@ SECTIONS = (
     pareto,
     frequency,
 )
-#: The order the sections are built in: a section after those whose ``ctx.parts`` it reads, and the one with
-#: the most drawing (the frequency section's four figures) early, so its figures are drawn in the background
-#: while the other sections compute.
-BUILD_ORDER = (compliance, frequency, validation, control, design, pareto)
+#: The order the sections are built in: a section after those whose ``ctx.parts`` it reads; the frequency
+#: section in the middle, so that its stability map (computed in a forked child from the start, see
+#: ``frequency.prepare``) is ready when it is reached and its figures are drawn while the last sections compute.
+BUILD_ORDER = (compliance, validation, control, frequency, design, pareto)
 
 
 @dataclass

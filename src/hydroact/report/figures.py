@@ -1,5 +1,5 @@
-"""The report's figures drawn, and its pure-Python preparations computed, in forked processes while its
-sections go on computing.
+"""The report's figures drawn, and some of its computations done, in forked processes while its sections go
+on computing.
 
 Drawing with matplotlib (text layout, rasterising) took about 60 % of a warm ``hydroact
 paper`` on one core while the other waited. :func:`draw` calls a plot function in a
@@ -10,10 +10,10 @@ The figures are the same files, drawn by the same functions. Where ``fork`` is n
 available the drawing runs in place; a drawing that fails in its child is done again in
 place, so its error surfaces as usual.
 
-:func:`compute` runs a pure-Python call (no compiled parallel code: a forked child must not
-use the parent's OpenMP thread pool) in a child and returns a :class:`Pending` whose
-``result()`` waits for it and reads its pickled value; a child that fails is done again in
-place.
+:func:`compute` runs a call without compiled parallel loops (a forked child must not use
+the parent's OpenMP thread pool; compiled code on one thread is fine) in a child and
+returns a :class:`Pending` whose ``result()`` waits for it and reads its pickled value; a
+child that fails is done again in place.
 
 Before the first fork the parent imports matplotlib and draws one small figure (text,
 mathtext, a log axis) into memory: every child then inherits the loaded modules, fonts and
@@ -23,6 +23,7 @@ parser instead of each paying for them again.
 from __future__ import annotations
 
 import base64
+import gc
 import io
 import os
 import pickle
@@ -68,6 +69,9 @@ def _fork(work: Callable[[], None]) -> int:
         warnings.simplefilter("ignore", DeprecationWarning)
         pid = os.fork()
     if pid == 0:  # the child: leave without running the parent's exit handlers
+        # no garbage collection in a short-lived child: a full pass walks (and so copies) every object
+        # inherited from the parent, about 0.1 s of page faults per child
+        gc.disable()
         code = 1
         try:
             work()
@@ -136,8 +140,9 @@ _PENDING: list[Pending] = []
 def compute(call: Callable[..., Any], *args: Any, **kwargs: Any) -> Pending:
     """Start ``call(*args, **kwargs)`` in a forked child; its value comes from :meth:`Pending.result`.
 
-    Only for pure-Python work (a forked child must not run the parent's compiled parallel
-    loops) whose value pickles; where ``fork`` is not available the call runs at once.
+    Only for work without compiled parallel loops (a forked child must not use the parent's
+    OpenMP thread pool; e.g. ``stability_map(..., parallel=False)``) whose value pickles;
+    where ``fork`` is not available the call runs at once.
 
     Parameters
     ----------

@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ParameterError, SteadyStateError
-from ..linear import frequency_analysis, linear_model, prepare_stability_map, stability_map
+from ..linear import frequency_analysis, linear_model, stability_map
 from ..linear.plots import plot_bode, plot_impedance, plot_stability_map
 from ..plotting import compact_log_ticks, place_subplots
 from ..studies.compliance import with_stiffness
@@ -110,7 +110,7 @@ def _map_grid(ctx: PaperContext) -> tuple[np.ndarray, np.ndarray]:
 
 
 def prepare(ctx: PaperContext) -> None:
-    """Start the stability map's per-point preparation (pure Python) in a forked child, before any section.
+    """Start the stability map in a forked child (on one thread), before any section computes.
 
     Parameters
     ----------
@@ -118,8 +118,8 @@ def prepare(ctx: PaperContext) -> None:
         The report run.
     """
     kps, ks = _map_grid(ctx)
-    ctx.parts["frequency_map"] = figures.compute(prepare_stability_map, ctx.with_accumulators()[0], "controller.kp",
-                                                 kps, "accumulators.stiffness", ks, _LAWS)
+    ctx.parts["frequency_map"] = figures.compute(stability_map, ctx.with_accumulators()[0], "controller.kp", kps,
+                                                 "accumulators.stiffness", ks, _LAWS, parallel=False)
 
 
 def build(ctx: PaperContext) -> str:
@@ -180,8 +180,8 @@ orders and trends, not a replacement for the simulation.</p>"""
     kps, ks = _map_grid(ctx)
     n, laws = kps.size, _LAWS
     pending = ctx.parts.pop("frequency_map", None)
-    smap = stability_map(act, "controller.kp", kps, "accumulators.stiffness", ks, laws,
-                         prepared=None if pending is None else pending.result())
+    smap = (stability_map(act, "controller.kp", kps, "accumulators.stiffness", ks, laws) if pending is None
+            else pending.result())
     import dataclasses
 
     smap = dataclasses.replace(smap, x_unit="1/m", y_unit="N/m")
