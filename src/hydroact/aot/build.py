@@ -106,6 +106,22 @@ def _constants() -> dict[str, dict[str, object]]:
 
 def _compile(out: Path, key: str) -> int:
     """The child: compile the exports into ``out`` (exit status: 0, or no compiler, or stale sources)."""
+    if core_key() != key:
+        return _EXIT_STALE
+    fresh = None
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        # a cache moved out of the package is not kept consistent with the sources (hydroact.jitcache):
+        # compile from the sources, or a stale cache would live on in the core
+        fresh = tempfile.mkdtemp(prefix="hydroact-aot-numba-")
+        os.environ["NUMBA_CACHE_DIR"] = fresh
+    try:
+        return _compile_exports(out, key)
+    finally:
+        if fresh is not None:
+            shutil.rmtree(fresh, ignore_errors=True)
+
+
+def _compile_exports(out: Path, key: str) -> int:
     import warnings
 
     warnings.simplefilter("ignore")  # pycc's pending deprecation, setuptools' distutils notes
@@ -113,8 +129,6 @@ def _compile(out: Path, key: str) -> int:
 
     if not external_compiler_works():
         return _EXIT_NO_COMPILER
-    if core_key() != key:
-        return _EXIT_STALE
     from numba.core import codegen
     from numba.pycc import CC
 
