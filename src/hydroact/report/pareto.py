@@ -107,8 +107,9 @@ def build(ctx: PaperContext) -> str:
         a_w, k_w, k_e, b0, _ = eq_info
         eq_text = (f"Why: take the design furthest from the curve, {a_w * 1e4:.3g} cm² at {k_w:.3g} N/m "
                    f"({rd_ * 1e3:.1f} ms, {fd_ / 1e3:.2f} kN), and its equal-A²/k twin, {base_area * 1e4:.3g} cm² at "
-                   f"{k_e:.3g} N/m ({re_ * 1e3:.1f} ms, {fe_ / 1e3:.2f} kN). Giving the {a_w * 1e4:.3g} cm² accumulator a damper scaled "
-                   f"with A² ({b0:g} → {b0 * (a_w / base_area) ** 2:g} N·s/m, the same hydraulic resistance B/A²) gives "
+                   f"{k_e:.3g} N/m ({re_ * 1e3:.1f} ms, {fe_ / 1e3:.2f} kN). Giving the {a_w * 1e4:.3g} cm² "
+                   f"accumulator a damper scaled with A² ({b0:g} → {b0 * (a_w / base_area) ** 2:g} N·s/m, "
+                   f"the same hydraulic resistance B/A²) gives "
                    f"{rb_ * 1e3:.1f} ms and {fb_ / 1e3:.2f} kN; scaling its mass instead gives {rm_ * 1e3:.1f} ms and "
                    f"{fm_ / 1e3:.2f} kN. So at equal A²/k the designs differ through the accumulator damper: the same "
                    f"damper on a piston of another area is another hydraulic resistance B/A², and here that makes the "
