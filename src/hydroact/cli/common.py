@@ -13,7 +13,7 @@ from typing import Callable, NoReturn
 from ..errors import UserError, shorten
 
 __all__ = ["Parser", "fail", "one_line", "positive_int", "add_out_arguments", "prepare_out", "announce_compilation",
-           "compiled_code_cached", "load_numba_registries", "add_source_arguments", "add_set_argument",
+           "CompileWatch", "COMPILE_NOTICE", "load_numba_registries", "add_source_arguments", "add_set_argument",
            "resolve_source", "SET_HELP"]
 
 SET_HELP = ("change one parameter, e.g. --set accumulator_1.stiffness='2e5 N/m' or "
@@ -139,24 +139,6 @@ def prepare_out(out: Path | None, overwrite: bool) -> None:
     out.mkdir(parents=True, exist_ok=True)
 
 
-def compiled_code_cached() -> bool:
-    """Whether numba's on-disk cache holds the compiled solver and model (False: the next run compiles).
-
-    Returns
-    -------
-    bool
-        True when every main compiled function has a valid cache index (or when that cannot be told).
-    """
-    from ..model import jacobian, rhs
-    from ..solver import rodas
-
-    try:
-        return all(bool(fn._cache._cache_file._load_index())  # empty when absent or stale (source changed)
-                   for fn in (rodas.integrate, rhs.rhs, jacobian.actuator_jacobian))
-    except Exception:  # numba internals changed: do not guess
-        return True
-
-
 def load_numba_registries() -> None:
     """Load numba's implementation registries now, without importing all of ``scipy.linalg``.
 
@@ -209,8 +191,53 @@ def load_numba_registries() -> None:
                 del sys.modules[name]
 
 
-def announce_compilation(uses_core: bool = False) -> bool:
-    """Say on stderr, once, that the model is about to be compiled, when numba's cache is cold.
+#: The notice printed when a command starts compiling (tests filter stderr lines starting with its first words).
+COMPILE_NOTICE = "compiling the model (first run only, about a minute)..."
+
+
+class CompileWatch:
+    """What numba compiled while one command ran: ``compiled`` is True after its first compilation.
+
+    The notice is printed at that moment, by a listener on numba's ``numba:compile`` event (fired
+    only when a function is compiled, never when it is loaded from the on-disk cache), so every
+    path that compiles says so, whichever of the compiled functions it needs.
+    """
+
+    def __init__(self) -> None:
+        self.compiled = False
+
+    def started(self) -> None:
+        """A compilation started: print the notice at the first one."""
+        if not self.compiled:
+            self.compiled = True
+            sys.stderr.write(COMPILE_NOTICE + "\n")
+            sys.stderr.flush()
+
+
+_WATCH = CompileWatch()
+_listening = False
+
+
+def _listen() -> None:
+    """Register the process's one listener on numba's compile event (once)."""
+    global _listening
+    if _listening:
+        return
+    from numba.core import event
+
+    class _Listener(event.Listener):
+        def on_start(self, event: object) -> None:
+            _WATCH.started()
+
+        def on_end(self, event: object) -> None:
+            pass
+
+    event.register("numba:compile", _Listener())
+    _listening = True
+
+
+def announce_compilation(uses_core: bool = False) -> CompileWatch:
+    """From now on, say on stderr (once per command) when numba starts compiling.
 
     Loads numba's registries first (:func:`load_numba_registries`), as the compiled code is next.
 
@@ -222,20 +249,18 @@ def announce_compilation(uses_core: bool = False) -> bool:
 
     Returns
     -------
-    bool
-        True when numba's cache was cold (this run compiles).
+    CompileWatch
+        Its ``compiled`` tells, after the work, whether this command compiled anything.
     """
+    _WATCH.compiled = False
     if uses_core:
         from .. import aot
 
         if aot.active():
-            return False
+            return CompileWatch()  # numba is not loaded: nothing compiles
     load_numba_registries()
-    if not compiled_code_cached():
-        sys.stderr.write("compiling the model (first run only, about a minute)...\n")
-        sys.stderr.flush()
-        return True
-    return False
+    _listen()
+    return _WATCH
 
 
 def add_source_arguments(p: argparse.ArgumentParser) -> None:

@@ -11,7 +11,14 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import UserError
-from .common import add_out_arguments, add_set_argument, add_source_arguments, prepare_out, resolve_source
+from .common import (
+    add_out_arguments,
+    add_set_argument,
+    add_source_arguments,
+    announce_compilation,
+    prepare_out,
+    resolve_source,
+)
 
 __all__ = ["cmd_fit", "register"]
 
@@ -191,6 +198,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
                            lags={c: v for c, v in lags.items() if c in data.channels},
                            name=f"{i + 1}:{Path(f).stem}"))
     n_fit = len(args.data)
+    announce_compilation()
     free = [parse_free(s, configs[0].actuator) for s in args.free]
     options = FitOptions(weighting=args.weighting, loss=args.loss, f_scale=args.f_scale, starts=args.starts,
                          seed=args.seed, initial=args.initial, initial_samples=args.initial_samples,

@@ -204,7 +204,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     cfg = read_config(source, args.overrides)
     exp = cfg.experiments[args.experiment]
     prepare_out(args.out, args.overwrite)
-    cold = announce_compilation(uses_core=type(solver) in (Rodas4, Tsit5Rodas4, Rodas5P))  # what the core holds
+    watch = announce_compilation(uses_core=type(solver) in (Rodas4, Tsit5Rodas4, Rodas5P))  # what the core holds
     try:
         result = simulate(cfg.actuator, exp, solver)
         conv = check_convergence(cfg.actuator, exp, solver, result=result) if args.check_convergence else None
@@ -236,7 +236,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         sys.stdout.write(json.dumps(report) + "\n")
         sys.stdout.flush()
-        _build_core_after(cold)
+        _build_core_after(watch.compiled)
         return 0
     label = preset if preset is not None else config
     print(f"{cfg.actuator.name} ({label}), {args.experiment} experiment, {exp.duration * 1e3:g} ms simulated")
@@ -248,7 +248,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for p in written:
         print(f"wrote {p}")
     sys.stdout.flush()
-    _build_core_after(cold)
+    _build_core_after(watch.compiled)
     return 0
 
 
