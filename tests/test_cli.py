@@ -181,11 +181,12 @@ def test_json_matches_python_api(case: str, preset: str, experiment: str, overri
     assert report["units"]["peak_pressure_1"] == "Pa"
 
 
-def test_out_writes_four_files(work: Path) -> None:
+def test_out_writes_five_files(work: Path) -> None:
     out = work / "out" / "robot"
     run = _run(["simulate", "--preset", "robot_joint", "--experiment", "step", "--out", str(out)], work)
     assert run.code == 0, run.err
-    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "metrics.json", "config.toml", "figure.png"}
+    assert {p.name for p in out.iterdir()} == {"timeseries.csv", "timeseries.csv.toml", "metrics.json", "config.toml",
+                                               "figure.png"}
     df = pd.read_csv(out / "timeseries.csv")
     act, exps = load_config("robot_joint")
     assert list(df.columns) == ["t", *layout.STATE_NAMES, *layout.OUTPUT_NAMES]

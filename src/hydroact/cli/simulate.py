@@ -82,7 +82,7 @@ def register(sub: Any) -> None:
     p.add_argument("--experiment", "-e", default="step", choices=_EXPERIMENT_CHOICES,
                    help="the experiment to run (default: step)")
     add_set_argument(p)
-    add_out_arguments(p, "timeseries.csv, metrics.json, config.toml and figure.png")
+    add_out_arguments(p, "timeseries.csv (its units in timeseries.csv.toml), metrics.json, config.toml and figure.png")
     p.add_argument("--json", action="store_true",
                    help="print the metrics (SI units) as one JSON object on stdout, and nothing else")
     p.add_argument("--max-steps", type=positive_int("--max-steps"), default=None, metavar="N",
@@ -229,10 +229,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.out is not None:
         out: Path = args.out
         result.to_dataframe().to_csv(out / "timeseries.csv", index=False)
+        (out / "timeseries.csv.toml").write_text(units_sidecar(result.units), encoding="utf-8")
         (out / "metrics.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
         (out / "config.toml").write_text(cfg.to_toml(), encoding="utf-8")
         result.plot(out / "figure.png")
-        written = [out / n for n in ("timeseries.csv", "metrics.json", "config.toml", "figure.png")]
+        written = [out / n for n in ("timeseries.csv", "timeseries.csv.toml", "metrics.json", "config.toml",
+                                     "figure.png")]
     if args.json:
         sys.stdout.write(json.dumps(report) + "\n")
         sys.stdout.flush()
@@ -250,6 +252,32 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     sys.stdout.flush()
     _build_core_after(watch.compiled)
     return 0
+
+
+def units_sidecar(units: dict[str, str]) -> str:
+    """The sidecar TOML of ``timeseries.csv``: each column's SI unit, as :mod:`hydroact.fit.data` reads it.
+
+    Columns that are channels a rig measures get their unit; the others are ``"ignore"`` for the
+    fit, with their unit in a comment, so ``hydroact fit --data DIR/timeseries.csv`` reads the file.
+
+    Parameters
+    ----------
+    units : dict of str to str
+        Signal name -> SI unit (:attr:`hydroact.result.Result.units`), in the order of the columns after ``t``.
+
+    Returns
+    -------
+    str
+        TOML text.
+    """
+    from ..fit.data import CHANNELS
+
+    lines = ["# Units of timeseries.csv (SI; pressures absolute), read by hydroact fit with the file.",
+             "# Columns that are not measured channels are ignored by the fit; their unit is in the comment.",
+             "[columns]", 't = "s"']
+    for name, unit in units.items():
+        lines.append(f'{name} = "{unit}"' if name in CHANNELS else f'{name} = "ignore"  # {unit}')
+    return "\n".join(lines) + "\n"
 
 
 def _build_core_after(cold: bool) -> None:
