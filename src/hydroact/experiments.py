@@ -93,14 +93,15 @@ class Experiment(_Checked):
         Raises
         ------
         ParameterError
-            A commanded position at or beyond an end of the stroke.
+            A commanded position beyond an end of the stroke (one at an end is valid: a piston
+            resting on its stop, the usual start of a retracted cylinder).
         """
         xs = self.command_table(x0)[0][1]
         far = float(xs[np.argmax(np.abs(xs))])
-        if abs(far) >= 0.5 * stroke:
+        if abs(far) > 0.5 * stroke * (1.0 + 1e-12):  # the tolerance: x0 + amplitude rounded at the end
             field_name = "amplitude" if hasattr(self, "amplitude") else "position"
             raise ParameterError(f"experiment.{self.name}.{field_name}", (
-                f"the position command reaches {far:g} m from mid-stroke (initial position {x0:g} m), at or beyond "
+                f"the position command reaches {far:g} m from mid-stroke (initial position {x0:g} m), beyond "
                 f"the end of the stroke (±{0.5 * stroke:g} m): the piston cannot get there"))
 
     def breakpoints(self) -> list[float]:
