@@ -84,3 +84,25 @@ def test_every_command_that_runs_compiled_code_installs_the_notice() -> None:
         text = (cli / f"{name}.py").read_text(encoding="utf-8")
         handler = text[text.index(f"def cmd_{name}("):]
         assert re.search(r"\bannounce_compilation\(", handler), name
+
+
+_FORK = """
+import os
+from numba import njit
+from hydroact.cli.common import announce_compilation
+
+announce_compilation()
+pid = os.fork()
+if pid == 0:                            # a child working beside the command: silent
+    njit(lambda x: x * 3.0)(1.0)
+    os._exit(0)
+os.waitpid(pid, 0)
+njit(lambda x: x * 5.0)(1.0)            # the command itself: says so
+"""
+
+
+def test_a_forked_child_does_not_repeat_the_notice() -> None:
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    run = subprocess.run([sys.executable, "-c", _FORK], capture_output=True, text=True, env=env, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert run.stderr.splitlines().count(COMPILE_NOTICE) == 1, run.stderr

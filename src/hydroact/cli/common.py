@@ -6,6 +6,7 @@ Light to import (argparse and pathlib only): the library loads where a command r
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 from typing import Callable, NoReturn
@@ -200,18 +201,22 @@ class CompileWatch:
 
     The notice is printed at that moment, by a listener on numba's ``numba:compile`` event (fired
     only when a function is compiled, never when it is loaded from the on-disk cache), so every
-    path that compiles says so, whichever of the compiled functions it needs.
+    path that compiles says so, whichever of the compiled functions it needs. Only the command's
+    own process prints it: a child forked to work beside it (``paper``'s figures and stability map)
+    inherits the listener, and would say it a second time.
     """
 
     def __init__(self) -> None:
         self.compiled = False
+        self.pid = os.getpid()
 
     def started(self) -> None:
         """A compilation started: print the notice at the first one."""
         if not self.compiled:
             self.compiled = True
-            sys.stderr.write(COMPILE_NOTICE + "\n")
-            sys.stderr.flush()
+            if os.getpid() == self.pid:
+                sys.stderr.write(COMPILE_NOTICE + "\n")
+                sys.stderr.flush()
 
 
 _WATCH = CompileWatch()
@@ -252,7 +257,7 @@ def announce_compilation(uses_core: bool = False) -> CompileWatch:
     CompileWatch
         Its ``compiled`` tells, after the work, whether this command compiled anything.
     """
-    _WATCH.compiled = False
+    _WATCH.compiled, _WATCH.pid = False, os.getpid()
     if uses_core:
         from .. import aot
 
