@@ -6,6 +6,7 @@ and gentler, Wells et al. 1990, Figs. 4-5), the others against the library calle
 
 from __future__ import annotations
 
+import math
 import runpy
 import sys
 from pathlib import Path
@@ -14,6 +15,7 @@ import pytest
 
 import hydroact as h
 from hydroact.cli import main
+from hydroact.linear import frequency_analysis, linear_model
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -35,12 +37,34 @@ def test_my_joint_is_the_readme_tour_file_and_simulates(capsys: pytest.CaptureFi
     assert '"actuator": "my joint"' in capsys.readouterr().out
 
 
+def test_my_joint_is_a_sound_design() -> None:
+    """The tour's flagship is a design one could build: stable with margins without relying on
+    Coulomb friction (its smoothed sign acts as a large damper at rest), no accumulator on a stop,
+    and chamber pressures within their supplies, in the step and the disturbance experiments."""
+    act, exps = h.load_config(str(EXAMPLES / "my_joint.toml"))
+    frictionless = act.with_values(**{"piston.coulomb_friction": 0.0})
+    stable, max_real, _ = h.closed_loop_stability(frictionless)
+    assert stable and max_real < 0
+    fa = frequency_analysis(linear_model(frictionless))
+    assert 20 * math.log10(fa.gain_margin) >= 6.0 and fa.phase_margin >= 45.0, (fa.gain_margin, fa.phase_margin)
+    supply = {1: act.supply.supply_pressure_1, 2: act.supply.supply_pressure_2}
+    for a in (act, frictionless):
+        for name in ("step", "disturbance"):
+            m = h.simulate(a, exps[name]).metrics()
+            for i in (1, 2):
+                assert m[f"accumulator_travel_fraction_{i}"] < 0.9, (name, i, m)  # off its stops
+                assert m[f"peak_pressure_{i}"] <= supply[i], (name, i, m)
+            assert m["settled"], (name, m)
+            if name == "step":
+                assert m["overshoot"] < 5.0 and m["rise_time"] < 0.1, m
+
+
 def test_step_response_prints_the_metrics_of_simulate(monkeypatch: pytest.MonkeyPatch,
                                                       capsys: pytest.CaptureFixture[str]) -> None:
     out = _run("step_response.py", [], monkeypatch, capsys)
     act, exps = h.load_config(str(EXAMPLES / "my_joint.toml"))
     m = h.simulate(act, exps["step"]).metrics()
-    assert out.startswith("my joint: 5 mm step, 150 ms simulated")
+    assert out.startswith("my joint: 5 mm step, 200 ms simulated")
     assert f"rise time (10-90 %): {m['rise_time'] * 1e3:.3f} ms" in out
     assert f"peak pressure, chamber 1: {m['peak_pressure_1'] / 1e6:.3f} MPa" in out
 
