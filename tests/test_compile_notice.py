@@ -106,3 +106,33 @@ def test_a_forked_child_does_not_repeat_the_notice() -> None:
     run = subprocess.run([sys.executable, "-c", _FORK], capture_output=True, text=True, env=env, timeout=300)
     assert run.returncode == 0, run.stderr
     assert run.stderr.splitlines().count(COMPILE_NOTICE) == 1, run.stderr
+
+
+def test_a_simulate_that_compiled_anything_builds_the_core(monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Whatever it compiled (not only the three functions a cache check used to look at), a
+    simulate that compiled builds the ahead-of-time core afterwards; a warm one does not."""
+    import importlib
+
+    from numba import njit
+
+    from hydroact.cli import main
+    from hydroact.cli import simulate as cli_simulate
+
+    hs = importlib.import_module("hydroact.simulate")  # the module (the package's `simulate` is the function)
+    calls: list[bool] = []
+    monkeypatch.setattr(cli_simulate, "_build_core_after", calls.append)
+    real = hs.simulate
+    assert main(["simulate", "--json"]) == 0  # warms whatever the cache lacked
+    calls.clear()
+
+    def compiling(*args, **kwargs):  # type: ignore[no-untyped-def]
+        njit(lambda x: x + 7.0)(1.0)  # one function the cache cannot hold
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(hs, "simulate", compiling)
+    assert main(["simulate", "--json"]) == 0
+    assert COMPILE_NOTICE in capsys.readouterr().err
+    monkeypatch.setattr(hs, "simulate", real)
+    assert main(["simulate", "--json"]) == 0
+    assert calls == [True, False]
+    assert COMPILE_NOTICE not in capsys.readouterr().err
