@@ -29,7 +29,14 @@ from ..simulate import Rodas4
 from .initial import INITIAL_MODES, START_RANGE, start_coordinates, start_warnings
 from .params import FitError, FreeParameter
 from .problem import FitSet, PreparedSet, Problem, prepare
-from .quality import ChannelQuality, Consistency, channel_quality, consistency_rows
+from .quality import (
+    STRONG_CORRELATION,
+    ChannelQuality,
+    Consistency,
+    channel_quality,
+    consistency_rows,
+    correlated_pairs,
+)
 
 __all__ = ["FitOptions", "FitResult", "ParameterEstimate", "Validation", "fit", "validate"]
 
@@ -387,6 +394,10 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
     sd = np.sqrt(np.diag(cov))
     with np.errstate(invalid="ignore", divide="ignore"):
         corr = cov / np.outer(sd, sd)
+    for a, b, r in correlated_pairs([p.name for p in params], corr):
+        warnings.append(f"strongly correlated: {a} and {b} (r = {r:+.3f}, |r| > {STRONG_CORRELATION:g}): the data "
+                        "fix mainly a combination of the two; either one known from elsewhere would narrow the "
+                        "other's interval")
     results = problem.results_at(z)
     quality = []
     for s, (ps, res) in enumerate(zip(problem.sets, results)):

@@ -294,6 +294,7 @@ def write_report(path: str | Path, result: FitResult, actuator: Actuator, valida
         The file written.
     """
     from ..report.html import CSS, esc, figure
+    from .quality import STRONG_CORRELATION
 
     names = [p.name for p in result.parameters]
     corr = ["<table><thead><tr><th></th>" + "".join(f"<th>{esc(n)}</th>" for n in names) + "</tr></thead><tbody>"]
@@ -302,7 +303,8 @@ def write_report(path: str | Path, result: FitResult, actuator: Actuator, valida
         corr.append(f"<tr><td>{esc(n)}</td>{cells}</tr>")
     corr.append("</tbody></table>")
     warn = ("<ul>" + "".join(f"<li>{esc(w)}</li>" for w in result.warnings) + "</ul>") if result.warnings \
-        else "<p>None: no parameter at a bound, every combination identifiable, residuals like the noise.</p>"
+        else ("<p>None: no parameter at a bound, every combination identifiable, no two estimates correlated "
+              f"beyond |r| = {STRONG_CORRELATION:g}, residuals like the noise.</p>")
     parts = [
         (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>hydroact fit</title><style>{CSS}</style>"
         "</head><body>"),

@@ -7,7 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["ChannelQuality", "Consistency", "channel_quality", "consistency_rows"]
+__all__ = ["STRONG_CORRELATION", "ChannelQuality", "Consistency", "channel_quality", "consistency_rows",
+           "correlated_pairs"]
+
+#: |correlation| of two estimates above which the fit names the pair: the data then fix mainly a
+#: combination of the two, while the singular values of the Jacobian may still call every direction determined.
+STRONG_CORRELATION = 0.95
 
 
 @dataclass(frozen=True)
@@ -30,6 +35,30 @@ class ChannelQuality:
     fit_percent: float
     sigma: float
     autocorrelation: float
+
+
+def correlated_pairs(names: list[str], corr: np.ndarray,
+                     threshold: float = STRONG_CORRELATION) -> list[tuple[str, str, float]]:
+    """The pairs of estimates whose correlation exceeds ``threshold`` in magnitude, strongest first.
+
+    Parameters
+    ----------
+    names : list of str
+        Parameter names, in the order of the matrix.
+    corr : ndarray, shape (n, n)
+        Correlation matrix of the estimates (NaN for parameters without a standard error).
+    threshold : float
+        Magnitude above which a pair is named (default :data:`STRONG_CORRELATION`).
+
+    Returns
+    -------
+    list of (str, str, float)
+        ``(name_a, name_b, r)`` with ``a`` before ``b`` in ``names``.
+    """
+    c = np.asarray(corr, dtype=float)
+    pairs = [(names[i], names[j], float(c[i, j])) for i in range(len(names)) for j in range(i + 1, len(names))
+             if math.isfinite(c[i, j]) and abs(c[i, j]) > threshold]
+    return sorted(pairs, key=lambda p: -abs(p[2]))
 
 
 def channel_quality(set_label: str, channel: str, measured: np.ndarray, simulated: np.ndarray,
