@@ -295,7 +295,8 @@ def parse_override(item: str) -> tuple[str, Any]:
     key, eq, raw = item.partition("=")
     key = key.strip()
     if not eq or not key:
-        raise ConfigError(f"--set {shorten(item)!r}: expected KEY=VALUE, e.g. accumulator_1.stiffness=2e5 N/m")
+        text = f"{shorten(item)!r}: expected KEY=VALUE, e.g. accumulator_1.stiffness=2e5 N/m"
+        raise ConfigError(f"override {text}", command_line=f"--set {text}")
     raw = raw.strip()
     if raw == "":
         raise ConfigError(f"{key}: empty value in --set {shorten(item)!r}")
@@ -358,6 +359,11 @@ def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str] | Mapping[s
     return out
 
 
+def _in_override(message: str) -> ConfigError:
+    """An error in an override: named by its key as the caller wrote it, on the command line as ``--set``."""
+    return ConfigError(message, command_line=f"--set {message}")
+
+
 def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] | Mapping[str, Any] = ()) -> Config:
     """Read a configuration file or bundled preset, apply overrides, validate everything.
 
@@ -381,7 +387,7 @@ def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] |
     try:
         doc = apply_overrides(doc, overrides)
     except ConfigError as exc:
-        raise ConfigError(f"--set {exc}" if not str(exc).startswith("--set") else str(exc)) from None
+        raise exc if exc.command_line else _in_override(str(exc)) from None
     where = "" if not origin else f"{Path(origin).name}: "
     set_keys = {k for k, _ in _both_accumulators(parse_override(s) for s in ov)}
     try:
@@ -389,7 +395,7 @@ def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] |
     except ConfigError as exc:
         keys = getattr(exc, "keys", (str(exc).split(":", 1)[0],))  # every key the problem involves
         if any(k in set_keys or any(s.startswith(k + ".") for s in set_keys) for k in keys):
-            where = "--set "  # the offending value came from the command line
+            raise _in_override(str(exc)) from None  # the offending value is an override, not the file's
         raise ConfigError(f"{where}{exc}") from None
     return dataclasses.replace(cfg, overrides=ov)
 

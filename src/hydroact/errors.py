@@ -83,7 +83,16 @@ class ParameterError(_KeyedError):
 
 
 class ConfigError(UserError):
-    """A configuration is invalid; the message is one line naming the key (and file)."""
+    """A configuration is invalid; the message is one line naming the key (and file).
+
+    A problem with an override names its key as the caller wrote it (``load.mas: unknown key``);
+    ``command_line`` then holds the same message as the command line words it (``--set load.mas: ...``),
+    and is None otherwise.
+    """
+
+    def __init__(self, message: str, command_line: str | None = None) -> None:
+        super().__init__(message)
+        self.command_line = command_line
 
 
 class SweepError(UserError):

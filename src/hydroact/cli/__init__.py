@@ -92,7 +92,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return _run(args)
     except (UserError, RunError) as exc:
-        fail(str(exc))
+        fail(getattr(exc, "command_line", None) or str(exc))  # an override is a --set here
     except BrokenPipeError:  # e.g. piped into head: stop quietly
         import os
 

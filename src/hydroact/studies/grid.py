@@ -279,9 +279,7 @@ def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamS
         try:
             read_config(source, list(overrides) + [f"{k}={first}" for k in _sections(spec.key)])
         except ConfigError as exc:
-            msg = str(exc)
-            msg = msg[len("--set "):] if msg.startswith("--set ") else msg
-            raise SweepError(f"{_where(spec.text)}: {msg}") from None
+            raise SweepError(f"{_where(spec.text)}: {exc}") from None
         f = _field_of(cfg, _sections(spec.key)[0])
         unit = f.metadata.get("unit")
         if unit is None:
