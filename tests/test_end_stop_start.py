@@ -81,3 +81,37 @@ def test_only_a_command_beyond_the_stroke_is_refused(x0: str, amplitude: str,
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert err.startswith("error: --set experiment.step.amplitude") and err.count("\n") == 1, err
+
+
+def test_a_fit_starts_on_the_stop(tmp_path, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+    """A recording that starts on the stop (here simulated, so the start is exactly -stroke/2) is
+    fitted from there: the servovalve time constant it was made with comes back."""
+    import json
+
+    out = tmp_path / "run"
+    sets = [*FREE, "piston.initial_position=-50 mm", "experiment.step.amplitude=10 mm",
+            "experiment.step.start_time=10 ms", "experiment.step.duration=120 ms", "servovalve.time_constant=4 ms"]
+    assert main(["simulate", *(a for s in sets for a in ("--set", s)), "--out", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["fit", "--set", FREE[0], "--data", str(out / "timeseries.csv"), "--channels", "x,p1,p2",
+                 "--free", "servovalve.time_constant=0.5 ms:2 ms:20 ms:log", "--json"]) == 0
+    (par,) = json.loads(capsys.readouterr().out)["parameters"]
+    assert par["value"] == pytest.approx(4e-3, rel=1e-4)
+
+
+def test_a_measured_start_beyond_the_stop_by_the_noise_is_on_the_stop() -> None:
+    import numpy as np
+
+    from hydroact.fit.data import DataError, MeasuredData
+    from hydroact.fit.initial import start_at_rest
+
+    act, _ = _load()
+    t = np.arange(200) * 1e-3
+    noise = np.random.default_rng(3).normal(0.0, 5e-6, t.size)  # a 5 um position sensor
+    on_stop = MeasuredData("rig", t, {"x": -HALF - 2e-6 + noise, "x_command": np.full(t.size, -HALF)})
+    assert start_at_rest(act, on_stop).piston.initial_position == -HALF
+    inside = MeasuredData("rig", t, {"x": -HALF + 1e-4 + noise, "x_command": np.full(t.size, -HALF)})
+    assert start_at_rest(act, inside).piston.initial_position == pytest.approx(-HALF + 1e-4, abs=1e-5)
+    beyond = MeasuredData("rig", t, {"x": -HALF - 3e-4 + noise, "x_command": np.full(t.size, -HALF)})
+    with pytest.raises(DataError, match="lies outside the stroke"):
+        start_at_rest(act, beyond)

@@ -207,16 +207,25 @@ def start_at_rest(act: Actuator, data: MeasuredData, samples: int = 5) -> Actuat
         The position is the mean of at most this many first samples, before the
         position command moves.
     """
-    x0 = data.initial_position(samples)
-    _inside_stroke(act, data, x0)
+    x0 = _inside_stroke(act, data, data.initial_position(samples))
     return act.replace(initial=InitialState()).with_values(**{"piston.initial_position": x0})
 
 
-def _inside_stroke(act: Actuator, data: MeasuredData, x0: float) -> None:
+#: A measured start beyond a stroke end by at most this many noise levels of ``x`` is taken as on the end.
+STOP_NOISE = 3.0
+
+
+def _inside_stroke(act: Actuator, data: MeasuredData, x0: float) -> float:
+    """``x0``, or the stroke end it lies beyond by no more than the position noise (a cylinder resting on
+    its stop, read with noise); further out it is refused."""
     half = 0.5 * act.piston.stroke
-    if not -half < x0 < half:
-        raise DataError(f"{data.name}: column 'x', row 1: initial position {x0:.6g} m lies outside the stroke "
-                        f"(±{half:.6g} m)")
+    if -half <= x0 <= half:
+        return x0
+    slack = STOP_NOISE * noise_level(data.channels["x"])
+    if abs(x0) - half <= slack:
+        return math.copysign(half, x0)
+    raise DataError(f"{data.name}: column 'x', row 1: initial position {x0:.6g} m lies outside the stroke "
+                    f"(±{half:.6g} m, by more than {STOP_NOISE:g} noise levels of x, {slack:.3g} m)")
 
 
 def _rest_pressures(act: Actuator, exp: Experiment) -> tuple[float, float]:
@@ -278,8 +287,7 @@ def start_from(act: Actuator, exp: Experiment, start: MeasuredStart, data: Measu
         With ``[initial] mode = "given"`` and ``piston.initial_position`` at the start position.
     """
     s = start.state(lags, offsets)
-    x0 = s["x"]
-    _inside_stroke(act, data, x0)
+    x0 = _inside_stroke(act, data, s["x"])
     act = act.with_values(**{"piston.initial_position": x0})
     p1, p2 = s.get("p1"), s.get("p2")
     if p1 is None or p2 is None:
