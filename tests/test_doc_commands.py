@@ -1,4 +1,4 @@
-"""Every shell command in README.md and docs/*.md runs as shown.
+"""Every shell command and Python example in README.md and docs/*.md runs as shown.
 
 The commands are read from the fenced ``sh`` blocks (continuation lines joined, ``&&`` chains
 split, comments dropped) and run in-process, in order, from a folder of their own per page in
@@ -154,3 +154,23 @@ def test_the_readme_quotes_the_stable_fractions_the_stability_command_prints(
     assert fixed and indep, out
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
     assert f"from {fixed.group(1)} % to {indep.group(1)} % of the map" in readme, (fixed.group(1), indep.group(1))
+
+
+def _python_blocks() -> list[tuple[Path, int, str]]:
+    blocks = []
+    for page in PAGES:
+        text = page.read_text(encoding="utf-8")
+        for block in re.finditer(r"^```python\n(.*?)^```", text, re.S | re.M):
+            blocks.append((page, text[: block.start()].count("\n") + 2, block.group(1)))
+    return blocks
+
+
+@pytest.mark.parametrize(("page", "line", "code"), [pytest.param(*b, id=f"{b[0].name}:{b[1]}")
+                                                     for b in _python_blocks()])
+def test_python_example_runs_as_shown(page: Path, line: int, code: str, page_dirs: dict[str, Path],
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    monkeypatch.chdir(page_dirs[page.name])
+    exec(compile(code, f"{page.name}:{line}", "exec"), {"__name__": "__doc_example__"})  # noqa: S102
