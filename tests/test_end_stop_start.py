@@ -66,7 +66,18 @@ def test_linearize_on_the_stop(capsys: pytest.CaptureFixture[str]) -> None:
     stable, max_real, _ = h.closed_loop_stability(act)
     assert stable and max_real < 0
     assert main(["linearize", "--preset", "default", "--set", FREE[0], "--set", "piston.initial_position=-50 mm"]) == 0
-    assert "x = -50.000 mm" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "x = -50.000 mm" in out and "on its end stop" in out and "free to leave it" in out
+
+
+def test_the_linear_model_pressed_onto_the_stop_says_it_holds_the_contact_stiffness() -> None:
+    from hydroact.linear import linear_model
+
+    act, _ = _load("piston.initial_position=-50 mm", "piston.external_force=-2 kN")
+    notes = " ".join(linear_model(act).notes)
+    assert "pressed" in notes and f"{act.piston.end_stop_stiffness:.3g} N/m" in notes
+    mid, _ = _load()
+    assert not any("end stop" in n for n in linear_model(mid).notes)
 
 
 @pytest.mark.parametrize(("x0", "amplitude"), [("-50 mm", "-1 um"), ("40 mm", "10.001 mm"), ("0 mm", "-51 mm")])

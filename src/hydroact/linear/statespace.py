@@ -29,6 +29,7 @@ so a closed valve contributes a small, exact flow-pressure coefficient.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -41,6 +42,8 @@ from .operating import OperatingPoint, operating_point
 
 if TYPE_CHECKING:  # python-control (and scipy.signal behind it) only when a StateSpace is asked for
     import control
+
+    from ..actuator import Actuator
 
 __all__ = [
     "CLOSED_INPUTS",
@@ -263,6 +266,7 @@ def linear_model(actuator, at: OperatingPoint | None = None) -> LinearModel:
     notes = [_CORNER_NOTES[free.corner]] if free.corner in _CORNER_NOTES else []
     if saturated:
         notes.append("valve command saturated: the feedback loop is open in the linear model")
+    notes += _end_stop_notes(actuator, float(op.state[L.X]))
     if op.source != "steady state":
         res = op.equilibrium_residual
         if res > 1e-6:
@@ -271,6 +275,20 @@ def linear_model(actuator, at: OperatingPoint | None = None) -> LinearModel:
     idx = tuple(sorted(int(i) for i in op.implicit))
     return LinearModel(point=op, state_index=idx, state_names=tuple(L.STATE_NAMES[i] for i in idx),
                        notes=tuple(notes), saturated=saturated, _free=free, _imposed=imposed)
+
+
+def _end_stop_notes(actuator: Actuator, x: float) -> list[str]:
+    """What a linear model about a piston at a stroke end describes (the stop acts one way only)."""
+    half = 0.5 * actuator.piston.stroke
+    if abs(x) < half:
+        return []
+    where = f"the piston is on its end stop (x = {x * 1e3:.3f} mm, the end at {math.copysign(half, x) * 1e3:g} mm)"
+    if abs(x) == half:
+        return [f"{where}: the model is that of the piston free to leave it; motion into the stop meets the "
+                "stop's contact stiffness instead"]
+    return [f"{where}, pressed {(abs(x) - half) * 1e6:.3g} um into it: the model holds the stop's contact "
+            f"stiffness ({actuator.piston.end_stop_stiffness:.3g} N/m) and holds only while the piston stays "
+            "pressed on it"]
 
 
 def linearize(actuator, at: OperatingPoint | None = None, loop: str = "closed",
