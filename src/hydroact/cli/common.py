@@ -1,6 +1,6 @@
 """What every ``hydroact`` command shares: one-line errors, the configuration source, ``--set``, ``--out``.
 
-Light to import (argparse and pathlib only): the library loads where a command runs.
+Light to import (argparse, os and pathlib only): the library loads where a command runs.
 """
 
 from __future__ import annotations
@@ -228,7 +228,10 @@ def _listen() -> None:
     global _listening
     if _listening:
         return
-    from numba.core import event
+    try:
+        from numba.core import event
+    except ImportError:  # numba's event API moved: compile silently rather than fail
+        return
 
     class _Listener(event.Listener):
         def on_start(self, event: object) -> None:
