@@ -30,10 +30,14 @@ __all__ = [
     "SettlingInfo",
     "settling",
     "accumulator_travel",
+    "stop_contact",
+    "pressure_extremes",
+    "time_above",
     "summary",
     "summaries",
     "SETTLING_BAND",
     "SETTLING_WINDOW",
+    "CAVITATION_MARGIN",
 ]
 
 #: Settling band: a fraction of the commanded change (position), of the supply-return
@@ -41,6 +45,11 @@ __all__ = [
 SETTLING_BAND = 0.02
 #: The final part of the run inspected for residual motion and sustained oscillation [-, of the duration].
 SETTLING_WINDOW = 0.25
+#: A chamber counts as cavitating below the fluid's vapour pressure plus this margin [Pa]: 0.1 MPa puts the
+#: threshold near atmospheric pressure, where the air dissolved in oil at the reservoir's pressure comes out of
+#: solution and the oil loses its stiffness. It is a physical level, far above the model's smooth cavitation
+#: floor (``fluid.cavitation_width``, 10 kPa by default), so the verdict does not hang on that width.
+CAVITATION_MARGIN = 1.0e5
 
 
 def _rows(result: Signals, name: str) -> np.ndarray:
@@ -393,6 +402,107 @@ def _travel_arrays(result: Signals) -> dict[str, np.ndarray]:
     return out
 
 
+def time_above(t: np.ndarray, y: np.ndarray, level: float | np.ndarray) -> np.ndarray:
+    """Per row of ``y``: the time it spends above ``level``, linear between samples [s].
+
+    Each output interval counts in full when both ends lie above the level, in the
+    share up to the interpolated crossing when one does, else not at all; so the time
+    does not grow or shrink with the output spacing beyond the interpolation error.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n_times,)
+        Output times [s], increasing.
+    y : ndarray, shape (n_runs, n_times) or (n_times,)
+        Signal of each run.
+    level : float or ndarray, shape (n_runs,)
+        Level per run (``inf``: never above).
+
+    Returns
+    -------
+    ndarray, shape (n_runs,)
+        Time above the level [s].
+    """
+    y2 = np.atleast_2d(np.asarray(y, dtype=float))
+    lev = np.broadcast_to(np.asarray(level, dtype=float), (y2.shape[0],))[:, None]
+    dt = np.diff(np.asarray(t, dtype=float))
+    with np.errstate(invalid="ignore"):  # an infinite level (no stop) gives inf - inf where nothing is above
+        a, b = y2[:, :-1] - lev, y2[:, 1:] - lev
+        up, down = a > 0.0, b > 0.0
+        share = np.where(up & down, 1.0, np.where(up, a / np.where(up & ~down, a - b, 1.0),
+                                                  np.where(down, b / np.where(down & ~up, b - a, 1.0), 0.0)))
+    # a running sum, left to right, so that the compiled metrics (a plain loop) give the same bits
+    inc = share * dt
+    return np.cumsum(inc, axis=1)[:, -1] if inc.shape[1] else np.zeros(y2.shape[0])
+
+
+def stop_contact(result: Signals) -> dict[str, float]:
+    """Time each accumulator presses on its upper travel stop and the piston on an end stop [s].
+
+    Contact is position beyond the limit (the stop's stiffness only sets how far it goes
+    in). The accumulators' share of travel used is :func:`accumulator_travel`. A run that
+    starts resting on a stop counts that time too.
+
+    Parameters
+    ----------
+    result : Result
+        Any result.
+
+    Returns
+    -------
+    dict
+        ``accumulator_stop_time_1``, ``accumulator_stop_time_2`` [s] (NaN for an absent
+        accumulator, 0 without an upper stop) and ``piston_stop_time`` [s] (either end stop).
+    """
+    return {k: float(v[0]) for k, v in _stop_arrays(result).items()}
+
+
+def _stop_arrays(result: Signals) -> dict[str, np.ndarray]:
+    x = _rows(result, "x")
+    n = x.shape[0]
+    acts = _actuators(result, n)
+    out: dict[str, np.ndarray] = {}
+    for i in (1, 2):
+        accs = [getattr(a, f"accumulator_{i}") for a in acts]
+        if all(acc is None for acc in accs):
+            out[f"accumulator_stop_time_{i}"] = np.full(n, math.nan)
+            continue
+        top = np.array([math.inf if acc is None or acc.travel_max is None else acc.travel_max for acc in accs])
+        on = time_above(result.t, _rows(result, f"xa{i}"), top)
+        out[f"accumulator_stop_time_{i}"] = np.where([acc is None for acc in accs], math.nan, on)
+    half = np.array([0.5 * a.piston.stroke for a in acts])
+    out["piston_stop_time"] = time_above(result.t, x, half) + time_above(result.t, -x, half)
+    return out
+
+
+def pressure_extremes(result: Signals) -> dict[str, float]:
+    """Lowest chamber pressures and the time a chamber cavitates.
+
+    A chamber cavitates while its pressure is below the fluid's vapour pressure plus
+    :data:`CAVITATION_MARGIN`; the highest pressures are :func:`peak_pressures`.
+
+    Parameters
+    ----------
+    result : Result
+        Any result.
+
+    Returns
+    -------
+    dict
+        ``min_pressure_1``, ``min_pressure_2`` [Pa] (absolute) and ``cavitation_time`` [s]:
+        the time either chamber spends below the threshold (the sum over both chambers).
+    """
+    return {k: float(v[0]) for k, v in _low_pressure_arrays(result).items()}
+
+
+def _low_pressure_arrays(result: Signals) -> dict[str, np.ndarray]:
+    p1, p2 = _rows(result, "p1"), _rows(result, "p2")
+    acts = _actuators(result, p1.shape[0])
+    floor = np.array([a.fluid.vapour_pressure + CAVITATION_MARGIN for a in acts])
+    cav = time_above(result.t, -p1, -floor) + time_above(result.t, -p2, -floor)
+    return {"min_pressure_1": np.min(p1, axis=1), "min_pressure_2": np.min(p2, axis=1), "cavitation_time": cav}
+
+
 def summary(result: Signals) -> dict[str, float]:
     """All metrics that apply to the result's experiment, as one flat dict (SI units).
 
@@ -405,7 +515,8 @@ def summary(result: Signals) -> dict[str, float]:
     -------
     dict
         Step metrics (:class:`StepInfo` fields) or disturbance forces, plus peak
-        pressures, energies, accumulator travel (:func:`accumulator_travel`) and
+        pressures, energies, accumulator travel (:func:`accumulator_travel`), stop
+        contact (:func:`stop_contact`), low pressures and cavitation (:func:`pressure_extremes`) and
         ``settled`` (1.0 if :func:`settling` finds the response at rest by the end, else 0.0).
     """
     return {k: float(v[0]) for k, v in summaries(result).items()}
@@ -437,5 +548,7 @@ def summaries(batch: Signals) -> dict[str, np.ndarray]:
     out["peak_pressure_1"], out["peak_pressure_2"] = _peak_arrays(batch)
     out.update(_energy_arrays(batch))
     out.update(_travel_arrays(batch))
+    out.update(_stop_arrays(batch))
+    out.update(_low_pressure_arrays(batch))
     out["settled"] = _settling_arrays(batch, SETTLING_BAND, SETTLING_WINDOW)[0].astype(float)
     return out

@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit, prange
 
 from .experiments import Disturbance, Experiment, SquareWave, Step
-from .metrics import _BAND, _HIGH, _LOW, SETTLING_BAND, SETTLING_WINDOW
+from .metrics import _BAND, _HIGH, _LOW, CAVITATION_MARGIN, SETTLING_BAND, SETTLING_WINDOW
 from .model import layout as L
 from .model.layout import E_SUPPLY, N_STATES, P1, P2, U0, XA1, XA2, V, X
 from .model.rhs import commands, mechanics
@@ -39,7 +39,9 @@ _STEP_KEYS = ("rise_time", "overshoot", "settling_time", "steady_state_error", "
 _DISTURBANCE_KEYS = ("max_disturbance_force", "max_disturbance_force_load", "max_force_change_after_start")
 _COMMON_KEYS = ("peak_pressure_1", "peak_pressure_2", "energy_supply", "energy_throttle_s1", "energy_throttle_r1",
                 "energy_throttle_s2", "energy_throttle_r2", "energy_throttle_total", "accumulator_travel_1",
-                "accumulator_travel_fraction_1", "accumulator_travel_2", "accumulator_travel_fraction_2", "settled")
+                "accumulator_travel_fraction_1", "accumulator_travel_2", "accumulator_travel_fraction_2",
+                "accumulator_stop_time_1", "accumulator_stop_time_2", "piston_stop_time", "min_pressure_1",
+                "min_pressure_2", "cavitation_time", "settled")
 _HEAD = len(_STEP_KEYS)
 #: Columns of the compiled metrics table: the experiment's own metrics (5 slots), then the common ones.
 N_COLUMNS = _HEAD + len(_COMMON_KEYS)
@@ -264,6 +266,56 @@ def _travel(y, p, k, c, n, out, j):
 
 
 @njit(**_JIT)
+def _colmin(y, c, lo, hi):
+    """``np.min(y[lo:hi, c])`` (NaN if any is NaN)."""
+    m = y[lo, c]
+    for i in range(lo + 1, hi):
+        v = y[i, c]
+        if v < m or v != v:
+            m = v
+            if v != v:
+                break
+    return m
+
+
+@njit(**_JIT)
+def _time_above(y, c, t, sign, level):
+    """:func:`hydroact.metrics.time_above` of ``sign * y[:, c]`` over ``level`` (the same running sum)."""
+    total = 0.0
+    a = sign * y[0, c] - level
+    for i in range(t.size - 1):
+        b = sign * y[i + 1, c] - level
+        up = a > 0.0
+        down = b > 0.0
+        share = 0.0
+        if up and down:
+            share = 1.0
+        elif up:
+            share = a / (a - b)
+        elif down:
+            share = b / (b - a)
+        total += share * (t[i + 1] - t[i])
+        a = b
+    return total
+
+
+@njit(**_JIT)
+def _stops_and_cavitation(y, p, t, out, j):
+    """:func:`hydroact.metrics.stop_contact` and :func:`~hydroact.metrics.pressure_extremes` into ``out[j:j+6]``."""
+    if p[L.K_ACC1 + L.A_PRESENT] != 0.0:
+        out[j] = _time_above(y, XA1, t, 1.0, p[L.K_ACC1 + L.A_MAX])
+    if p[L.K_ACC2 + L.A_PRESENT] != 0.0:
+        out[j + 1] = _time_above(y, XA2, t, 1.0, p[L.K_ACC2 + L.A_MAX])
+    half = 0.5 * p[L.K_STROKE]
+    out[j + 2] = _time_above(y, X, t, 1.0, half) + _time_above(y, X, t, -1.0, half)
+    n = t.size
+    out[j + 3] = _colmin(y, P1, 0, n)
+    out[j + 4] = _colmin(y, P2, 0, n)
+    floor = -(p[L.K_PVAP] + CAVITATION_MARGIN)
+    out[j + 5] = _time_above(y, P1, t, -1.0, floor) + _time_above(y, P2, t, -1.0, floor)
+
+
+@njit(**_JIT)
 def measure_run(y, p, tab, t, mids, spool, g, out):
     """The metrics of one run into ``out`` (:data:`N_COLUMNS` entries; unused ones NaN).
 
@@ -297,6 +349,7 @@ def measure_run(y, p, tab, t, mids, spool, g, out):
     out[h + 7] = total
     _travel(y, p, L.K_ACC1, XA1, n, out, h + 8)
     _travel(y, p, L.K_ACC2, XA2, n, out, h + 10)
+    _stops_and_cavitation(y, p, t, out, h + 12)
     dp = max(p[L.K_PS1], p[L.K_PS2]) - min(p[L.K_PR1], p[L.K_PR2])
     unsettled |= _ptp(y, P1, tail0, n_keep) > band * dp
     unsettled |= _ptp(y, P2, tail0, n_keep) > band * dp
@@ -305,7 +358,7 @@ def measure_run(y, p, tab, t, mids, spool, g, out):
     else:
         for i in range(4):
             unsettled |= _ptp(y, U0 + i, tail0, n_keep) > band * p[L.K_AMAX0 + i]
-    out[h + 12] = 0.0 if unsettled else 1.0
+    out[h + 18] = 0.0 if unsettled else 1.0
 
 
 @njit(parallel=True, **_JIT)

@@ -45,6 +45,12 @@ _METRIC_DISPLAY: dict[str, tuple[str, str, float]] = {
     "accumulator_travel_fraction_1": ("accumulator 1 share of its travel", "%", 1e2),
     "accumulator_travel_2": ("accumulator 2 travel used", "mm", 1e3),
     "accumulator_travel_fraction_2": ("accumulator 2 share of its travel", "%", 1e2),
+    "accumulator_stop_time_1": ("accumulator 1 time on its upper stop", "ms", 1e3),
+    "accumulator_stop_time_2": ("accumulator 2 time on its upper stop", "ms", 1e3),
+    "piston_stop_time": ("piston time on an end stop", "ms", 1e3),
+    "min_pressure_1": ("lowest pressure, chamber 1", "MPa", 1e-6),
+    "min_pressure_2": ("lowest pressure, chamber 2", "MPa", 1e-6),
+    "cavitation_time": ("time cavitating (either chamber)", "ms", 1e3),
 }
 
 #: SI unit of each metric, written with the JSON output.
@@ -55,7 +61,8 @@ METRIC_UNITS = {
     "peak_pressure_2": "Pa", "energy_supply": "J", "energy_throttle_s1": "J", "energy_throttle_r1": "J",
     "energy_throttle_s2": "J", "energy_throttle_r2": "J", "energy_throttle_total": "J",
     "accumulator_travel_1": "m", "accumulator_travel_2": "m", "accumulator_travel_fraction_1": "1",
-    "accumulator_travel_fraction_2": "1", "settled": "1",
+    "accumulator_travel_fraction_2": "1", "accumulator_stop_time_1": "s", "accumulator_stop_time_2": "s",
+    "piston_stop_time": "s", "min_pressure_1": "Pa", "min_pressure_2": "Pa", "cavitation_time": "s", "settled": "1",
 }
 
 _EXPERIMENT_CHOICES = ("step", "disturbance", "square")
@@ -197,6 +204,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """
     from ..config import read_config
     from ..errors import RunError
+    from ..limits import run_warnings
     from ..simulate import Rodas4, Rodas5P, Tsit5Rodas4, check_convergence, simulate
 
     solver = _solver(args.solver, _rtol(args.rtol), args.max_steps)
@@ -211,6 +219,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     except RunError as exc:
         raise UserError(f"{cfg.actuator.name!r}, {args.experiment} experiment: {exc}") from None
     metrics = result.metrics()
+    warnings = run_warnings(metrics, cfg.actuator)
     report: dict[str, Any] = {
         "preset": preset,
         "config": config,
@@ -221,6 +230,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "units": {k: _si_unit(k) for k in metrics},
         "rtol": solver.rtol,
         "solver": type(solver).__name__,
+        "warnings": warnings,
     }
     if conv is not None:
         report["convergence"] = {"reference_rtol": conv.reference_rtol, "max_change": conv.max_change,
@@ -243,6 +253,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     label = preset if preset is not None else config
     print(f"{cfg.actuator.name} ({label}), {args.experiment} experiment, {exp.duration * 1e3:g} ms simulated")
     print(metrics_table(metrics))
+    for w in warnings:
+        print(f"warning: {w['message']}")
     if conv is not None:
         verdict = "converged" if conv.converged() else "NOT converged: tighten --rtol"
         print(f"convergence: rerun at rtol {conv.reference_rtol:g} changed the metrics by at most "
