@@ -28,12 +28,16 @@ __all__ = ["register", "cmd_design"]
 _DESIGN_DESCRIPTION = """\
 Behaviour-based design of the intrinsic compliance (Wells et al. 1990): from the
 rise time and the maximum disturbance force as functions of the stiffness of both
-accumulators (a log grid, refined near the boundaries), find the stiffness range that
-meets both limits and the optimum for the chosen priority: 'speed' = the stiffest
-feasible stiffness (fastest within the force limit), 'compliance' = the softest
-(most compliant within the speed limit). When no stiffness meets both limits it says
-so, exits with status 0 and reports the closest design (smallest normalised
-violation). Values take units: --max-rise-time "30 ms" --max-force "9 kN"
+accumulators (a log grid, subdivided to at most 0.15 decade and refined near the
+boundaries), find the set of stiffnesses that meets every limit and the optimum for
+the chosen priority: 'speed' = the stiffest feasible stiffness, 'compliance' = the
+softest. Besides the two limits, a design must keep its accumulators and piston off
+their stops, its chamber pressures within --max-pressure and its chambers free of
+cavitation in the step, and come to rest. The ends of every feasible interval are
+bracketed to 0.5 %; the optimum is checked at -10 % and +10 % stiffness and flagged
+as a cliff when a metric jumps by more than 10 % or a constraint fails there. When
+no stiffness meets every limit it says so, exits with status 0 and reports the closest
+design (smallest normalised violation). Values take units: --max-rise-time "30 ms" --max-force "9 kN"
 --k-min "1e4 N/m". Without FILE or --preset, the default preset is used.
 """
 
@@ -70,6 +74,16 @@ def register(sub: Any) -> None:
     p.add_argument("--min-damping-ratio", default=None, metavar="ZETA",
                    help="smallest acceptable damping ratio of the least damped closed-loop mode at rest, e.g. 0.1 "
                         "(default: no limit; unstable designs are always excluded)")
+    p.add_argument("--max-pressure", default=None, metavar="PRESSURE",
+                   help="largest acceptable chamber pressure (absolute) in either experiment, e.g. '20 MPa', or "
+                        "'none' (default: the higher supply pressure plus 10 %%, about where a relief valve opens)")
+    p.add_argument("--allow-stops", action="store_true",
+                   help="also accept designs whose accumulators press on their upper travel stops or whose piston "
+                        "touches an end stop (by default they are excluded: the spring takes no part there)")
+    p.add_argument("--cavitation-in", default="step", choices=("step", "both", "none"),
+                   help="experiments in which a cavitating design (a chamber below the vapour pressure + 0.1 MPa) "
+                        "is excluded: step (default; in the disturbance the driven load empties a chamber at "
+                        "nearly every stiffness), both, or none")
     p.add_argument("--allow-unsettled", action="store_true",
                    help="also accept designs that do not come to rest within the experiments or are unstable "
                         "at rest (by default they are excluded)")
@@ -127,6 +141,10 @@ def cmd_design(args: argparse.Namespace) -> int:
             raise UserError(f"--max-overshoot: must be >= 0 (percent), got {args.max_overshoot!r}")
     max_ts = None if args.max_settling_time is None else _positive(args.max_settling_time, "s", "--max-settling-time")
     zeta = None if args.min_damping_ratio is None else _positive(args.min_damping_ratio, "", "--min-damping-ratio")
+    max_p = None
+    if args.max_pressure is not None:
+        max_p = math.inf if str(args.max_pressure).strip().lower() == "none" else \
+            _positive(args.max_pressure, "Pa", "--max-pressure")
     if not kmax > kmin:
         raise UserError(f"--k-max ({kmax:g} N/m) must be above --k-min ({kmin:g} N/m)")
     source, preset, config = resolve_source(args.config, args.preset)
@@ -137,8 +155,10 @@ def cmd_design(args: argparse.Namespace) -> int:
     res = design_compliance(cfg.actuator, rmax, fmax, args.priority, grid,
                             step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"],
                             max_overshoot=max_os, max_settling_time=max_ts, require_settled=not args.allow_unsettled,
-                            min_damping_ratio=zeta,
-                            rtol=args.rtol)
+                            min_damping_ratio=zeta, rtol=args.rtol, max_pressure=max_p,
+                            allow_stops=args.allow_stops,
+                            cavitation_in={"step": ("step",), "both": ("step", "disturbance"),
+                                           "none": ()}[args.cavitation_in])
     if not np.isfinite(res.rise).any() and not np.isfinite(res.force).any():
         raise UserError(f"{cfg.actuator.name!r}: every simulation of the grid failed")
     report: dict[str, Any] = {"preset": preset, "config": config, "actuator": cfg.actuator.name,
@@ -152,7 +172,8 @@ def cmd_design(args: argparse.Namespace) -> int:
 
         pd.DataFrame({"stiffness": res.grid, "rise_time": res.rise, "max_disturbance_force": res.force,
                       "violation": np.maximum(res.rise / rmax - 1, res.force / fmax - 1),
-                      "settled": res.settled, "excluded_because": res.reasons}
+                      "settled": res.settled, "fails": [" ".join(x) for x in res.failures],
+                      "excluded_because": res.reasons}
                      ).to_csv(out / "design_curves.csv", index=False)
         from ..studies.compliance import plot_compliance
 
@@ -164,13 +185,15 @@ def cmd_design(args: argparse.Namespace) -> int:
             rows["rise_time"].append(res.rigid.rise_time)
             rows["max_disturbance_force"].append(res.rigid.max_disturbance_force)
         plot_compliance(pd.DataFrame(rows), out / "design.png", title=f"{cfg.actuator.name}: design",
-                        rise_limit=rmax, force_limit=fmax, feasible=res.feasible_range)
+                        rise_limit=rmax, force_limit=fmax, feasible=res.intervals,
+                        feasible_label="feasible set (meets every limit)")
         written = [out / n for n in ("design.json", "design_curves.csv", "design.png")]
     if args.json:
         sys.stdout.write(json.dumps(report) + "\n")
         return 0
     print(f"{cfg.actuator.name} ({preset if preset is not None else config}): accumulator stiffness design, "
-          f"{points} grid points {kmin:.3g} .. {kmax:.3g} N/m, {res.evaluations} simulations per experiment")
+          f"{points} grid points {kmin:.3g} .. {kmax:.3g} N/m ({res.grid.size} scanned), {res.evaluations} "
+          f"simulations per experiment")
     print(res.message())
     for p in written:
         print(f"wrote {p}")

@@ -22,7 +22,16 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
-from ..metrics import energy, max_disturbance_force, settling, step_info
+from ..metrics import (
+    accumulator_travel,
+    energy,
+    max_disturbance_force,
+    peak_pressures,
+    pressure_extremes,
+    settling,
+    step_info,
+    stop_contact,
+)
 from ..plotting import compact_log_ticks, place_subplots
 from ..simulate import Rodas4, simulate_batch
 
@@ -114,6 +123,7 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
         row = {"settled": st.settled, "oscillating": st.oscillating,
                "settle_reason": f"{kind}: {st.reason}" if st.reason else "",
                "rest_on_stop": _rests_on_stop(res)}
+        row.update(_limit_metrics(res))
         if kind == "step":
             si = step_info(res)
             row.update({"rise_time": si.rise_time, "overshoot": si.overshoot, "settling_time": si.settling_time,
@@ -125,6 +135,16 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
                         "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
         rows.append(row)
     return rows
+
+
+def _limit_metrics(res: object) -> dict[str, float]:
+    """Stop contact, peak and lowest pressures, cavitation time and travel used of one run (SI)."""
+    out: dict[str, float] = {}
+    out.update(stop_contact(res))  # type: ignore[arg-type]
+    out.update(pressure_extremes(res))  # type: ignore[arg-type]
+    out.update(accumulator_travel(res))  # type: ignore[arg-type]
+    out["peak_pressure"] = max(peak_pressures(res))  # type: ignore[arg-type]
+    return out
 
 
 def _rests_on_stop(res: object) -> bool:
@@ -281,7 +301,8 @@ def _rigid_x(kmax: float) -> float:
 
 def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str = "",
                     rise_limit: float | None = None, force_limit: float | None = None,
-                    feasible: tuple[float, float] | None = None, dpi: int = 110) -> Figure:
+                    feasible: tuple[float, float] | Sequence[tuple[float, float]] | None = None, dpi: int = 110,
+                    feasible_label: str = "meets both limits") -> Figure:
     """Figs. 4 and 5 side by side: rise time and maximum disturbance force vs stiffness.
 
     The no-accumulator limit is drawn as a separate marker (with a dotted level line)
@@ -302,11 +323,14 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
         Rise time limit [s], drawn as a dashed line on the left panel (default: none).
     force_limit : float, optional
         Disturbance force limit [N], drawn as a dashed line on the right panel (default: none).
-    feasible : (float, float), optional
-        Stiffness range [N/m] meeting both limits, shaded on both panels; ignored unless
-        both ends are finite (default: none).
+    feasible : (float, float) or sequence of them, optional
+        Stiffness range [N/m] meeting the limits, or a list of such intervals (a feasible
+        set), each shaded on both panels; an interval is ignored unless both ends are
+        finite (default: none).
     dpi : int
         Resolution of the saved PNG [dots per inch] (default 110).
+    feasible_label : str
+        Legend label of the shaded intervals (default "meets both limits").
 
     Returns
     -------
@@ -318,6 +342,9 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
 
     grid = df[~df["rigid"]]
     rigid = df[df["rigid"]]
+    spans = [] if feasible is None else [tuple(map(float, iv)) for iv in
+                                         (feasible if np.ndim(feasible) == 2 else [feasible])]
+    spans = [(lo, hi) for lo, hi in spans if math.isfinite(lo) and math.isfinite(hi)]
     fig = Figure(figsize=(11.0, 4.4))
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)
@@ -345,8 +372,8 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
                         textcoords="offset points", ha="center", fontsize=8)
         if limit is not None:
             ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g} {unit}")
-        if feasible is not None and all(np.isfinite(feasible)):
-            ax.axvspan(feasible[0], feasible[1], color="C2", alpha=0.12, label="meets both limits")
+        for i, (lo, hi) in enumerate(spans):
+            ax.axvspan(lo, hi, color="C2", alpha=0.12, label=None if i else feasible_label)
         ax.set_xlim(float(k.min()) / 1.6, xr * 1.8)
         ax.set_xlabel("accumulator stiffness k [N/m]")
         ax.set_ylabel(ylab)

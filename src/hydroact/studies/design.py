@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -34,7 +34,9 @@ import numpy as np
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
 from ..simulate import STUDY_RTOL
+from ..limits import default_max_pressure
 from .compliance import RIGID, evaluate_stiffnesses, stiffness_grid
+from .design_result import DesignPoint, DesignResult, true_runs
 
 __all__ = [
     "DesignPoint",
@@ -49,6 +51,27 @@ Evaluator = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 _Store = dict[float, tuple[float, float, dict[str, Any]]]
 
 
+#: Experiments in which a cavitating design is infeasible by default: the step (the actuator's own duty). In the
+#: disturbance the load is driven into the actuator at a prescribed velocity; the chamber it expands then empties
+#: to the cavitation floor for 24-54 ms on both presets at every stiffness that keeps the accumulators off their
+#: stops, so requiring no cavitation there too would leave no design at all (``cavitation_in=("step",
+#: "disturbance")`` asks for it). The time is reported either way.
+CAVITATION_IN = ("step",)
+#: Relative width to which each end of a feasible interval is bracketed [-]: the verified feasible end and the
+#: nearest infeasible stiffness outside it differ by at most this factor (and the optimum is such an end).
+RESOLUTION = 0.005
+#: Largest spacing of the stiffnesses scanned before refinement [decades]: a coarser grid is subdivided, so the
+#: feasible set does not depend on ``--points`` (feasible intervals narrower than this can be missed).
+MAX_SCAN_STEP = 0.15
+#: The robustness check simulates the optimum's stiffness times (1 -+ this) [-].
+PERTURBATION = 0.10
+#: A metric (rise time, force, peak pressure) that changes by more than this share under the perturbation marks
+#: the optimum as a cliff [-]: a smooth metric with an elasticity below 1 in k changes by less.
+CLIFF_CHANGE = 0.10
+#: Hard constraints (a design failing one is never feasible) and the limits with a graded violation.
+HARD = ("settled", "stops", "cavitation")
+
+
 @dataclass(frozen=True)
 class Limits:
     """Every limit a design must meet (SI; ``None`` = not constrained)."""
@@ -59,13 +82,44 @@ class Limits:
     settling_time: float | None = None
     require_settled: bool = True
     damping_ratio: float | None = None
+    max_pressure: float | None = None
+    allow_stops: bool = False
+    cavitation_in: tuple[str, ...] = CAVITATION_IN
+
+    def failures(self, r: float, f: float, aux: dict[str, Any]) -> list[str]:
+        """Names of the limits a point misses (``rise_time``, ``force``, ``pressure``, ``stops``, ...)."""
+        out = []
+        if not r <= self.rise_time:
+            out.append("rise_time")
+        if not f <= self.force:
+            out.append("force")
+        if self.require_settled and not aux.get("settled", True):
+            out.append("settled")
+        p = aux.get("peak_pressure", math.nan)
+        if self.max_pressure is not None and p > self.max_pressure:
+            out.append("pressure")
+        if not self.allow_stops and aux.get("stops"):
+            out.append("stops")
+        if any(aux.get(f"cavitation_time_{e}", 0.0) > 0.0 for e in self.cavitation_in):
+            out.append("cavitation")
+        os_, ts, z = (aux.get(k, math.nan) for k in ("overshoot", "settling_time", "damping_ratio"))
+        if self.overshoot is not None and not os_ <= self.overshoot:
+            out.append("overshoot")
+        if self.settling_time is not None and not ts <= self.settling_time:
+            out.append("settling_time")
+        if self.damping_ratio is not None and not z >= self.damping_ratio:
+            out.append("damping_ratio")
+        return out
 
     def violation(self, r: float, f: float, aux: dict[str, Any]) -> float:
         if not (math.isfinite(r) and math.isfinite(f)):
             return math.inf
-        if self.require_settled and not aux.get("settled", True):
+        if any(h in self.failures(r, f, aux) for h in HARD):
             return math.inf
         v = max(r / self.rise_time - 1.0, f / self.force - 1.0)
+        if self.max_pressure is not None:
+            p = aux.get("peak_pressure", math.nan)
+            v = max(v, p / self.max_pressure - 1.0) if math.isfinite(p) else math.inf
         if self.overshoot is not None:
             os_ = aux.get("overshoot", math.nan)
             v = max(v, (os_ - self.overshoot) / max(self.overshoot, 1.0)) if math.isfinite(os_) else math.inf
@@ -79,192 +133,29 @@ class Limits:
 
     def failed(self, r: float, f: float, aux: dict[str, Any]) -> str:
         """Which behaviour limit (not rise/force) a point misses, in words ("" if none)."""
+        fails = self.failures(r, f, aux)
         out = []
-        if self.require_settled and not aux.get("settled", True):
+        if "settled" in fails:
             out.append(aux.get("reason", "") or "does not settle")
+        if "stops" in fails:
+            out.append("; ".join(aux["stops"]))
+        if "pressure" in fails:
+            out.append(f"peak chamber pressure {aux['peak_pressure'] / 1e6:.4g} MPa ({aux.get('peak_where', '')}) "
+                       f"exceeds {self.max_pressure / 1e6:.4g} MPa")  # type: ignore[operator]
+        if "cavitation" in fails:
+            out.append("; ".join(f"cavitates for {aux[f'cavitation_time_{e}'] * 1e3:.3g} ms in the {e}"
+                                 for e in self.cavitation_in if aux.get(f"cavitation_time_{e}", 0.0) > 0.0))
         os_, ts = aux.get("overshoot", math.nan), aux.get("settling_time", math.nan)
-        if self.overshoot is not None and not (os_ <= self.overshoot):
+        if "overshoot" in fails:
             out.append(f"overshoot {os_:.3g} % exceeds {self.overshoot:.3g} %")
-        if self.settling_time is not None and not (ts <= self.settling_time):
+        if "settling_time" in fails:
             shown = "never (within the run)" if not math.isfinite(ts) else f"{ts * 1e3:.4g} ms"
-            out.append(f"settling time {shown} exceeds {self.settling_time * 1e3:.4g} ms")
+            out.append(f"settling time {shown} exceeds {self.settling_time * 1e3:.4g} ms")  # type: ignore[operator]
         z = aux.get("damping_ratio", math.nan)
-        if self.damping_ratio is not None and not (z >= self.damping_ratio):
+        if "damping_ratio" in fails:
             shown = f"{z:.3g}" if math.isfinite(z) else "unknown (no steady state)"
             out.append(f"closed-loop damping ratio at rest {shown} is below {self.damping_ratio:.3g}")
         return "; ".join(out)
-
-
-@dataclass(frozen=True)
-class DesignPoint:
-    """One evaluated stiffness.
-
-    ``rise_time`` [s], ``max_disturbance_force`` [N], ``overshoot`` [%], ``settling_time``
-    [s] (NaN where unknown), ``settled`` (at rest by the end of both experiments and stable
-    at rest; always True for analytic sources, which carry no dynamics), ``reason`` (why
-    not settled, or which behaviour limit failed) and ``violation``: the largest of
-    ``rise/limit - 1``, ``force/limit - 1`` and the same for the overshoot and settling-time
-    limits when given; ``inf`` for an unsettled design. ``<= 0`` means every limit holds.
-    """
-
-    stiffness: float
-    rise_time: float
-    max_disturbance_force: float
-    violation: float
-    overshoot: float = math.nan
-    settling_time: float = math.nan
-    settled: bool = True
-    reason: str = ""
-    on_stop: bool = False  #: an accumulator rests on its upper travel stop (its spring takes no part)
-
-    def to_dict(self) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        for k, v in asdict(self).items():
-            out[k] = v if isinstance(v, (bool, str)) else (None if not math.isfinite(v) else float(v))
-        return out
-
-
-@dataclass(frozen=True)
-class DesignResult:
-    """Outcome of :func:`design_compliance` (SI units).
-
-    ``intervals`` are the feasible stiffness ranges ``(k_low, k_high)`` with their
-    boundaries refined; a bound at the grid edge is flagged in ``open_ends`` (the
-    range may continue beyond the grid). ``optimum`` is a verified feasible point at
-    the chosen end (``None`` when infeasible); ``closest`` is the smallest-violation
-    point (always set; a settled one whenever any grid point settles). ``rigid`` is the
-    no-accumulator limit when it was evaluated. ``settled[i]`` says whether grid point
-    ``i`` came to rest and was stable at rest, ``reasons[i]`` which behaviour limit it
-    missed ("" if none).
-    """
-
-    feasible: bool
-    priority: str
-    max_rise_time: float
-    max_disturbance_force: float
-    intervals: list[tuple[float, float]]
-    open_ends: list[tuple[bool, bool]]
-    optimum: DesignPoint | None
-    closest: DesignPoint
-    rigid: DesignPoint | None
-    grid: np.ndarray
-    rise: np.ndarray
-    force: np.ndarray
-    evaluations: int
-    monotone: bool
-    refined: list[DesignPoint] = field(default_factory=list)
-    settled: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    reasons: list[str] = field(default_factory=list)
-    max_overshoot: float | None = None
-    max_settling_time: float | None = None
-    min_damping_ratio: float | None = None
-
-    @property
-    def feasible_range(self) -> tuple[float, float] | None:
-        """The overall feasible range (softest low bound, stiffest high bound), or ``None``."""
-        if not self.intervals:
-            return None
-        return (min(a for a, _ in self.intervals), max(b for _, b in self.intervals))
-
-    def _limits_text(self) -> str:
-        parts = [f"rise time <= {self.max_rise_time * 1e3:.4g} ms",
-                 f"disturbance force <= {self.max_disturbance_force / 1e3:.4g} kN"]
-        if self.max_overshoot is not None:
-            parts.append(f"overshoot <= {self.max_overshoot:.4g} %")
-        if self.max_settling_time is not None:
-            parts.append(f"settling time <= {self.max_settling_time * 1e3:.4g} ms")
-        if self.min_damping_ratio is not None:
-            parts.append(f"closed-loop damping ratio >= {self.min_damping_ratio:.3g}")
-        return ", ".join(parts)
-
-    def message(self) -> str:
-        """A readable summary, a few lines."""
-        lim = self._limits_text()
-        c = self.closest
-        if not self.feasible:
-            parts = []
-            if c.rise_time > self.max_rise_time or not math.isfinite(c.rise_time):
-                by = f" by {100 * (c.rise_time / self.max_rise_time - 1):.1f} %" if math.isfinite(c.rise_time) else ""
-                parts.append(f"rise time {_ms(c.rise_time)} exceeds {self.max_rise_time * 1e3:.4g} ms" + by)
-            if c.max_disturbance_force > self.max_disturbance_force:
-                parts.append(f"force {c.max_disturbance_force / 1e3:.4g} kN exceeds "
-                             f"{self.max_disturbance_force / 1e3:.4g} kN by "
-                             f"{100 * (c.max_disturbance_force / self.max_disturbance_force - 1):.1f} %")
-            if c.reason:
-                parts.append(c.reason)
-            head = "no design meets every constraint" if c.settled else "no design settles"
-            viol = f"normalised violation {c.violation:.3g}" if math.isfinite(c.violation) else "does not settle"
-            lines = [(f"{head}; closest: k = {c.stiffness:.4g} N/m with "
-                      f"rise time {_ms(c.rise_time)} and force {c.max_disturbance_force / 1e3:.4g} kN "
-                      f"({viol}: {'; '.join(parts)}; limits: {lim})")]
-        else:
-            lines = [f"feasible ({lim}):"]
-            for (a, b), (oa, ob) in zip(self.intervals, self.open_ends):
-                lo = f"{a:.4g}" + (" (grid edge)" if oa else "")
-                hi = f"{b:.4g}" + (" (grid edge)" if ob else "")
-                lines.append(f"  stiffness {lo} .. {hi} N/m")
-            o = self.optimum
-            assert o is not None
-            which = "stiffest feasible (fastest within the force limit)" if self.priority == "speed" else \
-                "softest feasible (most compliant within the speed limit)"
-            lines.append(f"optimum for priority {self.priority!r}, the {which}: k = {o.stiffness:.4g} N/m, "
-                         f"rise time {_ms(o.rise_time)}, force {o.max_disturbance_force / 1e3:.4g} kN"
-                         + (f", overshoot {o.overshoot:.3g} %" if math.isfinite(o.overshoot) else "")
-                         + (f", settling time {o.settling_time * 1e3:.4g} ms" if math.isfinite(o.settling_time)
-                            else ""))
-        o = self.optimum if self.feasible else self.closest
-        if o is not None and o.on_stop:
-            lines.append(f"note: at k = {o.stiffness:.4g} N/m the accumulators rest on their upper travel stops, so "
-                         f"their springs take no part; the compliance there comes from the stop contact and the "
-                         f"oil in the accumulators (give them more travel or a preload to use the spring)")
-        unsettled = [(k, why) for k, ok, why in zip(self.grid, self.settled, self.reasons) if not ok]
-        if unsettled:
-            k_lo, k_hi = min(k for k, _ in unsettled), max(k for k, _ in unsettled)
-            n = len(unsettled)
-            lines.append(f"excluded: {n} of {self.grid.size} grid {'point does' if n == 1 else 'points do'} not "
-                         f"settle (k = {k_lo:.3g} .. {k_hi:.3g} N/m), e.g. k = {unsettled[0][0]:.3g} N/m: "
-                         f"{unsettled[0][1]}")
-        if self.rigid is not None:
-            r = self.rigid
-            ok = "meets" if r.violation <= 0 else "does not meet"
-            lines.append(f"no accumulator (rigid): rise time {_ms(r.rise_time)}, force "
-                         f"{r.max_disturbance_force / 1e3:.4g} kN; {ok} every limit"
-                         + (f" ({r.reason})" if r.reason else ""))
-        if not self.monotone:
-            lines.append("note: the curves are not monotone in stiffness on this grid; the boundaries are where "
-                         "feasibility changes")
-        return "\n".join(lines)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (SI units; non-finite numbers become ``None``)."""
-        def f(v: float) -> float | None:
-            return float(v) if math.isfinite(v) else None
-
-        return {
-            "feasible": self.feasible,
-            "priority": self.priority,
-            "max_rise_time": f(self.max_rise_time),
-            "max_disturbance_force": f(self.max_disturbance_force),
-            "feasible_range": None if self.feasible_range is None else [f(v) for v in self.feasible_range],
-            "intervals": [{"low": f(a), "high": f(b), "low_at_grid_edge": oa, "high_at_grid_edge": ob}
-                          for (a, b), (oa, ob) in zip(self.intervals, self.open_ends)],
-            "optimum": None if self.optimum is None else self.optimum.to_dict(),
-            "closest": self.closest.to_dict(),
-            "no_accumulator": None if self.rigid is None else self.rigid.to_dict(),
-            "max_overshoot": None if self.max_overshoot is None else f(self.max_overshoot),
-            "max_settling_time": None if self.max_settling_time is None else f(self.max_settling_time),
-            "min_damping_ratio": None if self.min_damping_ratio is None else f(self.min_damping_ratio),
-            "monotone": self.monotone,
-            "evaluations": self.evaluations,
-            "grid": {"stiffness": [f(v) for v in self.grid], "rise_time": [f(v) for v in self.rise],
-                     "max_disturbance_force": [f(v) for v in self.force],
-                     "settled": [bool(v) for v in self.settled], "unsettled_reason": list(self.reasons)},
-            "message": self.message(),
-        }
-
-
-def _ms(t: float) -> str:
-    return "n/a (never reaches 90 %)" if not math.isfinite(t) else f"{t * 1e3:.4g} ms"
 
 
 # --------------------------------------------------------------------------- evaluators
@@ -351,15 +242,35 @@ class StiffnessSimulations:
             r, f, extra = evaluate_stiffnesses(self.actuator, new, self.step, self.disturbance, rtol=self.rtol)
             self._simulated += len(new)
             for i, k in enumerate(new):
-                self._done[k] = (float(r[i]), float(f[i]), {
-                    "settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
-                    "on_stop": bool(extra["step_rows"][i].get("rest_on_stop", False)),
-                    "overshoot": extra["step_rows"][i].get("overshoot", math.nan),
-                    "settling_time": extra["step_rows"][i].get("settling_time", math.nan),
-                    "damping_ratio": float(extra["stability"].min_damping_ratio[i])})
+                srow, drow = extra["step_rows"][i], extra["dist_rows"][i]
+                aux = {"settled": bool(extra["settled"][i]), "reason": extra["reasons"][i],
+                       "on_stop": bool(srow.get("rest_on_stop", False)),
+                       "overshoot": srow.get("overshoot", math.nan),
+                       "settling_time": srow.get("settling_time", math.nan),
+                       "damping_ratio": float(extra["stability"].min_damping_ratio[i])}
+                aux.update(_limit_aux(srow, drow))
+                self._done[k] = (float(r[i]), float(f[i]), aux)
         got = [self._done[k] for k in keys]
         return (np.array([g[0] for g in got], dtype=float), np.array([g[1] for g in got], dtype=float),
                 [dict(g[2]) for g in got])
+
+
+def _limit_aux(srow: dict[str, Any], drow: dict[str, Any]) -> dict[str, Any]:
+    """Stop contact, peak pressure and cavitation of one stiffness over both experiments (``aux`` entries)."""
+    aux: dict[str, Any] = {"stops": []}
+    peaks = {e: row.get("peak_pressure", math.nan) for e, row in (("step", srow), ("disturbance", drow))}
+    where = max(peaks, key=lambda e: peaks[e] if math.isfinite(peaks[e]) else -math.inf)
+    aux["peak_pressure"], aux["peak_where"] = peaks[where], where
+    for e, row in (("step", srow), ("disturbance", drow)):
+        aux[f"cavitation_time_{e}"] = row.get("cavitation_time", math.nan)
+        aux[f"min_pressure_{e}"] = min(row.get("min_pressure_1", math.nan), row.get("min_pressure_2", math.nan))
+        for i in (1, 2):
+            t = row.get(f"accumulator_stop_time_{i}", math.nan)
+            if t > 0.0:
+                aux["stops"].append(f"accumulator {i} on its upper stop for {t * 1e3:.3g} ms in the {e}")
+        if row.get("piston_stop_time", math.nan) > 0.0:
+            aux["stops"].append(f"piston on an end stop for {row['piston_stop_time'] * 1e3:.3g} ms in the {e}")
+    return aux
 
 
 def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None,
@@ -428,29 +339,46 @@ def _refine(ev: Evaluator, brackets: list[tuple[float, float]], pred: Callable[.
     return br
 
 
-def _cross(store: _Store, a: float, b: float, metric: int, limit: float) -> float:
-    """Where the metric crosses ``limit`` between a and b (linear in log k), clipped to [a, b]."""
-    ya, yb = store[a][metric] - limit, store[b][metric] - limit
-    if not (math.isfinite(ya) and math.isfinite(yb)) or ya == yb:
-        return math.sqrt(a * b)
-    w = min(1.0, max(0.0, ya / (ya - yb)))
-    return math.exp(math.log(a) + w * (math.log(b) - math.log(a)))
+def _scan_grid(ks: np.ndarray, max_step: float) -> np.ndarray:
+    """``ks`` with every interval wider than ``max_step`` decades split evenly in log k (the grid points kept)."""
+    out = [float(ks[0])]
+    for a, b in zip(ks[:-1], ks[1:]):
+        n = max(1, math.ceil(math.log10(b / a) / max_step - 1e-9))
+        out.extend(np.exp(np.linspace(math.log(a), math.log(b), n + 1))[1:-1].tolist())
+        out.append(float(b))
+    return np.array(out)
 
 
 def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_disturbance_force: float = math.nan,
                       priority: str = "speed", grid: Sequence[float] | None = None, *, step: Step | None = None,
-                      disturbance: Disturbance | None = None, refine_rounds: int = 3, per_round: int = 3,
+                      disturbance: Disturbance | None = None, refine_rounds: int = 8, per_round: int = 3,
                       include_rigid: bool = True, max_overshoot: float | None = None,
                       max_settling_time: float | None = None, require_settled: bool = True,
-                      min_damping_ratio: float | None = None, rtol: float | None = None) -> DesignResult:
+                      min_damping_ratio: float | None = None, rtol: float | None = None,
+                      max_pressure: float | None = None, allow_stops: bool = False,
+                      cavitation_in: Sequence[str] = CAVITATION_IN, resolution: float = RESOLUTION,
+                      max_scan_step: float = MAX_SCAN_STEP, perturbation: float = PERTURBATION) -> DesignResult:
     """Choose the accumulator stiffness from speed and disturbance-force requirements.
 
     A design is feasible when it meets the rise-time and force limits, and, for an
-    actuator source, when it comes to rest: in both experiments it ends inside its
-    settling band with no sustained oscillation (:func:`hydroact.metrics.settling`) and
-    its closed loop is stable at rest (:func:`hydroact.linear.stability_scan`). An
-    unsettled design is never feasible, never the optimum and never the closest design
-    while a settled one exists (``require_settled=False`` lifts this, on purpose).
+    actuator source, when in both experiments no accumulator presses on its upper stop
+    and the piston on no end stop, the peak chamber pressure stays within
+    ``max_pressure``, no chamber cavitates in the experiments ``cavitation_in``
+    (:func:`hydroact.metrics.pressure_extremes`), and it comes to rest: it ends inside
+    its settling band with no sustained oscillation (:func:`hydroact.metrics.settling`)
+    and its closed loop is stable at rest (:func:`hydroact.linear.stability_scan`).
+
+    The stiffnesses scanned are the grid, subdivided where it is coarser than
+    ``max_scan_step`` decades; every end of a feasible run is then bracketed by
+    batched n-section until the feasible end and the infeasible stiffness next to it
+    differ by at most ``resolution``. The feasible set is the list of intervals between
+    verified feasible ends; the optimum is one of those ends, so it is itself verified.
+    When no scanned stiffness is feasible, the normalised rise and force curves are
+    refined around the smallest violation (a feasible point found there makes the result
+    feasible, with its interval bracketed as above). The optimum is finally simulated at
+    its stiffness times ``1 -+ perturbation``: a metric changing by more than
+    :data:`CLIFF_CHANGE`, or a hard constraint (settling, stops, cavitation) failing
+    there, flags it as a cliff, with the numbers.
 
     Parameters
     ----------
@@ -472,8 +400,8 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     step, disturbance : experiments, optional
         For an actuator source (defaults: ``Step()``, ``Disturbance()``).
     refine_rounds, per_round : int
-        Boundary refinement: each round evaluates ``per_round`` points per bracket and
-        shrinks it by ``per_round + 1`` (default 3 x 3: brackets 64 times finer than the grid).
+        At most ``refine_rounds`` rounds of refinement, each evaluating ``per_round``
+        points inside every bracket not yet resolved (default 8 x 3).
     include_rigid : bool
         Also evaluate the no-accumulator limit (actuator sources only).
     max_overshoot : float, optional
@@ -488,6 +416,21 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     rtol : float, optional
         Solver tolerance for an actuator source; default ``hydroact.simulate.STUDY_RTOL``,
         the loosest at which every metric stays within 1e-3 of its converged value.
+    max_pressure : float, optional
+        Largest acceptable chamber pressure in either experiment [Pa] (absolute); default
+        for an actuator source :func:`hydroact.limits.default_max_pressure` (the higher
+        supply plus 10 %); ``inf`` for no limit. Actuator sources only.
+    allow_stops : bool
+        Accept designs that touch a stop (default False).
+    cavitation_in : sequence of {"step", "disturbance"}
+        Experiments in which cavitation makes a design infeasible (default
+        :data:`CAVITATION_IN`, the step only); empty to accept it everywhere.
+    resolution : float
+        Relative bracket width of the ends of the feasible intervals [-] (default 0.5 %).
+    max_scan_step : float
+        Largest spacing of the scanned stiffnesses [decades] (default 0.15).
+    perturbation : float
+        Relative change of the stiffness for the robustness check [-] (default 10 %; 0: none).
 
     Returns
     -------
@@ -496,6 +439,8 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     _check_limits(priority, max_rise_time=max_rise_time, max_disturbance_force=max_disturbance_force,
                   max_overshoot=max_overshoot, max_settling_time=max_settling_time,
                   min_damping_ratio=min_damping_ratio)
+    _check_search(resolution=resolution, max_scan_step=max_scan_step, perturbation=perturbation,
+                  cavitation_in=cavitation_in, max_pressure=max_pressure)
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
@@ -503,38 +448,122 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         raise ValueError("step, disturbance and rtol belong to the StiffnessSimulations source, not to "
                          "design_compliance")
     ev, is_sim = _as_evaluator(source, step, disturbance, STUDY_RTOL if rtol is None else rtol)
-    if not is_sim and (max_overshoot is not None or max_settling_time is not None or min_damping_ratio is not None):
-        raise ValueError("max_overshoot, max_settling_time and min_damping_ratio need an Actuator source "
-                         "(simulated responses)")
+    if not is_sim and (max_overshoot is not None or max_settling_time is not None or min_damping_ratio is not None
+                       or max_pressure is not None):
+        raise ValueError("max_overshoot, max_settling_time, min_damping_ratio and max_pressure need an Actuator "
+                         "source (simulated responses)")
+    if is_sim and max_pressure is None:
+        max_pressure = default_max_pressure(ev.actuator)  # type: ignore[attr-defined]
     lim = Limits(float(max_rise_time), float(max_disturbance_force), max_overshoot, max_settling_time,
-                 require_settled, min_damping_ratio)
+                 require_settled, min_damping_ratio,
+                 None if max_pressure is None or math.isinf(max_pressure) else float(max_pressure),
+                 bool(allow_stops), tuple(cavitation_in) if is_sim else ())
     store: _Store = {}
-    r, f, aux, rigid_pt = _evaluate_grid(ev, ks, lim, store, with_rigid=is_sim and include_rigid)
-    ok = np.array([lim.violation(a, b, c) <= 0.0 for a, b, c in zip(r, f, aux)])
-    runs = _feasible_runs(ok)
-    intervals, feas_pts = _refine_boundaries(ev, ks, runs, lim, store, refine_rounds, per_round)
-    optimum = None
+    scan = _scan_grid(ks, max_scan_step)
+    r, f, aux, rigid_pt = _evaluate_grid(ev, scan, lim, store, with_rigid=is_sim and include_rigid)
+    pts, runs = _search(ev, lim, store, resolution, refine_rounds, per_round)
+    intervals = [(pts[a], pts[b]) for a, b in runs]
+    outside = [(pts[a - 1] if a > 0 else None, pts[b + 1] if b < len(pts) - 1 else None) for a, b in runs]
+    optimum = robustness = None
     if runs:
-        k_opt = max(khi for _, khi in feas_pts) if priority == "speed" else min(klo for klo, _ in feas_pts)
-        optimum = _point(store, lim, k_opt)
+        j = max(range(len(runs)), key=lambda i: intervals[i][1]) if priority == "speed" else \
+            min(range(len(runs)), key=lambda i: intervals[i][0])
+        optimum = _point(store, lim, intervals[j][1] if priority == "speed" else intervals[j][0])
         closest = optimum
+        if perturbation > 0:
+            robustness = _robustness(ev, lim, store, optimum.stiffness, perturbation)
     else:
-        _refine_closest(ev, ks, (r, f, aux), lim, store, refine_rounds, per_round)
-        closest = min((_point(store, lim, k) for k in sorted(store)), key=lambda pt: _rank(pt, lim, priority))
+        closest = min((_point(store, lim, k) for k in pts), key=lambda pt: _rank(pt, lim, priority))
     fin = np.isfinite(r) & np.isfinite(f)
-    grid_set = set(ks.tolist())
+    grid_set = set(scan.tolist())
     return DesignResult(
         feasible=bool(runs), priority=priority, max_rise_time=lim.rise_time, max_disturbance_force=lim.force,
-        intervals=intervals, open_ends=[(a == 0, b == ks.size - 1) for a, b in runs], optimum=optimum,
-        closest=closest, rigid=rigid_pt, grid=ks, rise=r, force=f,
-        evaluations=len(store) + (rigid_pt is not None),
+        intervals=intervals, open_ends=[(o[0] is None, o[1] is None) for o in outside], optimum=optimum,
+        closest=closest, rigid=rigid_pt, grid=scan, rise=r, force=f,
+        evaluations=len(store) + (rigid_pt is not None) + (0 if robustness is None else 2),
         monotone=bool(np.all(fin) and np.all(np.diff(r) <= 1e-9 * np.abs(r[:-1]))
                       and np.all(np.diff(f) >= -1e-9 * np.abs(f[:-1]))),
-        refined=[_point(store, lim, k) for k in sorted(store) if k not in grid_set],
+        refined=[_point(store, lim, k) for k in pts if k not in grid_set],
         settled=np.array([bool(c.get("settled", True)) for c in aux], dtype=bool),
         reasons=[lim.failed(a, b, c) for a, b, c in zip(r, f, aux)],
         max_overshoot=max_overshoot, max_settling_time=max_settling_time, min_damping_ratio=min_damping_ratio,
+        outside=outside, binding=[(_binding(store, lim, lo), _binding(store, lim, hi)) for lo, hi in outside],
+        resolution=resolution, robustness=robustness, max_pressure=lim.max_pressure, allow_stops=lim.allow_stops,
+        cavitation_in=lim.cavitation_in, failures=[lim.failures(a, b, c) for a, b, c in zip(r, f, aux)],
     )
+
+
+def _check_search(*, resolution: float, max_scan_step: float, perturbation: float, cavitation_in: Sequence[str],
+                  max_pressure: float | None) -> None:
+    """Refuse search settings that cannot mean anything."""
+    for name, v, hi in (("resolution", resolution, 1.0), ("max_scan_step", max_scan_step, 4.0)):
+        if not (isinstance(v, (int, float)) and 0 < v <= hi):
+            raise ValueError(f"{name} must lie in (0, {hi:g}], got {v!r}")
+    if not (isinstance(perturbation, (int, float)) and 0 <= perturbation < 1):
+        raise ValueError(f"perturbation must lie in [0, 1), got {perturbation!r}")
+    bad = [e for e in cavitation_in if e not in ("step", "disturbance")]
+    if isinstance(cavitation_in, str) or bad:
+        raise ValueError(f"cavitation_in must be a sequence of 'step' and 'disturbance', got {cavitation_in!r}")
+    if max_pressure is not None and not (isinstance(max_pressure, (int, float)) and max_pressure > 0):
+        raise ValueError(f"max_pressure must be a positive pressure [Pa] (inf: no limit), got {max_pressure!r}")
+
+
+def _search(ev: Evaluator, lim: Limits, store: _Store, resolution: float, rounds: int, per_round: int
+            ) -> tuple[list[float], list[tuple[int, int]]]:
+    """Bracket every end of every feasible run of the evaluated stiffnesses to ``resolution``.
+
+    Returns the evaluated stiffnesses (sorted) and the runs of feasible ones as index pairs.
+    A round refines every unresolved bracket at once; a feasible point found anywhere
+    (also by the closest-design refinement) starts or extends a run.
+    """
+    def feas(ri: float, fi: float, ai: dict[str, Any]) -> float:
+        return 1.0 if lim.violation(ri, fi, ai) <= 0.0 else -1.0
+
+    tried_closest = False
+    for _ in range(rounds + 1):
+        pts = sorted(store)
+        runs = true_runs([lim.violation(*store[k]) <= 0.0 for k in pts])
+        if not runs and not tried_closest:
+            tried_closest = True
+            curves = ([store[k][0] for k in pts], [store[k][1] for k in pts], [store[k][2] for k in pts])
+            _refine_closest(ev, np.array(pts), curves, lim, store, 3, per_round)
+            continue
+        brackets = [(pts[i], pts[o]) for a, b in runs for i, o in ((a, a - 1), (b, b + 1))
+                    if 0 <= o < len(pts) and max(pts[i], pts[o]) / min(pts[i], pts[o]) > 1.0 + resolution]
+        if not brackets:
+            break
+        _refine(ev, brackets, feas, 1, per_round, store)
+    pts = sorted(store)
+    return pts, true_runs([lim.violation(*store[k]) <= 0.0 for k in pts])
+
+
+def _binding(store: _Store, lim: Limits, k: float | None) -> list[str]:
+    """The limits the infeasible stiffness next to an interval end misses ([] at a grid edge)."""
+    return [] if k is None else lim.failures(*store[k])
+
+
+def _robustness(ev: Evaluator, lim: Limits, store: _Store, k: float, rel: float) -> dict[str, Any]:
+    """The optimum's metrics at ``k (1 -+ rel)`` against its own, and whether that makes it a cliff."""
+    ks = np.array([k * (1.0 - rel), k * (1.0 + rel)])
+    r, f, aux = _evaluate(ev, ks)
+    r0, f0, a0 = store[k]
+    base = {"rise_time": r0, "max_disturbance_force": f0, "peak_pressure": a0.get("peak_pressure", math.nan)}
+    points, reasons = [], []
+    for kk, ri, fi, ai in zip(ks, r, f, aux):
+        vals = {"rise_time": float(ri), "max_disturbance_force": float(fi),
+                "peak_pressure": float(ai.get("peak_pressure", math.nan))}
+        change = {m: (v / base[m] - 1.0 if math.isfinite(v) and math.isfinite(base[m]) and base[m] != 0 else
+                      (0.0 if not math.isfinite(base[m]) and not math.isfinite(v) else math.inf))
+                  for m, v in vals.items()}
+        hard = [h for h in lim.failures(float(ri), float(fi), ai) if h in HARD]
+        jumps = [m for m, c in change.items() if abs(c) > CLIFF_CHANGE]
+        side = f"k {'-' if kk < k else '+'}{100 * rel:.0f} % ({kk:.4g} N/m)"
+        reasons += [f"{side}: {m.replace('_', ' ')} changes by {100 * change[m]:+.0f} %" for m in jumps]
+        reasons += [f"{side}: {lim.failed(float(ri), float(fi), ai)}"] if hard else []
+        points.append({"stiffness": float(kk), **vals, "change": change, "fails": lim.failures(float(ri), float(fi),
+                                                                                               ai)})
+    return {"perturbation": rel, "cliff_change": CLIFF_CHANGE, "optimum": {"stiffness": k, **base},
+            "points": points, "robust": not reasons, "reasons": reasons}
 
 
 def _check_limits(priority: str, **limits: float | None) -> None:
@@ -555,7 +584,8 @@ def _point(store: _Store, lim: Limits, k: float) -> DesignPoint:
     rr, ff, aux = store[k]
     return DesignPoint(k, rr, ff, lim.violation(rr, ff, aux), aux.get("overshoot", math.nan),
                        aux.get("settling_time", math.nan), bool(aux.get("settled", True)),
-                       lim.failed(rr, ff, aux), bool(aux.get("on_stop", False)))
+                       lim.failed(rr, ff, aux), bool(aux.get("on_stop", False)),
+                       float(aux.get("peak_pressure", math.nan)), tuple(lim.failures(rr, ff, aux)))
 
 
 def _evaluate_grid(ev: Evaluator, ks: np.ndarray, lim: Limits, store: _Store, with_rigid: bool
@@ -570,56 +600,6 @@ def _evaluate_grid(ev: Evaluator, ks: np.ndarray, lim: Limits, store: _Store, wi
         r, f, aux = _evaluate(ev, ks)
     store.update({float(k): (float(a), float(b), c) for k, a, b, c in zip(ks, r, f, aux)})
     return r, f, aux, rigid_pt
-
-
-def _feasible_runs(ok: np.ndarray) -> list[tuple[int, int]]:
-    """Index ranges (first, last) of the consecutive feasible grid points."""
-    runs: list[tuple[int, int]] = []
-    i = 0
-    while i < ok.size:
-        if ok[i]:
-            j = i
-            while j + 1 < ok.size and ok[j + 1]:
-                j += 1
-            runs.append((i, j))
-            i = j + 1
-        else:
-            i += 1
-    return runs
-
-
-def _refine_boundaries(ev: Evaluator, ks: np.ndarray, runs: list[tuple[int, int]], lim: Limits, store: _Store,
-                       rounds: int, per_round: int
-                       ) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
-    """Each feasible run's interval with refined inner ends, and the verified feasible stiffness at each end."""
-    def feas(ri: float, fi: float, ai: dict[str, Any]) -> float:
-        return 1.0 if lim.violation(ri, fi, ai) <= 0.0 else -1.0
-
-    brackets: list[tuple[float, float]] = []   # (feasible end, infeasible end)
-    for a, b in runs:
-        if a > 0:
-            brackets.append((float(ks[a]), float(ks[a - 1])))
-        if b < ks.size - 1:
-            brackets.append((float(ks[b]), float(ks[b + 1])))
-    ends = dict(zip(brackets, _refine(ev, brackets, feas, rounds, per_round, store)))
-
-    def boundary(br: tuple[float, float]) -> tuple[float, float]:
-        """(boundary estimate, verified feasible stiffness) of a refined bracket."""
-        kf, ki = ends[br]
-        ri_, fi_, ai_ = store[ki]
-        if lim.failed(ri_, fi_, ai_):  # a behaviour limit: no metric to interpolate, keep the feasible end
-            return kf, kf
-        metric, limit = (0, lim.rise_time) if not (ri_ <= lim.rise_time) else (1, lim.force)
-        return _cross(store, min(kf, ki), max(kf, ki), metric, limit), kf
-
-    intervals, feas_pts = [], []
-    for a, b in runs:
-        lo, klo = boundary((float(ks[a]), float(ks[a - 1]))) if a > 0 else (float(ks[0]), float(ks[0]))
-        hi, khi = (boundary((float(ks[b]), float(ks[b + 1]))) if b < ks.size - 1
-                   else (float(ks[-1]), float(ks[-1])))
-        intervals.append((lo, hi))
-        feas_pts.append((klo, khi))
-    return intervals, feas_pts
 
 
 def _refine_closest(ev: Evaluator, ks: np.ndarray, curves: tuple[np.ndarray, np.ndarray, list[dict[str, Any]]],
