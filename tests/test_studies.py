@@ -54,8 +54,12 @@ def test_synthetic_boundaries_match_the_closed_form() -> None:
         assert d.feasible
         assert len(d.intervals) == 1 and d.open_ends == [(False, False)]
         k_lo, k_hi = d.intervals[0]
-        assert k_lo == pytest.approx(lo, rel=2e-3)
-        assert k_hi == pytest.approx(hi, rel=2e-3)
+        below, above = d.outside[0]
+        # each closed-form boundary lies between the verified feasible end and its infeasible neighbour,
+        # which differ by at most the stated resolution
+        assert below < lo <= k_lo and k_hi <= hi < above
+        assert k_lo / below <= 1 + d.resolution and above / k_hi <= 1 + d.resolution
+        assert d.binding == [(["rise_time"], ["force"])]
         o = d.optimum
         assert o is not None and o.violation <= 0          # the chosen point is verified feasible
         if prio == "speed":                                # the stiffest feasible
@@ -72,7 +76,7 @@ def test_synthetic_forms_agree_callable_pair_and_curves() -> None:
     fine = np.logspace(3, 7, 4001)
     c = design_compliance((fine, [rise_fn(k) for k in fine], [force_fn(k) for k in fine]), rmax, fmax, "speed", grid)
     assert a.intervals == b.intervals
-    np.testing.assert_allclose(np.array(c.intervals), np.array(a.intervals), rtol=2e-3)
+    np.testing.assert_allclose(np.array(c.intervals), np.array(a.intervals), rtol=2 * a.resolution)
 
 
 def test_synthetic_range_open_at_the_grid_edge() -> None:
@@ -121,7 +125,9 @@ def test_refined_boundaries_match_a_fine_grid_of_simulations() -> None:
     # true boundaries lie between the last infeasible and first feasible fine points
     fine_lo = math.sqrt(fine[idx[0] - 1] * fine[idx[0]])
     fine_hi = math.sqrt(fine[idx[-1]] * fine[idx[-1] + 1])
-    d = design_compliance(act, rmax, fmax, "speed", stiffness_grid(1e4, 1e7, 12))
+    # the two limits of the brute force only (no pressure limit, cavitation allowed)
+    d = design_compliance(act, rmax, fmax, "speed", stiffness_grid(1e4, 1e7, 12), max_pressure=math.inf,
+                          cavitation_in=(), perturbation=0.0)
     assert d.feasible and len(d.intervals) == 1
     lo, hi = d.intervals[0]
     assert abs(math.log10(lo / fine_lo)) <= step
@@ -147,11 +153,13 @@ def test_shared_simulations_give_each_design_its_own_answer_and_simulate_shared_
             np.testing.assert_equal(b[key], a[key], err_msg=key)
         simulated.append(sims.simulated)
         used.append(alone.evaluations)
-    # the same limits refine the same brackets: the second design simulates nothing new; the third only
-    # its own refinements (the grid and the rigid limit are shared)
+    # the same limits refine the same brackets: the second design simulates only the robustness check of its
+    # own optimum (the other end of the same interval); the third only its own refinements (the scanned grid
+    # and the rigid limit are shared)
+    scanned = alone.grid.size
     assert simulated[0] == used[0]
-    assert simulated[1] == simulated[0]
-    assert simulated[0] < simulated[2] <= sum(used) - 2 * (grid.size + 1)
+    assert simulated[1] == simulated[0] + 2
+    assert simulated[1] < simulated[2] <= sum(used) - 2 * (scanned + 1)
     with pytest.raises(ValueError, match="StiffnessSimulations"):
         design_compliance(sims, 0.03, 9000.0, "speed", grid, rtol=1e-5)
 

@@ -373,7 +373,7 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
         if limit is not None:
             ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g} {unit}")
         for i, (lo, hi) in enumerate(spans):
-            ax.axvspan(lo, hi, color="C2", alpha=0.12, label=None if i else feasible_label)
+            ax.axvspan(lo, hi, color="C2", alpha=0.12, label=None if i else feasible_label, gid="feasible")
         ax.set_xlim(float(k.min()) / 1.6, xr * 1.8)
         ax.set_xlabel("accumulator stiffness k [N/m]")
         ax.set_ylabel(ylab)
@@ -385,5 +385,29 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     place_subplots(fig, left=0.9, right=0.3, bottom=0.62, top=0.72 if title else 0.4, wspace=0.95)
     compact_log_ticks(fig)
     if path is not None:
-        fig.savefig(str(path), dpi=dpi, format="png")
+        # the shaded set, read back from the drawing, in the PNG's text so a reader can check it
+        fig.savefig(str(path), dpi=dpi, format="png", metadata={"Description": "feasible set [N/m]: " + "; ".join(
+            f"{lo!r} .. {hi!r}" for lo, hi in shaded_spans(axes[0]))})
     return fig
+
+
+def shaded_spans(ax: object) -> list[tuple[float, float]]:
+    """The stiffness intervals shaded as feasible on a :func:`plot_compliance` panel [N/m], as drawn.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        One panel of the figure.
+
+    Returns
+    -------
+    list of (float, float)
+        Each shaded interval's ends in data coordinates, in drawing order.
+    """
+    out = []
+    for patch in ax.patches:  # type: ignore[attr-defined]
+        if patch.get_gid() == "feasible":
+            x = np.asarray(patch.get_path().transformed(patch.get_patch_transform()).vertices[:, 0]
+                           if hasattr(patch, "get_width") else patch.get_xy()[:, 0], dtype=float)
+            out.append((float(x.min()), float(x.max())))
+    return out

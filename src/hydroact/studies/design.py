@@ -490,6 +490,7 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         outside=outside, binding=[(_binding(store, lim, lo), _binding(store, lim, hi)) for lo, hi in outside],
         resolution=resolution, robustness=robustness, max_pressure=lim.max_pressure, allow_stops=lim.allow_stops,
         cavitation_in=lim.cavitation_in, failures=[lim.failures(a, b, c) for a, b, c in zip(r, f, aux)],
+        simulated=is_sim,
     )
 
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["DesignPoint", "DesignResult", "true_runs"]
+__all__ = ["DesignPoint", "DesignResult", "limit_words", "true_runs"]
 
 #: How each limit name of :meth:`hydroact.studies.design.Limits.failures` reads in a sentence.
 LIMIT_WORDS = {"rise_time": "the rise time", "force": "the disturbance force", "pressure": "the pressure limit",
@@ -102,6 +102,7 @@ class DesignResult:
     allow_stops: bool = False
     cavitation_in: tuple[str, ...] = ()
     failures: list[list[str]] = field(default_factory=list)
+    simulated: bool = False
 
     @property
     def feasible_range(self) -> tuple[float, float] | None:
@@ -126,12 +127,25 @@ class DesignResult:
                 return (lo, k)
         return None
 
-    def _limits_text(self) -> str:
+    def limits_text(self, *, main: bool = True) -> str:
+        """The limits of the design in words; without the rise-time and force limits for ``main=False``.
+
+        Parameters
+        ----------
+        main : bool
+            Include the rise-time and force limits (default True).
+
+        Returns
+        -------
+        str
+        """
         parts = [f"rise time <= {self.max_rise_time * 1e3:.4g} ms",
-                 f"disturbance force <= {self.max_disturbance_force / 1e3:.4g} kN"]
+                 f"disturbance force <= {self.max_disturbance_force / 1e3:.4g} kN"] if main else []
         if self.max_pressure is not None:
             parts.append(f"chamber pressure <= {self.max_pressure / 1e6:.4g} MPa")
-        if self.cavitation_in or self.max_pressure is not None:  # a simulated source
+        elif self.simulated:
+            parts.append("no pressure limit")
+        if self.simulated:
             parts.append("no stop contact" if not self.allow_stops else "stop contact allowed")
             parts.append("no cavitation in the " + " or ".join(self.cavitation_in) if self.cavitation_in else
                          "cavitation allowed")
@@ -141,14 +155,14 @@ class DesignResult:
             parts.append(f"settling time <= {self.max_settling_time * 1e3:.4g} ms")
         if self.min_damping_ratio is not None:
             parts.append(f"closed-loop damping ratio >= {self.min_damping_ratio:.3g}")
-        return ", ".join(parts)
+        return ", ".join(parts) or "nothing else"
 
     def _interval_lines(self) -> list[str]:
         lines = []
         for (a, b), (oa, ob), (ba, bb) in zip(self.intervals, self.open_ends, self.binding or
                                               [([], [])] * len(self.intervals)):
-            lo = f"{a:.4g}" + (" (grid edge)" if oa else f" (softer: {_words(ba)})")
-            hi = f"{b:.4g}" + (" (grid edge)" if ob else f" (stiffer: {_words(bb)})")
+            lo = f"{a:.4g}" + (" (grid edge)" if oa else f" (softer: {limit_words(ba)})")
+            hi = f"{b:.4g}" + (" (grid edge)" if ob else f" (stiffer: {limit_words(bb)})")
             lines.append(f"  stiffness {lo} .. {hi} N/m")
         return lines
 
@@ -166,7 +180,7 @@ class DesignResult:
             parts.append(c.reason)
         head = "no design meets every constraint" if c.settled else "no design settles"
         viol = (f"normalised violation {c.violation:.3g}" if math.isfinite(c.violation) else
-                "fails " + _words([x for x in c.failures if x not in ("rise_time", "force")]))
+                "fails " + limit_words([x for x in c.failures if x not in ("rise_time", "force")]))
         return (f"{head}; closest: k = {c.stiffness:.4g} N/m with rise time {_ms(c.rise_time)} and force "
                 f"{c.max_disturbance_force / 1e3:.4g} kN ({viol}: {'; '.join(parts)}; limits: {lim})")
 
@@ -198,7 +212,7 @@ class DesignResult:
 
     def message(self) -> str:
         """A readable summary, a few lines."""
-        lim = self._limits_text()
+        lim = self.limits_text()
         if not self.feasible:
             lines = [self._infeasible_line(lim)]
         else:
@@ -305,7 +319,17 @@ def _other(br: tuple[float, float], k: float) -> float:
     return br[1] if br[0] == k else br[0]
 
 
-def _words(names: list[str]) -> str:
+def limit_words(names: list[str]) -> str:
+    """Limit names of :meth:`hydroact.studies.design.Limits.failures` as words joined by "and".
+
+    Parameters
+    ----------
+    names : list of str
+
+    Returns
+    -------
+    str
+    """
     return " and ".join(LIMIT_WORDS.get(n, n) for n in names) or "nothing"
 
 
