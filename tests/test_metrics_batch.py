@@ -227,3 +227,58 @@ def test_integration_failures_fail_alone_with_their_reason() -> None:
 def test_output_is_checked() -> None:
     with pytest.raises(ValueError, match="output"):
         h.simulate_batch([h.Actuator()], h.Step(duration=0.01), output="everything")
+
+
+# ----------------------------------------------------------------------------- stops and cavitation
+
+
+def _both(act: h.Actuator, exp: h.experiments.Experiment, y: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
+    """The compiled metrics and metrics.summary of one synthetic run."""
+    return _measure(act, exp, y), metrics.summary(_as_result(act, exp, y))
+
+
+def test_time_on_the_stops_from_the_crossings() -> None:
+    """Accumulator 1 swings to twice its 20 mm travel, x = 2 x_max sin(pi t / T): above the stop while
+    sin > 1/2, i.e. T (1 - 2 asin(1/2) / pi) = 2 T / 3. The piston overshoots its +50 mm end by
+    s sin(2 pi t / T) for half of the run. Accumulator 2 never reaches its stop."""
+    act = h.Actuator()
+    exp = h.Step(duration=0.1, sample_time=1e-4)
+    t = exp.times()
+    T = t[-1]
+    y = _at_rest(t, act)
+    top = act.accumulator_1.travel_max
+    y[:, L.XA1] = 2 * top * np.sin(math.pi * t / T)
+    y[:, L.X] = 0.5 * act.piston.stroke + 1e-3 * np.sin(2 * math.pi * t / T)
+    for m in _both(act, exp, y):
+        assert m["accumulator_stop_time_1"] == pytest.approx(2 * T / 3, abs=1e-6)
+        assert m["accumulator_stop_time_2"] == 0.0
+        assert m["piston_stop_time"] == pytest.approx(T / 2, abs=1e-6)
+    # the same signal on a ten times coarser grid: the same time within the interpolation error
+    coarse = h.Step(duration=0.1, sample_time=1e-3)
+    yc = _at_rest(coarse.times(), act)
+    yc[:, L.XA1] = 2 * top * np.sin(math.pi * coarse.times() / T)
+    assert _measure(act, coarse, yc)["accumulator_stop_time_1"] == pytest.approx(2 * T / 3, abs=2e-5)
+    none = h.Actuator(accumulator_2=None).with_values(**{"accumulator_1.travel_max": None})
+    for m in _both(none, exp, y):
+        assert m["accumulator_stop_time_1"] == 0.0 and math.isnan(m["accumulator_stop_time_2"])
+
+
+def test_cavitation_time_and_lowest_pressure() -> None:
+    """p1 = 0.3 MPa - 0.25 MPa sin(pi t / T) dips to 0.05 MPa: below the vapour pressure + 0.1 MPa while
+    sin > (0.3 MPa - p_floor) / 0.25 MPa; p2 stays at 8 MPa. The threshold follows the fluid's vapour
+    pressure and not its cavitation width."""
+    act = h.Actuator()
+    exp = h.Step(duration=0.1, sample_time=1e-4)
+    t = exp.times()
+    T = t[-1]
+    y = _at_rest(t, act)
+    y[:, L.P1] = 0.3e6 - 0.25e6 * np.sin(math.pi * t / T)
+    for a in (act, act.with_values(**{"fluid.cavitation_width": 1e5})):
+        floor = a.fluid.vapour_pressure + 1e5
+        expected = T * (1 - 2 * math.asin((0.3e6 - floor) / 0.25e6) / math.pi)
+        for m in _both(a, exp, y):
+            assert m["cavitation_time"] == pytest.approx(expected, abs=1e-6)
+            assert m["min_pressure_1"] == pytest.approx(0.05e6, rel=1e-6) and m["min_pressure_2"] == 8e6
+    high = act.with_values(**{"fluid.vapour_pressure": 1e5})  # floor 0.2 MPa: a longer dip
+    for m in _both(high, exp, y):
+        assert m["cavitation_time"] == pytest.approx(T * (1 - 2 * math.asin(0.1e6 / 0.25e6) / math.pi), abs=1e-6)

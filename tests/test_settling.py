@@ -152,9 +152,10 @@ def test_damping_ratio_constraint_holds_at_the_optimum() -> None:
     is at least as damped as asked, and the constraint removes designs the plain limits accept."""
     act = h.Actuator()
     grid = stiffness_grid(2e4, 4e5, 14)
-    # the damping constraint alone on top of the two limits (no pressure limit)
-    plain = design_compliance(act, 0.03, 9000.0, "speed", grid, max_pressure=math.inf)
-    damped = design_compliance(act, 0.03, 9000.0, "speed", grid, min_damping_ratio=0.2, max_pressure=math.inf)
+    # the damping constraint alone on top of the two limits (no pressure limit, stops allowed)
+    plain = design_compliance(act, 0.03, 9000.0, "speed", grid, max_pressure=math.inf, allow_stops=True)
+    damped = design_compliance(act, 0.03, 9000.0, "speed", grid, min_damping_ratio=0.2, max_pressure=math.inf,
+                               allow_stops=True)
     assert damped.optimum is not None
     k_opt = damped.optimum.stiffness
     zeta = h.closed_loop_stability(act.with_values(**{"accumulators.stiffness": k_opt})).min_damping_ratio
