@@ -60,19 +60,41 @@ def test_feasible_set_and_optimum_do_not_depend_on_the_grid(points: int) -> None
 
 
 def test_a_feasible_point_anywhere_makes_the_result_feasible() -> None:
-    """A feasible pocket narrower than the scan spacing (k in [9.6e4, 1.04e5]) next to the smallest
-    violation: the closest-design refinement finds it, and then the result is feasible with that pocket
-    as its set; a result never says infeasible beside a point that meets every limit."""
-    def rise(k: float) -> float:
-        return 0.024 if 9.6e4 <= k <= 1.04e5 else 0.026 + 1e-3 * abs(math.log(k / 1e5))
+    """Normalised rise and force 1.01 (k*/k)^0.3 and 1.01 (k/k*)^0.3 miss the limits by 1 % at best, at k*,
+    except in a pocket of +-1 % around k* (off the scanned points, far narrower than their spacing) where
+    both are 2 % lower. The refinement around the smallest violation lands in the pocket; the result is
+    then feasible with that pocket as its set: never "infeasible" beside a point that meets every limit."""
+    k_star = 1.17e5
 
-    d = design_compliance((rise, lambda k: 1000.0), 0.025, 2000.0, "speed", stiffness_grid(1e3, 1e7, 6))
+    def dip(k: float) -> float:
+        return 0.98 if abs(math.log(k / k_star)) < math.log(1.01) else 1.0
+
+    rise = lambda k: 0.025 * 1.01 * (k_star / k) ** 0.3 * dip(k)  # noqa: E731
+    force_ = lambda k: 2000.0 * 1.01 * (k / k_star) ** 0.3 * dip(k)  # noqa: E731
+    d = design_compliance((rise, force_), 0.025, 2000.0, "speed", stiffness_grid(1e3, 1e7, 6))
+    assert all(abs(math.log(k / k_star)) > math.log(1.01) for k in d.grid)  # the scan alone misses the pocket
     assert d.feasible and len(d.intervals) == 1
     lo, hi = d.intervals[0]
-    assert 9.6e4 <= lo <= hi <= 1.04e5
-    assert d.outside[0][0] < 9.6e4 and d.outside[0][1] > 1.04e5
+    assert k_star / 1.01 <= lo <= hi <= k_star * 1.01
+    assert d.outside[0][0] < k_star / 1.01 and d.outside[0][1] > k_star * 1.01
     for pt in [*d.refined, d.closest]:
         assert (pt.violation <= 0) == _in_set(d, pt.stiffness)
+
+
+def test_the_figure_shades_exactly_the_set_it_is_given(tmp_path: Path) -> None:
+    """Two intervals are two bands, as drawn (read back from the axes and from the PNG), nothing between."""
+    import pandas as pd
+    from PIL import Image
+
+    from hydroact.studies.compliance import plot_compliance, shaded_spans
+
+    df = pd.DataFrame({"stiffness": [1e4, 1e5, 1e6], "rigid": [False] * 3, "rise_time": [0.03, 0.029, 0.028],
+                       "max_disturbance_force": [8e3, 9e3, 1e4]})
+    spans = [(2.5e4, 3.5e4), (1.2e5, 2.5e5)]
+    fig = plot_compliance(df, tmp_path / "f.png", feasible=spans)
+    assert all(shaded_spans(ax) == spans for ax in fig.axes)
+    desc = Image.open(tmp_path / "f.png").text["Description"]
+    assert [tuple(map(float, m)) for m in re.findall(r"([\d.e+-]+) \.\. ([\d.e+-]+)", desc)] == spans
 
 
 def test_a_cliff_at_the_optimum_is_flagged_with_its_numbers() -> None:
