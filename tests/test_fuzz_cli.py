@@ -122,3 +122,17 @@ def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixtu
         assert code == 2, (args, code, err)
         assert len(lines) == 1 and lines[0].startswith("error: "), (args, err)
         assert len(lines[0]) < 1200, (args, len(lines[0]))
+
+
+@pytest.mark.parametrize("points", ["5", "6", "10"])
+def test_design_feasibility_agrees_with_its_own_closest_design(points: str, capsys: pytest.CaptureFixture[str],
+                                                               _compiled: None) -> None:
+    """Found by fuzzing: `design --max-rise-time "30 ms" --max-force "9 kN" --points 6 --json` said
+    `"feasible": false` beside its own closest design meeting both limits (violation -0.039); the same at 5
+    and 10 points. Feasible exactly when the closest design meets every limit, and then its numbers do."""
+    assert main(["design", "--max-rise-time", "30 ms", "--max-force", "9 kN", "--points", points, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    c = doc["closest"]
+    assert doc["feasible"] is (c["violation"] is not None and c["violation"] <= 0)
+    if doc["feasible"]:
+        assert doc["optimum"] == c and c["rise_time"] <= 0.030 and c["max_disturbance_force"] <= 9000.0

@@ -285,7 +285,8 @@ def test_design_feasible_json_and_out(tmp_path: Path, capsys: pytest.CaptureFixt
     assert main(["design", "--max-rise-time", "0.03 s", "--max-force", "9000 N", "--priority", "compliance",
                  "--points", "12", "--out", str(tmp_path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    lo, hi = doc["feasible_range"]
+    lo, hi = doc["intervals"][0]["low"], doc["intervals"][-1]["high"]
+    assert doc["feasible_span"] == [lo, hi]
     assert doc["feasible"] is True and lo < hi
     assert doc["optimum"]["stiffness"] == pytest.approx(lo, rel=0.02)
     for name in ("design.json", "design_curves.csv", "design.png"):

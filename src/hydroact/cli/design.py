@@ -171,7 +171,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         import pandas as pd
 
         pd.DataFrame({"stiffness": res.grid, "rise_time": res.rise, "max_disturbance_force": res.force,
-                      "violation": np.maximum(res.rise / rmax - 1, res.force / fmax - 1),
+                      "rise_force_violation": np.maximum(res.rise / rmax - 1, res.force / fmax - 1),
                       "settled": res.settled, "fails": [" ".join(x) for x in res.failures],
                       "excluded_because": res.reasons}
                      ).to_csv(out / "design_curves.csv", index=False)

@@ -342,9 +342,9 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
 
     grid = df[~df["rigid"]]
     rigid = df[df["rigid"]]
-    spans = [] if feasible is None else [tuple(map(float, iv)) for iv in
-                                         (feasible if np.ndim(feasible) == 2 else [feasible])]
-    spans = [(lo, hi) for lo, hi in spans if math.isfinite(lo) and math.isfinite(hi)]
+    # one (low, high) pair or a list of them (a feasible set, possibly empty)
+    pairs = [] if feasible is None or len(feasible) == 0 else (feasible if np.ndim(feasible) == 2 else [feasible])
+    spans = [(float(lo), float(hi)) for lo, hi in pairs if math.isfinite(lo) and math.isfinite(hi)]
     fig = Figure(figsize=(11.0, 4.4))
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)

@@ -261,7 +261,8 @@ class DesignResult:
             "allow_stops": self.allow_stops,
             "cavitation_forbidden_in": list(self.cavitation_in),
             "resolution": f(self.resolution),
-            "feasible_range": None if self.feasible_range is None else [f(v) for v in self.feasible_range],
+            # the span from the softest to the stiffest feasible end; between intervals the designs are infeasible
+            "feasible_span": None if self.feasible_range is None else [f(v) for v in self.feasible_range],
             "intervals": [{"low": f(a), "high": f(b), "low_at_grid_edge": oa, "high_at_grid_edge": ob,
                            "infeasible_below": f(lo), "infeasible_above": f(hi),
                            "limits_below": list(ba), "limits_above": list(bb)}
