@@ -248,7 +248,10 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
     ``rise_time`` [s], ``overshoot`` [%], ``settling_time`` [s], ``steady_state_error`` [m],
     ``energy_supply_step`` [J], ``max_disturbance_force`` [N] (during the pulse),
     ``max_disturbance_force_all`` [N] (from the pulse start to the end of the run),
-    ``peak_pressure_disturbance`` [Pa], ``stable`` (closed loop at rest),
+    ``peak_pressure_disturbance``, ``peak_pressure_step`` [Pa], ``stop_time_step``,
+    ``stop_time_disturbance`` [s] (time on the accumulators' upper stops plus the piston's end
+    stops, :func:`~hydroact.metrics.stop_contact`), ``cavitation_time_step``,
+    ``cavitation_time_disturbance`` [s] (:func:`~hydroact.metrics.pressure_extremes`), ``stable`` (closed loop at rest),
     ``min_damping_ratio`` [-], ``settled`` (at rest by the end of both experiments and
     stable: :func:`behaviour`), ``unsettled_reason``, ``error`` (empty unless a run failed).
 
@@ -285,6 +288,13 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
                                                    "steady_state_error", "energy_supply_step")})
         row.update({c: d.get(c, math.nan) for c in ("max_disturbance_force", "max_disturbance_force_all",
                                                    "peak_pressure_disturbance")})
+        for name, m in (("step", s), ("disturbance", d)):  # the operating limits of each experiment
+            row[f"stop_time_{name}"] = sum(m.get(c, math.nan) for c in ("accumulator_stop_time_1",
+                                                                         "accumulator_stop_time_2",
+                                                                         "piston_stop_time")
+                                           if not (k == RIGID and c.startswith("accumulator")))
+            row[f"cavitation_time_{name}"] = m.get("cavitation_time", math.nan)
+        row["peak_pressure_step"] = s.get("peak_pressure", math.nan)
         row["stable"] = bool(scan.stable[i])
         row["min_damping_ratio"] = float(scan.min_damping_ratio[i])
         row["settled"] = bool(extra["settled"][i])
