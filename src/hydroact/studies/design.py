@@ -586,7 +586,9 @@ def _point(store: _Store, lim: Limits, k: float) -> DesignPoint:
     return DesignPoint(k, rr, ff, lim.violation(rr, ff, aux), aux.get("overshoot", math.nan),
                        aux.get("settling_time", math.nan), bool(aux.get("settled", True)),
                        lim.failed(rr, ff, aux), bool(aux.get("on_stop", False)),
-                       float(aux.get("peak_pressure", math.nan)), tuple(lim.failures(rr, ff, aux)))
+                       float(aux.get("peak_pressure", math.nan)), tuple(lim.failures(rr, ff, aux)),
+                       float(aux.get("cavitation_time_step", math.nan)),
+                       float(aux.get("cavitation_time_disturbance", math.nan)))
 
 
 def _evaluate_grid(ev: Evaluator, ks: np.ndarray, lim: Limits, store: _Store, with_rigid: bool

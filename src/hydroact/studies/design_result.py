@@ -43,6 +43,8 @@ class DesignPoint:
     on_stop: bool = False  #: an accumulator rests on its upper travel stop at t = 0 (its spring takes no part)
     peak_pressure: float = math.nan
     failures: tuple[str, ...] = ()
+    cavitation_time_step: float = math.nan  #: time a chamber cavitates in the step [s]
+    cavitation_time_disturbance: float = math.nan  #: the same in the disturbance [s]
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -219,6 +221,12 @@ class DesignResult:
             lines = [f"feasible set ({lim}), each end bracketed to {100 * self.resolution:.2g} % by the infeasible "
                      f"stiffness next to it:", *self._interval_lines(), *self._optimum_lines()]
         o = self.optimum if self.feasible else self.closest
+        allowed = [(e, getattr(o, f"cavitation_time_{e}")) for e in ("step", "disturbance")
+                   if o is not None and e not in self.cavitation_in and getattr(o, f"cavitation_time_{e}") > 0]
+        if self.simulated and allowed:
+            lines.append(f"note: at k = {o.stiffness:.4g} N/m a chamber cavitates for "  # type: ignore[union-attr]
+                         + " and ".join(f"{t * 1e3:.3g} ms in the {e}" for e, t in allowed)
+                         + " (tolerated: --cavitation-in both excludes it)")
         if o is not None and o.on_stop:
             lines.append(f"note: at k = {o.stiffness:.4g} N/m the accumulators rest on their upper travel stops, so "
                          f"their springs take no part; the compliance there comes from the stop contact and the "
