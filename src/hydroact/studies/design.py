@@ -588,7 +588,7 @@ def _point(store: _Store, lim: Limits, k: float) -> DesignPoint:
                        lim.failed(rr, ff, aux), bool(aux.get("on_stop", False)),
                        float(aux.get("peak_pressure", math.nan)), tuple(lim.failures(rr, ff, aux)),
                        float(aux.get("cavitation_time_step", math.nan)),
-                       float(aux.get("cavitation_time_disturbance", math.nan)))
+                       float(aux.get("cavitation_time_disturbance", math.nan)), tuple(aux.get("stops", ())))
 
 
 def _evaluate_grid(ev: Evaluator, ks: np.ndarray, lim: Limits, store: _Store, with_rigid: bool

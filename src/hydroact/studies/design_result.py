@@ -45,6 +45,7 @@ class DesignPoint:
     failures: tuple[str, ...] = ()
     cavitation_time_step: float = math.nan  #: time a chamber cavitates in the step [s]
     cavitation_time_disturbance: float = math.nan  #: the same in the disturbance [s]
+    stops: tuple[str, ...] = ()  #: which stop is touched, for how long, in which experiment
 
     def to_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {}
@@ -227,6 +228,8 @@ class DesignResult:
             lines.append(f"note: at k = {o.stiffness:.4g} N/m a chamber cavitates for "  # type: ignore[union-attr]
                          + " and ".join(f"{t * 1e3:.3g} ms in the {e}" for e, t in allowed)
                          + " (tolerated: --cavitation-in both excludes it)")
+        if o is not None and o.stops and self.allow_stops:
+            lines.append(f"note: at k = {o.stiffness:.4g} N/m (stops allowed): " + "; ".join(o.stops))
         if o is not None and o.on_stop:
             lines.append(f"note: at k = {o.stiffness:.4g} N/m the accumulators rest on their upper travel stops, so "
                          f"their springs take no part; the compliance there comes from the stop contact and the "
