@@ -204,6 +204,10 @@ def test_metrics_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  #
             assert va == pytest.approx(vb, rel=TOL, abs=1e-4), k  # percent
         elif k == "steady_state_error":
             assert va == pytest.approx(vb, rel=TOL, abs=1e-9), k  # m
+        elif k in ("cavitation_time", "piston_stop_time") or k.startswith("accumulator_stop_time"):
+            # a crossing of a level the signal approaches slowly (a pressure flattening towards the cavitation
+            # floor) moves by a small share of an output interval between two accurate solutions
+            assert abs(va - vb) <= 0.02 * exp.sample_time, k
         elif k.startswith("energy"):
             assert va == pytest.approx(vb, rel=1e-5, abs=1e-4), k  # J; throttle energies are small
         else:

@@ -21,6 +21,11 @@ Definitions, as documented by hydroact (``hydroact.metrics`` docstrings, README)
   its flow, integrated over the run (final minus initial value of the quadrature).
 - **accumulator travel**: the largest displacement from the lower travel limit (0 without
   one), and that over the full travel (NaN without both limits); NaN when absent.
+- **stops**: the time each accumulator spends above its upper travel limit (NaN when
+  absent, 0 without the limit) and the piston beyond either end of its stroke; each
+  output interval counts up to the crossing, located by linear interpolation.
+- **low pressures**: the lowest pressure in each chamber, and the time the chambers
+  spend below the vapour pressure + 0.1 MPa (both chambers' times added), as above.
 - **settled** (1.0 / 0.0): in the last quarter of the run (a square wave: of its first
   half period) the peak-to-peak of the position stays within 2 % of the commanded change,
   of each chamber pressure within 2 % of the supply-return range, of the spool within 2 %
@@ -115,6 +120,36 @@ def travel(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
     return out
 
 
+def time_beyond(t: np.ndarray, y: np.ndarray, level: float) -> float:
+    """Time during which ``y > level``, the crossings between samples located linearly."""
+    total = 0.0
+    for i in range(len(t) - 1):
+        y0, y1, dt = float(y[i]), float(y[i + 1]), float(t[i + 1] - t[i])
+        if y0 > level and y1 > level:
+            total += dt
+        elif y0 > level or y1 > level:
+            tc = (level - y0) / (y1 - y0) * dt  # from t[i] to the crossing
+            total += dt - tc if y1 > level else tc
+    return total
+
+
+def limits(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
+    """Stop contact, lowest pressures and cavitation time."""
+    act, t = run.actuator, run.t
+    out = {}
+    for i in (1, 2):
+        acc = getattr(act, f"accumulator_{i}")
+        out[f"accumulator_stop_time_{i}"] = (math.nan if acc is None else 0.0 if acc.travel_max is None
+                                             else time_beyond(t, run[f"xa{i}"], acc.travel_max))
+    half = act.piston.stroke / 2
+    out["piston_stop_time"] = time_beyond(t, run["x"], half) + time_beyond(t, -run["x"], half)
+    out["min_pressure_1"] = float(np.min(run["p1"]))
+    out["min_pressure_2"] = float(np.min(run["p2"]))
+    floor = act.fluid.vapour_pressure + 1e5
+    out["cavitation_time"] = time_beyond(t, -run["p1"], -floor) + time_beyond(t, -run["p2"], -floor)
+    return out
+
+
 def metrics(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
     """All metrics that apply to ``run``'s experiment, keyed as hydroact's ``Result.metrics()``."""
     exp, t = run.experiment, run.t
@@ -137,5 +172,6 @@ def metrics(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
         out[f"energy_throttle_{v}"] = float(q[-1] - q[0])
     out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
     out.update(travel(run))
+    out.update(limits(run))
     out["settled"] = settled(run)
     return out
