@@ -9,8 +9,6 @@ from __future__ import annotations
 import json
 import math
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -284,10 +282,10 @@ def test_report_design_example_text_table_and_figure_show_one_set(tmp_path: Path
     import pandas as pd
     from PIL import Image
 
-    proc = subprocess.run([sys.executable, "-m", "hydroact", "paper", "--out", "rep", "--quick"], cwd=tmp_path,
-                          capture_output=True, text=True, timeout=600, check=False)
-    assert proc.returncode == 0, proc.stderr
+    from hydroact.report import run_paper
+
     out = tmp_path / "rep"
+    run_paper(out, "default", quick=True)
     html = (out / "report.html").read_text(encoding="utf-8")
     section = html[html.index("Behaviour-based design example"):]
     section = section[:section.index("</ul>")]
