@@ -22,7 +22,16 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
-from ..metrics import energy, max_disturbance_force, settling, step_info
+from ..metrics import (
+    accumulator_travel,
+    energy,
+    max_disturbance_force,
+    peak_pressures,
+    pressure_extremes,
+    settling,
+    step_info,
+    stop_contact,
+)
 from ..plotting import compact_log_ticks, place_subplots
 from ..simulate import Rodas4, simulate_batch
 
@@ -114,6 +123,7 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
         row = {"settled": st.settled, "oscillating": st.oscillating,
                "settle_reason": f"{kind}: {st.reason}" if st.reason else "",
                "rest_on_stop": _rests_on_stop(res)}
+        row.update(_limit_metrics(res))
         if kind == "step":
             si = step_info(res)
             row.update({"rise_time": si.rise_time, "overshoot": si.overshoot, "settling_time": si.settling_time,
@@ -125,6 +135,16 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
                         "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
         rows.append(row)
     return rows
+
+
+def _limit_metrics(res: object) -> dict[str, float]:
+    """Stop contact, peak and lowest pressures, cavitation time and travel used of one run (SI)."""
+    out: dict[str, float] = {}
+    out.update(stop_contact(res))  # type: ignore[arg-type]
+    out.update(pressure_extremes(res))  # type: ignore[arg-type]
+    out.update(accumulator_travel(res))  # type: ignore[arg-type]
+    out["peak_pressure"] = max(peak_pressures(res))  # type: ignore[arg-type]
+    return out
 
 
 def _rests_on_stop(res: object) -> bool:
@@ -228,7 +248,10 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
     ``rise_time`` [s], ``overshoot`` [%], ``settling_time`` [s], ``steady_state_error`` [m],
     ``energy_supply_step`` [J], ``max_disturbance_force`` [N] (during the pulse),
     ``max_disturbance_force_all`` [N] (from the pulse start to the end of the run),
-    ``peak_pressure_disturbance`` [Pa], ``stable`` (closed loop at rest),
+    ``peak_pressure_disturbance``, ``peak_pressure_step`` [Pa], ``stop_time_step``,
+    ``stop_time_disturbance`` [s] (time on the accumulators' upper stops plus the piston's end
+    stops, :func:`~hydroact.metrics.stop_contact`), ``cavitation_time_step``,
+    ``cavitation_time_disturbance`` [s] (:func:`~hydroact.metrics.pressure_extremes`), ``stable`` (closed loop at rest),
     ``min_damping_ratio`` [-], ``settled`` (at rest by the end of both experiments and
     stable: :func:`behaviour`), ``unsettled_reason``, ``error`` (empty unless a run failed).
 
@@ -265,6 +288,13 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
                                                    "steady_state_error", "energy_supply_step")})
         row.update({c: d.get(c, math.nan) for c in ("max_disturbance_force", "max_disturbance_force_all",
                                                    "peak_pressure_disturbance")})
+        for name, m in (("step", s), ("disturbance", d)):  # the operating limits of each experiment
+            row[f"stop_time_{name}"] = sum(m.get(c, math.nan) for c in ("accumulator_stop_time_1",
+                                                                         "accumulator_stop_time_2",
+                                                                         "piston_stop_time")
+                                           if not (k == RIGID and c.startswith("accumulator")))
+            row[f"cavitation_time_{name}"] = m.get("cavitation_time", math.nan)
+        row["peak_pressure_step"] = s.get("peak_pressure", math.nan)
         row["stable"] = bool(scan.stable[i])
         row["min_damping_ratio"] = float(scan.min_damping_ratio[i])
         row["settled"] = bool(extra["settled"][i])
@@ -281,7 +311,8 @@ def _rigid_x(kmax: float) -> float:
 
 def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str = "",
                     rise_limit: float | None = None, force_limit: float | None = None,
-                    feasible: tuple[float, float] | None = None, dpi: int = 110) -> Figure:
+                    feasible: tuple[float, float] | Sequence[tuple[float, float]] | None = None, dpi: int = 110,
+                    feasible_label: str = "meets both limits") -> Figure:
     """Figs. 4 and 5 side by side: rise time and maximum disturbance force vs stiffness.
 
     The no-accumulator limit is drawn as a separate marker (with a dotted level line)
@@ -302,11 +333,14 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
         Rise time limit [s], drawn as a dashed line on the left panel (default: none).
     force_limit : float, optional
         Disturbance force limit [N], drawn as a dashed line on the right panel (default: none).
-    feasible : (float, float), optional
-        Stiffness range [N/m] meeting both limits, shaded on both panels; ignored unless
-        both ends are finite (default: none).
+    feasible : (float, float) or sequence of them, optional
+        Stiffness range [N/m] meeting the limits, or a list of such intervals (a feasible
+        set), each shaded on both panels; an interval is ignored unless both ends are
+        finite (default: none).
     dpi : int
         Resolution of the saved PNG [dots per inch] (default 110).
+    feasible_label : str
+        Legend label of the shaded intervals (default "meets both limits").
 
     Returns
     -------
@@ -318,6 +352,9 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
 
     grid = df[~df["rigid"]]
     rigid = df[df["rigid"]]
+    # one (low, high) pair or a list of them (a feasible set, possibly empty)
+    pairs = [] if feasible is None or len(feasible) == 0 else (feasible if np.ndim(feasible) == 2 else [feasible])
+    spans = [(float(lo), float(hi)) for lo, hi in pairs if math.isfinite(lo) and math.isfinite(hi)]
     fig = Figure(figsize=(11.0, 4.4))
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)
@@ -345,8 +382,8 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
                         textcoords="offset points", ha="center", fontsize=8)
         if limit is not None:
             ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g} {unit}")
-        if feasible is not None and all(np.isfinite(feasible)):
-            ax.axvspan(feasible[0], feasible[1], color="C2", alpha=0.12, label="meets both limits")
+        for i, (lo, hi) in enumerate(spans):
+            ax.axvspan(lo, hi, color="C2", alpha=0.12, label=None if i else feasible_label, gid="feasible")
         ax.set_xlim(float(k.min()) / 1.6, xr * 1.8)
         ax.set_xlabel("accumulator stiffness k [N/m]")
         ax.set_ylabel(ylab)
@@ -358,5 +395,29 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     place_subplots(fig, left=0.9, right=0.3, bottom=0.62, top=0.72 if title else 0.4, wspace=0.95)
     compact_log_ticks(fig)
     if path is not None:
-        fig.savefig(str(path), dpi=dpi, format="png")
+        # the shaded set, read back from the drawing, in the PNG's text so a reader can check it
+        fig.savefig(str(path), dpi=dpi, format="png", metadata={"Description": "feasible set [N/m]: " + "; ".join(
+            f"{lo!r} .. {hi!r}" for lo, hi in shaded_spans(axes[0]))})
     return fig
+
+
+def shaded_spans(ax: object) -> list[tuple[float, float]]:
+    """The stiffness intervals shaded as feasible on a :func:`plot_compliance` panel [N/m], as drawn.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        One panel of the figure.
+
+    Returns
+    -------
+    list of (float, float)
+        Each shaded interval's ends in data coordinates, in drawing order.
+    """
+    out = []
+    for patch in ax.patches:  # type: ignore[attr-defined]
+        if patch.get_gid() == "feasible":
+            x = np.asarray(patch.get_path().transformed(patch.get_patch_transform()).vertices[:, 0]
+                           if hasattr(patch, "get_width") else patch.get_xy()[:, 0], dtype=float)
+            out.append((float(x.min()), float(x.max())))
+    return out
