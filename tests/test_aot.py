@@ -393,3 +393,77 @@ def test_old_cores_and_leftovers_of_interrupted_builds_are_pruned(tmp_path: Path
     removed = prune(root, keep=2)
     assert sorted(p.name for p in removed) == [".build-old", "core-0", "core-1", "core-2"]
     assert sorted(p.name for p in root.iterdir()) == [".build-running", "core-3", "core-4"]
+
+
+# --- the manifest steers nothing it was not built with ------------------------------------------------------
+
+
+def test_the_constants_read_from_the_sources_are_the_modules(core: aot.Core) -> None:
+    from hydroact.model import control_laws, steady
+    from hydroact.solver import rodas, rosw
+
+    mods = {"solver.rodas": rodas, "solver.rosw": rosw, "model.steady": steady, "model.control_laws": control_laws}
+    read = aot.source_constants()
+    for mod, names in aot.CONSTANTS.items():
+        for n in names:
+            value = getattr(mods[mod], n)
+            assert read[mod][n] == value and type(read[mod][n]) is type(value), (mod, n)
+
+
+def _edit(folder: Path, change: object, checksum: bool) -> None:
+    """Apply ``change(manifest)`` to the core's manifest; with ``checksum``, its SHA-256 is made to match again."""
+    path = folder / "manifest.json"
+    m = json.loads(path.read_text())
+    change(m)  # type: ignore[operator]
+    if checksum:
+        m["manifest_sha256"] = aot.manifest_digest(m)
+    path.write_text(json.dumps(m))
+
+
+def _bump(mod: str, name: str) -> object:
+    """One digit of a recorded constant changed (a status text: one of its keys)."""
+    def change(m: dict) -> None:
+        v = m["constants"][mod][name]
+        if isinstance(v, dict):
+            v["dict"][0][0] += 1
+        else:
+            m["constants"][mod][name] = v + 1
+    return change
+
+
+_CONSTANT_EDITS = [(mod, n) for mod, names in aot.CONSTANTS.items() for n in names]
+
+
+@pytest.mark.parametrize("checksum", [False, True], ids=["checksum stale", "checksum made to match"])
+@pytest.mark.parametrize("mod, name", _CONSTANT_EDITS, ids=[n for _, n in _CONSTANT_EDITS])
+def test_a_manifest_whose_constants_differ_from_the_jits_is_ignored(mod: str, name: str, checksum: bool,
+                                                                   core: aot.Core, tmp_path: Path) -> None:
+    copy = tmp_path / "cores" / core.folder.name
+    shutil.copytree(core.folder, copy)
+    assert aot.find_core(folder=tmp_path / "cores") is not None  # the copy itself is good
+    _edit(copy, _bump(mod, name), checksum)
+    assert aot.find_core(folder=tmp_path / "cores") is None
+
+
+@pytest.mark.parametrize("field, value", [("python", "2.7"), ("cpu", {}), ("sha256", "0" * 64), ("layout", 1),
+                                          ("constants", {})])
+def test_every_entry_of_the_manifest_is_covered_by_its_checksum(field: str, value: object, core: aot.Core,
+                                                               tmp_path: Path) -> None:
+    copy = tmp_path / "cores" / core.folder.name
+    shutil.copytree(core.folder, copy)
+    _edit(copy, lambda m: m.__setitem__(field, value), checksum=False)
+    assert aot.find_core(folder=tmp_path / "cores") is None
+    _edit(copy, lambda m: m.pop("manifest_sha256"), checksum=False)
+    assert aot.find_core(folder=tmp_path / "cores") is None
+
+
+def test_an_edited_manifest_leaves_the_json_of_simulate_the_jits(built: Path, tmp_path: Path) -> None:
+    xdg = tmp_path / "xdg"
+    shutil.copytree(built, xdg)
+    [folder] = [p for p in (xdg / "hydroact" / "aot").iterdir() if p.name.startswith("core-")]
+    _edit(folder, _bump("model.control_laws", "KIND_FIXED_AREA"), checksum=True)
+    runs = {label: _cli(["simulate", "--json"], _env(xdg, **extra))
+            for label, extra in (("jit", {aot.ENV_OFF: "1"}), ("edited", {}))}
+    for proc in runs.values():
+        assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    assert runs["edited"].stdout == runs["jit"].stdout and json.loads(runs["jit"].stdout)["metrics"]

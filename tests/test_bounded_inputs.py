@@ -9,46 +9,23 @@ assertion: the fixed code answers in well under a second, the unfixed one took m
 from __future__ import annotations
 
 import math
-import signal
-from collections.abc import Iterator
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hydroact as h
-from hydroact.cli import main
 from hydroact.config import load_config, read_config
 from hydroact.errors import ConfigError, ParameterError, UnitError
 
 DIGITS = "1" * 5000
-
-
-@pytest.fixture(scope="module")
-def _compiled() -> None:
-    """Load (or compile, about a minute on a cold cache) the solver before any alarm is set."""
-    h.simulate(h.Actuator(), h.Step(duration=2e-3, sample_time=1e-3))
+Runner = Callable[[list[str]], tuple[int, str, str]]  # the ``cli`` fixture of conftest.py
 
 
 @pytest.fixture(autouse=True)
-def _no_hang(_compiled: None) -> Iterator[None]:
-    def hung(signum: int, frame: object) -> None:
-        raise TimeoutError("no answer within 60 s")
-
-    old = signal.signal(signal.SIGALRM, hung)
-    signal.alarm(60)
-    yield
-    signal.alarm(0)
-    signal.signal(signal.SIGALRM, old)
-
-
-def _cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    try:
-        code = main(args)
-    except SystemExit as exc:
-        code = int(exc.code or 0)
-    out, err = capsys.readouterr()
-    return code, out, err
+def _guarded(no_hang: None) -> None:
+    """Every test with the solver loaded and under the alarm of conftest.py."""
 
 
 # id -> (files {name: text}, arguments, fragments the one error line must contain)
@@ -72,7 +49,8 @@ BAD: dict[str, tuple[dict[str, str], list[str], list[str]]] = {
     "overflowing_area": ({}, ["simulate", "--set", "accumulator_1.area=1e300"], ["overflow"]),
     "step_beyond_stroke": ({}, ["simulate", "--set", "experiment.step.amplitude=5 m"],
                            ["experiment.step.amplitude", "stroke", "0.05 m"]),
-    "tiny_stroke": ({}, ["simulate", "--set", "piston.stroke=1 um"], ["--set experiment.step.amplitude", "stroke"]),
+    "tiny_stroke": ({}, ["simulate", "--set", "piston.stroke=1 um"], ["--set piston.stroke", "stroke",
+                                                                     "with experiment.step.amplitude"]),
     "square_beyond_stroke": ({}, ["simulate", "-e", "square", "--set", "experiment.square.amplitude=-60 mm"],
                              ["experiment.square.amplitude", "stroke"]),
     "ambient_above_supply": ({}, ["simulate", "--set", "fluid.ambient_pressure=30 MPa"],
@@ -85,12 +63,12 @@ BAD: dict[str, tuple[dict[str, str], list[str], list[str]]] = {
 
 @pytest.mark.parametrize("case", list(BAD))
 def test_bad_input_gives_one_bounded_error_line(case: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
+                                                cli: Runner) -> None:
     files, args, fragments = BAD[case]
     for name, text in files.items():
         (tmp_path / name).write_text(text, encoding="utf-8")
     monkeypatch.chdir(tmp_path)
-    code, out, err = _cli(args, capsys)
+    code, out, err = cli(args)
     lines = err.strip().splitlines()
     assert code == 2, (code, err)
     assert len(lines) == 1 and lines[0].startswith("error: "), err
@@ -100,30 +78,30 @@ def test_bad_input_gives_one_bounded_error_line(case: str, tmp_path: Path, monke
         assert frag in lines[0], (frag, lines[0])
 
 
-def test_long_bad_values_are_cut_in_the_message(capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = _cli(["simulate", "--set", "piston.mass=" + "x" * 5000], capsys)
+def test_long_bad_values_are_cut_in_the_message(cli: Runner) -> None:
+    code, _, err = cli(["simulate", "--set", "piston.mass=" + "x" * 5000])
     assert code == 2 and "piston.mass" in err and "(5000 characters)" in err and len(err) < 400
 
 
-def test_a_byte_order_mark_is_accepted(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_a_byte_order_mark_is_accepted(tmp_path: Path, cli: Runner) -> None:
     path = tmp_path / "bom.toml"
     path.write_bytes("\ufeff[piston]\nmass = 2.5\n".encode())
     assert read_config(str(path)).actuator.piston.mass == 2.5
-    code, out, _ = _cli(["config", "show", str(path)], capsys)
+    code, out, _ = cli(["config", "show", str(path)])
     assert code == 0 and 'mass = "2.5 kg"' in out
 
 
-def test_the_row_limit_can_be_raised_on_purpose(capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_row_limit_can_be_raised_on_purpose(cli: Runner) -> None:
     small = ["--set", "experiment.step.sample_time=1e-7 s"]  # 0.3 s / 1e-7 s = 3e6 rows
-    assert _cli(["config", "show", *small], capsys)[0] == 2
-    code, out, _ = _cli(["config", "show", *small, "--set", "experiment.step.max_rows=4000000"], capsys)
+    assert cli(["config", "show", *small])[0] == 2
+    code, out, _ = cli(["config", "show", *small, "--set", "experiment.step.max_rows=4000000"])
     assert code == 0 and "max_rows = 4000000" in out
     assert h.Step(duration=0.3, sample_time=1e-7, max_rows=4_000_000).rows == 3_000_001
     with pytest.raises(ParameterError, match="limit of 2000000 rows"):
         h.Step(duration=0.3, sample_time=1e-7)
 
 
-def test_accumulators_key_sets_both_everywhere(capsys: pytest.CaptureFixture[str]) -> None:
+def test_accumulators_key_sets_both_everywhere(cli: Runner) -> None:
     cfg = read_config("default", ["accumulators.stiffness=3e5 N/m"])
     assert cfg.actuator.accumulator_1.stiffness == cfg.actuator.accumulator_2.stiffness == 3e5
 

@@ -146,6 +146,14 @@ class Actuator:
         return dataclasses.replace(self, **comps)
 
     @property
+    def start_position(self) -> float:
+        """Where the piston is at t = 0 [m, from mid-stroke]: ``initial.position`` when a given start sets it,
+        else ``piston.initial_position``. The experiments command from here (a step goes to this plus its
+        amplitude), so that the commanded move is the move that starts from the actual position."""
+        ini = self.initial
+        return ini.position if ini.mode == "given" and ini.position is not None else self.piston.initial_position
+
+    @property
     def stall_force(self) -> float:
         """Force at zero velocity with full supply on side 1 and return on side 2 [N]."""
         p, s, a = self.fluid.ambient_pressure, self.supply, self.piston

@@ -170,6 +170,7 @@ class Supply(_Checked):
                 raise ParameterError(
                     self._key(f"supply_pressure_{side}"),
                     f"supply pressure ({ps:g} Pa) must be above return pressure ({pr:g} Pa)",
+                    (self._key(f"return_pressure_{side}"),),
                 )
 
 
@@ -410,7 +411,9 @@ class InitialState(_Checked):
     ``piston.initial_position`` at rest, each chamber at its side's return pressure,
     each accumulator at rest where its spring balances that pressure (seat and stops
     included), the spool at null / every independent valve closed, the valve rates and
-    the integrator state zero.
+    the integrator state zero. The experiments command from the given position: a step
+    of amplitude A goes from ``position`` to ``position + A`` (the position command holds
+    ``position`` until the step), so the move reported is the move commanded.
     """
 
     mode: str = field(default="steady", metadata={"unit": None, "doc": "steady (rest state) or given"})

@@ -114,6 +114,37 @@ class Config:
         """
         return to_toml(self.actuator, self.experiments, self.source, self.spelled)
 
+    def experiment(self, name: str) -> Experiment:
+        """The experiment ``name``, checked for a run of this actuator: its position command within the stroke.
+
+        Only the experiment a command runs is checked (a table it does not run is no reason to refuse it);
+        the error leads with the keys the command line set.
+
+        Parameters
+        ----------
+        name : str
+            ``"step"``, ``"disturbance"`` or ``"square"``.
+
+        Returns
+        -------
+        Experiment
+
+        Raises
+        ------
+        ConfigError
+            A position command beyond an end of the stroke.
+        """
+        exp = self.experiments[name]
+        act = self.actuator
+        try:  # a configured command the piston cannot reach is a mistake (the API allows it, e.g. to saturate)
+            exp.check_reachable(act.start_position, act.piston.stroke)
+        except ParameterError as exc:
+            key = f"experiment.{name}.{exc.key.rsplit('.', 1)[-1]}"
+            err = ConfigError(f"{key}: {exc.message}")
+            err.keys = (key, "piston.stroke", "piston.initial_position", "initial.position")
+            raise _blamed(err, _set_keys(self.overrides), self.origin) from None
+        return exp
+
 
 # --------------------------------------------------------------------------- internals
 
@@ -163,7 +194,34 @@ def _table(value: Any, key: str) -> dict[str, Any]:
 
 def _param_error(exc: ParameterError, section: str) -> ConfigError:
     name = exc.key.split(".")[-1]
-    return ConfigError(f"{section}.{name}: {exc.message}")
+    err = ConfigError(f"{section}.{name}: {exc.message}")
+    err.keys = (f"{section}.{name}", *(f"{section}.{o.split('.')[-1]}" for o in exc.others))
+    return err
+
+
+def _set_keys(overrides: Iterable[str]) -> set[str]:
+    """The configuration keys that ``KEY=VALUE`` overrides set (``accumulators.X`` sets both)."""
+    return {k for k, _ in _both_accumulators(parse_override(s) for s in overrides)}
+
+
+def _blamed(exc: ConfigError, set_keys: set[str], origin: str) -> ConfigError:
+    """``exc`` said where its values came from: led by the keys the command line set, naming the others.
+
+    ``exc.keys`` (if present) lists every key the problem involves, the one it is reported under
+    first and the one it conflicts with second: the error leads with the keys the command line
+    set and names the other of the pair beside them, with the file it came from.
+    """
+    text = str(exc)
+    keys = getattr(exc, "keys", (text.split(":", 1)[0],))
+    given = [k for k in keys if k in set_keys or any(s.startswith(k + ".") for s in set_keys)]
+    file = Path(origin).name if origin else ""
+    if not given:
+        return ConfigError(f"{file}: {text}" if file else text)
+    body = text[len(keys[0]) + 2:] if text.startswith(keys[0] + ": ") else text
+    others = [k for k in keys[:2] if k not in given]  # the pair that conflicts: the other one, from the file
+    beside = "" if not others else f" (with {others[0]}" + (f" as {file} gives it)" if file else ")")
+    return ConfigError(f"{', '.join(given)}: {body}{beside}",  # the API names overrides by their keys
+                       command_line=f"--set {', --set '.join(given)}: {body}{beside}")
 
 
 def _build(cls: type, section: str, table: Mapping[str, Any]) -> Any:
@@ -244,13 +302,7 @@ def config_from_dict(doc: Mapping[str, Any], origin: str = "") -> Config:
                               f"(known: {', '.join(CONFIG_EXPERIMENTS)})")
     for k, cls in CONFIG_EXPERIMENTS.items():
         sec = f"experiment.{k}"
-        experiments[k] = _build(cls, sec, _table(exp_doc.get(k, {}), sec))
-        try:  # a configured command the piston cannot reach is a mistake (the API allows it, e.g. to saturate)
-            experiments[k].check_reachable(actuator.piston.initial_position, actuator.piston.stroke)
-        except ParameterError as exc:
-            err = ConfigError(f"{sec}.{exc.key.rsplit('.', 1)[-1]}: {exc.message}")
-            err.keys = (f"{sec}.{exc.key.rsplit('.', 1)[-1]}", "piston.stroke", "piston.initial_position")
-            raise err from None
+        experiments[k] = _build(cls, sec, _table(exp_doc.get(k, {}), sec))  # reachability: Config.experiment
     return Config(actuator=actuator, experiments=experiments, source=source, origin=origin,
                   spelled=_spelled(doc))
 
@@ -382,21 +434,20 @@ def read_config(path_or_name: str | Path = "default", overrides: Iterable[str] |
     if isinstance(overrides, (str, bytes)):
         raise ConfigError(f"overrides: expected a list of 'KEY=VALUE' strings or a mapping, got the string "
                           f"{shorten(overrides)!r} (write [{shorten(overrides)!r}])")
-    doc, origin = _read_doc(path_or_name)
     ov = tuple(f"{k}={v}" for k, v in overrides.items()) if isinstance(overrides, Mapping) else tuple(overrides)
+    for i, item in enumerate(ov):
+        if not isinstance(item, str):
+            raise ConfigError(f"overrides[{i}]: expected a 'KEY=VALUE' string such as 'piston.mass=2 kg', got "
+                              f"{type(item).__name__} {shorten(repr(item))}")
+    doc, origin = _read_doc(path_or_name)
     try:
         doc = apply_overrides(doc, overrides)
     except ConfigError as exc:
         raise exc if exc.command_line else _in_override(str(exc)) from None
-    where = "" if not origin else f"{Path(origin).name}: "
-    set_keys = {k for k, _ in _both_accumulators(parse_override(s) for s in ov)}
     try:
         cfg = config_from_dict(doc, origin)
     except ConfigError as exc:
-        keys = getattr(exc, "keys", (str(exc).split(":", 1)[0],))  # every key the problem involves
-        if any(k in set_keys or any(s.startswith(k + ".") for s in set_keys) for k in keys):
-            raise _in_override(str(exc)) from None  # the offending value is an override, not the file's
-        raise ConfigError(f"{where}{exc}") from None
+        raise _blamed(exc, _set_keys(ov), origin) from None
     return dataclasses.replace(cfg, overrides=ov)
 
 

@@ -65,13 +65,14 @@ class UserError(HydroactError, ValueError):
 class _KeyedError(UserError):
     """A :class:`UserError` about one named field; ``key`` names it, ``message`` says what is wrong."""
 
-    def __init__(self, key: str, message: str) -> None:
+    def __init__(self, key: str, message: str, others: tuple[str, ...] = ()) -> None:
         super().__init__(f"{key}: {message}")
         self.key = key
         self.message = message
+        self.others = tuple(others)  # further fields the problem involves (a pair that conflicts)
 
-    def __reduce__(self) -> tuple[type, tuple[str, str]]:  # picklable across processes (Dask workers)
-        return type(self), (self.key, self.message)
+    def __reduce__(self) -> tuple[type, tuple[str, str, tuple[str, ...]]]:  # picklable (Dask workers)
+        return type(self), (self.key, self.message, self.others)
 
 
 class UnitError(_KeyedError):

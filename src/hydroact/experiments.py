@@ -10,6 +10,7 @@ actuator force); their validation used a 0.1 Hz square wave.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -24,6 +25,17 @@ __all__ = ["Experiment", "Step", "SquareWave", "Disturbance", "CommandSeries", "
 MAX_ROWS = 2_000_000
 #: Memory of one output row with every state and output, float64 [bytes].
 ROW_BYTES = (L.N_STATES + L.N_OUTPUTS) * 8
+#: Largest share of the machine's memory an output grid may take, however far max_rows is raised
+#: (the result is copied on its way to a table or a file).
+MEMORY_SHARE = 0.25
+
+
+def physical_memory() -> float:
+    """This machine's physical memory [bytes] (infinite where the platform does not tell)."""
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return math.inf
 
 
 def _e(default: float, unit: str, doc: str) -> float:
@@ -46,14 +58,21 @@ class Experiment(_Checked):
         self._positive("duration", "sample_time", "max_rows")
         if self.sample_time > self.duration:
             raise ParameterError(self._key("sample_time"), "must not exceed duration")
+        default = {f.name: f.default for f in fields(self)}["sample_time"]
+        culprit = "sample_time" if self.sample_time != default else "duration"  # name what was changed
+        mb = self.rows * ROW_BYTES / 1e6
         if self.rows > self.max_rows:
-            mb = self.rows * ROW_BYTES / 1e6
-            default = {f.name: f.default for f in fields(self)}["sample_time"]
-            culprit = "sample_time" if self.sample_time != default else "duration"  # name what was changed
             raise ParameterError(self._key(culprit), (
                 f"{self.duration:g} s sampled every {self.sample_time:g} s gives {self.rows:.4g} output rows "
                 f"(about {mb:.3g} MB), above the limit of {self.max_rows} rows; use a larger sample_time or a "
                 f"shorter duration, or raise max_rows on purpose"))
+        memory = physical_memory()
+        if self.rows * ROW_BYTES > MEMORY_SHARE * memory:
+            raise ParameterError(self._key(culprit), (
+                f"{self.duration:g} s sampled every {self.sample_time:g} s gives {self.rows:.4g} output rows "
+                f"(about {mb:.3g} MB), more than {MEMORY_SHARE:.0%} of this machine's memory "
+                f"({memory / 1e9:.3g} GB), whatever max_rows allows; use a larger sample_time or a shorter duration"),
+                (self._key("max_rows"),))
 
     @property
     def rows(self) -> int:
@@ -111,7 +130,12 @@ class Experiment(_Checked):
 
 @dataclass(frozen=True)
 class Step(Experiment):
-    """Position step of ``amplitude`` at ``start_time`` from the initial position."""
+    """Position step of ``amplitude`` at ``start_time`` from the initial position.
+
+    The initial position is where the piston starts (:attr:`Actuator.start_position`: ``initial.position``
+    of a given start, else ``piston.initial_position``): the command holds it until ``start_time`` and
+    then asks for it plus ``amplitude``.
+    """
 
     amplitude: float = _e(0.01, "m", "step size")
     start_time: float = _e(0.0, "s", "time of the step")

@@ -26,6 +26,9 @@ from .model.assembly import Assembled, assemble
 from .result import Result, SimulationError, SolverStats
 from .solver import tolerances
 
+#: Largest step budget of a run (the command line's limit too): the compiled integrator counts in int64.
+MAX_STEPS_LIMIT = 10**12
+
 # the compiled entry points: the ahead-of-time core's when one matches the sources, else numba's (hydroact.aot)
 rodas = aot.lazy("solver.rodas")
 rodas5 = aot.lazy("solver.rodas5")
@@ -108,8 +111,8 @@ class Rodas4:
                        positive=("atol_factor", "first_step", "max_step"), infinite=("max_step",))
         if not (0.0 < self.rtol < 1.0):
             raise ParameterError(f"{name}.rtol", f"must lie in (0, 1), got {self.rtol}")
-        if self.max_steps < 1:
-            raise ParameterError(f"{name}.max_steps", f"must be >= 1, got {self.max_steps}")
+        if not 1 <= self.max_steps <= MAX_STEPS_LIMIT:  # the compiled integrator counts in int64
+            raise ParameterError(f"{name}.max_steps", f"must lie in 1 .. 10^12, got {self.max_steps}")
 
     @property
     def method(self) -> int:
@@ -363,6 +366,15 @@ def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverS
     return y_out, SolverStats(-1, -1, int(nfev), int(njev), f"scipy {opt.method}: reached the end time", wall)
 
 
+def _check_experiment(experiment: object) -> None:
+    """Refuse what is not a runnable experiment: another type, or the bare base class (it commands nothing)."""
+    if not isinstance(experiment, Experiment):
+        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
+    if type(experiment) is Experiment:
+        raise TypeError("experiment must be a Step, SquareWave, Disturbance or CommandSeries; the base class "
+                        "Experiment commands nothing and has no metrics")
+
+
 def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyReference | None = None) -> Result:
     """Simulate ``actuator`` under ``experiment``, starting from its steady state.
 
@@ -387,8 +399,7 @@ def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyR
     """
     if not isinstance(actuator, Actuator):
         raise TypeError(f"actuator must be an Actuator, got {type(actuator).__name__}")
-    if not isinstance(experiment, Experiment):
-        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
+    _check_experiment(experiment)
     solver = _DEFAULT_SOLVER if solver is None else solver
     asm = assemble(actuator, experiment)
     if isinstance(solver, Rodas4):
@@ -440,8 +451,7 @@ def _prepare_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
     solver = Rodas4() if solver is None else solver
     if not isinstance(solver, Rodas4) or isinstance(solver, Ros34PW2):
         raise TypeError("simulate_batch runs the compiled Rodas4, Tsit5Rodas4 and Rodas5P solvers only")
-    if not isinstance(experiment, Experiment):  # as simulate(): a wrong type is the caller's error, not a point's
-        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
+    _check_experiment(experiment)  # as simulate(): a wrong type is the caller's error, not a point's
     if isinstance(actuators, Actuator) or not all(isinstance(a, Actuator) for a in actuators):
         raise TypeError("actuators must be a list of Actuator")
     asms: list[Assembled | None] = []

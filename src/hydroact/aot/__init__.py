@@ -13,7 +13,10 @@ numpy installations, the Python ABI, the ``NUMBA_*`` environment and the CPU as 
 sees it (name, features and target triple, which the build passes to the compiler, so that
 the core's machine code is the JIT's: results are equal bit for bit). A core folder holds
 the extension, named for its key, and a manifest with the key and the extension's SHA-256;
-a folder whose manifest or file does not match (stale, damaged, half written) is ignored.
+a folder whose manifest or file does not match (stale, damaged, half written) is ignored. The
+manifest carries a SHA-256 of its own content, and the constants it records must equal the ones
+the JIT's modules define (read from their sources, which the key covers, without importing them):
+a manifest edited by hand or damaged never steers a run.
 
 Everything goes through :func:`lazy`: ``lazy("solver.rodas")`` stands for
 :mod:`hydroact.solver.rodas`. With a matching core, the names the core exports (entry points
@@ -26,10 +29,12 @@ with arrays of another type or layout than the core was built for runs the JIT f
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib
 import json
 import os
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -41,14 +46,14 @@ import numpy as np
 from ..jitcache import COMPILED_MODULES, sources_digest
 
 __all__ = ["ENV_OFF", "EXPORTED_SOURCES", "LazyModule", "active", "cache_root", "core", "core_dir", "core_key",
-           "disabled", "find_core", "lazy", "module_name"]
+           "disabled", "find_core", "lazy", "manifest_digest", "module_name", "source_constants"]
 
 #: Environment variable that turns the ahead-of-time core off (any value but "", "0").
 ENV_OFF = "HYDROACT_NO_AOT"
 #: Sources whose content the core's key covers, relative to the package.
 EXPORTED_SOURCES = (*COMPILED_MODULES, "aot/__init__.py", "aot/build.py", "aot/exports.py")
-#: Version of the folder layout and manifest.
-LAYOUT = 1
+#: Version of the folder layout and manifest (2: the manifest checksums itself).
+LAYOUT = 2
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 _MANIFEST = "manifest.json"
@@ -196,8 +201,12 @@ class Core:
         self.module = module
         self.folder = folder
         self.manifest = manifest
-        self.constants: dict[str, dict[str, Any]] = {m: {k: _decode(v) for k, v in c.items()}
-                                                      for m, c in manifest["constants"].items()}
+        self.constants: dict[str, dict[str, Any]] = _constants_of(manifest)
+
+
+def _constants_of(manifest: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The constants a manifest records, decoded: module -> name -> value."""
+    return {m: {k: _decode(v) for k, v in c.items()} for m, c in manifest["constants"].items()}
 
 
 def _decode(value: Any) -> Any:
@@ -205,6 +214,78 @@ def _decode(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: v for k, v in value["dict"]}
     return value
+
+
+def manifest_digest(manifest: dict[str, Any]) -> str:
+    """SHA-256 of a manifest's content, every entry but ``manifest_sha256`` itself (keys sorted).
+
+    Parameters
+    ----------
+    manifest : dict
+        A core's manifest.
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
+    body = {k: v for k, v in manifest.items() if k != "manifest_sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True).encode()).hexdigest()
+
+
+def _source_value(text: str, name: str, depth: int = 0) -> Any:
+    """Value of the module-level constant ``name`` as the source ``text`` assigns it (literals and other constants)."""
+    m = re.search(rf"^{re.escape(name)}\s*(?::[^=\n]*)?=", text, re.M)
+    if m is None or depth > 8:
+        raise LookupError(name)
+    lines = text[m.start():].splitlines()
+    for n in range(1, min(len(lines), 80) + 1):  # the shortest run of lines that parses is the statement
+        try:
+            stmt = ast.parse("\n".join(lines[:n])).body[0]
+            break
+        except SyntaxError:
+            continue
+    else:
+        raise LookupError(name)
+    if not isinstance(stmt, (ast.Assign, ast.AnnAssign)) or stmt.value is None:
+        raise LookupError(name)
+    env = {node.id: _source_value(text, node.id, depth + 1) for node in ast.walk(stmt.value)
+           if isinstance(node, ast.Name)}
+    return eval(compile(ast.Expression(stmt.value), name, "eval"), {"__builtins__": {}}, env)
+
+
+def source_constants(root: Path = _PACKAGE) -> dict[str, dict[str, Any]]:
+    """The constants of :data:`CONSTANTS` as the JIT's modules under ``root`` define them, read from the sources.
+
+    Parameters
+    ----------
+    root : Path
+        Package folder.
+
+    Returns
+    -------
+    dict
+        module -> name -> value.
+
+    Raises
+    ------
+    LookupError
+        A constant that is not a plain assignment of literals and other constants.
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for mod, names in CONSTANTS.items():
+        text = (Path(root) / (mod.replace(".", "/") + ".py")).read_text(encoding="utf-8")
+        out[mod] = {n: _source_value(text, n) for n in names}
+    return out
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Equal with equal types all the way down (``True`` is not ``1``, ``1.0`` is not ``1``)."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    return bool(a == b)
 
 
 def find_core(root: Path = _PACKAGE, folder: Path | None = None) -> Core | None:
@@ -226,8 +307,11 @@ def find_core(root: Path = _PACKAGE, folder: Path | None = None) -> Core | None:
         key = core_key(root)
         where = core_dir(key, folder)
         manifest = json.loads((where / _MANIFEST).read_text(encoding="utf-8"))
-        if not (isinstance(manifest, dict) and manifest.get("layout") == LAYOUT and manifest.get("key") == key):
+        if not (isinstance(manifest, dict) and manifest.get("layout") == LAYOUT and manifest.get("key") == key
+                and manifest.get("manifest_sha256") == manifest_digest(manifest)):
             return None
+        if not _same(_constants_of(manifest), source_constants(root)):
+            return None  # the adapters would read other constants than the JIT's: never
         name = module_name(key)
         path = where / manifest["file"]
         if path.name != manifest["file"] or not path.name.startswith(name + "."):

@@ -32,7 +32,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import CONSTANTS, LAYOUT, cache_root, core_dir, core_key, find_core, module_name
+from . import CONSTANTS, LAYOUT, cache_root, core_dir, core_key, find_core, manifest_digest, module_name
 
 __all__ = ["KEEP", "NO_COMPILER", "BuildError", "Built", "build", "compiler_available", "main", "prune"]
 
@@ -202,6 +202,7 @@ def build(folder: Path | None = None, force: bool = False) -> Built:
         manifest = {"layout": LAYOUT, "key": key, "file": ext[0].name,
                     "sha256": hashlib.sha256(ext[0].read_bytes()).hexdigest(), "constants": info["constants"],
                     "cpu": info["cpu"], "python": sys.version}
+        manifest["manifest_sha256"] = manifest_digest(manifest)
         (tmp / _INFO).unlink()
         (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1), encoding="utf-8")
         if dest.exists():  # forced, or damaged: out of the way (a running process keeps its open file)

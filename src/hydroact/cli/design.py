@@ -135,7 +135,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     announce_compilation()
     grid = stiffness_grid(kmin, kmax, points)
     res = design_compliance(cfg.actuator, rmax, fmax, args.priority, grid,
-                            step=cfg.experiments["step"], disturbance=cfg.experiments["disturbance"],
+                            step=cfg.experiment("step"), disturbance=cfg.experiment("disturbance"),
                             max_overshoot=max_os, max_settling_time=max_ts, require_settled=not args.allow_unsettled,
                             min_damping_ratio=zeta,
                             rtol=args.rtol)

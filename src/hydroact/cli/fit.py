@@ -66,6 +66,9 @@ def register(sub: Any) -> None:
     p.add_argument("--f-scale", type=float, default=1.0, help="residual size (in weights) for a robust loss")
     p.add_argument("--starts", type=int, default=1, help="number of starts (extra ones spread over the bounds)")
     p.add_argument("--seed", type=int, default=0, help="seed of the extra starts")
+    p.add_argument("--max-evaluations", type=int, default=200, metavar="N",
+                   help="residual evaluations per start (default 200, at most 100000); a start that needs more "
+                        "is refused as not converged")
     p.add_argument("--initial", choices=("steady", "data", "config"), default="steady",
                    help="where each run starts: at rest at the measured first position (default; for data recorded "
                         "from rest), from the state measured in the first samples (data: position, velocity, "
@@ -192,7 +195,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     sets = []
     for i, (f, cfg) in enumerate(zip(files, configs)):
         data = read_data(f, nan=args.nan)
-        exp = None if args.experiment is None else cfg.experiments[args.experiment]
+        exp = None if args.experiment is None else cfg.experiment(args.experiment)
         sets.append(FitSet(data, cfg.actuator, experiment=exp, channels=channels,
                            noise={c: v for c, v in noise.items() if c in data.channels},
                            lags={c: v for c, v in lags.items() if c in data.channels},
@@ -202,7 +205,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
     free = [parse_free(s, configs[0].actuator) for s in args.free]
     options = FitOptions(weighting=args.weighting, loss=args.loss, f_scale=args.f_scale, starts=args.starts,
                          seed=args.seed, initial=args.initial, initial_samples=args.initial_samples,
-                         jacobian=args.jacobian,
+                         jacobian=args.jacobian, max_evaluations=args.max_evaluations,
                          progress=_progress(args.json))
     result = fit(sets[:n_fit], free, options)
     if not args.json:

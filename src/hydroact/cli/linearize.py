@@ -181,7 +181,7 @@ def cmd_linearize(args: argparse.Namespace) -> int:
     act = cfg.actuator
     if args.at_time is not None:
         t = parse_value(args.at_time, "s", "--at-time")
-        exp = cfg.experiments[args.experiment]
+        exp = cfg.experiment(args.experiment)
         if not 0.0 <= t <= exp.duration:
             raise UserError(f"--at-time: {t:g} s lies outside the {args.experiment} experiment "
                             f"(0 .. {exp.duration:g} s)")

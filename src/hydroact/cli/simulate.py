@@ -202,7 +202,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     solver = _solver(args.solver, _rtol(args.rtol), args.max_steps)
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
-    exp = cfg.experiments[args.experiment]
+    exp = cfg.experiment(args.experiment)
     prepare_out(args.out, args.overwrite)
     watch = announce_compilation(uses_core=type(solver) in (Rodas4, Tsit5Rodas4, Rodas5P))  # what the core holds
     try:

@@ -15,6 +15,7 @@ from .common import (
     add_set_argument,
     add_source_arguments,
     announce_compilation,
+    positive_int,
     prepare_out,
     resolve_source,
 )
@@ -23,6 +24,8 @@ __all__ = ["cmd_stability", "register"]
 
 # the names of hydroact.linear.stability.CONTROLLER_CHOICES, here so that building the parser imports nothing heavy
 CONTROLLER_CHOICES = ("fixed_area", "pressure_compensated", "flow_matched", "proportional")
+#: Default largest map (points per controller): 316 x 316, about half a GB and a minute or two.
+MAX_MAP_POINTS = 100_000
 
 _DESCRIPTION = """\
 Closed-loop stability about the steady operating point over a 2-D grid of two
@@ -53,6 +56,9 @@ def register(sub: Any) -> None:
     p.add_argument("--controllers", default="fixed_area,pressure_compensated", metavar="NAMES",
                    help=f"comma-separated, from {', '.join(CONTROLLER_CHOICES)} (default fixed_area,"
                         "pressure_compensated); the gains of the configuration are kept")
+    p.add_argument("--max-points", type=positive_int("--max-points"), default=MAX_MAP_POINTS, metavar="N",
+                   help=f"refuse maps of more points (default {MAX_MAP_POINTS}; a map holds about 5 kB per point in "
+                        "memory and takes about 1 ms per point and controller); raise it on purpose")
     add_set_argument(p)
     add_out_arguments(p, "stability_map.png, stability.csv and summary.json")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object, nothing else")
@@ -87,9 +93,9 @@ def cmd_stability(args: argparse.Namespace) -> int:
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
     try:
-        cfg, specs = resolve_params(source, args.overrides, [args.x, args.y], cfg)
+        cfg, specs = resolve_params(source, args.overrides, [args.x, args.y], cfg, max_points=args.max_points)
     except SweepError as exc:  # the sweep's wording names --param; here the flags are --x and --y
-        msg = str(exc)
+        msg = str(exc).replace("the sweep has", "the map has")
         for flag, text in (("--x", args.x), ("--y", args.y)):
             msg = msg.replace(f"--param {text!r}", f"{flag} {text!r}")
         raise UserError(msg) from None
@@ -101,8 +107,6 @@ def cmd_stability(args: argparse.Namespace) -> int:
     sx, sy = specs
     prepare_out(args.out, args.overwrite)
     announce_compilation()
-    if len(sx.values or ()) * len(sy.values or ()) > 1_000_000:
-        raise UserError("the map has more than a million points per controller")
     smap = stability_map(cfg.actuator, sx.key, sx.values, sy.key, sy.values, names)
     import dataclasses
 

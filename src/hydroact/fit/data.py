@@ -56,6 +56,10 @@ CHANNELS: dict[str, str] = {
 #: Channels that are inputs of the experiment, never fitted.
 COMMANDS = ("x_command", "force_command")
 _ALIASES = {"time": "t", "position": "x", "velocity": "v", "force": "force_actuator", "u": "valve_command"}
+#: Largest magnitude of a sample by SI unit, far beyond any hydraulic actuator (1 km, 10 km/s, 10 GPa,
+#: 10 GN, a valve command of 1e6, 30 years): past it a sample is corrupt or its unit wrong, and its
+#: square would overflow the fit's sums.
+MAX_MAGNITUDE = {"m": 1e3, "m/s": 1e4, "Pa": 1e10, "N": 1e10, "": 1e6, "s": 1e9}
 _HEADER = re.compile(r"^\s*(?P<name>[^\[\]]*?)\s*(?:\[(?P<unit>[^\[\]]*)\])?\s*$")
 _DIMENSIONLESS = ("", "-", "1")
 
@@ -199,8 +203,13 @@ def _factor(unit: str, si: str, key: str) -> float:
 def _read_sidecar(path: Path) -> tuple[dict[str, Any], Path | None]:
     for side in (path.with_name(path.name + ".toml"), path.with_suffix(".toml")):
         if side.exists() and side != path:
-            try:
-                return tomllib.loads(side.read_text(encoding="utf-8")), side
+            try:  # utf-8-sig: a byte order mark is accepted, as in configuration files
+                return tomllib.loads(side.read_text(encoding="utf-8-sig")), side
+            except OSError as exc:
+                raise DataError(f"cannot read {str(side)!r}: {exc.strerror or exc}") from None
+            except UnicodeDecodeError as exc:
+                raise DataError(f"{side}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the sidecar as "
+                                "UTF-8") from None
             except tomllib.TOMLDecodeError as exc:
                 raise DataError(f"{side}: malformed TOML: {exc}") from None
     return {}, None
@@ -222,13 +231,28 @@ def _column_specs(columns: list[str], sidecar: Mapping[str, Any], src: str) -> d
         if decl == "ignore":
             continue
         channel = _channel_name(head)
+        side_unit = None
         if isinstance(decl, dict):
-            channel = _channel_name(str(decl.get("channel", head)))
-            unit = decl.get("unit", unit)
+            extra = sorted(set(decl) - {"channel", "unit"})
+            if extra:
+                raise DataError(f"{src}: sidecar [columns] {col!r}: unknown key {extra[0]!r} (known: channel, unit)")
+            if not isinstance(decl.get("channel", head), str):
+                raise DataError(f"{src}: sidecar [columns] {col!r}: channel must be a string, got "
+                                f"{decl['channel']!r}")
+            channel = _channel_name(decl.get("channel", head))
+            side_unit = decl.get("unit")
         elif isinstance(decl, str):
-            unit = decl
+            side_unit = decl
         elif decl is not None:
             raise DataError(f"{src}: sidecar [columns] {col!r}: expected a unit string, 'ignore' or a table")
+        if side_unit is not None:
+            if not isinstance(side_unit, str):
+                raise DataError(f"{src}: sidecar [columns] {col!r}: unit must be a string such as \"mm\", got "
+                                f"{type(side_unit).__name__} {side_unit!r}")
+            if unit is not None and unit.strip() != side_unit.strip():
+                raise DataError(f"{src}: column {str(col)!r}: the header says [{unit.strip()}], the sidecar unit "
+                                f"{side_unit.strip()!r}; give the unit in one place")
+            unit = side_unit
         if channel not in CHANNELS:
             raise DataError(f"{src}: column {str(col)!r}: unknown channel {channel!r} (known: "
                             f"{', '.join(CHANNELS)}; declare it as \"ignore\" in the sidecar to skip it)")
@@ -285,6 +309,20 @@ def _numeric(raw: Any, col: str, src: str, line_offset: int | None) -> np.ndarra
     return arr
 
 
+def _check_magnitude(arr: np.ndarray, raw: np.ndarray, col: str, channel: str, src: str,
+                     line_offset: int | None) -> None:
+    """Refuse a sample beyond :data:`MAX_MAGNITUDE` for its channel, naming its row and line."""
+    si = CHANNELS[channel]
+    with np.errstate(invalid="ignore"):
+        far = np.abs(arr) > MAX_MAGNITUDE[si]
+    if far.any():
+        i = int(np.nonzero(far)[0][0])
+        unit = f" {si}" if si else ""
+        raise DataError(f"{src}: column {col!r}{_where(src, i + 1, line_offset)}: {float(raw[i])!r} is "
+                        f"{arr[i]:.4g}{unit}, beyond any actuator (|{channel}| <= {MAX_MAGNITUDE[si]:g}{unit}): a corrupt sample or a "
+                        "wrong unit")
+
+
 def _fill_gaps(arr: np.ndarray, t: np.ndarray, col: str, src: str, nan: str, line_offset: int | None) -> np.ndarray:
     gaps = np.isnan(arr)
     if not gaps.any():
@@ -323,6 +361,7 @@ def _build(frame: Any, src: str, sidecar: Mapping[str, Any], calibration: Mappin
         i = int(np.nonzero(np.isnan(t_raw))[0][0])
         raise DataError(f"{src}: column {tcol!r}{_where(src, i + 1, line_offset)}: missing time")
     t = t_raw * _factor(specs[tcol][1], "s", f"{src}: column {tcol!r}")
+    _check_magnitude(t, t_raw, tcol, "t", src, line_offset)
     dt = np.diff(t)
     if (dt <= 0).any():
         i = int(np.nonzero(dt <= 0)[0][0]) + 1
@@ -336,10 +375,12 @@ def _build(frame: Any, src: str, sidecar: Mapping[str, Any], calibration: Mappin
     for col, (ch, unit) in specs.items():
         if ch == "t":
             continue
-        arr = _numeric(frame[col].to_numpy(), col, src, line_offset)
-        arr = _fill_gaps(arr, t, col, src, nan, line_offset) * _factor(unit, CHANNELS[ch], f"{src}: column {col!r}")
+        raw = _numeric(frame[col].to_numpy(), col, src, line_offset)
+        arr = _fill_gaps(raw, t, col, src, nan, line_offset) * _factor(unit, CHANNELS[ch], f"{src}: column {col!r}")
         gain, offset = cal.get(ch, (1.0, 0.0))
-        channels[ch] = gain * arr + offset
+        with np.errstate(over="ignore", invalid="ignore"):
+            channels[ch] = gain * arr + offset
+        _check_magnitude(channels[ch], raw, col, ch, src, line_offset)
         units[ch] = unit
     for ch in cal:
         if ch not in channels:

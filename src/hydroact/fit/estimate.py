@@ -44,6 +44,15 @@ __all__ = ["FitOptions", "FitResult", "ParameterEstimate", "Validation", "fit", 
 UNIDENTIFIABLE = 1e-3
 #: ... and below which it is determined only poorly (correlations above ~0.99995 or so).
 POORLY_IDENTIFIED = 1e-2
+#: Most starts of one fit: each costs a full optimisation (tens to hundreds of simulations).
+MAX_STARTS = 1000
+#: Most residual evaluations per start.
+MAX_EVALUATIONS = 100_000
+#: Largest half-width of a 95 % interval in a log coordinate (a factor e^50 ~ 5e21 either way): wider
+#: is no interval, the data do not determine the parameter.
+MAX_LOG_HALF_WIDTH = 50.0
+#: ... and in a linear coordinate, in ranges of the bounds.
+MAX_LINEAR_HALF_WIDTH = 1e6
 
 
 @dataclass(frozen=True)
@@ -108,6 +117,11 @@ class FitOptions:
         for name in ("starts", "max_evaluations", "initial_samples", "f_scale", "fd_step"):
             if not getattr(self, name) > 0:
                 raise FitError(f"{name} must be positive, got {getattr(self, name)!r}")
+        for name, most in (("starts", MAX_STARTS), ("max_evaluations", MAX_EVALUATIONS)):
+            if getattr(self, name) > most:
+                raise FitError(f"{name}: at most {most} (each one costs simulations), got {getattr(self, name)!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or not 0 <= self.seed < 2**63:
+            raise FitError(f"seed must be an integer from 0 to 2^63 - 1, got {self.seed!r}")
         if self.initial not in INITIAL_MODES:
             raise FitError(f"initial must be one of {', '.join(INITIAL_MODES)}, got {self.initial!r}")
 
@@ -305,9 +319,16 @@ def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | Non
     if not free:
         raise FitError("no free parameter (give at least one --free KEY=LOWER:START:UPPER)")
     keys = [fp.key for fp in free]
+    sets_by: dict[str, str] = {}
     for k in keys:
         if keys.count(k) > 1:
             raise FitError(f"--free {k}: given twice")
+        name = k.partition(".")[2]  # accumulators.FIELD frees both accumulators' field (as in sweeps)
+        for target in ([f"accumulator_1.{name}", f"accumulator_2.{name}"] if k.startswith("accumulators.") else [k]):
+            if target in sets_by:
+                raise FitError(f"--free {k}: frees {target}, which --free {sets_by[target]} frees already; "
+                               "free each parameter once")
+            sets_by[target] = k
     t_start = time.perf_counter()
     lag_keys = tuple(fp.key[4:] for fp in free if fp.key.startswith("lag."))
     prepared = [prepare(fs, options.weighting, options.initial, options.interpolation, lag_keys,
@@ -337,7 +358,19 @@ def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | Non
         if best is None or sol.cost < best.cost:
             best = sol
     assert best is not None
+    _check_converged(problem, best, len(start_costs))
     return _summarise(problem, best, start_costs, options, time.perf_counter() - t_start)
+
+
+def _check_converged(problem: Problem, sol: Any, n_starts: int) -> None:
+    """Refuse a best start that stopped before converging: its point is no estimate."""
+    if sol.status > 0 and math.isfinite(sol.cost):
+        return
+    where = "" if n_starts == 1 else f" (the best of {n_starts} starts)"
+    last = f"; last failure: {problem.failures[-1]}" if problem.failures else ""
+    raise FitError(f"the fit did not converge{where}: {sol.message} (cost {sol.cost:.6g} after {sol.nfev} "
+                   f"evaluations); no estimate is given: allow more evaluations (--max-evaluations), narrow the "
+                   f"bounds or check the data{last}")
 
 
 def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: FitOptions,
@@ -364,9 +397,17 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
     t_crit = float(stats.t.ppf(0.975, dof))
     values = problem.values(z)
     params: list[ParameterEstimate] = []
+    unbounded: set[int] = set()
     for i, (fp, owner) in enumerate(problem.coords):
         var = cov[i, i]
         se = ci_lo = ci_hi = None
+        half = t_crit * math.sqrt(max(var, 0.0)) if math.isfinite(var) else 0.0
+        if half > (MAX_LOG_HALF_WIDTH if fp.log else MAX_LINEAR_HALF_WIDTH * (hi[i] - lo[i])):
+            span = f"a factor of e^{half:.3g}" if fp.log else f"{half / (hi[i] - lo[i]):.3g} times the bounds' range"
+            warnings.append(f"not identifiable: {problem.names[i]} is not determined by the data (its 95 % interval "
+                            f"would span {span} either way)")
+            unbounded.add(i)
+            var = math.nan
         if math.isfinite(var):
             sez = math.sqrt(max(var, 0.0))
             ci_lo, ci_hi = fp.from_internal(z[i] - t_crit * sez), fp.from_internal(z[i] + t_crit * sez)
@@ -388,6 +429,11 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
             warnings.append(f"{problem.names[i]}: its 95 % interval reaches past the {side} bound; the bound, "
                             "not only the data, limits the estimate: widen the bounds to trust the interval")
     phys = [i for i in range(n_par) if not problem.is_start(i)]
+    if unbounded.issuperset(phys):
+        spacing = ", ".join(f"{ps.label}: {ps.data.sample_time:.4g} s" for ps in problem.sets if ps.data is not None)
+        raise FitError(f"the data determine none of the free parameters ({', '.join(problem.names[i] for i in phys)}): "
+                       "every 95 % interval is unbounded, the measured response does not depend on them; are the "
+                       f"data sampled fast enough to see the response (sample spacing {spacing or 'unknown'})?")
     start_params = [params[i] for i in range(n_par) if problem.is_start(i)]
     params = [params[i] for i in phys]
     cov = cov[np.ix_(phys, phys)]

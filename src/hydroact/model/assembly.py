@@ -310,7 +310,7 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
     Assembled
     """
     parts = _actuator_parts(act)
-    x0 = act.piston.initial_position
+    x0 = act.start_position  # a given start commands from where the piston is, as a steady one does
     p = parts.params.copy()
     if exp.prescribed_motion:
         p[L.K_PRESCRIBED] = 1.0

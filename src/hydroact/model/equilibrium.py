@@ -460,7 +460,7 @@ def given_state(act: Actuator) -> np.ndarray:
     """
     ini, s = act.initial, act.supply
     y = np.zeros(L.N_STATES)
-    y[L.X] = act.piston.initial_position if ini.position is None else ini.position
+    y[L.X] = act.start_position
     y[L.V] = ini.velocity
     y[L.P1] = s.return_pressure_1 if ini.p1 is None else ini.p1
     y[L.P2] = s.return_pressure_2 if ini.p2 is None else ini.p2

@@ -54,17 +54,17 @@ class PaperContext:
     @property
     def step(self) -> Step:
         """The configuration's step experiment."""
-        return self.config.experiments["step"]
+        return self.config.experiment("step")
 
     @property
     def disturbance(self) -> Disturbance:
         """The configuration's disturbance experiment."""
-        return self.config.experiments["disturbance"]
+        return self.config.experiment("disturbance")
 
     @property
     def square(self) -> SquareWave:
         """The configuration's square-wave experiment."""
-        return self.config.experiments["square"]
+        return self.config.experiment("square")
 
     def with_accumulators(self) -> tuple[Actuator, str]:
         """The actuator with accumulators (its own, or 2e5 N/m springs if it has none) and a note saying which.

@@ -178,7 +178,7 @@ def _prepare_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: 
     points: list[tuple[Any, dict[str, Any]] | None] = []
     for r in range(n):
         try:
-            points.append(apply_point(cfg, keys, values[r], task["integer_keys"]))
+            points.append(apply_point(cfg, keys, values[r], task["integer_keys"], task["experiments"]))
         except Exception as exc:  # a non-physical sampled value fails its point only
             points.append(None)
             reasons[r].append(f"parameters: {_message(exc)}")
@@ -195,7 +195,7 @@ def _prepare_chunk(task: ChunkTask, chunk_id: int, indices: np.ndarray, values: 
             if text is None:
                 text = shown[id(exp)] = repr(exp)
             # simulate_batch needs one experiment and one command table (initial position) per call
-            by_key.setdefault((text, repr(act.piston.initial_position)), []).append(r)
+            by_key.setdefault((text, repr(act.start_position)), []).append(r)
         for rows in by_key.values():
             g = _Group(name, rows, [points[r][0] for r in rows], points[rows[0]][1][name])  # type: ignore[index]
             try:

@@ -183,14 +183,16 @@ def _unsweepable(key: str) -> str | None:
 
 def _check_value(cfg: Config, key: str, si: float, integer: bool) -> None:
     """Raise ParameterError if the SI value ``si`` is not allowed for ``key``."""
-    apply_point(cfg, (key,), (si,), {key} if integer else ())
+    parts = key.split(".")
+    apply_point(cfg, (key,), (si,), {key} if integer else (), parts[1:2] if parts[0] == "experiment" else ())
 
 
 def apply_point(cfg: Config, keys: Sequence[str], values: Sequence[float],
-                integer_keys: Iterable[str] = ()) -> tuple[Any, dict[str, Any]]:
+                integer_keys: Iterable[str] = (), run: Iterable[str] | None = None) -> tuple[Any, dict[str, Any]]:
     """The actuator and experiments of ``cfg`` with ``keys`` set to the SI ``values``.
 
-    Keys in ``integer_keys`` get ``int`` values. Raises
+    Keys in ``integer_keys`` get ``int`` values. The position commands of the experiments in
+    ``run`` (default: all) must lie within the stroke. Raises
     :class:`~hydroact.components.ParameterError` for a non-physical value.
     """
     act_values: dict[str, Any] = {}
@@ -211,12 +213,12 @@ def apply_point(cfg: Config, keys: Sequence[str], values: Sequence[float],
         # as when a configuration is loaded: a point whose position command lies beyond its own
         # stroke fails (jointly swept stroke and amplitude can make a combination that no single
         # swept value shows)
-        for exp in exps.values():
-            exp.check_reachable(act.piston.initial_position, act.piston.stroke)
+        for name in exps if run is None else run:
+            exps[name].check_reachable(act.start_position, act.piston.stroke)
     return act, exps
 
 
-_MOVES_COMMAND_LIMITS = frozenset({"piston.stroke", "piston.initial_position"})
+_MOVES_COMMAND_LIMITS = frozenset({"piston.stroke", "piston.initial_position", "initial.position"})
 
 
 def _to_si(spec: ParamSpec, item: str, unit: str, is_int: bool) -> float:

@@ -58,7 +58,7 @@ def spot_check(plan: SweepPlan, n: int, seed: int = 0, factor: float = 0.1) -> p
     for i in chosen:
         values = {k: float(plan.points[i, j]) for j, k in enumerate(plan.keys)}
         try:
-            act, exps = apply_point(plan.config, plan.keys, plan.points[i], integer_keys)
+            act, exps = apply_point(plan.config, plan.keys, plan.points[i], integer_keys, plan.experiments)
         except Exception as exc:  # a non-physical sampled value: the sweep reports it as failed too
             rows += [{"point": int(i), **values, "experiment": name, "max_change": math.nan, "worst_metric": "",
                       "error": f"parameters: {exc}"} for name in plan.experiments]

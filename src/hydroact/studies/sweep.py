@@ -201,11 +201,15 @@ def plan_sweep(config: str | Path = "default", params: Sequence[str | ParamSpec]
         raise SweepError(f"--sampling must be one of {', '.join(SAMPLING_METHODS)}, got {sampling!r}")
     if isinstance(max_points, bool) or not isinstance(max_points, (int, np.integer)) or max_points < 1:
         raise SweepError(f"--max-points must be an integer >= 1, got {max_points!r}")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        raise SweepError(f"--seed must be an integer from 0 to 2^63 - 1, got {seed!r}")
     exps = _experiments(experiments)
     source = str(config)
     parsed = [parse_param(p) if isinstance(p, str) else p for p in params]
     check_point_count(parsed, samples, int(max_points))  # before any value is built
     cfg, specs = resolve_params(source, list(overrides), parsed, max_points=int(max_points))
+    for name in exps:  # the base configuration's commands within its stroke, for the experiments that run
+        cfg.experiment(name)
     points = generate_points(specs, samples, sampling, seed, max_points=int(max_points))
     return SweepPlan(config=cfg, source=source, overrides=tuple(overrides), specs=tuple(specs), points=points,
                      experiments=exps, samples=samples, sampling=sampling, seed=int(seed),
