@@ -13,12 +13,14 @@ import dataclasses
 import json
 import math
 import signal
+from pathlib import Path
 
+import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
-from hydroact import Actuator, Step, simulate
+from hydroact import Actuator, InitialState, Step, simulate
 from hydroact.cli import main
 from hydroact.config import COMPONENTS, CONFIG_EXPERIMENTS
 from hydroact.controllers import FixedAreaController
@@ -40,7 +42,7 @@ def _fields() -> dict[str, object]:
 
 _DEFAULTS = _fields()
 _KEYS = sorted([*_DEFAULTS, "accumulators.stiffness", "accumulators.area", "accumulator_1.present",
-                "accumulator_2.present", "name", "controller.type", "controller.law"])
+                "accumulator_2.present", "name", "controller.type", "controller.law", "initial.mode"])
 _NUMERIC = sorted(k for k, v in _DEFAULTS.items() if isinstance(v, float) and not isinstance(v, bool))
 _UNITS = ["", " kg", " g", " MPa", " bar", " psi", " mm", " um", " m", " cm^2", " N/m", " kN", " s", " ms",
           " Hz", " rad/s", " L/min", " kg/m^3", " klogram", " (km/m)^99999", " m^(2^3)", " 1/s", " degC"]
@@ -52,7 +54,7 @@ _NUMBERS = st.one_of(
 _HOSTILE = st.one_of(
     st.builds(lambda n, u: f"{n}{u}", _NUMBERS, st.sampled_from(_UNITS)),
     _NUMBERS.map(str),
-    st.sampled_from(["true", "false", "none", "unset", '"fixed_area"', '"independent_area"', "flow_matched",
+    st.sampled_from(["true", "false", "none", "unset", '"fixed_area"', '"independent_area"', "flow_matched", "given",
                      "1" * 5000, "x" * 3000, "[1, 2]", "{a = 1}", "nan", "inf", "-inf", ""]),
     st.text(max_size=12),
 )
@@ -71,7 +73,8 @@ def _command(draw: st.DrawFn) -> list[str]:
     sets = draw(st.lists(_OVERRIDE, min_size=1, max_size=3))
     args = ["simulate", "--json"] if draw(st.integers(0, 4)) else ["config", "show"]
     if args[0] == "simulate":
-        args += ["--experiment", draw(st.sampled_from(["step", "step", "disturbance", "disturbance", "ramp"]))]
+        exps = ["step", "step", "disturbance", "disturbance", "square", "ramp"]
+        args += ["--experiment", draw(st.sampled_from(exps))]
         if draw(st.integers(0, 9)) == 0:
             args += ["--max-steps", draw(st.sampled_from(["0", "1", "50", "1e3", "-3", "x", "100000"]))]
         if draw(st.integers(0, 9)) == 0:
@@ -122,3 +125,155 @@ def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixtu
         assert code == 2, (args, code, err)
         assert len(lines) == 1 and lines[0].startswith("error: "), (args, err)
         assert len(lines[0]) < 1200, (args, len(lines[0]))
+
+
+# ----------------------------------------------------------------------------- measured data and fits
+
+_RIG = Path(__file__).resolve().parent.parent / "examples" / "fit" / "rig_step_rigid.csv"
+_CELLS = st.one_of(_NUMBERS.map(str), st.sampled_from(["", " ", "x", "1e300", "-1e300", "1e-300", "nan", "inf",
+                                                       "1,5", '"2"', "0x10", "1e309"]))
+_SIDECAR_UNITS = st.one_of(st.sampled_from(['"mm"', '"m"', '"um"', '"bar"', '"s"', '"ms"', "5", "true", "[1]",
+                                            '"kg"', '""', '"(km/m)^99999"', "{ a = 1 }"]), _HOSTILE.map(repr))
+_SIDECAR_TEXT = st.one_of(
+    st.builds(lambda col, unit: f'[columns]\n"{col}" = {unit}\n',
+              st.sampled_from(["x [mm]", "t [s]", "p1 [bar]", "x_command [mm]", "nope"]), _SIDECAR_UNITS),
+    st.builds(lambda col, unit: f'[columns]\n"{col}" = {{ channel = "x", unit = {unit} }}\n',
+              st.sampled_from(["x [mm]", "p2 [bar]"]), _SIDECAR_UNITS),
+    st.builds(lambda ch, v: f"[calibration.{ch}]\noffset = {v}\n", st.sampled_from(["p1", "x", "t", "zz"]),
+              _SIDECAR_UNITS),
+    st.text(max_size=40),
+)
+_SIDECAR = st.one_of(
+    _SIDECAR_TEXT.map(lambda s: s.encode("utf-8", "surrogatepass")),
+    _SIDECAR_TEXT.map(lambda s: ("\ufeff" + s).encode("utf-8", "surrogatepass")),  # a byte order mark
+    _SIDECAR_TEXT.map(lambda s: s.encode("utf-16", "surrogatepass")),
+    st.binary(max_size=64),
+)
+
+
+@st.composite
+def _rig_files(draw: st.DrawFn) -> tuple[str, bytes | None]:
+    """The rigid rig's CSV with a few cells, the time spacing or the header mutated, and maybe a sidecar."""
+    lines = _RIG.read_text(encoding="utf-8").splitlines()
+    head, rows = lines[:2], [ln.split(",") for ln in lines[2:]]
+    for _ in range(draw(st.integers(0, 3))):
+        rows[draw(st.integers(0, len(rows) - 1))][draw(st.integers(0, 4))] = draw(_CELLS)
+    scale = draw(st.sampled_from([1.0, 1.0, 1e-9, 1e3, 1e6, 1e12]))
+    if scale != 1.0:
+        for i, r in enumerate(rows):
+            r[0] = repr(i * 1e-3 * scale)
+    if draw(st.integers(0, 3)) == 0:
+        head[1] = head[1].replace("[mm]", draw(st.sampled_from(["[m]", "", "[km]", "[bar]", "[mm] [mm]"])), 1)
+    sidecar = draw(_SIDECAR) if draw(st.integers(0, 2)) == 0 else None  # most have none: so that many fits run
+    return "\n".join(head + [",".join(r) for r in rows]) + "\n", sidecar
+
+
+@settings(max_examples=200, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(files=_rig_files())
+def test_reading_mutated_data_is_right_or_refused(files: tuple[str, bytes | None], tmp_path: Path) -> None:
+    """Data with hostile cells, times and sidecars: a DataError of one line, or every sample finite and bounded."""
+    from hydroact.fit.data import CHANNELS, MAX_MAGNITUDE, DataError, read_data
+
+    text, sidecar = files
+    path = tmp_path / "rig.csv"
+    path.write_text(text, encoding="utf-8")
+    side = tmp_path / "rig.csv.toml"
+    side.unlink(missing_ok=True)
+    if sidecar is not None:
+        side.write_bytes(sidecar)
+    try:
+        data = read_data(path)
+    except DataError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith(("rig.csv", "cannot read")), str(exc)
+        return
+    assert np.all(np.diff(data.time) > 0) and data.time[-1] <= MAX_MAGNITUDE["s"]
+    for ch, v in data.channels.items():
+        assert np.all(np.isfinite(v)) and np.all(np.abs(v) <= MAX_MAGNITUDE[CHANNELS[ch]]), ch
+
+
+_FIT_OPTIONS = st.lists(st.sampled_from([
+    ["--starts", "0"], ["--starts", "2"], ["--starts", "100000"], ["--seed", "-5"], ["--seed", "3"],
+    ["--max-evaluations", "1"], ["--max-evaluations", "0"], ["--max-evaluations", "10000000"],
+    ["--free", "accumulators.stiffness=1e4:2e5:1e7:log"], ["--free", "accumulator_1.stiffness=1e4:2e5:1e7:log"],
+    ["--free", "piston.viscous_friction=10:100:2000:log"], ["--initial", "data"],
+]), max_size=2)
+
+
+@settings(max_examples=16, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(files=_rig_files(), options=_FIT_OPTIONS)
+def test_fitting_mutated_data_keeps_the_contract(files: tuple[str, bytes | None], options: list[list[str]],
+                                                  tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                  _compiled: None) -> None:
+    """``fit`` on hostile data and options: exit 0 with finite, converged estimates, or one ``error:`` line."""
+    text, sidecar = files
+    path = tmp_path / "rig.csv"
+    path.write_text(text, encoding="utf-8")
+    (tmp_path / "rig.csv.toml").unlink(missing_ok=True)
+    if sidecar is not None:
+        (tmp_path / "rig.csv.toml").write_bytes(sidecar)
+    args = ["fit", "--preset", "default", "--data", str(path), "--json", "--free",
+            "fluid.bulk_modulus=0.3 GPa:1.2 GPa:3 GPa:log", *[a for o in options for a in o]]
+    code, out, err = _run(args, capsys)
+    assert "Traceback" not in err, (args, err)
+    event(f"exit {code}" + ("" if code == 0 else f": {err.strip().splitlines()[-1][:60]}"))
+    if code == 0:
+        report = json.loads(out)
+        assert "function evaluations is exceeded" not in report["message"], report["message"]
+        for p in report["parameters"]:
+            assert math.isfinite(p["value"]) and p["lower_bound"] <= p["value"] <= p["upper_bound"], p
+    else:
+        lines = [ln for ln in err.strip().splitlines() if not ln.startswith("fit: evaluation")]
+        assert code == 2 and len(lines) == 1 and lines[0].startswith("error: "), (args, code, err)
+
+
+# ----------------------------------------------------------------------------- commands and their references
+
+def _run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    old = signal.signal(signal.SIGALRM, _hung)
+    signal.alarm(HANG_S)
+    try:
+        try:
+            code = main(args)
+        except SystemExit as exc:
+            code = int(exc.code or 0)
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+_OTHER_TABLES = st.builds(lambda t, a: f"experiment.{t}.amplitude={a}", st.sampled_from(["square"]),
+                          st.sampled_from(["60 mm", "-60 mm", "50.1 mm", "1 m"]))  # beyond the 50 mm end
+
+
+@settings(max_examples=12, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(other=_OTHER_TABLES, command=st.sampled_from(["simulate", "stability", "config"]))
+def test_a_table_the_command_does_not_run_never_refuses_it(other: str, command: str,
+                                                           capsys: pytest.CaptureFixture[str], _compiled: None) -> None:
+    """A square wave beyond the stroke refuses ``simulate -e square`` only, never a command that does not run it."""
+    args = {"simulate": ["simulate", "--json", "-e", "step"],
+            "stability": ["stability", "--x", "controller.kp=[100, 300]", "--y", "load.mass=[10, 20]", "--json"],
+            "config": ["config", "show"]}[command]
+    code, _, err = _run([*args, "--set", other], capsys)
+    assert code == 0, (args, other, err)
+    code, _, err = _run(["simulate", "--json", "-e", "square", "--set", other], capsys)
+    assert code == 2 and err.startswith(f"error: --set experiment.square.amplitude:"), err
+
+
+@settings(max_examples=12, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(start=st.floats(-0.04, 0.04), piston=st.floats(-0.04, 0.04), step=st.floats(-0.009, 0.009).filter(bool))
+def test_a_given_start_is_the_reference_of_the_step(start: float, piston: float, step: float,
+                                                    _compiled: None) -> None:
+    """``initial.mode = given``: the command holds the given start, then asks for it plus the amplitude."""
+    act = Actuator(piston=dataclasses.replace(Actuator().piston, initial_position=piston),
+                   initial=InitialState(mode="given", position=start))
+    res = simulate(act, Step(amplitude=step, start_time=0.01, duration=0.02, sample_time=1e-3))
+    x, xc = res["x"], res["x_command"]
+    assert x[0] == start
+    before = res.t < 0.01
+    assert np.all(xc[before] == start) and xc[-1] == pytest.approx(start + step, abs=1e-15)

@@ -208,10 +208,10 @@ def _read_sidecar(path: Path) -> tuple[dict[str, Any], Path | None]:
             except OSError as exc:
                 raise DataError(f"cannot read {str(side)!r}: {exc.strerror or exc}") from None
             except UnicodeDecodeError as exc:
-                raise DataError(f"{side}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the sidecar as "
+                raise DataError(f"{side.name}: not UTF-8 text ({exc.reason} at byte {exc.start}); save the sidecar as "
                                 "UTF-8") from None
             except tomllib.TOMLDecodeError as exc:
-                raise DataError(f"{side}: malformed TOML: {exc}") from None
+                raise DataError(f"{side.name}: malformed TOML: {exc}") from None
     return {}, None
 
 
