@@ -172,8 +172,12 @@ def _rig_files(draw: st.DrawFn) -> tuple[str, bytes | None]:
           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(files=_rig_files())
 def test_reading_mutated_data_is_right_or_refused(files: tuple[str, bytes | None], tmp_path: Path) -> None:
-    """Data with hostile cells, times and sidecars: a DataError of one line, or every sample finite and bounded."""
-    from hydroact.fit.data import CHANNELS, MAX_MAGNITUDE, DataError, read_data
+    """Data with hostile cells, times and sidecars: a DataError of one line, or every sample finite and bounded.
+
+    Bounded: below 1e12 in SI, far past any actuator (a km, a TPa) yet far below where a fit's sums of
+    squares overflow, which is what a sample of 1e300 did.
+    """
+    from hydroact.fit.data import DataError, read_data
 
     text, sidecar = files
     path = tmp_path / "rig.csv"
@@ -187,9 +191,9 @@ def test_reading_mutated_data_is_right_or_refused(files: tuple[str, bytes | None
     except DataError as exc:
         assert "\n" not in str(exc) and str(exc).startswith(("rig.csv", "cannot read")), str(exc)
         return
-    assert np.all(np.diff(data.time) > 0) and data.time[-1] <= MAX_MAGNITUDE["s"]
+    assert np.all(np.diff(data.time) > 0) and data.time[-1] <= 1e12
     for ch, v in data.channels.items():
-        assert np.all(np.isfinite(v)) and np.all(np.abs(v) <= MAX_MAGNITUDE[CHANNELS[ch]]), ch
+        assert np.all(np.isfinite(v)) and np.all(np.abs(v) <= 1e12), ch
 
 
 _FIT_OPTIONS = st.lists(st.sampled_from([
