@@ -133,6 +133,18 @@ def test_an_experiment_that_does_not_run_is_not_checked(cli: Runner) -> None:
     assert code == 0, err
 
 
+def test_a_sweep_checks_the_experiments_it_runs_only(tmp_path: Path, cli: Runner) -> None:
+    import pandas as pd
+
+    code, out, err = cli(["sweep", "--param", "piston.stroke=[8 mm, 100 mm]", "--experiment", "step", "--set",
+                          "experiment.step.amplitude=5 mm", "--set", "experiment.square.amplitude=60 mm",
+                          "--out", str(tmp_path / "s"), "--quiet"])
+    assert code == 0, err
+    rows = pd.read_csv(tmp_path / "s" / "results.csv").set_index("piston.stroke")
+    assert rows.loc[0.1, "status"] == "ok"  # the square wave, not run, beyond even the 100 mm stroke: no matter
+    assert rows.loc[0.008, "status"] == "failed" and "experiment.step.amplitude" in rows.loc[0.008, "reason"]
+
+
 def test_the_error_names_the_keys_the_user_set(cli: Runner) -> None:
     line = _refused(["simulate", "-e", "square", *SMALL], cli, "--set piston.stroke, --set piston.initial_position",
                     "with experiment.square.amplitude as default.toml gives it")
