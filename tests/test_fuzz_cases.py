@@ -113,6 +113,15 @@ def test_a_step_from_a_given_start_moves_from_there_by_its_amplitude() -> None:
     assert m["rise_time"] is not None and 0.0 < m["rise_time"] < 0.1
 
 
+def test_a_linearisation_along_a_given_start_sees_the_commands_of_the_run() -> None:
+    from hydroact.linear.operating import state_at
+
+    cfg = read_config("default", ["initial.mode=given", "initial.position=10 mm", "piston.initial_position=-10 mm"])
+    r = h.simulate(cfg.actuator, cfg.experiment("step"))
+    op = state_at(r, 0.1)
+    assert op.table[1][0] == pytest.approx(0.010) and op.table[1][-1] == pytest.approx(r["x_command"][-1])
+
+
 def test_a_given_start_near_the_stroke_end_bounds_the_step(cli: Runner) -> None:
     # 40 mm + 10 mm reaches the 50 mm end of the 100 mm stroke: refused, blaming what the command line set
     _refused(["simulate", "--set", "initial.mode=given", "--set", "initial.position=40 mm"], cli,

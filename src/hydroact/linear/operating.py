@@ -195,7 +195,7 @@ def state_at(result: Result, t: float) -> OperatingPoint:
     act, exp = result.actuator, result.experiment
     y = np.array([np.interp(t, times, result.states[:, j]) for j in range(L.N_STATES)])
     p = assembly.pack(act, None)
-    tab, linear = exp.command_table(act.piston.initial_position)
+    tab, linear = exp.command_table(act.start_position)  # the simulation's own command table
     p[L.K_CMD_MODE] = 1.0 if linear else 0.0
     bounds = [0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration]
     k = int(np.clip(np.searchsorted(bounds, t, side="right") - 1, 0, len(bounds) - 2))
