@@ -467,3 +467,49 @@ def test_an_edited_manifest_leaves_the_json_of_simulate_the_jits(built: Path, tm
     for proc in runs.values():
         assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
     assert runs["edited"].stdout == runs["jit"].stdout and json.loads(runs["jit"].stdout)["metrics"]
+
+
+def _paths(node: object, prefix: tuple = ()) -> list[tuple]:
+    """Every leaf of a JSON document, as a path of keys and indices."""
+    if isinstance(node, dict):
+        return [p for k, v in node.items() for p in _paths(v, (*prefix, k))]
+    if isinstance(node, list):
+        return [p for i, v in enumerate(node) for p in _paths(v, (*prefix, i))]
+    return [prefix]
+
+
+def test_any_one_edit_of_the_manifest_turns_the_core_off(core: aot.Core, tmp_path: Path) -> None:
+    """Fuzzing the manifest: one leaf changed (checksum made to match or not) never leaves the core in use."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    copy = tmp_path / "cores" / core.folder.name
+    shutil.copytree(core.folder, copy)
+    original = json.loads((copy / "manifest.json").read_text())
+    leaves = [p for p in _paths(original) if p != ("manifest_sha256",)]
+
+    def changed(value: object, how: int) -> object:
+        if isinstance(value, bool):
+            return not value
+        if isinstance(value, (int, float)):
+            return [value + 1, value - 1, -value - 1, float(value) + 0.5, str(value)][how % 5]
+        return [str(value) + "0", str(value)[:-1], 0, None, ""][how % 5]
+
+    @settings(max_examples=60, derandomize=True, deadline=None, database=None,
+              suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+    @given(path=st.sampled_from(leaves), how=st.integers(0, 4), checksum=st.booleans())
+    def one_edit(path: tuple, how: int, checksum: bool) -> None:
+        m = json.loads(json.dumps(original))
+        *head, last = path
+        node = m
+        for k in head:
+            node = node[k]
+        node[last] = changed(node[last], how)
+        if checksum:
+            m["manifest_sha256"] = aot.manifest_digest(m)
+        (copy / "manifest.json").write_text(json.dumps(m))
+        assert aot.find_core(folder=tmp_path / "cores") is None, (path, node[last], checksum)
+
+    one_edit()
+    (copy / "manifest.json").write_text(json.dumps(original))
+    assert aot.find_core(folder=tmp_path / "cores") is not None  # the untouched manifest: used

@@ -109,7 +109,8 @@ def host_cpu() -> dict[str, str]:
     return {"name": name, "features": features, "triple": ll.get_process_triple()}
 
 
-def core_key(root: Path = _PACKAGE, sources: Sequence[str] = EXPORTED_SOURCES) -> str:
+def core_key(root: Path = _PACKAGE, sources: Sequence[str] = EXPORTED_SOURCES,
+             cpu: dict[str, str] | None = None) -> str:
     """The key of the core that matches the current sources, installation and CPU.
 
     Parameters
@@ -118,6 +119,8 @@ def core_key(root: Path = _PACKAGE, sources: Sequence[str] = EXPORTED_SOURCES) -
         Package folder.
     sources : sequence of str
         The compiled sources, relative to ``root``.
+    cpu : dict, optional
+        :func:`host_cpu`, if the caller has it already.
 
     Returns
     -------
@@ -126,7 +129,7 @@ def core_key(root: Path = _PACKAGE, sources: Sequence[str] = EXPORTED_SOURCES) -
     """
     import importlib.machinery
 
-    cpu = host_cpu()
+    cpu = host_cpu() if cpu is None else cpu
     parts = [
         f"layout {LAYOUT}",
         sources_digest(Path(root), sources),
@@ -304,11 +307,13 @@ def find_core(root: Path = _PACKAGE, folder: Path | None = None) -> Core | None:
         ``None`` when there is none, or it does not match (stale), or it is damaged or incomplete.
     """
     try:
-        key = core_key(root)
+        cpu = host_cpu()
+        key = core_key(root, cpu=cpu)
         where = core_dir(key, folder)
         manifest = json.loads((where / _MANIFEST).read_text(encoding="utf-8"))
         if not (isinstance(manifest, dict) and manifest.get("layout") == LAYOUT and manifest.get("key") == key
-                and manifest.get("manifest_sha256") == manifest_digest(manifest)):
+                and manifest.get("manifest_sha256") == manifest_digest(manifest)
+                and manifest.get("cpu") == cpu and manifest.get("python") == sys.version):
             return None
         if not _same(_constants_of(manifest), source_constants(root)):
             return None  # the adapters would read other constants than the JIT's: never
