@@ -14,9 +14,10 @@ sees it (name, features and target triple, which the build passes to the compile
 the core's machine code is the JIT's: results are equal bit for bit). A core folder holds
 the extension, named for its key, and a manifest with the key and the extension's SHA-256;
 a folder whose manifest or file does not match (stale, damaged, half written) is ignored. The
-manifest carries a SHA-256 of its own content, and the constants it records must equal the ones
-the JIT's modules define (read from their sources, which the key covers, without importing them):
-a manifest edited by hand or damaged never steers a run.
+manifest carries a SHA-256 of its own content, its CPU and Python entries must be this
+process's, and the constants it records must equal the ones the JIT's modules define (read from
+their sources, which the key covers, without importing them): a manifest edited by hand or
+damaged never steers a run.
 
 Everything goes through :func:`lazy`: ``lazy("solver.rodas")`` stands for
 :mod:`hydroact.solver.rodas`. With a matching core, the names the core exports (entry points

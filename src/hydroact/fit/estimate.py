@@ -369,7 +369,7 @@ def _check_converged(problem: Problem, sol: Any, n_starts: int) -> None:
     where = "" if n_starts == 1 else f" (the best of {n_starts} starts)"
     last = f"; last failure: {problem.failures[-1]}" if problem.failures else ""
     raise FitError(f"the fit did not converge{where}: {sol.message} (cost {sol.cost:.6g} after {sol.nfev} "
-                   f"evaluations); no estimate is given: allow more evaluations (--max-evaluations), narrow the "
+                   f"evaluation(s)); no estimate is given: allow more evaluations (--max-evaluations), narrow the "
                    f"bounds or check the data{last}")
 
 
@@ -429,7 +429,7 @@ def _summarise(problem: Problem, sol: Any, start_costs: list[float], options: Fi
             warnings.append(f"{problem.names[i]}: its 95 % interval reaches past the {side} bound; the bound, "
                             "not only the data, limits the estimate: widen the bounds to trust the interval")
     phys = [i for i in range(n_par) if not problem.is_start(i)]
-    if unbounded.issuperset(phys):
+    if phys and unbounded.issuperset(phys):
         spacing = ", ".join(f"{ps.label}: {ps.data.sample_time:.4g} s" for ps in problem.sets if ps.data is not None)
         raise FitError(f"the data determine none of the free parameters ({', '.join(problem.names[i] for i in phys)}): "
                        "every 95 % interval is unbounded, the measured response does not depend on them; are the "
