@@ -85,7 +85,7 @@ def test_only_a_command_beyond_the_stroke_is_refused(x0: str, amplitude: str,
                                                      capsys: pytest.CaptureFixture[str]) -> None:
     overrides = [*FREE, f"piston.initial_position={x0}", f"experiment.step.amplitude={amplitude}"]
     with pytest.raises(UserError, match="beyond the end of the stroke"):
-        read_config("default", overrides)
+        read_config("default", overrides).experiment("step")  # checked for the experiment that runs
     argv = ["simulate", *(a for o in overrides for a in ("--set", o))]
     with pytest.raises(SystemExit) as exc:
         main(argv)

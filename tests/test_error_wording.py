@@ -9,13 +9,13 @@ import pytest
 
 import hydroact as h
 from hydroact.cli import main
+from hydroact.config import read_config
 from hydroact.errors import ConfigError
 
 CASES = [  # (override, the API's message starts with)
     ("load.mas=5 kg", "load.mas: unknown key; did you mean 'mass'?"),
     ("load.mass=-5 kg", "load.mass: must be >= 0"),
     ("piston.stroke=1 kg", "piston.stroke: wrong dimension"),
-    ("experiment.step.amplitude=1 m", "experiment.step.amplitude: the position command reaches 1 m"),
     ("loadmass", "override 'loadmass': expected KEY=VALUE"),
 ]
 
@@ -31,6 +31,19 @@ def test_the_api_names_the_key_and_the_cli_names_the_option(override: str, api: 
     assert stop.value.code == 2
     cli = api.replace("override ", "", 1) if api.startswith("override ") else api
     assert capsys.readouterr().err.startswith(f"error: --set {cli}")
+
+
+def test_a_command_beyond_the_stroke_is_named_by_its_key_when_the_experiment_runs(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    override = "experiment.step.amplitude=1 m"
+    with pytest.raises(ConfigError) as exc:
+        read_config("robot_joint", [override]).experiment("step")
+    api = "experiment.step.amplitude: the position command reaches 1 m"
+    assert str(exc.value).startswith(api) and "--set" not in str(exc.value), str(exc.value)
+    with pytest.raises(SystemExit) as stop:
+        main(["simulate", "--preset", "robot_joint", "--set", override])
+    assert stop.value.code == 2
+    assert capsys.readouterr().err.startswith(f"error: --set {api}")
 
 
 def test_a_mapping_of_overrides_is_named_by_its_keys() -> None:

@@ -123,9 +123,12 @@ def test_a_linearisation_along_a_given_start_sees_the_commands_of_the_run() -> N
 
 
 def test_a_given_start_near_the_stroke_end_bounds_the_step(cli: Runner) -> None:
-    # 40 mm + 10 mm reaches the 50 mm end of the 100 mm stroke: refused, blaming what the command line set
-    _refused(["simulate", "--set", "initial.mode=given", "--set", "initial.position=40 mm"], cli,
-             "--set initial.position", "0.05 m", "stroke")
+    # 45 mm + 10 mm lies beyond the 50 mm end of the 100 mm stroke: refused, blaming what the command line set
+    _refused(["simulate", "--set", "initial.mode=given", "--set", "initial.position=45 mm"], cli,
+             "--set initial.position", "0.055 m", "stroke")
+    code, _, err = cli(["simulate", "--json", "--set", "initial.mode=given", "--set", "initial.position=40 mm",
+                        "--set", "load.stiffness=0 N/m"])
+    assert code == 0, err  # to the end of the stroke exactly: a valid command
 
 
 # ----------------------------------------------------------------------------- 4. only what runs is validated
