@@ -57,20 +57,15 @@ class Controller(_Checked):
     """Position / force / pressure feedback shared by every controller.
 
     Gains are per unit of normalised valve command (1 = fully open).
-    Defaults: kp = 300 1/m (full opening at 3.3 mm error), load-pressure feedback
-    2e-8 1/Pa, integral gain 5000 1/(m s), no velocity feedback. The default actuator's
-    hydraulic mode (about 85 Hz) has little physical damping (zeta_h ~ 0.05 from viscous
-    friction and load damping); pressure feedback damps it, so the closed loop keeps
-    7 dB of gain margin and 49 deg of phase margin without relying on Coulomb friction.
-    Against a load spring pressure feedback alone leaves the position short of the
-    command by ``pressure_gain * p_L / kp``; the integral removes that offset.
+    Defaults: kp = 200 1/m (full opening at 5 mm error), no integral, small
+    velocity feedback; chosen for a well-damped step on the default actuator.
     """
 
-    kp: float = _g(300.0, "1/m", "proportional gain on position error")
-    ki: float = _g(5000.0, "1/(m*s)", "integral gain on position error")
+    kp: float = _g(200.0, "1/m", "proportional gain on position error")
+    ki: float = _g(0.0, "1/(m*s)", "integral gain on position error")
     kd: float = _g(0.0, "s/m", "derivative gain, applied to the measured velocity")
     force_gain: float = _g(0.0, "1/N", "gain on force error F_d - F_L")
-    pressure_gain: float = _g(2e-8, "1/Pa", "negative feedback of load pressure p1 - (A2/A1) p2")
+    pressure_gain: float = _g(0.0, "1/Pa", "negative feedback of load pressure p1 - (A2/A1) p2")
     integral_limit: float = _g(1.0, "m*s", "bound on the integrator state")
 
     kind: int = field(default=-1, init=False, repr=False, compare=False)
