@@ -237,15 +237,21 @@ class Accumulator(_Checked):
     Its piston of ``area`` takes in fluid when the chamber pressure (above ambient)
     exceeds ``preload / area``; travel limits are optional. Use ``None`` in place
     of an accumulator for a rigid chamber wall.
-    Defaults: 1 cm^2 piston of 20 g, 2e5 N/m spring, damping ratio ~0.3, and 20 mm of
-    travel from its seat (2 cm^3, a compact spring accumulator on a robot-joint manifold;
-    the default spring uses 8 mm of it at 16 MPa). Softer springs reach the upper stop:
-    the end-stop contact then makes the accumulator stiff, as on real hardware.
+    Defaults: 1 cm^2 piston of 20 g, 2e5 N/m spring, 1000 N s/m of damping (a
+    restricted port: 1e11 Pa s/m^3, a 5 ms time constant b/k), and 20 mm of travel from
+    its seat (2 cm^3, a compact spring accumulator on a robot-joint manifold; the default
+    spring uses 8 mm of it at 16 MPa). The damping is what damps the default actuator's
+    hydraulic mode (about 85 Hz): with the lightly damped 40 N s/m of earlier versions the
+    closed loop was stable only through the smoothed Coulomb friction (gain margin -1.0 dB
+    without it); with 1000 N s/m it keeps 12 dB of gain margin and 61 deg of phase margin
+    with Coulomb friction left out. Softer springs reach the upper stop: the end-stop
+    contact then makes the accumulator stiff, as on real hardware, and takes that damping
+    away.
     """
 
     area: float = _f(1.0e-4, "m^2", "accumulator piston area")
     mass: float = _f(0.02, "kg", "accumulator piston mass")
-    damping: float = _f(40.0, "N*s/m", "accumulator viscous damping")
+    damping: float = _f(1000.0, "N*s/m", "accumulator viscous damping")
     stiffness: float = _f(2.0e5, "N/m", "accumulator spring stiffness")
     preload: float = _f(0.0, "N", "spring force at zero displacement")
     travel_min: float | None = _f(0.0, "m", "lower travel limit: the seat (unset = none)")
