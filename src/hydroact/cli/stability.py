@@ -115,10 +115,12 @@ def cmd_stability(args: argparse.Namespace) -> int:
                "points_without_steady_state": failed}
     written = []
     if args.out is not None:
-        from ..linear.plots import plot_stability_map
+        from ..linear.plots import dotted_value, plot_stability_map
 
         out: Path = args.out
-        plot_stability_map(smap, out / "stability_map.png", title=f"{cfg.actuator.name}: closed-loop stability")
+        mark = (dotted_value(cfg.actuator, sx.key), dotted_value(cfg.actuator, sy.key))
+        plot_stability_map(smap, out / "stability_map.png", title=f"{cfg.actuator.name}: closed-loop stability",
+                           mark=mark if None not in mark else None, mark_label="the configuration's own values")
         smap.to_dataframe().to_csv(out / "stability.csv", index=False)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         written = [out / n for n in ("stability_map.png", "stability.csv", "summary.json")]

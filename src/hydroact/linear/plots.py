@@ -121,13 +121,37 @@ def plot_impedance(fa: FrequencyAnalysis, path: str | Path | None = None, title:
     return _save(fig, path)
 
 
+def dotted_value(actuator: Any, key: str) -> float | None:
+    """The actuator's value of a dotted key (``accumulators.X``: accumulator 1's), or ``None`` if it has none.
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The actuator.
+    key : str
+        A dotted configuration key, e.g. ``controller.kp``.
+
+    Returns
+    -------
+    float or None
+    """
+    section, _, name = key.partition(".")
+    comp = getattr(actuator, "accumulator_1" if section == "accumulators" else section, None)
+    value = getattr(comp, name, None) if comp is not None else None
+    try:
+        return float(value) if value is not None else None
+    except (TypeError, ValueError):
+        return None
+
+
 def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title: str = "",
-                       log_x: bool | None = None, log_y: bool | None = None) -> Any:
+                       log_x: bool | None = None, log_y: bool | None = None,
+                       mark: tuple[float, float] | None = None, mark_label: str = "operating point") -> Any:
     """One panel per controller: damping ratio of the least damped mode, the stability boundary in black.
 
     The colour is the smallest damping ratio of the closed-loop poles (negative: unstable);
     the black line is where the largest real part crosses zero; hatched points have no
-    steady state.
+    steady state; a star marks ``mark`` (e.g. the preset's own values of the two keys).
 
     Parameters
     ----------
@@ -139,6 +163,10 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
         Figure title.
     log_x, log_y : bool, optional
         Logarithmic axes (default: when the values span more than a factor 20 and are positive).
+    mark : (float, float), optional
+        A point (x, y) to mark with a star on every panel (default: none).
+    mark_label : str
+        Its legend entry.
 
     Returns
     -------
@@ -149,7 +177,7 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
     nrows = (nc + ncols - 1) // ncols
     fig, ax = _figure(nrows, ncols, (5.4 * ncols + 1.0, 4.4 * nrows))
     # fixed geometry (panels, then the colour bar in the right margin); no constrained-layout pass
-    left, right, bottom, top = 0.75, 1.45, 0.55, 0.65
+    left, right, bottom, top = 0.75, 1.45, 0.55, 0.85
     place_subplots(fig, left=left, right=right, bottom=bottom, top=top, wspace=0.8, hspace=0.85)
     w, h = fig.get_size_inches()
     cax = fig.add_axes((1.0 - (right - 0.25) / w, bottom / h, 0.18 / w, 1.0 - (bottom + top) / h))
@@ -172,6 +200,10 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
         nan = ~np.isfinite(mr)
         if nan.any():
             a.contourf(smap.x, smap.y, nan.astype(float), levels=[0.5, 1.5], colors="none", hatches=["xx"])
+        if mark is not None and all(v is not None and math.isfinite(v) for v in mark):
+            a.plot([mark[0]], [mark[1]], marker="*", ms=14, mfc="gold", mec="k", mew=1.0, ls="none",
+                   label=mark_label, zorder=5)
+            a.legend(loc="upper left", fontsize=8, framealpha=0.85)
         a.set_title(f"{name}: {100 * frac[name]:.0f} % stable")
         a.set_xlabel(f"{smap.x_key} [{smap.x_unit}]" if smap.x_unit else smap.x_key)
         a.set_ylabel(f"{smap.y_key} [{smap.y_unit}]" if smap.y_unit else smap.y_key)
@@ -181,6 +213,9 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
             a.set_yscale("log")
     for c in range(nc, nrows * ncols):
         ax[c // ncols, c % ncols].set_visible(False)
-    fig.colorbar(im, cax=cax, label="damping ratio of the least damped mode (black line: stability boundary)")
-    fig.suptitle(title or "closed-loop stability about the steady operating point (hatched: no steady state)")
+    fig.colorbar(im, cax=cax, label="least damping ratio ζ")  # short: it must fit a one-row figure's height
+    fig.suptitle((title + "\n" if title else "closed-loop stability about the steady operating point\n")
+                 + "colour: damping ratio of the least damped mode; black line: stability boundary"
+                 + ("; hatched: no steady state" if any((~np.isfinite(m)).any() for m in smap.max_real_part) else ""),
+                 fontsize=10)
     return _save(fig, path)

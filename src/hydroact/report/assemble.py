@@ -112,8 +112,11 @@ disturbance tolerance, and whether independent control of the four valve areas b
 area relationships. Active performance = 10-90 % rise time of a position step; passive performance = the
 maximum actuator force caused by a sin² velocity disturbance at the load. The numbers in this report come
 from our equations (docs/model.md), not from the paper's (unpublished) parameter values; the comparisons are
-of trends, not of values. All tables are also written as CSV next to this file.</p>
+of trends, not of values. All tables are also written as CSV next to this file. Every sentence that states a
+comparison, a trend or a cause is computed from those tables and shown only where its rule holds on them;
+claims.json lists each with its numbers and its rule (and the wordings that did not hold).</p>
 """
+    ctx.files += ctx.claims.write(out)
     report = out / "report.html"
     report.write_text(head + body + "\n</body></html>\n", encoding="utf-8")
     ctx.files.append(report)

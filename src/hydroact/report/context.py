@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .claims import Claims
+
 if TYPE_CHECKING:
     from ..actuator import Actuator
     from ..config import Config
@@ -36,6 +38,9 @@ class PaperContext:
     parts : dict
         What a section leaves for later ones, by section name (e.g. the compliance curve for
         the design example and the Pareto front).
+    claims : Claims
+        Every sentence that states a comparison, a trend or a cause, with its data and predicate
+        (written to ``claims.json`` / ``claims.csv``).
     """
 
     config: Config
@@ -45,6 +50,24 @@ class PaperContext:
     files: list[Path] = field(default_factory=list)
     numbers: dict[str, Any] = field(default_factory=dict)
     parts: dict[str, Any] = field(default_factory=dict)
+    claims: Claims = field(default_factory=Claims)
+
+    def claim(self, *candidates: Any) -> str:
+        """:meth:`Claims.say <hydroact.report.claims.Claims.say>` on this report's claims, escaped for HTML.
+
+        Parameters
+        ----------
+        *candidates : Claim
+            The wordings offered for one sentence.
+
+        Returns
+        -------
+        str
+            HTML text ("" when no wording holds).
+        """
+        from .html import esc
+
+        return esc(self.claims.say(*candidates))
 
     @property
     def actuator(self) -> Actuator:

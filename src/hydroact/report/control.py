@@ -19,6 +19,7 @@ from ..studies.control import (
 )
 from . import figures
 from .context import PaperContext
+from .claims import Claim, trend
 from .html import esc, figure, fmt, pct, plural, table, unsettled_note
 
 __all__ = ["TITLE", "PROGRESS", "build"]
@@ -27,6 +28,113 @@ __all__ = ["TITLE", "PROGRESS", "build"]
 TITLE = 'Fixed vs independent area control (Figs. 6-9 analogue)'
 #: The progress line printed when the section starts.
 PROGRESS = "fixed vs independent area control (Figs. 6-9) ..."
+
+
+#: An independent law counts as better (worse) than the fixed valve beyond this improvement [%].
+THRESHOLD = 1.0
+
+
+def _where(d: dict, above: bool) -> list[str]:
+    """The conditions of ``d`` whose value is beyond +THRESHOLD (``above``) or below -THRESHOLD."""
+    return [c for c, v in zip(d["conditions"], d["values"])
+            if math.isfinite(v) and (v > THRESHOLD if above else v < -THRESHOLD)]
+
+
+def _column(imp: pd.DataFrame, law: str, col: str) -> dict:
+    """One law's improvement column, by condition, as claim data (table and column named for the check)."""
+    sub = imp[imp.law == law]
+    return {"table": "control_improvements.csv", "law": law, "column": col,
+            "conditions": list(sub.condition), "values": [float(v) for v in sub[col]]}
+
+
+def _listed(labels: list[str]) -> str:
+    return "; ".join(labels) if labels else "none"
+
+
+def _better_worse(ctx: PaperContext, key: str, d: dict, who: str, better: str, worse: str) -> str:
+    """"WHO is BETTER (beyond 1 %) at: ...; WORSE at: ..." over exactly the conditions where each holds."""
+    up, down = _where(d, True), _where(d, False)
+    v = [x for x in d["values"] if math.isfinite(x)]
+    d = dict(d, better=up, worse=down, n_finite=len(v))
+    n = plural(len(d["values"]), "condition")
+    if not up:
+        parts = [f"{who} is {better} by more than {THRESHOLD:g} % in none of the {n}"]
+    elif len(up) == len(d["values"]):
+        parts = [f"{who} is {better} by more than {THRESHOLD:g} % in all {n} (by up to {max(v):.1f} %)"]
+    else:
+        parts = [f"{who} is {better} by more than {THRESHOLD:g} % in {len(up)} of {n} ({_listed(up)}; by up to "
+                 f"{max(v):.1f} %)"]
+    if down:
+        parts.append(f"{worse} in {len(down)} ({_listed(down)}; by up to {-min(v):.1f} %)")
+    same = len(v) - len(up) - len(down)
+    if same:
+        parts.append(f"within ±{THRESHOLD:g} % in {same}")
+    n_na = len(d["values"]) - len(v)
+    if n_na:
+        parts.append(f"n/a in {n_na}")
+    return ctx.claim(Claim(key, "; ".join(parts) + ".", d,
+                           lambda d: _where(d, True) == d["better"] and _where(d, False) == d["worse"],
+                           f"the conditions listed are exactly those with improvement > +{THRESHOLD:g} % (better) "
+                           f"and < -{THRESHOLD:g} % (worse) in the table"))
+
+
+def _energy_claims(ctx: PaperContext, imp: pd.DataFrame, ez: list[float], laps: tuple[float, ...]) -> str:
+    """The supply-energy comparison and the counterfactual that tests the lap explanation."""
+    ev = imp["energy_improvement_pct"].to_numpy(float)
+    spread = imp.groupby("condition")["energy_independent"].agg(lambda v: (v.max() - v.min()) / v.mean() * 100)
+    d = {"table": "control_improvements.csv", "values": ev, "spread": spread.to_dict()}
+    said = []
+    if np.isfinite(ev).any():
+        lo, hi, e_spread = float(np.nanmin(ev)), float(np.nanmax(ev)), float(spread.max())
+        d.update(lo=lo, hi=hi, largest_spread=e_spread)
+        said.append(ctx.claim(Claim(
+            "control.energy_range", f"The independent laws use {lo:+.1f} .. {hi:+.1f} % less supply energy than the "
+            f"fixed valve in the step tests (negative: more), and are within {e_spread:.1f} % of each other at every "
+            f"condition.", d, lambda d: math.isclose(np.nanmin(d["values"]), d["lo"]) and math.isclose(
+                np.nanmax(d["values"]), d["hi"]) and math.isclose(max(d["spread"].values()), d["largest_spread"]),
+            "lo, hi: the extremes of energy_improvement_pct; the spread: (max - min) / mean of energy_independent "
+            "per condition, its largest value")))
+    de = {"table": "energy_check.csv", "fixed_zero_lap": ez[0], "fixed": ez[1], "pressure_compensated": ez[2]}
+    lap = (f"The spool's edges are lapped {', '.join(f'{v * 1e6:+.1g}' for v in laps)} µm. Rerun with a critically "
+           f"lapped spool, the fixed-area step takes {ez[0]:.2f} J against {ez[1]:.2f} J as built and {ez[2]:.2f} J "
+           f"with pressure compensation")
+    rule = "|E(zero lap) - E(pressure compensated)| against half of |E(fixed) - E(pressure compensated)|"
+    said.append(ctx.claim(
+        Claim("control.energy_lap_cause", lap + ": the lap (the spool's null leakage) accounts for most of the "
+              "difference, a hardware effect rather than a control effect.", de,
+              lambda d: abs(d["fixed_zero_lap"] - d["pressure_compensated"])
+              <= 0.5 * abs(d["fixed"] - d["pressure_compensated"]), rule),
+        Claim("control.energy_lap_cause", lap + ": the lap accounts for less than half of the difference.", de,
+              lambda d: abs(d["fixed_zero_lap"] - d["pressure_compensated"])
+              > 0.5 * abs(d["fixed"] - d["pressure_compensated"]), rule)))
+    return " ".join(t for t in said if t)
+
+
+def _paper_claims(ctx: PaperContext, imp: pd.DataFrame, by_force: list, f_ext: list[float]) -> str:
+    """Where each law is both faster and gentler (the paper's finding), and how the gain runs with the load."""
+    said = []
+    for law, name in (("pressure_compensated", "pressure-compensated"), ("flow_matched", "flow-matched")):
+        r, f = _column(imp, law, "rise_time_improvement_pct"), _column(imp, law, "force_improvement_pct")
+        both = [c for c in _where(r, True) if c in _where(f, True)]
+        d = {"table": "control_improvements.csv", "law": law, "conditions": r["conditions"],
+             "rise": r["values"], "force": f["values"], "both": both}
+        said.append(ctx.claim(Claim(
+            f"control.paper_{law}", f"The {name} reading is both faster and gentler (each by more than "
+            f"{THRESHOLD:g} %) in " + (f"{len(both)} of {plural(len(r['conditions']), 'condition')}: "
+                                       f"{_listed(both)}." if both else f"none of the {len(r['conditions'])}."), d,
+            lambda d: [c for c, a, b in zip(d["conditions"], d["rise"], d["force"])
+                       if a > THRESHOLD and b > THRESHOLD] == d["both"],
+            f"the conditions listed are exactly those with both improvements > {THRESHOLD:g} %")))
+    pc = imp[imp.law == "pressure_compensated"].set_index("condition")
+    gain = [float(pc.loc[c.label, "rise_time_improvement_pct"]) for c in by_force]
+    ok = [i for i, v in enumerate(gain) if math.isfinite(v)]
+    if len(ok) >= 2:
+        said.append(ctx.claim(trend(
+            "control.pc_gain_trend", "pressure-compensated rise-time gain", [f_ext[i] for i in ok],
+            [gain[i] for i in ok], 1.0, "%", x_name="F_ext", x_unit="N", table="control_improvements.csv",
+            conditions=[by_force[i].label for i in ok], column="rise_time_improvement_pct")
+            ) + " (negative F_ext opposes the step).")
+    return " ".join(t for t in said if t)
 
 
 def build(ctx: PaperContext) -> str:
@@ -72,7 +180,8 @@ def build(ctx: PaperContext) -> str:
         v = v[np.isfinite(v)]
         if v.size == 0:
             return 0, 0, 0, math.nan, math.nan
-        better, same, worse = int(np.sum(v > 1.0)), int(np.sum(np.abs(v) <= 1.0)), int(np.sum(v < -1.0))
+        better = int(np.sum(v > THRESHOLD))
+        same, worse = int(np.sum(np.abs(v) <= THRESHOLD)), int(np.sum(v < -THRESHOLD))
         return better, same, worse, float(v.min()), float(v.max())
 
     # energy check: the same comparison with a critically lapped spool (no null leakage)
@@ -83,6 +192,10 @@ def build(ctx: PaperContext) -> str:
                          act.replace(controller=ctrls["pressure_compensated"])], step)
     ez = [(_energy(r)["energy_supply"] if r is not None else math.nan) for r in bz.results]
     numbers["energy_check"] = {"fixed_zero_lap": ez[0], "fixed": ez[1], "pressure_compensated": ez[2]}
+    p = out / "energy_check.csv"
+    pd.DataFrame([{"case": "fixed_zero_lap", "energy_supply": ez[0]}, {"case": "fixed", "energy_supply": ez[1]},
+                  {"case": "pressure_compensated", "energy_supply": ez[2]}]).to_csv(p, index=False)
+    files.append(p)
     laps = (act.spool.lap_supply_1, act.spool.lap_return_1, act.spool.lap_supply_2, act.spool.lap_return_2)
 
     summary_rows = []
@@ -97,99 +210,20 @@ def build(ctx: PaperContext) -> str:
         summary_rows.append(row)
     summ_df = pd.DataFrame(summary_rows)
     numbers["control"] = {r["law"]: {k2: v for k2, v in r.items() if k2 != "law"} for r in summary_rows}
-    pc = imp[imp.law == "pressure_compensated"].set_index("condition")
-    fm = imp[imp.law == "flow_matched"].set_index("condition")
-    assist = [c.label for c in cc.conditions if c.overrides.get("piston.external_force", 0.0) > 0]
-    pc_assist_worse = [c for c in assist if pc.loc[c, "rise_time_improvement_pct"] < -1.0]
-    b_pc, _, _, lo_pc, hi_pc = count("pressure_compensated", "rise_time_improvement_pct")
-    bf_pc, _, _, lof, hif = count("pressure_compensated", "force_improvement_pct")
-    _, s_fm, _, _, _ = count("flow_matched", "rise_time_improvement_pct")
-    fm_worse = {c: float(v) for c, v in fm["rise_time_improvement_pct"].items() if math.isfinite(v) and v < -1.0}
-    ev_all = imp["energy_improvement_pct"].to_numpy(float)
-    ev_all = ev_all[np.isfinite(ev_all)]
-    loe, hie = (float(ev_all.min()), float(ev_all.max())) if ev_all.size else (math.nan, math.nan)
-    # spread among the laws at each condition (the same flow passes the same supply pressure)
-    spread = imp.groupby("condition")["energy_independent"].agg(lambda v: (v.max() - v.min()) / v.mean() * 100)
-    e_spread = float(spread.max())
-    # the paper: benefits shrink as the load approaches the state the fixed valve suits best
+    # the conditions in the order of the external force (the paper: benefits shrink towards the fixed valve's state)
     by_force = sorted(forced + [c for c in cc.conditions if not c.overrides], key=lambda c: c.overrides.get(
         "piston.external_force", 0.0))
-    pc_gain = [float(pc.loc[c.label, "rise_time_improvement_pct"]) for c in by_force]
     f_ext = [c.overrides.get("piston.external_force", 0.0) for c in by_force]
-    shrinking = len(pc_gain) >= 2 and bool(np.all(np.diff(pc_gain) < 0))
-    up_to = f"up to {hi_pc:.0f} %" if math.isfinite(hi_pc) else "no finite rise times"
-    force_rng = f"({lof:+.0f} .. {hif:+.0f} %)" if math.isfinite(lof) else "(no finite forces)"
-    other = imp[imp.law.isin(["flow_matched", "proportional"])]["force_improvement_pct"].to_numpy(float)
-    other = other[np.isfinite(other)]
-    if other.size:
-        worst_other = float(np.max(np.abs(other)))
-        other_force = (f"Flow matching and proportional control change the force by at most {worst_other:.1f} %."
-                       if worst_other < 5.0 else
-                       f"Flow matching and proportional control change the force by {float(other.min()):+.1f} .. "
-                       f"{float(other.max()):+.1f} %.")
-    else:
-        other_force = ""
-    ctl_verdict = (
-        f"<b>Rise time.</b> Pressure-compensated independent control is faster in {b_pc} of "
-        f"{plural(len(cc.conditions), 'condition')} "
-        f"({up_to}){', the more so the larger the opposing load' if shrinking else ''}: under an "
-        f"opposing load the fixed spool's flow falls with the square root of the drop left across its edges "
-        f"as the load pressure rises, while the compensated law "
-        f"opens the valves wider (up to the same full-open areas) to keep the commanded flow. "
-        + (f"It is <em>slower</em> under assisting loads ({', '.join(esc(c) for c in pc_assist_worse)}, "
-           f"down to {lo_pc:.0f} %): there the drops exceed the nominal drop and the law throttles the flow back "
-           f"to the commanded value, while the fixed spool lets the assisting load drive the piston faster. "
-           if pc_assist_worse else "")
-        + f"The flow-matched reading is within ±1 % of the fixed valve in {s_fm} of {plural(len(fm), 'condition')}: in "
-        f"motion continuity already makes the flow out equal to the flow in, so with equal supplies and matched "
-        f"areas the two drops are equal and its modulation factor stays near 1. "
-        + ("".join(f"At <b>{esc(c)}</b> it is {-v:.0f} % slower: " for c, v in fm_worse.items())
-           + "with a weaker supply on the driving side the supply drop is small, and matching the return "
-           "drop to it throttles the outflow and holds a back-pressure in the exhaust chamber. "
-           if fm_worse else "")
-        + "The proportional law is the spool rebuilt from four valves and behaves like it."
-        f"<br><b>Disturbance force.</b> Pressure compensation lowers the maximum force in "
-        f"{plural(bf_pc, 'condition')} "
-        f"{force_rng}. The time series show why: when the compressed chamber approaches the supply "
-        f"pressure the drop across its supply valve vanishes, the compensated gain grows (bounded by the ratio "
-        f"limit), and that wider-open valve becomes a relief path back into the supply once the chamber "
-        f"pressure passes it; the fixed spool's smaller opening traps more oil and the pressure overshoots "
-        f"further above the supply. {other_force}"
-        f"<br><b>Supply energy.</b> The independent laws save {loe:+.1f} .. {hie:+.1f} % of the fixed valve's supply "
-        f"energy in the step test (negative: they use more), and are within {e_spread:.1f} % of each other, "
-        f"because the same displaced volume passes the same "
-        f"supply pressure. The difference to the spool is its null leakage: its edges are underlapped "
-        f"(laps {', '.join(f'{v * 1e6:+.1g}' for v in laps)} µm) and leak from supply to return whenever it is "
-        f"near centre, while a closed independent valve only leaks through its tiny leakage area. With a "
-        f"critically lapped spool the fixed-area step takes {ez[0]:.2f} J against {ez[1]:.2f} J underlapped and "
-        f"{ez[2]:.2f} J with pressure compensation. So this is a hardware (lap) effect, not a control effect."
-    )
-    n_cond = len(cc.conditions)
-    n_gain = sum(g > 1.0 for g in pc_gain)
-    n_loss = sum(g < -1.0 for g in pc_gain)
-    if shrinking:
-        trend = (f"; its rise-time gain falls steadily from opposing to assisting loads "
-                 f"({', '.join(f'{g:+.0f}' for g in pc_gain)} % for external forces "
-                 f"{', '.join(f'{fx / 1e3:+.2g}' for fx in f_ext)} kN): a benefit in {plural(n_gain, 'condition')} "
-                 f"and a loss in {n_loss}")
-        if n_gain and pc_gain[0] > 1.0:
-            trend += (", which is the paper's shrinking benefit"
-                      + (", except that it turns into a loss under assisting loads, which the paper does not report"
-                         if n_loss else ""))
-    else:
-        trend = ""
-    fm_force_better = count("flow_matched", "force_improvement_pct")[0]
-    paper_ctrl = (
-        "<b>Against the paper.</b> The paper finds independent control better in both active and passive "
-        "performance, with benefits that shrink near the load state the fixed valve suits best. In our model: "
-        f"the pressure-compensated reading is faster in {b_pc} and gentler in {bf_pc} of {plural(n_cond, 'condition')}"
-        + trend
-        + f". The flow-matched reading, closest to the paper's wording, is within ±1 % of the fixed valve in "
-        f"{s_fm} of {plural(n_cond, 'condition')} for rise time"
-        + (" and does not reduce the disturbance force" if fm_force_better == 0 else
-           f" and reduces the disturbance force in {fm_force_better}")
-        + (": in our model the paper's finding holds only for the pressure-compensated reading, and only where the "
-           "load opposes the motion or is small." if b_pc > 0 else ": in our model the paper's finding does not hold."))
+    rise_text = " ".join(_better_worse(ctx, f"control.rise_{law}", _column(imp, law, "rise_time_improvement_pct"),
+                                       f"The {law.replace('_', '-')} law", "faster", "slower")
+                         for law in LAWS)
+    force_text = " ".join(_better_worse(ctx, f"control.force_{law}", _column(imp, law, "force_improvement_pct"),
+                                        f"The {law.replace('_', '-')} law", "gentler", "harsher") for law in LAWS)
+    ctl_verdict = (f"<b>Rise time</b> (against the fixed valve). {rise_text}<br><b>Disturbance force.</b> "
+                   f"{force_text}<br><b>Supply energy.</b> {_energy_claims(ctx, imp, ez, laps)}")
+    paper_ctrl = ("<b>Against the paper.</b> The paper finds independent control better in both active and passive "
+                  "performance, with benefits that shrink near the load state the fixed valve suits best. In our "
+                  f"model. {_paper_claims(ctx, imp, by_force, f_ext)}")
     from ..metrics import settling
 
     not_at_rest = [(f"{c}, {n} ({kind})", settling(r).reason)

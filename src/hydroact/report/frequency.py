@@ -14,6 +14,7 @@ from ..plotting import compact_log_ticks, place_subplots
 from ..studies.compliance import with_stiffness
 from . import figures
 from .context import PaperContext
+from .claims import Claim
 from .html import esc, figure, fmt, table
 
 __all__ = ["PROGRESS", "TITLE", "build", "impedance_vs_stiffness", "prepare"]
@@ -77,10 +78,88 @@ def _plot_force(df: pd.DataFrame, sim: pd.DataFrame, path, title: str) -> None:
     fig.savefig(path, dpi=120)
 
 
-def _write_map(smap, p_csv, p_png, title: str) -> None:
+def _write_map(smap, p_csv, p_png, title: str, mark: tuple[float, float], mark_label: str) -> None:
     """The stability map's table and figure (in a drawing child: its 4 n^2 rows are formatted off the main path)."""
     smap.to_dataframe().to_csv(p_csv, index=False)
-    plot_stability_map(smap, p_png, title=title)
+    plot_stability_map(smap, p_png, title=title, mark=mark, mark_label=mark_label)
+
+
+def _linear_over_simulated(idf: pd.DataFrame, sim: pd.DataFrame) -> np.ndarray:
+    """The linear force estimate over the simulated force, interpolated in log k onto the estimate's grid."""
+    merged = np.interp(np.log(idf["stiffness"]), np.log(sim["stiffness"]), sim["max_disturbance_force"])
+    return idf["linear_force"].to_numpy() / merged
+
+
+def _log_correlation(d: dict) -> float:
+    """Correlation of log(linear estimate) and log(simulated force) where both are finite (NaN: < 3 points)."""
+    idf, sim = pd.DataFrame(d["linear"]), pd.DataFrame(d["simulated"])
+    ratio = _linear_over_simulated(idf, sim)
+    ok = np.isfinite(ratio)
+    if ok.sum() <= 2:
+        return math.nan
+    lin = idf["linear_force"].to_numpy()[ok]
+    return float(np.corrcoef(np.log(lin), np.log(lin / ratio[ok]))[0, 1])
+
+
+def _impedance_claim(ctx: PaperContext, idf: pd.DataFrame, sim: pd.DataFrame) -> str:
+    """How the linear estimate compares with the simulated force over the stiffness grid."""
+    d = {"tables": ["impedance_vs_stiffness.csv", "compliance.csv"],
+         "linear": idf[["stiffness", "linear_force"]].to_dict("list"),
+         "simulated": sim[["stiffness", "max_disturbance_force"]].to_dict("list")}
+    ratio = _linear_over_simulated(idf, sim)
+    corr = _log_correlation(d)
+    if not math.isfinite(corr):
+        return ""
+    d.update(correlation=corr, ratio_min=float(np.nanmin(ratio)), ratio_max=float(np.nanmax(ratio)))
+    lead = (f"Over the stiffness grid it is {d['ratio_min']:.2f} to {d['ratio_max']:.2f} times the simulated maximum "
+            f"force, and the log-log correlation of the two curves is {corr:.2f}")
+
+    def same(d: dict) -> bool:
+        r = _linear_over_simulated(pd.DataFrame(d["linear"]), pd.DataFrame(d["simulated"]))
+        return (math.isclose(_log_correlation(d), d["correlation"], rel_tol=1e-9)
+                and math.isclose(np.nanmin(r), d["ratio_min"]) and math.isclose(np.nanmax(r), d["ratio_max"]))
+
+    rule = "ratio: linear estimate / simulated force (interpolated in log k); follows: correlation of the logs > 0.9"
+    return ctx.claim(
+        Claim("frequency.impedance", lead + ": the linear estimate follows the simulated trend with stiffness.", d,
+              lambda d: same(d) and d["correlation"] > 0.9, rule),
+        Claim("frequency.impedance", lead + ": the linear estimate does not follow the simulated trend closely; the "
+              "simulation is the reference.", d, lambda d: same(d) and not d["correlation"] > 0.9, rule))
+
+
+def _map_claims(ctx: PaperContext, frac: dict, best: str, lim_fixed: np.ndarray, lim_best: np.ndarray,
+                kps: np.ndarray, kq: dict) -> str:
+    """Whether independent control grows the stable region, and whether the null flow gains account for it."""
+    d = {"table": "stability_map.csv", "stable_fraction": frac, "best": best}
+    rule = "stable fraction: stable points over the points with a steady state, per controller (stability_map.csv)"
+    grow = ctx.claim(
+        Claim("frequency.map_grows", f"Independent area control ({best.replace('_', ' ')}) grows the stable region "
+              f"of this map: {100 * frac[best]:.0f} % of the points against {100 * frac['fixed_area']:.0f} % for the "
+              f"fixed-area spool.", d, lambda d: d["stable_fraction"][d["best"]] > d["stable_fraction"]["fixed_area"],
+              rule),
+        Claim("frequency.map_grows", f"No independent-area law grows the stable region of this map: the best, "
+              f"{best.replace('_', ' ')}, has {100 * frac[best]:.0f} % of the points stable against "
+              f"{100 * frac['fixed_area']:.0f} % for the fixed-area spool.", d,
+              lambda d: d["stable_fraction"][d["best"]] <= d["stable_fraction"]["fixed_area"], rule))
+    both = np.isfinite(lim_fixed) & np.isfinite(lim_best) & (lim_fixed < kps[-1]) & (lim_best < kps[-1])
+    if not both.any():
+        return grow
+    lim_ratio = float(np.median(lim_best[both] / lim_fixed[both]))
+    kq_ratio = kq["fixed_area"] / kq[best]
+    dk = {"table": "stability_map.csv", "best": best, "kq_fixed": kq["fixed_area"], "kq_best": kq[best],
+          "kp_limit_ratio": lim_ratio, "stiffnesses_compared": int(both.sum())}
+    lead = (f"At the unloaded set point the valves' flow gain at null is Kq = {kq['fixed_area']:.3g} m²/s for the "
+            f"spool against {kq[best]:.3g} m²/s for the independent valves (ratio {kq_ratio:.2f}); the median ratio "
+            f"of the largest stable kp (independent over spool, at the {both.sum()} stiffnesses where both lie inside "
+            f"the map) is {lim_ratio:.2f}")
+    rule = "the null flow-gain ratio accounts for the kp limits when the two ratios agree within 25 %"
+    why = ctx.claim(
+        Claim("frequency.map_cause", lead + ": the loop gain at null, set by that flow gain, accounts for the "
+              "difference.", dk, lambda d: abs(d["kp_limit_ratio"] / (d["kq_fixed"] / d["kq_best"]) - 1) <= 0.25,
+              rule),
+        Claim("frequency.map_cause", lead + ": the flow gain at null does not account for the difference alone.", dk,
+              lambda d: abs(d["kp_limit_ratio"] / (d["kq_fixed"] / d["kq_best"]) - 1) > 0.25, rule))
+    return f"{grow} {why}"
 
 
 def _hz(w: float) -> str:
@@ -157,23 +236,12 @@ def build(ctx: PaperContext) -> str:
         p_csv = out / "impedance_vs_stiffness.csv"
         idf.to_csv(p_csv, index=False)
         files += [p_f, p_csv]
-        merged = np.interp(np.log(idf["stiffness"]), np.log(sim["stiffness"]), sim["max_disturbance_force"])
-        ratio = idf["linear_force"].to_numpy() / merged
-        ok = np.isfinite(ratio)
-        corr = (float(np.corrcoef(np.log(idf["linear_force"][ok]), np.log(merged[ok]))[0, 1]) if ok.sum() > 2
-                else math.nan)
-        same_trend = bool(corr > 0.9)
+        ratio = _linear_over_simulated(idf, sim)
         ctx.numbers["impedance_ratio_range"] = [float(np.nanmin(ratio)), float(np.nanmax(ratio))]
         imp_html = f"""{figure(p_f, "impedance vs stiffness")}
 <p>The output impedance |F_load / v| of the linear model at the disturbance pulse's frequency
 (omega_d = 2 pi / T_pulse = {2 * math.pi / ctx.disturbance.pulse_duration * _HZ:.1f} Hz) times the pulse's peak
-velocity is a frequency-domain estimate of the maximum disturbance force. Over the stiffness grid it is
-{np.nanmin(ratio):.2f} to {np.nanmax(ratio):.2f} times the simulated maximum force;
-the log-log correlation of the two curves is {corr:.2f}:
-{"the linear estimate follows the simulated trend with stiffness, so the paper's passive trend is already a "
- "property of the linearised actuator" if same_trend else
- "the linear estimate does not follow the simulated trend closely; the simulation is the reference (a 0.1 m/s "
- "pulse is far outside the valve's linear range, which the underlap sets: see docs/linear.md)"}.
+velocity is a frequency-domain estimate of the maximum disturbance force. {_impedance_claim(ctx, idf, sim)}
 The sin² pulse is not a single frequency and the valve is not linear over the pulse, so this is a check of
 orders and trends, not a replacement for the simulation.</p>"""
     # stability map: controller gain x accumulator stiffness, fixed vs independent area control
@@ -186,8 +254,10 @@ orders and trends, not a replacement for the simulation.</p>"""
 
     smap = dataclasses.replace(smap, x_unit="1/m", y_unit="N/m")
     p_map, p_mcsv = out / "stability_map.png", out / "stability_map.csv"
+    mark = (act.controller.kp, act.accumulator_1.stiffness)
     figures.draw(p_map, _write_map, smap, p_mcsv, p_map,
-                 f"{act.name}: closed-loop stability, kp x accumulator stiffness")
+                 f"{act.name}: closed-loop stability, kp x accumulator stiffness", mark,
+                 f"this actuator: kp = {mark[0]:.3g} 1/m, k = {mark[1]:.3g} N/m")
     files += [p_map, p_mcsv]
     frac = smap.stable_fraction()
     ctx.numbers["stable_fraction"] = frac
@@ -211,28 +281,15 @@ orders and trends, not a replacement for the simulation.</p>"""
                                                        "none" if not np.isfinite(v) else f"{v:.4g}")
         rows.append(row)
     kdf = pd.DataFrame(rows)
-    fixed = frac["fixed_area"]
     best = max(laws[1:], key=lambda n: frac[n])
-    grows = frac[best] > fixed
-    # why: the loop gain at the null is the valves' flow gain; compare the two hardware readings
+    # the loop gain at the null is the valves' flow gain; compare the two hardware readings
     from ..linear import controller_variant, valve_coefficients
 
     op = model.point
     kq = {name: valve_coefficients(controller_variant(act, name), 0.0, float(op.state[2]), float(op.state[3])).kq
           for name in ("fixed_area", best)}
-    both = np.isfinite(limits[0]) & np.isfinite(limits[laws.index(best)]) & (limits[0] < kps[-1]) & (
-        limits[laws.index(best)] < kps[-1])
-    lim_ratio = float(np.median(limits[laws.index(best)][both] / limits[0][both])) if both.any() else math.nan
-    why = ("At the unloaded set point the loop gain is set by the valves' flow gain at null: "
-           f"Kq = {kq['fixed_area']:.3g} "
-           f"m^2/s for the spool against {kq[best]:.3g} m^2/s for the independent valves (ratio "
-           f"{kq['fixed_area'] / kq[best]:.2f}); "
-           + (f"the median ratio of the largest stable kp is {lim_ratio:.2f}." if math.isfinite(lim_ratio) else
-              "the largest stable kp cannot be compared at any stiffness (for one of them it lies outside the "
-              "map's kp range)."))
-    verdict = (f"Independent area control ({best.replace('_', ' ')}) {'grows' if grows else 'does not grow'} the "
-               f"stable region of this map: {100 * frac[best]:.0f} % of the points against {100 * fixed:.0f} % "
-               f"for the fixed-area spool. {why}")
+    verdict = _map_claims(ctx, frac, best, limits[0], limits[laws.index(best)], kps, kq)
+    grows = frac[best] > frac["fixed_area"]
     ctx.numbers["null_flow_gain"] = kq
     rows_fa = pd.DataFrame([
         {"quantity": "hydraulic natural frequency omega_h [Hz]", "value": summ["omega_h"] * _HZ},
@@ -258,8 +315,8 @@ command; static stiffness
 {figure(p_map, "stability map")}
 <p>Damping ratio of the least damped closed-loop mode over the proportional gain kp and the stiffness of
 both accumulators, for the fixed-area spool and each independent-area law with the same gains and valve limits
-({n} x {n} points; black line: the stability boundary). Stable fractions: {", ".join(
+({n} x {n} points; black line: the stability boundary; star: this actuator's kp and accumulator stiffness). Stable fractions: {", ".join(
     f"{esc(k)} {100 * v:.0f} %" for k, v in frac.items())}. The largest stable kp at three stiffnesses:</p>
 {table(kdf)}
-<div class="verdict {'holds' if grows else 'partly'}">{verdict} See docs/linear.md for why.</div>
+<div class="verdict {'holds' if grows else 'partly'}">{verdict} See docs/linear.md.</div>
 """

@@ -5,23 +5,205 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pandas as pd
 
+from ..actuator import Actuator
+from ..metrics import accumulator_travel, step_info
 from ..metrics import max_disturbance_force as _mdf
-from ..metrics import step_info
 from ..simulate import simulate_batch
-from ..studies.compliance import stiffness_grid, with_stiffness
+from ..studies.compliance import STOP_FRACTION, stiffness_grid, with_stiffness
 from ..studies.pareto import pareto_study, plot_pareto
 from . import figures
+from .claims import Claim
 from .compliance import ComplianceCurve
 from .context import PaperContext
 from .html import figure, fmt, table, unsettled_note
 
-__all__ = ["TITLE", "PROGRESS", "build"]
+__all__ = ["TITLE", "PROGRESS", "build", "collapse_deviation"]
 
 #: The section's heading (the assembler numbers it).
 TITLE = 'Pareto front over accumulator stiffness x accumulator area'
 #: The progress line printed when the section starts.
 PROGRESS = "Pareto front ..."
+#: A variant explains the gap between a design and its equal-A²/k twin when it closes at least this share of it.
+CLOSES = 0.5
+
+
+def collapse_deviation(base: pd.DataFrame, others: pd.DataFrame, base_area: float) -> dict:
+    """How far designs of other areas lie from the base-area curve at equal hydraulic compliance A²/k.
+
+    Parameters
+    ----------
+    base : pandas.DataFrame
+        The base-area curve (``stiffness``, ``rise_time``, ``max_disturbance_force``), settled finite rows.
+    others : pandas.DataFrame
+        Designs of other areas (``stiffness``, ``accumulators.area`` and the two metrics), settled finite rows.
+    base_area : float
+        The base curve's accumulator area [m²].
+
+    Returns
+    -------
+    dict
+        ``rise_pct`` and ``force_pct`` (largest relative deviations [%]), ``worst`` (index in ``others`` of the
+        largest rise-time deviation) and ``compared`` (how many designs lie inside the curve's A²/k range);
+        empty when none does.
+    """
+    cb = np.log(base_area ** 2 / base.stiffness.to_numpy())
+    o = np.argsort(cb)
+    co = np.log(others["accumulators.area"].to_numpy() ** 2 / others.stiffness.to_numpy())
+    m = (co >= cb.min()) & (co <= cb.max())
+    if not m.any():
+        return {}
+    r_at = np.interp(co[m], cb[o], base.rise_time.to_numpy()[o])
+    f_at = np.interp(co[m], cb[o], base.max_disturbance_force.to_numpy()[o])
+    dr = np.abs(others.rise_time.to_numpy()[m] / r_at - 1)
+    df = np.abs(others.max_disturbance_force.to_numpy()[m] / f_at - 1)
+    return {"rise_pct": float(dr.max() * 100), "force_pct": float(df.max() * 100),
+            "worst": others.index[np.nonzero(m)[0][int(np.argmax(dr))]], "compared": int(m.sum())}
+
+
+def _twin_runs(ctx: PaperContext, base_area: float, area: float, k: float) -> pd.DataFrame:
+    """The design, its equal-A²/k twin at the base area, and the design with its damper or mass scaled with A².
+
+    One row per variant (index ``design``, ``twin``, ``damper_scaled``, ``mass_scaled``): the accumulator's area,
+    stiffness, damping and mass, the rise time, the disturbance force and the larger travel share of either
+    accumulator in each run (>= :data:`~hydroact.studies.compliance.STOP_FRACTION`: on its upper stop).
+    """
+    sq = (area / base_area) ** 2
+    base = with_stiffness(ctx.actuator, 2e5)
+    acc0 = base.accumulator_1
+    variants = {
+        "design": {"accumulators.area": area, "accumulators.stiffness": k},
+        "twin": {"accumulators.area": base_area, "accumulators.stiffness": k / sq},
+        "damper_scaled": {"accumulators.area": area, "accumulators.stiffness": k,
+                          "accumulators.damping": acc0.damping * sq},
+        "mass_scaled": {"accumulators.area": area, "accumulators.stiffness": k, "accumulators.mass": acc0.mass * sq},
+    }
+    acts = [base.with_values(**v) for v in variants.values()]
+    bs, bd = simulate_batch(acts, ctx.step), simulate_batch(acts, ctx.disturbance)
+
+    def travel(res) -> float:
+        if res is None:
+            return math.nan
+        fr = [v for n, v in accumulator_travel(res).items() if n.startswith("accumulator_travel_fraction")]
+        return max(fr)
+
+    rows = []
+    for name, a, rs, rd in zip(variants, acts, bs.results, bd.results):
+        rows.append({"variant": name, "area": a.accumulator_1.area, "stiffness": a.accumulator_1.stiffness,
+                     "damping": a.accumulator_1.damping, "mass": a.accumulator_1.mass,
+                     "rise_time": step_info(rs).rise_time if rs is not None else math.nan,
+                     "max_disturbance_force": _mdf(rd) if rd is not None else math.nan,
+                     "travel_step": travel(rs), "travel_disturbance": travel(rd)})
+    return pd.DataFrame(rows).set_index("variant")
+
+
+def _closes(t: pd.DataFrame, variant: str) -> float:
+    """The smaller share of the design-to-twin gap (rise time, force) that ``variant`` closes [-]."""
+    d, w, v = (t.loc[n] for n in ("design", "twin", variant))
+    shares = [1.0 - abs(v[c] - w[c]) / abs(d[c] - w[c]) if d[c] != w[c] else 1.0
+              for c in ("rise_time", "max_disturbance_force")]
+    return min(shares)
+
+
+def _twin_reading(d: dict) -> str:
+    """Which explanation the twin runs support: "stop", "damper", "mass", "neither" (or "n/a")."""
+    t = pd.DataFrame(d["runs"]).set_index("variant")
+    if not np.all(np.isfinite(t[["rise_time", "max_disturbance_force"]].to_numpy(dtype=float))):
+        return "n/a"
+    if np.nanmax(t.loc[["design", "twin"], ["travel_step", "travel_disturbance"]].to_numpy(dtype=float)) >= d["stop"]:
+        return "stop"
+    for variant, name in (("damper_scaled", "damper"), ("mass_scaled", "mass")):
+        if _closes(t, variant) >= d["closes"]:
+            return name
+    return "neither"
+
+
+def _twin_claim(ctx: PaperContext, t: pd.DataFrame, base_area: float) -> str:
+    """The counterfactual test of why designs of equal A²/k differ, and only the cause it supports."""
+    d = {"table": "pareto_twin.csv", "runs": t.reset_index().to_dict("records"), "stop": STOP_FRACTION,
+         "closes": CLOSES}
+    des, twin, dmp, mas = (t.loc[n] for n in ("design", "twin", "damper_scaled", "mass_scaled"))
+
+    def rf(r: pd.Series) -> str:
+        return f"{r.rise_time * 1e3:.1f} ms, {r.max_disturbance_force / 1e3:.2f} kN"
+
+    lead = (f"The design furthest from the curve, {des.area * 1e4:.3g} cm² at {des.stiffness:.3g} N/m ({rf(des)}), "
+            f"against its equal-A²/k twin, {base_area * 1e4:.3g} cm² at {twin.stiffness:.3g} N/m ({rf(twin)}); "
+            f"with its damper scaled with A² ({des.damping:g} → {dmp.damping:g} N·s/m, the same hydraulic "
+            f"resistance B/A²) it gives {rf(dmp)}, with its mass scaled instead {rf(mas)}")
+    if _twin_reading(d) == "n/a":
+        return ""
+    travel = max(float(t.loc[n, c]) for n in ("design", "twin") for c in ("travel_step", "travel_disturbance"))
+    shares = {n: _closes(t, n) for n in ("damper_scaled", "mass_scaled")}
+    rule = (f"stop: the design or its twin uses >= {STOP_FRACTION} of an accumulator's travel; damper / mass: that "
+            f"variant closes >= {CLOSES:.0%} of the design-to-twin gap in both rise time and force; else neither")
+    return ctx.claim(*(Claim("pareto.twin_cause", lead + text, d, lambda d, w=which: _twin_reading(d) == w, rule)
+                       for which, text in (
+        ("stop", f": the pair reaches an accumulator stop (up to {travel * 100:.0f} % of the travel), so it does not "
+                 f"compare equal compliances, and no cause is given for the difference."),
+        ("damper", f": the scaled damper closes {shares['damper_scaled']:.0%} of the gap, so at equal A²/k the designs "
+                   f"differ through the accumulator damper; a designer choosing the compliance should state the "
+                   f"damper with it."),
+        ("mass", f": the scaled mass closes {shares['mass_scaled']:.0%} of the gap, so at equal A²/k the designs "
+                 f"differ through the accumulator mass."),
+        ("neither", f": neither closes half of the gap (damper {shares['damper_scaled']:.0%}, mass "
+                    f"{shares['mass_scaled']:.0%}), so neither explains the difference."))))
+
+
+def _front_gain(front: pd.DataFrame, base: pd.DataFrame) -> float:
+    """The largest force reduction [%] of a front design below the base curve at equal rise time (NaN: none)."""
+    b = base.sort_values("rise_time")
+    rb, fb = b.rise_time.to_numpy(), b.max_disturbance_force.to_numpy()
+    inside = front[(front.rise_time >= rb[0]) & (front.rise_time <= rb[-1])]
+    if not len(inside):
+        return math.nan
+    fref = np.interp(inside.rise_time.to_numpy(), rb, fb)
+    return float(np.max((fref - inside.max_disturbance_force.to_numpy()) / fref) * 100)
+
+
+def _collapse_claims(ctx: PaperContext, basec: pd.DataFrame, okp: pd.DataFrame, front: pd.DataFrame,
+                     base_area: float, curves_monotone: bool) -> tuple[str, dict]:
+    """How far the other areas lie from the base curve at equal A²/k, and what a second parameter buys."""
+    others = okp[~np.isclose(okp["accumulators.area"], base_area)]
+    cols = ["stiffness", "rise_time", "max_disturbance_force"]
+    dev = collapse_deviation(basec, others, base_area) if len(basec) >= 2 else {}
+    if not dev:
+        return ("Too few settled designs share a range of A²/k with the compliance curve to compare them at equal "
+                "compliance."), dev
+    d = {"tables": ["compliance.csv", "pareto.csv"], "base": basec[cols].to_dict("list"),
+         "others": others[cols + ["accumulators.area"]].to_dict("list"), "base_area": base_area, **dev}
+    d.pop("worst")
+
+    def same(d: dict) -> bool:
+        got = collapse_deviation(pd.DataFrame(d["base"]), pd.DataFrame(d["others"]), d["base_area"])
+        return all(math.isclose(got[c], d[c], rel_tol=1e-9) for c in ("rise_pct", "force_pct"))
+
+    said = [ctx.claim(Claim(
+        "pareto.collapse", f"Against the {len(basec)} settled points of the compliance curve of section 2 "
+        f"({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the {dev['compared']} settled designs of other "
+        f"areas inside its range differ by up to {dev['rise_pct']:.1f} % in rise time and {dev['force_pct']:.1f} % "
+        f"in force.", d, same, "largest |design / base curve at equal log(A²/k) - 1| over the settled designs of "
+        "other areas inside the curve's range, by linear interpolation in log(A²/k)"))]
+    if curves_monotone:
+        gain = _front_gain(front, basec)
+        dg = {"tables": ["compliance.csv", "pareto.csv"], "base": basec[cols].to_dict("list"),
+              "front": front[cols].to_dict("list"), "gain_pct": gain}
+        rule = "largest (F_curve - F_design) / F_curve at equal rise time over the front inside the curve's range"
+
+        def gain_is(d: dict, small: bool) -> bool:
+            g = _front_gain(pd.DataFrame(d["front"]), pd.DataFrame(d["base"]))
+            return math.isclose(g, d["gain_pct"], rel_tol=1e-9) and (g < 5.0) == small
+
+        if math.isfinite(gain):
+            said.append(ctx.claim(
+                Claim("pareto.gain", f"At equal rise time the best combination lowers the disturbance force by up to "
+                      f"{gain:.1f} % below that curve: the second parameter buys little here.", dg,
+                      lambda d: gain_is(d, True), rule + "; little: below 5 %"),
+                Claim("pareto.gain", f"At equal rise time the best combination lowers the disturbance force by up to "
+                      f"{gain:.1f} % below that curve: the trade-off is not set by A²/k alone.", dg,
+                      lambda d: gain_is(d, False), rule + "; not A²/k alone: 5 % or more")))
+    return " ".join(t for t in said if t), dev
 
 
 def build(ctx: PaperContext) -> str:
@@ -37,14 +219,13 @@ def build(ctx: PaperContext) -> str:
     str
         The section's HTML after its heading.
     """
-    act, step, dist, out, files, numbers = ctx.actuator, ctx.step, ctx.disturbance, ctx.out, ctx.files, ctx.numbers
-    quick = ctx.quick
+    act, step, out, files, numbers = ctx.actuator, ctx.step, ctx.out, ctx.files, ctx.numbers
     curve: ComplianceCurve = ctx.parts["compliance"]
-    g, rise_mono_all, force_mono_all = curve.table[~curve.table.rigid], curve.rise_monotone, curve.force_monotone
+    g = curve.table[~curve.table.rigid]
     base_area = (act.accumulator_1.area if act.accumulator_1 is not None else 1e-4)
-    areas = [base_area * f for f in ((0.5, 1.0, 2.0) if quick else (0.5, 1.0, 2.0, 4.0))]
-    pk = stiffness_grid(1e4, 1e8, 6 if quick else 13)
-    pdf = pareto_study(with_stiffness(act, 2e5), {"stiffness": pk, "accumulators.area": areas}, step, dist)
+    areas = [base_area * f for f in ((0.5, 1.0, 2.0) if ctx.quick else (0.5, 1.0, 2.0, 4.0))]
+    pk = stiffness_grid(1e4, 1e8, 6 if ctx.quick else 13)
+    pdf = pareto_study(with_stiffness(act, 2e5), {"stiffness": pk, "accumulators.area": areas}, step, ctx.disturbance)
     p = out / "pareto.csv"
     pdf.to_csv(p, index=False)
     files.append(p)
@@ -55,67 +236,19 @@ def build(ctx: PaperContext) -> str:
                  title="Rise time vs disturbance force over accumulator stiffness x accumulator area")
     files.append(p_par)
     front = pdf[pdf.pareto].sort_values("rise_time")
-    # does the second parameter buy anything? compare with the base-area curve alone
     okp = pdf[np.isfinite(pdf.rise_time) & np.isfinite(pdf.max_disturbance_force) & pdf.settled]
     # reference: the finer compliance curve of section 2 (same actuator, same base area)
-    basec = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force) & g.settled].sort_values("rise_time")
-    gain = math.nan
-    dev_r = dev_f = math.nan
-    eq_check: dict[str, tuple[float, float]] = {}
-    eq_info = (math.nan,) * 5
-    if len(basec) >= 2:
-        rb, fb = basec.rise_time.to_numpy(), basec.max_disturbance_force.to_numpy()
-        inside = front[(front.rise_time >= rb[0]) & (front.rise_time <= rb[-1])]
-        if len(inside) and rise_mono_all and force_mono_all:
-            fref = np.interp(inside.rise_time.to_numpy(), rb, fb)
-            gain = float(np.max((fref - inside.max_disturbance_force.to_numpy()) / fref) * 100)
-        # collapse on the hydraulic compliance A^2/k
-        cb = np.log(base_area ** 2 / basec.stiffness.to_numpy())
-        o = np.argsort(cb)
-        others = okp[~np.isclose(okp["accumulators.area"], base_area)]
-        co = np.log(others["accumulators.area"].to_numpy() ** 2 / others.stiffness.to_numpy())
-        m = (co >= cb.min()) & (co <= cb.max())
-        if m.any():
-            r_at = np.interp(co[m], cb[o], basec.rise_time.to_numpy()[o])
-            f_at = np.interp(co[m], cb[o], basec.max_disturbance_force.to_numpy()[o])
-            dev_r = float(np.max(np.abs(others.rise_time.to_numpy()[m] / r_at - 1)) * 100)
-            dev_f = float(np.max(np.abs(others.max_disturbance_force.to_numpy()[m] / f_at - 1)) * 100)
-            # what separates designs of equal A^2/k? rerun the most different one with the base area and
-            # the accumulator damping (or mass) scaled with A^2 (equal hydraulic resistance B/A^2, inertance m/A^2)
-            jm = int(np.argmax(np.abs(others.rise_time.to_numpy()[m] / r_at - 1)))
-            worst = others[m].iloc[jm]
-            a_w, k_w = float(worst["accumulators.area"]), float(worst.stiffness)
-            sq = (a_w / base_area) ** 2
-            acc0 = with_stiffness(act, 2e5).accumulator_1
-            variants = {
-                "equivalent": {"accumulators.area": base_area, "accumulators.stiffness": k_w / sq},
-                "damping": {"accumulators.area": a_w, "accumulators.stiffness": k_w,
-                            "accumulators.damping": acc0.damping * sq},
-                "mass": {"accumulators.area": a_w, "accumulators.stiffness": k_w, "accumulators.mass": acc0.mass * sq},
-            }
-            vacts = [with_stiffness(act, 2e5).with_values(**v) for v in variants.values()]
-            vs_, vd_ = simulate_batch(vacts, step), simulate_batch(vacts, dist)
-            eq_check = {n: ((step_info(a).rise_time if a is not None else math.nan),
-                            (_mdf(b) if b is not None else math.nan))
-                        for n, a, b in zip(variants, vs_.results, vd_.results)}
-            eq_check["design"] = (float(worst.rise_time), float(worst.max_disturbance_force))
-            eq_info = (a_w, k_w, k_w / sq, acc0.damping, acc0.mass)
-    eq_text = ""
-    if eq_check:
-        (rd_, fd_), (re_, fe_) = eq_check["design"], eq_check["equivalent"]
-        (rb_, fb_), (rm_, fm_) = eq_check["damping"], eq_check["mass"]
-        a_w, k_w, k_e, b0, _ = eq_info
-        eq_text = (f"Why: take the design furthest from the curve, {a_w * 1e4:.3g} cm² at {k_w:.3g} N/m "
-                   f"({rd_ * 1e3:.1f} ms, {fd_ / 1e3:.2f} kN), and its equal-A²/k twin, {base_area * 1e4:.3g} cm² at "
-                   f"{k_e:.3g} N/m ({re_ * 1e3:.1f} ms, {fe_ / 1e3:.2f} kN). Giving the {a_w * 1e4:.3g} cm² "
-                   f"accumulator a damper scaled with A² ({b0:g} → {b0 * (a_w / base_area) ** 2:g} N·s/m, "
-                   f"the same hydraulic resistance B/A²) gives "
-                   f"{rb_ * 1e3:.1f} ms and {fb_ / 1e3:.2f} kN; scaling its mass instead gives {rm_ * 1e3:.1f} ms and "
-                   f"{fm_ / 1e3:.2f} kN. So at equal A²/k the designs differ through the accumulator damper: the same "
-                   f"damper on a piston of another area is another hydraulic resistance B/A², and here that makes the "
-                   f"{a_w * 1e4:.3g} cm² design {'faster' if rd_ < re_ else 'slower'} and "
-                   f"{'gentler' if fd_ < fe_ else 'harsher'} than its twin. A designer choosing the compliance "
-                   f"should state the damper with it.")
+    basec = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force) & g.settled]
+    collapse_text, dev = _collapse_claims(ctx, basec, okp, front, base_area,
+                                          curve.rise_monotone and curve.force_monotone)
+    twin_text = ""
+    if dev:
+        worst = okp.loc[dev["worst"]]
+        twins = _twin_runs(ctx, base_area, float(worst["accumulators.area"]), float(worst.stiffness))
+        p = out / "pareto_twin.csv"
+        twins.to_csv(p)
+        files.append(p)
+        twin_text = _twin_claim(ctx, twins, base_area)
     unsettled = pdf[~pdf.settled]
     unsettled_html = unsettled_note(
         [f"k = {r['stiffness']:.3g} N/m, area {r['accumulators.area'] * 1e4:.3g} cm²" for _, r in unsettled.iterrows()],
@@ -123,35 +256,20 @@ def build(ctx: PaperContext) -> str:
     n_nan = int((~np.isfinite(pdf.rise_time) | ~np.isfinite(pdf.max_disturbance_force)).sum())
     nan_txt = (f"; {n_nan} design{'s' if n_nan > 1 else ''} never reach{'' if n_nan > 1 else 'es'} 90 % of the step "
                f"within {step.duration * 1e3:g} ms and {'are' if n_nan > 1 else 'is'} left out" if n_nan else "")
-    gain_note = ("" if math.isfinite(gain) else "(The compliance curves are not monotone here, so designs cannot "
-                 "be compared with them at equal rise time; the numbers below that need it are n/a.) ")
-    if math.isfinite(dev_r) and math.isfinite(dev_f):
-        collapse_text = (f"Against the {len(basec)} settled points of the compliance curve of section 2 "
-                         f"({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the other areas differ by up to "
-                         f"{dev_r:.1f} % in rise time and {dev_f:.1f} % in force")
-        if math.isfinite(gain):
-            collapse_text += (f", and at equal rise time the best combination lowers the disturbance force by up "
-                              f"to {gain:.1f} % below that curve. "
-                              + ("So the second parameter buys little here: one compliance number is the design "
-                                 "freedom." if gain < 5 else "So the second parameter does matter in our model: the "
-                                 "trade-off is not set by A²/k alone."))
-        else:
-            collapse_text += "."
-    else:
-        collapse_text = ("Too few settled designs share a range of A²/k with the compliance curve to compare them "
-                         "at equal compliance.")
-    numbers["pareto"] = {"designs": len(pdf), "non_dominated": len(front), "max_force_gain_pct": gain,
-                         "collapse_dev_rise_pct": dev_r, "collapse_dev_force_pct": dev_f}
+    numbers["pareto"] = {"designs": len(pdf), "non_dominated": len(front),
+                         "collapse_dev_rise_pct": dev.get("rise_pct", math.nan),
+                         "collapse_dev_force_pct": dev.get("force_pct", math.nan)}
     return f"""{figure(p_par, "Pareto front")}
 <p>{len(pdf)} designs: {len(pk)} stiffnesses ({pk[0]:.3g} .. {pk[-1]:.3g} N/m) times {len(areas)} accumulator
 piston areas ({', '.join(f'{a * 1e4:.3g}' for a in areas)} cm²), each simulated in both experiments. Each coloured
 line is one area swept over stiffness; the black line joins the {len(front)} non-dominated designs (no other
-settled design is both faster and gentler), each labelled with its stiffness{nan_txt}.</p>
+settled design is both faster and gentler), numbered in the table below{nan_txt}.</p>
 {unsettled_html}
-<div class="verdict {'holds' if math.isfinite(gain) and gain < 5 else 'partly'}">{gain_note}If area and stiffness acted only through the accumulator's
-hydraulic compliance A²/k, all coloured curves would coincide. {collapse_text} {eq_text}
+<div class="verdict partly">If area and stiffness acted only through the accumulator's hydraulic compliance A²/k,
+all coloured curves would coincide. {collapse_text} {twin_text}
 The paper varied only the stiffness, so it has no counterpart to compare with.</div>
-{table(front[["stiffness", "accumulators.area", "rise_time", "max_disturbance_force"]],
+{table(front[["stiffness", "accumulators.area", "rise_time", "max_disturbance_force"]].assign(
+    **{"#": range(1, len(front) + 1)})[["#", "stiffness", "accumulators.area", "rise_time", "max_disturbance_force"]],
         {"stiffness": fmt(1, 4), "accumulators.area": fmt(1e4, 3), "rise_time": fmt(1e3),
          "max_disturbance_force": fmt(1e-3)},
         {"stiffness": "stiffness [N/m]", "accumulators.area": "area [cm²]", "rise_time": "rise time [ms]",

@@ -14,6 +14,7 @@ from ..plotting import place_subplots
 from ..result import Result
 from ..simulate import simulate_batch
 from . import figures
+from .claims import Claim
 from .context import PaperContext
 from .html import esc, figure, fmt, ms_text, table, unsettled_note
 
@@ -34,6 +35,12 @@ def _shape_difference(rigid: Result, with_acc: Result, amplitude: float) -> floa
     a = rigid["x"] - rigid["x"][0]
     b = with_acc["x"] - with_acc["x"][0]
     return float(np.max(np.abs(a - b)) / abs(amplitude))
+
+
+def _final_motion(res: Result, amplitude: float) -> float:
+    """Peak-to-peak position over the last quarter of the run, over the step [-] (what the figure shows there)."""
+    last = res.t >= res.t[0] + 0.75 * (res.t[-1] - res.t[0])
+    return float(np.ptp(res["x"][last]) / abs(amplitude))
 
 
 #: the two runs, in the order of the batch
@@ -80,6 +87,54 @@ def _plot_responses(results: list[Result | None], rise_times: list[float], frequ
     fig.savefig(path, dpi=110)
 
 
+def _paper_pattern(d: dict) -> str:
+    """Which reading of the two runs holds: "same", "paper" (slower, less damped, at rest), "moving", "other"."""
+    if not (math.isfinite(d["rise_rigid"]) and math.isfinite(d["rise_acc"]) and math.isfinite(d["departure"])):
+        return "none"
+    if d["departure"] < _SAME_SHAPE:
+        return "same"
+    moving = max(d["final_motion_rigid"], d["final_motion_acc"]) > _SAME_SHAPE
+    if moving or not (d["settled_rigid"] and d["settled_acc"]):
+        return "moving"
+    if d["rise_acc"] > d["rise_rigid"] * 1.01:
+        return "paper, less damped" if d["overshoot_acc"] > d["overshoot_rigid"] + 0.1 else "paper, slower"
+    return "other"
+
+
+def _compare(ctx: PaperContext, rows: list[dict]) -> str:
+    """The one checked sentence comparing the two runs (from the validation table's two rows)."""
+    rig, acc = rows
+    d = {"table": "validation_responses.csv", "rise_rigid": rig["rise_time"], "rise_acc": acc["rise_time"],
+         "overshoot_rigid": rig["overshoot"], "overshoot_acc": acc["overshoot"], "settled_rigid": rig["settled"],
+         "settled_acc": acc["settled"], "departure": acc["departure"], "final_motion_rigid": rig["final_motion"],
+         "final_motion_acc": acc["final_motion"]}
+    if _paper_pattern(d) == "none":
+        return ""
+    rate = (f"{abs(d['rise_acc'] / d['rise_rigid'] - 1) * 100:.1f} % "
+            f"{'longer' if d['rise_acc'] > d['rise_rigid'] else 'shorter'}")
+    dev = f"{d['departure'] * 100:.1f} % of the step"
+    osc = f"overshoot {d['overshoot_acc']:.3g} % against {d['overshoot_rigid']:.3g} %"
+    rule = ("same: the trajectories within 2 % of the step; moving: a run not settled or moving by more than 2 % of "
+            "the step peak to peak in its last quarter; paper: both at rest, rise time > 1 % longer with accumulators "
+            "(less damped: overshoot more than 0.1 point larger); other: the rest")
+    return ctx.claim(*(Claim("validation.compare", text, d, lambda d, w=which: _paper_pattern(d) == w, rule)
+                       for which, text in (
+        ("same", f"Here the preset's accumulators barely change the response (the trajectories within {dev} of each "
+                 f"other; 10-90 % rise time {rate}), so this actuator does not show the paper's contrast."),
+        ("paper, less damped", f"Here, with accumulators, the 10-90 % rise time is {rate} ({osc}; both at rest, the "
+                               f"trajectories up to {dev} apart): slower and less damped, as the paper reports for "
+                               f"added compliance."),
+        ("paper, slower", f"Here, with accumulators, the 10-90 % rise time is {rate} ({osc}; both at rest, the "
+                          f"trajectories up to {dev} apart): slower, as the paper reports for added compliance, but "
+                          f"not less damped."),
+        ("moving", f"Here a run is still moving in the last quarter of the period (peak to peak "
+                   f"{d['final_motion_rigid'] * 100:.3g} % of the step without, {d['final_motion_acc'] * 100:.3g} % "
+                   f"with accumulators; the trajectories up to {dev} apart), so the difference is not the paper's "
+                   f"slower, less damped step response."),
+        ("other", f"Here, with accumulators, the 10-90 % rise time is {rate} ({osc}; the trajectories up to {dev} "
+                  f"apart): not the paper's pattern (slower and less damped)."))))
+
+
 def build(ctx: PaperContext) -> str:
     """Simulate one period of the square wave without and with accumulators, draw it, describe it.
 
@@ -101,14 +156,19 @@ def build(ctx: PaperContext) -> str:
     bsq = simulate_batch([rigid, with_acc], sq)
     half = 0.5 * period
     zoom = min(0.25 * half, max(6 * step_info(bsq.results[0]).rise_time if bsq.results[0] else 0.15, 0.08))
+    dev = (_shape_difference(bsq.results[0], bsq.results[1], square.amplitude)
+           if all(r is not None for r in bsq.results) else math.nan)
     val_rows = []
     for res, err, lab in zip(bsq.results, bsq.errors, _CASES):
         if res is None:
-            val_rows.append({"case": lab, "rise_time": math.nan, "overshoot": math.nan, "error": err})
+            val_rows.append({"case": lab, "rise_time": math.nan, "overshoot": math.nan, "settling_time": math.nan,
+                             "settled": False, "final_motion": math.nan, "departure": math.nan, "error": err})
             continue
         si = step_info(res)
         val_rows.append({"case": lab, "rise_time": si.rise_time, "overshoot": si.overshoot,
-                         "settling_time": si.settling_time, "error": ""})
+                         "settling_time": si.settling_time, "settled": settling(res).settled,
+                         "final_motion": _final_motion(res, square.amplitude),
+                         "departure": 0.0 if lab == _CASES[0] else dev, "error": ""})
     p_val = out / "fig2_3_validation_responses.png"
     figures.draw(p_val, _plot_responses, bsq.results, [r["rise_time"] for r in val_rows], square.frequency, half,
                  zoom, p_val)
@@ -124,18 +184,8 @@ def build(ctx: PaperContext) -> str:
     r_rig = val_rows[0].get("rise_time", math.nan)
     r_acc = val_rows[1].get("rise_time", math.nan)
     fail_txt = "".join(f" The run {esc(r['case'])} failed: {esc(r['error'])}." for r in val_rows if r.get("error"))
-    if math.isfinite(r_rig) and math.isfinite(r_acc):
-        dev = _shape_difference(bsq.results[0], bsq.results[1], square.amplitude)
-        rate = f"{abs(r_acc / r_rig - 1) * 100:.1f} % {'slower' if r_acc > r_rig else 'faster'}"
-        if dev < _SAME_SHAPE:
-            val_note = (f"the preset's accumulators barely change the response (10-90 % rise time {rate}, the two "
-                        f"trajectories within {dev * 100:.1f} % of the step of each other), so this actuator does "
-                        f"not show the paper's contrast between the two cases")
-        else:
-            val_note = (f"with accumulators the response is {rate} (10-90 %) and departs from the rigid one by up to "
-                        f"{dev * 100:.0f} % of the step, the paper's qualitative point")
-    else:
-        val_note = "one of the two runs failed or never reached 90 % of the command, so there is nothing to compare"
+    val_note = _compare(ctx, val_rows) or ("one of the two runs failed or never reached 90 % of the command, so "
+                                           "there is nothing to compare.")
     return f"""{figure(p_val, "square-wave responses")}
 <p>The paper validated its model against measurements with and without accumulators, using a
 {square.frequency:g} Hz square wave ("effectively a step input"). We have no measurements, so this figure is
@@ -143,8 +193,12 @@ only the model's side of that two-point validation: the position response to the
 ({square.amplitude * 1e3:g} mm) of the actuator without accumulators (rigid chamber walls) and with
 {esc(acc_note)}. The 10-90 % rise time of the first edge is {ms_text(r_rig)} without and
 {ms_text(r_acc)} with accumulators.{fail_txt} This figure cannot confirm or refute the paper's validation (that
-needs test data). Here {val_note}.</p>
+needs test data). {val_note}</p>
 {unsettled_html}
-{table(val_df.drop(columns=["error"]), {"rise_time": fmt(1e3), "settling_time": fmt(1e3), "overshoot": fmt(1, 3)},
-        {"rise_time": "rise time [ms]", "settling_time": "settling time (2 %) [ms]", "overshoot": "overshoot [%]"})}
+{table(val_df.drop(columns=["error"]), {"rise_time": fmt(1e3), "settling_time": fmt(1e3), "overshoot": fmt(1, 3),
+                                        "departure": fmt(100, 3), "final_motion": fmt(100, 3),
+                                        "settled": lambda v: "yes" if v else "no"},
+        {"rise_time": "rise time [ms]", "settling_time": "settling time (2 %) [ms]", "overshoot": "overshoot [%]",
+         "departure": "largest distance to the rigid response [% of step]", "settled": "at rest by the end",
+         "final_motion": "peak to peak, last quarter [% of step]"})}
 """

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Disturbance, Step
-from ..metrics import energy, max_disturbance_force, settling, step_info
+from ..metrics import accumulator_travel, energy, max_disturbance_force, settling, step_info
 from ..plotting import compact_log_ticks, place_subplots
 from ..simulate import Rodas4, simulate_batch
 
@@ -32,6 +32,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "RIGID",
+    "STOP_FRACTION",
     "compliance_study",
     "evaluate_stiffnesses",
     "plot_compliance",
@@ -42,6 +43,8 @@ __all__ = [
 
 #: Stiffness value standing for "no accumulator" (rigid chamber walls).
 RIGID = math.inf
+#: An accumulator using this share of its travel or more counts as on its upper stop.
+STOP_FRACTION = 0.999
 
 
 def stiffness_grid(k_min: float = 1e4, k_max: float = 1e8, points: int = 30) -> np.ndarray:
@@ -113,7 +116,7 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
         st = settling(res)
         row = {"settled": st.settled, "oscillating": st.oscillating,
                "settle_reason": f"{kind}: {st.reason}" if st.reason else "",
-               "rest_on_stop": _rests_on_stop(res)}
+               "rest_on_stop": _rests_on_stop(res), "accumulator_travel": _travel_fraction(res)}
         if kind == "step":
             si = step_info(res)
             row.update({"rise_time": si.rise_time, "overshoot": si.overshoot, "settling_time": si.settling_time,
@@ -125,6 +128,14 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
                         "peak_pressure_disturbance": float(max(np.max(res["p1"]), np.max(res["p2"])))})
         rows.append(row)
     return rows
+
+
+def _travel_fraction(res: object) -> float:
+    """The larger share of its travel either accumulator uses in the run (>= 1: on its upper stop; NaN: none)."""
+    tr = accumulator_travel(res)  # type: ignore[arg-type]
+    fr = [tr[f"accumulator_travel_fraction_{i}"] for i in (1, 2)]
+    fr = [f for f in fr if math.isfinite(f)]
+    return max(fr) if fr else math.nan
 
 
 def _rests_on_stop(res: object) -> bool:
@@ -228,7 +239,10 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
     ``rise_time`` [s], ``overshoot`` [%], ``settling_time`` [s], ``steady_state_error`` [m],
     ``energy_supply_step`` [J], ``max_disturbance_force`` [N] (during the pulse),
     ``max_disturbance_force_all`` [N] (from the pulse start to the end of the run),
-    ``peak_pressure_disturbance`` [Pa], ``stable`` (closed loop at rest),
+    ``peak_pressure_disturbance`` [Pa], ``accumulator_travel_step``, ``accumulator_travel_disturbance``
+    (the larger share of its travel either accumulator uses in that run [-]; >= 1 on its upper stop, NaN
+    without accumulators or travel limits), ``rest_on_stop`` (an accumulator on its upper stop already at
+    the start of the step), ``stable`` (closed loop at rest),
     ``min_damping_ratio`` [-], ``settled`` (at rest by the end of both experiments and
     stable: :func:`behaviour`), ``unsettled_reason``, ``error`` (empty unless a run failed).
 
@@ -265,6 +279,9 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
                                                    "steady_state_error", "energy_supply_step")})
         row.update({c: d.get(c, math.nan) for c in ("max_disturbance_force", "max_disturbance_force_all",
                                                    "peak_pressure_disturbance")})
+        row["accumulator_travel_step"] = s.get("accumulator_travel", math.nan)
+        row["accumulator_travel_disturbance"] = d.get("accumulator_travel", math.nan)
+        row["rest_on_stop"] = bool(s.get("rest_on_stop", False))
         row["stable"] = bool(scan.stable[i])
         row["min_damping_ratio"] = float(scan.min_damping_ratio[i])
         row["settled"] = bool(extra["settled"][i])
@@ -272,6 +289,20 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
         row["error"] = "; ".join(e for e in (s.get("error"), d.get("error")) if e) or ""
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _stop_spans(k: np.ndarray, on_stop: np.ndarray) -> list[tuple[float, float]]:
+    """Stiffness spans (between geometric midpoints to the neighbours) of the grid points on a stop."""
+    edges = np.sqrt(k[1:] * k[:-1])
+    lo = np.concatenate([[k[0] / 1.25], edges])
+    hi = np.concatenate([edges, [k[-1] * 1.25]])
+    spans: list[tuple[float, float]] = []
+    for i in np.nonzero(on_stop)[0]:
+        if spans and math.isclose(spans[-1][1], lo[i]):
+            spans[-1] = (spans[-1][0], float(hi[i]))
+        else:
+            spans.append((float(lo[i]), float(hi[i])))
+    return spans
 
 
 def _rigid_x(kmax: float) -> float:
@@ -285,8 +316,10 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     """Figs. 4 and 5 side by side: rise time and maximum disturbance force vs stiffness.
 
     The no-accumulator limit is drawn as a separate marker (with a dotted level line)
-    right of the grid, labelled "no accumulator". Optional design limits and a feasible
-    stiffness range are shaded.
+    right of the grid, labelled "no accumulator". The stiffnesses at which an accumulator
+    reaches its upper stop (column ``accumulator_travel_step`` on the left panel,
+    ``accumulator_travel_disturbance`` on the right, >= :data:`STOP_FRACTION`) are hatched.
+    Optional design limits and a feasible stiffness range are shaded.
 
     Parameters
     ----------
@@ -325,11 +358,11 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     xr = _rigid_x(float(k.max()))
     panels = (
         (axes[0], "rise_time", 1e3, "rise time 10-90 % [ms]", "Fig. 4 analogue: active performance (step)",
-         rise_limit, "C0"),
+         rise_limit, "C0", "step"),
         (axes[1], "max_disturbance_force", 1e-3, "max disturbance force [kN]",
-         "Fig. 5 analogue: passive performance (disturbance)", force_limit, "C3"),
+         "Fig. 5 analogue: passive performance (disturbance)", force_limit, "C3", "disturbance"),
     )
-    for ax, col, fac, ylab, ttl, limit, color in panels:
+    for ax, col, fac, ylab, ttl, limit, color, run in panels:
         y = grid[col].to_numpy() * fac
         unit = "ms" if col == "rise_time" else "kN"
         ax.semilogx(k, y, "o-", color=color, ms=3.5, lw=1.5, label="both accumulators at stiffness k")
@@ -345,6 +378,13 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
                         textcoords="offset points", ha="center", fontsize=8)
         if limit is not None:
             ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g} {unit}")
+        travel = f"accumulator_travel_{run}"
+        if travel in grid.columns:
+            on_stop = grid[travel].to_numpy(dtype=float) >= STOP_FRACTION
+            for n, (a, b) in enumerate(_stop_spans(k, on_stop)):
+                ax.axvspan(a, b, facecolor="0.5", alpha=0.18, hatch="//", edgecolor="0.45", lw=0.0,
+                           label=f"an accumulator reaches its stop ({run}, {int(on_stop.sum())} points)"
+                           if n == 0 else None)
         if feasible is not None and all(np.isfinite(feasible)):
             ax.axvspan(feasible[0], feasible[1], color="C2", alpha=0.12, label="meets both limits")
         ax.set_xlim(float(k.min()) / 1.6, xr * 1.8)

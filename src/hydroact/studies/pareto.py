@@ -142,11 +142,43 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
     return df
 
 
+def _number_front(ax: Any, xs: np.ndarray, ys: np.ndarray, min_px: float = 16.0) -> int:
+    """Number the front points 1..n beside them, skipping a label that would sit on one already placed; how many."""
+    fig = ax.figure
+    fig.canvas.draw()  # the data-to-pixel transform of the final axes
+    placed: list[np.ndarray] = []
+    shown = 0
+    for n, (x, y) in enumerate(zip(xs, ys), start=1):
+        at = ax.transData.transform((x, y))
+        if any(np.hypot(*(at - q)) < min_px for q in placed):
+            continue
+        placed.append(at)
+        ax.annotate(str(n), (x, y), xytext=(5, 5), textcoords="offset points", fontsize=8, color="0.1")
+        shown += 1
+    return shown
+
+
+def _rise_axis(ax: Any, lo: float, hi: float) -> None:
+    """A linear rise-time axis for a span under a factor 3, else a log axis with plain numbers at 1-2-5 ticks."""
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
+
+    if hi <= 3.0 * lo:
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=8))
+        return
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _pos: f"{v:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path | None = None,
                 labels: Mapping[str, str] | None = None, title: str = "", dpi: int = 110) -> Figure:
-    """Rise time vs disturbance force of every design, coloured by ``color_key``; the front in black.
+    """Rise time vs disturbance force of every design, coloured by ``color_key``; the front as a black staircase.
 
-    ``x_key`` is the parameter that varies along each coloured line (e.g. stiffness).
+    ``x_key`` is the parameter that varies along each coloured line (e.g. stiffness). The
+    non-dominated designs keep their line's colour (larger, black-edged markers) and are
+    numbered 1..n in order of rise time, as in the front's table (a number that would sit
+    on another is left out; the legend says how many are shown).
 
     Parameters
     ----------
@@ -160,8 +192,7 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
     path : str or Path, optional
         Where to save the figure as PNG (default: not saved).
     labels : mapping of str to str, optional
-        Display names of ``x_key`` and ``color_key`` in the legend and title (default: the keys);
-        ``labels[x_key + "_unit"]`` is the unit written beside each front point's ``x_key`` value.
+        Display names of ``x_key`` and ``color_key`` in the legend and title (default: the keys).
     title : str
         Axes title (default: "Trade-off over X x Y" from the two keys' labels).
     dpi : int
@@ -182,43 +213,33 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
     ax = fig.subplots()
     groups = sorted(df[color_key].unique())
     cmap = colormaps["viridis"]
-    for n, g in enumerate(groups):
+    colour = {g: cmap(0.85 * n / max(1, len(groups) - 1)) for n, g in enumerate(groups)}  # no pale yellow
+    for g in groups:
         sub = df[df[color_key] == g].sort_values(x_key)
-        col = cmap(n / max(1, len(groups) - 1))
-        ax.plot(sub["rise_time"] * 1e3, sub["max_disturbance_force"] * 1e-3, "o-", color=col, ms=3.5, lw=1.0,
-                alpha=0.85, label=labels.get(color_key, color_key) + f" = {g:.3g}")
+        ax.plot(sub["rise_time"] * 1e3, sub["max_disturbance_force"] * 1e-3, "o-", color=colour[g], ms=4, lw=1.0,
+                alpha=0.9, label=labels.get(color_key, color_key) + f" = {g:.3g} (line: {labels.get(x_key, x_key)})")
     if "settled" in df.columns and not df["settled"].all():
         bad = df[~df["settled"]]
         ax.plot(bad["rise_time"] * 1e3, bad["max_disturbance_force"] * 1e-3, "x", color="C3", ms=7, zorder=5,
                 label=f"not at rest by the end ({len(bad)}, excluded from the front)")
     front = df[df["pareto"]].sort_values("rise_time")
-    ax.plot(front["rise_time"] * 1e3, front["max_disturbance_force"] * 1e-3, "-", color="k", lw=2.0, zorder=3,
-            label=f"Pareto front ({len(front)} non-dominated designs)")
-    ax.plot(front["rise_time"] * 1e3, front["max_disturbance_force"] * 1e-3, "o", mfc="none", mec="k", ms=8,
-            zorder=4)
-    # label the front points with their value of the line parameter (e.g. the stiffness)
-    unit = labels.get(x_key + "_unit", "")
-    for _, row in front.iterrows():
-        if math.isfinite(row["rise_time"]) and math.isfinite(row["max_disturbance_force"]):
-            ax.annotate(f"{row[x_key]:.2g}{(' ' + unit) if unit else ''}",
-                        (row["rise_time"] * 1e3, row["max_disturbance_force"] * 1e-3),
-                        xytext=(5, 4), textcoords="offset points", fontsize=7, color="0.2")
-    ax.set_xscale("log")
-    from matplotlib.ticker import FuncFormatter
-
-    def _tick(v: float, _pos: int) -> str:
-        lead = v / 10 ** math.floor(math.log10(v) + 1e-9)
-        return f"{v:g}" if round(lead) in (1, 2, 3, 5) and abs(lead - round(lead)) < 1e-6 else ""
-
-    ax.xaxis.set_major_formatter(FuncFormatter(_tick))
-    ax.xaxis.set_minor_formatter(FuncFormatter(_tick))
-    ax.set_xlabel("rise time 10-90 % [ms], log scale  (faster ←)")
+    fx, fy = front["rise_time"].to_numpy() * 1e3, front["max_disturbance_force"].to_numpy() * 1e-3
+    # the front bounds the region it dominates: a staircase, not a line through the points
+    ax.plot(fx, fy, "-", color="k", lw=1.3, drawstyle="steps-post", zorder=2)
+    ax.scatter(fx, fy, s=55, c=[colour[g] for g in front[color_key]], edgecolors="k", linewidths=1.2, zorder=4)
+    finite = df[np.isfinite(df["rise_time"]) & (df["rise_time"] > 0)]["rise_time"].to_numpy() * 1e3
+    if finite.size:
+        _rise_axis(ax, float(finite.min()), float(finite.max()))
+    ax.set_xlabel("rise time 10-90 % [ms]  (faster ←)")
     ax.set_ylabel("max disturbance force [kN]  (gentler ↓)")
     ax.set_title(title or f"Trade-off over {labels.get(x_key, x_key)} x {labels.get(color_key, color_key)}",
                  fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.85, borderaxespad=0.0)
+    ax.grid(True, which="major", alpha=0.3)
     place_subplots(fig, left=0.8, right=3.6, bottom=0.62, top=0.4)  # the legend beside the axes
+    shown = _number_front(ax, fx, fy)
+    ax.plot([], [], "o-", color="k", mfc="w", mec="k", lw=1.3, label=f"Pareto front: {len(front)} non-dominated "
+            f"designs,\nnumbered by rise time ({shown} numbers shown)")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.85, borderaxespad=0.0)
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
     return fig
