@@ -22,3 +22,73 @@ settings.register_profile("ci", derandomize=True, deadline=None, print_blob=True
                           suppress_health_check=[HealthCheck.too_slow])
 settings.register_profile("dev", deadline=None, print_blob=True)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci" if os.environ.get("CI") else "dev"))
+
+
+# --- quick paper reports, rendered once per session and shared by the report tests -------------------------------
+import pytest  # noqa: E402
+
+#: name -> (configuration, --set overrides): both presets, the README's example and swept extremes that push the
+#: report's sentences into their other branches.
+REPORT_CASES = {
+    "default": ("default", ()),
+    "robot_joint": ("robot_joint", ()),
+    "my_joint": ("examples/my_joint.toml", ()),
+    "limit_cycle": ("default", ("controller.kp=900 1/m",)),  # beyond the fixed spool's stability boundary
+    "inertial_load": ("default", ("load.stiffness=0 N/m",)),
+    "independent_area": ("default", ("controller.type=independent_area",)),
+    "unequal_supplies": ("default", ("supply.supply_pressure_2=9 MPa",)),
+    "stiff": ("default", ("accumulators.stiffness=5e7 N/m",)),
+    "slow_controller": ("default", ("controller.kp=40 1/m",)),
+    "opposing_load": ("default", ("piston.external_force=-3 kN",)),
+}
+
+
+@pytest.fixture(scope="session")
+def paper_report(tmp_path_factory: pytest.TempPathFactory):
+    """``render(name) -> report.html path``: the quick report of ``REPORT_CASES[name]``, rendered on first use."""
+    from pathlib import Path
+
+    from hydroact.report import run_paper
+
+    root = Path(__file__).resolve().parent.parent
+    done: dict[str, Path] = {}
+
+    def render(name: str) -> Path:
+        if name not in done:
+            source, overrides = REPORT_CASES[name]
+            if source.endswith(".toml"):
+                source = str(root / source)
+            done[name] = run_paper(tmp_path_factory.mktemp(name), source, quick=True, overrides=overrides).report
+        return done[name]
+
+    return render
+
+
+def visible_text(report) -> str:
+    """A report's visible text: images, styles and tags removed, entities decoded, whitespace collapsed."""
+    import html
+    import re
+
+    raw = report.read_text(encoding="utf-8")
+    raw = re.sub(r"<style>.*?</style>", " ", raw, flags=re.S)
+    raw = re.sub(r'src="data:image/png;base64,[^"]*"', "", raw)
+    raw = re.sub(r"<[^>]+>", " ", raw)
+    return re.sub(r"\s+", " ", html.unescape(raw))
+
+
+@pytest.fixture(scope="session")
+def page_text():
+    """``page_text(path) -> str``: the visible text of a report.html."""
+    return visible_text
+
+
+@pytest.fixture(scope="session")
+def report_cases() -> dict[str, tuple[str, tuple[str, ...]]]:
+    """The report cases: name -> (configuration, overrides)."""
+    return REPORT_CASES
+
+
+def pytest_generate_tests(metafunc: pytest.Metafunc) -> None:
+    """A test that takes ``report_case`` runs once per case of ``REPORT_CASES``."""
+    if "report_case" in metafunc.fixturenames:
+        metafunc.parametrize("report_case", list(REPORT_CASES), scope="session")

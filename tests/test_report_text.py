@@ -1,51 +1,21 @@
 """The paper report says only what its numbers say: no nan/inf, right plurals, consistent sentences.
 
-Rendered (quick grids) for both presets and for swept extremes that push the texts
-into their other branches: an inertial load, a slow controller, a strong opposing
-load, and accumulators too soft for their travel.
+Rendered (quick grids) for the cases of ``REPORT_CASES`` in tests/conftest.py: both presets,
+the README's example and swept extremes that push the texts into their other branches.
 """
 
 from __future__ import annotations
 
-import html
 import re
-from pathlib import Path
 
 import pytest
-
-from hydroact.config import read_config
-from hydroact.report import run_paper
-
-CASES = {
-    "default": ("default", []),
-    "robot_joint": ("robot_joint", []),
-    "inertial_load": ("default", ["load.stiffness=0 N/m"]),
-    "slow_controller": ("default", ["controller.kp=40 1/m"]),
-    "opposing_load": ("default", ["piston.external_force=-3 kN"]),
-}
 
 PLURAL_NOUNS = ("conditions", "points", "designs", "runs", "stiffnesses", "laws", "areas")
 
 
-def _text(report: Path) -> str:
-    """The report's visible text: images, styles and tags removed, entities decoded."""
-    raw = report.read_text(encoding="utf-8")
-    raw = re.sub(r"<style>.*?</style>", " ", raw, flags=re.S)
-    raw = re.sub(r'src="data:image/png;base64,[^"]*"', "", raw)
-    raw = re.sub(r"<[^>]+>", " ", raw)
-    return re.sub(r"\s+", " ", html.unescape(raw))
-
-
-@pytest.fixture(scope="module", params=list(CASES))
-def report_text(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> str:
-    source, overrides = CASES[request.param]
-    folder = tmp_path_factory.mktemp(request.param)
-    if overrides:
-        cfg = folder / "config.toml"
-        cfg.write_text(read_config(source, overrides).to_toml(), encoding="utf-8")
-        source = str(cfg)
-    rep = run_paper(folder / "out", source, quick=True)
-    return _text(rep.report)
+@pytest.fixture
+def report_text(report_case: str, paper_report, page_text) -> str:
+    return page_text(paper_report(report_case))
 
 
 def test_no_nan_or_inf_in_the_text(report_text: str) -> None:

@@ -120,7 +120,8 @@ def cmd_stability(args: argparse.Namespace) -> int:
         out: Path = args.out
         mark = (dotted_value(cfg.actuator, sx.key), dotted_value(cfg.actuator, sy.key))
         plot_stability_map(smap, out / "stability_map.png", title=f"{cfg.actuator.name}: closed-loop stability",
-                           mark=mark if None not in mark else None, mark_label="the configuration's own values")
+                           mark=mark if None not in mark else None, mark_label="the configuration: " + ", ".join(
+                               f"{k} = {v:.3g}" for k, v in zip((sx.key, sy.key), mark) if v is not None))
         smap.to_dataframe().to_csv(out / "stability.csv", index=False)
         (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
         written = [out / n for n in ("stability_map.png", "stability.csv", "summary.json")]

@@ -278,10 +278,15 @@ def _verdict(ctx: PaperContext, k: np.ndarray, rise: np.ndarray, force: np.ndarr
     misses = [text for name, text in _MISSES if not checks[name]]
     none_holds = not checks["judged"] or not any(v for n, v in checks.items() if n != "judged")
     where = f"on the {k.size} {judged_on}" + (f" (k = {k[0]:.3g} .. {k[-1]:.3g} N/m)" if k.size else "")
-    text = (f"The paper's finding holds in our model {where}: stiffer is faster but transmits larger disturbance "
-            f"forces, and the rigid actuator is the fastest and the stiffest." if holds else
-            f"The paper's finding {'does not hold' if none_holds else 'holds only in part'} {where}: "
-            + "; ".join(misses) + ".")
+    if not checks["judged"]:
+        text = (f"With {k.size} {judged_on} ({_MISSES[0][1]}), the paper's finding cannot be judged on this "
+                f"actuator.")
+    elif holds:
+        text = (f"The paper's finding holds in our model {where}: stiffer is faster but transmits larger disturbance "
+                f"forces, and the rigid actuator is the fastest and the stiffest.")
+    else:
+        text = (f"The paper's finding {'does not hold' if none_holds else 'holds only in part'} {where}: "
+                + "; ".join(misses) + ".")
     d = {"table": "compliance.csv", "k": k, "rise": rise, "force": force, "rigid_rise": float(rg.rise_time),
          "rigid_force": float(rg.max_disturbance_force), "checks": checks}
     said = ctx.claim(Claim("compliance.verdict", text, d, lambda d: _paper_checks(

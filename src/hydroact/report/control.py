@@ -88,9 +88,9 @@ def _energy_claims(ctx: PaperContext, imp: pd.DataFrame, ez: list[float], laps: 
         lo, hi, e_spread = float(np.nanmin(ev)), float(np.nanmax(ev)), float(spread.max())
         d.update(lo=lo, hi=hi, largest_spread=e_spread)
         said.append(ctx.claim(Claim(
-            "control.energy_range", f"The independent laws use {lo:+.1f} .. {hi:+.1f} % less supply energy than the "
-            f"fixed valve in the step tests (negative: more), and are within {e_spread:.1f} % of each other at every "
-            f"condition.", d, lambda d: math.isclose(np.nanmin(d["values"]), d["lo"]) and math.isclose(
+            "control.energy_range", f"In the step tests the independent laws' supply energy is {lo:+.1f} .. "
+            f"{hi:+.1f} % below the fixed valve's (negative: above it), and the laws are within {e_spread:.1f} % of "
+            f"each other at every condition.", d, lambda d: math.isclose(np.nanmin(d["values"]), d["lo"]) and math.isclose(
                 np.nanmax(d["values"]), d["hi"]) and math.isclose(max(d["spread"].values()), d["largest_spread"]),
             "lo, hi: the extremes of energy_improvement_pct; the spread: (max - min) / mean of energy_independent "
             "per condition, its largest value")))

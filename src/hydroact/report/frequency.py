@@ -152,14 +152,19 @@ def _map_claims(ctx: PaperContext, frac: dict, best: str, lim_fixed: np.ndarray,
             f"spool against {kq[best]:.3g} m²/s for the independent valves (ratio {kq_ratio:.2f}); the median ratio "
             f"of the largest stable kp (independent over spool, at the {both.sum()} stiffnesses where both lie inside "
             f"the map) is {lim_ratio:.2f}")
-    rule = "the null flow-gain ratio accounts for the kp limits when the two ratios agree within 25 %"
+    rule = "the null flow-gain ratio accounts for the kp limits when the two ratios agree within 20 %"
     why = ctx.claim(
         Claim("frequency.map_cause", lead + ": the loop gain at null, set by that flow gain, accounts for the "
-              "difference.", dk, lambda d: abs(d["kp_limit_ratio"] / (d["kq_fixed"] / d["kq_best"]) - 1) <= 0.25,
+              "difference.", dk, lambda d: abs(d["kp_limit_ratio"] / (d["kq_fixed"] / d["kq_best"]) - 1) <= 0.2,
               rule),
         Claim("frequency.map_cause", lead + ": the flow gain at null does not account for the difference alone.", dk,
-              lambda d: abs(d["kp_limit_ratio"] / (d["kq_fixed"] / d["kq_best"]) - 1) > 0.25, rule))
+              lambda d: abs(d["kp_limit_ratio"] / (d["kq_fixed"] / d["kq_best"]) - 1) > 0.2, rule))
     return f"{grow} {why}"
+
+
+def _or_na(v: float, spec: str, unit: str = "") -> str:
+    """``v`` formatted with ``spec`` and its unit, or "n/a" when it is not finite."""
+    return f"{v:{spec}}{unit}" if math.isfinite(v) else "n/a"
 
 
 def _hz(w: float) -> str:
@@ -302,12 +307,12 @@ orders and trends, not a replacement for the simulation.</p>"""
         {"quantity": "static stiffness [N/m]", "value": summ["static_stiffness"]},
     ])
     return f"""<p>The actuator ({esc(note)}) linearised on its exact analytic Jacobian about the steady state
-that holds its set point. Hydraulic natural frequency omega_h = {summ['omega_h'] * _HZ:.1f} Hz with damping
-ratio {summ['zeta_h']:.2f} (plant, valve command held); closed-loop bandwidth
+that holds its set point. Hydraulic natural frequency omega_h = {_or_na(summ['omega_h'] * _HZ, '.1f', ' Hz')} with damping
+ratio {_or_na(summ['zeta_h'], '.2f')} (plant, valve command held); closed-loop bandwidth
 {_hz(summ['bandwidth_3db'])} at -3 dB and {_hz(summ['bandwidth_90deg'])} at -90 deg; gain margin
 {_db(summ['gain_margin'])} and phase margin {_deg(summ['phase_margin'])} with the loop broken at the valve
 command; static stiffness
-{summ['static_stiffness']:.3g} N/m (the valve's pressure gain behind the position loop).</p>
+{_or_na(summ['static_stiffness'], '.3g', ' N/m')} (the valve's pressure gain behind the position loop).</p>
 {figure(p_bode, "Bode")}
 {figure(p_imp, "output impedance")}
 {table(rows_fa, {"value": fmt(1, 4)})}
@@ -316,7 +321,8 @@ command; static stiffness
 <p>Damping ratio of the least damped closed-loop mode over the proportional gain kp and the stiffness of
 both accumulators, for the fixed-area spool and each independent-area law with the same gains and valve limits
 ({n} x {n} points; black line: the stability boundary; star: this actuator's kp and accumulator stiffness). Stable fractions: {", ".join(
-    f"{esc(k)} {100 * v:.0f} %" for k, v in frac.items())}. The largest stable kp at three stiffnesses:</p>
+    f"{esc(k)} {100 * v:.0f} %" if math.isfinite(v) else f"{esc(k)} n/a (no steady state anywhere)"
+    for k, v in frac.items())}. The largest stable kp at three stiffnesses:</p>
 {table(kdf)}
 <div class="verdict {'holds' if grows else 'partly'}">{verdict} See docs/linear.md.</div>
 """

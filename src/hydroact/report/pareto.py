@@ -256,14 +256,16 @@ def build(ctx: PaperContext) -> str:
     n_nan = int((~np.isfinite(pdf.rise_time) | ~np.isfinite(pdf.max_disturbance_force)).sum())
     nan_txt = (f"; {n_nan} design{'s' if n_nan > 1 else ''} never reach{'' if n_nan > 1 else 'es'} 90 % of the step "
                f"within {step.duration * 1e3:g} ms and {'are' if n_nan > 1 else 'is'} left out" if n_nan else "")
+    front_txt = ("no design is on the front (none of them is settled)" if not len(front) else
+                 f"the black staircase bounds the {len(front)} non-dominated designs (no other settled design is both "
+                 f"faster and gentler), numbered by rise time as in the table below")
     numbers["pareto"] = {"designs": len(pdf), "non_dominated": len(front),
                          "collapse_dev_rise_pct": dev.get("rise_pct", math.nan),
                          "collapse_dev_force_pct": dev.get("force_pct", math.nan)}
     return f"""{figure(p_par, "Pareto front")}
 <p>{len(pdf)} designs: {len(pk)} stiffnesses ({pk[0]:.3g} .. {pk[-1]:.3g} N/m) times {len(areas)} accumulator
 piston areas ({', '.join(f'{a * 1e4:.3g}' for a in areas)} cm²), each simulated in both experiments. Each coloured
-line is one area swept over stiffness; the black line joins the {len(front)} non-dominated designs (no other
-settled design is both faster and gentler), numbered in the table below{nan_txt}.</p>
+line is one area swept over stiffness; {front_txt}{nan_txt}.</p>
 {unsettled_html}
 <div class="verdict partly">If area and stiffness acted only through the accumulator's hydraulic compliance A²/k,
 all coloured curves would coincide. {collapse_text} {twin_text}

@@ -184,7 +184,7 @@ def build(ctx: PaperContext) -> str:
     r_rig = val_rows[0].get("rise_time", math.nan)
     r_acc = val_rows[1].get("rise_time", math.nan)
     fail_txt = "".join(f" The run {esc(r['case'])} failed: {esc(r['error'])}." for r in val_rows if r.get("error"))
-    val_note = _compare(ctx, val_rows) or ("one of the two runs failed or never reached 90 % of the command, so "
+    val_note = _compare(ctx, val_rows) or ("One of the two runs failed or never reached 90 % of the command, so "
                                            "there is nothing to compare.")
     return f"""{figure(p_val, "square-wave responses")}
 <p>The paper validated its model against measurements with and without accumulators, using a
