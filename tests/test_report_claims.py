@@ -84,11 +84,9 @@ def rows_of_trend(rep: Report, claim: dict) -> pd.DataFrame:
     fin = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force)]
     if not claim["key"].endswith("_judged"):
         return fin
-    k_from = float(re.search(r"k ≥ " + NUM, rep.text).group(1))
-    judged = fin[fin.settled.astype(bool) & (fin.stiffness >= k_from * (1 - 5e-3))]
-    below = fin[fin.settled.astype(bool) & (fin.stiffness < judged.stiffness.min())]
-    assert below.rest_on_stop.astype(bool).all()  # what is left out rests on a stop
-    return judged
+    # the paper's trend is judged where the springs act: settled, and no accumulator on a stop in either run
+    free = (fin.accumulator_travel_step.fillna(0) < ON_STOP) & (fin.accumulator_travel_disturbance.fillna(0) < ON_STOP)
+    return fin[fin.settled.astype(bool) & free & ~fin.rest_on_stop.astype(bool)]
 
 
 def trend_check(column: str, scale: float):
@@ -207,8 +205,7 @@ def window(rep: Report, claim: dict) -> None:
 def verdict(rep: Report, claim: dict) -> None:
     c = rep.csv("compliance.csv")
     rg = c[c.rigid.astype(bool)].iloc[0]
-    judged = rows_of_trend(rep, {"key": "_judged"}) if "k ≥" in rep.text else rows_of_trend(rep, {"key": ""})
-    judged = judged[judged.settled.astype(bool)]
+    judged = rows_of_trend(rep, {"key": "_judged"})
     r, f = judged.rise_time.to_numpy(), judged.max_disturbance_force.to_numpy()
     enough = r.size >= 3
     checks = {

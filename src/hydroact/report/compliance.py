@@ -325,10 +325,12 @@ def build(ctx: PaperContext) -> str:
     rise = g.rise_time.to_numpy()
     force = g.max_disturbance_force.to_numpy()
     fin = np.isfinite(rise) & np.isfinite(force)
-    stop_text, k_stop = _stop_at_rest(ctx, with_acc, g)
-    # the paper's trend is about a spring-loaded accumulator: judge it above the stops, on settled designs
-    k_from = max(float(k[0]), k_stop)
-    sel = fin & (k >= k_from) & g.settled.to_numpy()
+    stop_text, _ = _stop_at_rest(ctx, with_acc, g)
+    # the paper's trend is about a spring-loaded accumulator: judge it on settled designs whose accumulators stay
+    # off their stops in both runs (at a stop the spring takes no part)
+    on_stop = ((g.accumulator_travel_step.to_numpy(dtype=float) >= STOP_FRACTION)
+               | (g.accumulator_travel_disturbance.to_numpy(dtype=float) >= STOP_FRACTION) | g.rest_on_stop.to_numpy())
+    sel = fin & ~on_stop & g.settled.to_numpy()
     acc = with_acc.accumulator_1
     a_acc = acc.area if acc is not None else 1e-4
     v_mid = act.chamber_1.dead_volume + act.piston.area_1 * act.piston.stroke / 2
@@ -346,10 +348,11 @@ def build(ctx: PaperContext) -> str:
                                   column="max_disturbance_force", **trend_of))
                     + f" ({rg.max_disturbance_force / 1e3:.4g} kN without accumulators).")
         text.append(_compliance_cause(ctx, k[fin], force[fin], float(rg.max_disturbance_force), k_eq))
-    judged_on = "settled designs off the stops at rest" if k_stop else "settled designs"
+    judged_on = "settled designs whose accumulators stay off their stops" if on_stop.any() else "settled designs"
     if 2 <= sel.sum() < fin.sum():
-        judged = {"table": "compliance.csv", "rows": f"{judged_on}: settled, k >= {k_from:.6g}, finite"}
-        text.append(f"On the {judged_on} alone (k ≥ {k_from:.3g} N/m):")
+        judged = {"table": "compliance.csv", "rows": f"{judged_on}: settled, accumulator_travel_step and "
+                                                     f"_disturbance < {STOP_FRACTION}, finite"}
+        text.append(f"On the {sel.sum()} {judged_on} in both runs alone:")
         text.append(ctx.claim(trend("compliance.rise_trend_judged", "rise time", k[sel], rise[sel], 1e3, "ms",
                                   column="rise_time", **judged)) + ".")
         text.append(ctx.claim(trend("compliance.force_trend_judged", "disturbance force", k[sel], force[sel], 1e-3,
@@ -362,7 +365,7 @@ def build(ctx: PaperContext) -> str:
         "rise_time_rigid": float(rg.rise_time), "force_rigid": float(rg.max_disturbance_force),
         "force_softest": float(force[fin][0]) if fin.any() else math.nan,
         "force_stiffest": float(force[fin][-1]) if fin.any() else math.nan,
-        "trend_checked_from": k_from, "paper_finding_holds": holds,
+        "trend_judged_on": [float(v) for v in k[sel]], "paper_finding_holds": holds,
     }
     unsettled = cdf[~cdf.settled]
     unsettled_html = unsettled_note(

@@ -237,8 +237,9 @@ def plot_pareto(df: pd.DataFrame, x_key: str, color_key: str, path: str | Path |
     ax.grid(True, which="major", alpha=0.3)
     place_subplots(fig, left=0.8, right=3.6, bottom=0.62, top=0.4)  # the legend beside the axes
     shown = _number_front(ax, fx, fy)
-    ax.plot([], [], "o-", color="k", mfc="w", mec="k", lw=1.3, label=f"Pareto front: {len(front)} non-dominated "
-            f"designs,\nnumbered by rise time ({shown} numbers shown)")
+    ax.plot([], [], "o-", color="k", mfc="w", mec="k", lw=1.3,
+            label=f"Pareto front: {len(front)} non-dominated design{'' if len(front) == 1 else 's'},\nnumbered by "
+                  f"rise time ({shown} of {len(front)} numbers shown)")
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), framealpha=0.85, borderaxespad=0.0)
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
