@@ -351,7 +351,7 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
 
     grid = df[~df["rigid"]]
     rigid = df[df["rigid"]]
-    fig = Figure(figsize=(11.0, 5.2))  # the legends below the panels: they must not hide the curves
+    fig = Figure(figsize=(11.0, 5.6))  # the legends below the panels: they must not hide the curves
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)
     k = grid["stiffness"].to_numpy()
@@ -383,8 +383,8 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
             on_stop = grid[travel].to_numpy(dtype=float) >= STOP_FRACTION
             for n, (a, b) in enumerate(_stop_spans(k, on_stop)):
                 ax.axvspan(a, b, facecolor="0.5", alpha=0.18, hatch="//", edgecolor="0.45", lw=0.0,
-                           label=f"an accumulator reaches its stop ({run}: {int(on_stop.sum())} of {k.size} "
-                                 f"stiffnesses)"
+                           label=f"an accumulator reaches its stop in the {run} ({int(on_stop.sum())} of "
+                                 f"{k.size} stiffnesses)"
                            if n == 0 else None)
         if feasible is not None and all(np.isfinite(feasible)):
             ax.axvspan(feasible[0], feasible[1], color="C2", alpha=0.12, label="meets both limits")
@@ -393,10 +393,10 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
         ax.set_ylabel(ylab)
         ax.set_title(ttl, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, framealpha=0.85)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.15), framealpha=0.85)
     if title:
         fig.suptitle(title, fontsize=11, fontweight="bold")
-    place_subplots(fig, left=0.9, right=0.3, bottom=1.45, top=0.72 if title else 0.4, wspace=0.95)
+    place_subplots(fig, left=0.9, right=0.3, bottom=1.75, top=0.72 if title else 0.4, wspace=0.95)
     compact_log_ticks(fig)
     if path is not None:
         fig.savefig(str(path), dpi=dpi, format="png")
