@@ -98,7 +98,7 @@ def trend_check(column: str, scale: float):
 
 
 def levels_off(rep: Report, claim: dict) -> None:
-    rows = rows_of_trend(rep, claim)
+    rows = rows_of_trend(rep, {"key": "_judged" if claim["data"]["judged"] else ""})
     k, y = rows.stiffness.to_numpy(), rows.rise_time.to_numpy()
     within = np.abs(y - y[-1]) <= 0.1 * abs(y[0] - y[-1])
     first = next(i for i in range(y.size) if within[i:].all())
@@ -110,7 +110,7 @@ def knee_cause(rep: Report, claim: dict) -> None:
     dp = (act.load.stiffness * abs(step.amplitude) + abs(act.piston.external_force)) / act.piston.area_1
     k_charge = act.accumulator_1.area ** 2 * dp / (0.1 * act.piston.area_1 * abs(step.amplitude))
     assert near(k_charge, float(re.search(r"at k ≈ " + NUM, claim["text"]).group(1)), 2)
-    g = rep.grid()
+    g = rows_of_trend(rep, {"key": "_judged" if claim["data"]["judged"] else ""})
     k, y = g.stiffness.to_numpy(), g.rise_time.to_numpy()
     within = np.abs(y - y[-1]) <= 0.1 * abs(y[0] - y[-1])
     k90 = k[next(i for i in range(y.size) if within[i:].all())]

@@ -126,16 +126,16 @@ def _levels_off(k: np.ndarray, y: np.ndarray) -> float:
     return float(k[bad[-1] + 1]) if bad.size else float(k[0])
 
 
-def _knee_claims(ctx: PaperContext, k: np.ndarray, rise: np.ndarray, a_acc: float) -> str:
+def _knee_claims(ctx: PaperContext, k: np.ndarray, rise: np.ndarray, a_acc: float, judged: bool) -> str:
     """Where the rise time levels off, and the charge-volume explanation only where it matches that."""
     act, step = ctx.actuator, ctx.step
     if not (monotone(rise, rise[-1] > rise[0]) and abs(rise[0] - rise[-1]) > FLAT_RTOL * np.max(rise)):
         return ""
     k90 = _levels_off(k, rise)
-    d = {"table": "compliance.csv", "column": "rise_time", "k": k, "y": rise, "k_levels_off": k90}
+    d = {"table": "compliance.csv", "column": "rise_time", "k": k, "y": rise, "k_levels_off": k90, "judged": judged}
     said = [ctx.claim(Claim(
-        "compliance.rise_levels_off", f"From k = {k90:.3g} N/m on the rise time stays within 10 % of that change "
-        f"of its stiffest value.", d,
+        "compliance.rise_levels_off", f"From k = {k90:.3g} N/m on the rise time{' of these designs' if judged else ''} "
+        f"stays within 10 % of its change ({rise[0] * 1e3:.4g} to {rise[-1] * 1e3:.4g} ms) of its stiffest value.", d,
         lambda d: _levels_off(np.asarray(d["k"]), np.asarray(d["y"])) == d["k_levels_off"],
         "k_levels_off is the smallest grid k from which every |y - y_last| <= 0.1 |y_first - y_last|"))]
     dp_load = (act.load.stiffness * abs(step.amplitude) + abs(act.piston.external_force)) / act.piston.area_1
@@ -190,14 +190,13 @@ def _kink_claims(ctx: PaperContext, g: pd.DataFrame) -> str:
     rule = "peak_pressure_disturbance compared with the larger supply pressure, row by row"
     said = [ctx.claim(
         Claim("compliance.supply_passed", f"In every disturbance run the compressed chamber passes the supply "
-              f"pressure ({ps / 1e6:.3g} MPa): its supply valve passes oil back into the supply.", d,
+              f"pressure ({ps / 1e6:.3g} MPa).", d,
               lambda d: bool(np.all(np.asarray(d["peak"]) > d["supply"])), rule),
         Claim("compliance.supply_passed", f"In no disturbance run does the compressed chamber pass the supply "
               f"pressure ({ps / 1e6:.3g} MPa).", d, lambda d: bool(np.all(np.asarray(d["peak"]) <= d["supply"])),
               rule),
         Claim("compliance.supply_passed", f"From k ≈ {k[i]:.3g} N/m on the compressed chamber passes the supply "
-              f"pressure in the disturbance ({ps / 1e6:.3g} MPa; {pk[i] / 1e6:.3g} MPa there), and its supply valve "
-              f"then passes oil back into the supply.", d,
+              f"pressure in the disturbance ({ps / 1e6:.3g} MPa; {pk[i] / 1e6:.3g} MPa there).", d,
               lambda d: bool(np.all((np.asarray(d["peak"]) > d["supply"]) == (np.asarray(d["k"]) >= d["first"]))),
               rule),
         Claim("compliance.supply_passed", f"At some stiffnesses, first at k ≈ {k[i]:.3g} N/m, the compressed chamber "
@@ -343,13 +342,13 @@ def build(ctx: PaperContext) -> str:
         text.append(ctx.claim(trend("compliance.rise_trend", "rise time", k[fin], rise[fin], 1e3, "ms",
                                   column="rise_time", **trend_of))
                     + f" ({rg.rise_time * 1e3:.4g} ms without accumulators).")
-        text.append(_knee_claims(ctx, k[fin], rise[fin], a_acc))
         text.append(ctx.claim(trend("compliance.force_trend", "disturbance force", k[fin], force[fin], 1e-3, "kN",
                                   column="max_disturbance_force", **trend_of))
                     + f" ({rg.max_disturbance_force / 1e3:.4g} kN without accumulators).")
         text.append(_compliance_cause(ctx, k[fin], force[fin], float(rg.max_disturbance_force), k_eq))
     judged_on = "settled designs whose accumulators stay off their stops" if on_stop.any() else "settled designs"
-    if 2 <= sel.sum() < fin.sum():
+    part = 2 <= sel.sum() < fin.sum()
+    if part:
         judged = {"table": "compliance.csv", "rows": f"{judged_on}: settled, accumulator_travel_step and "
                                                      f"_disturbance < {STOP_FRACTION}, finite"}
         text.append(f"On the {sel.sum()} {judged_on} in both runs alone:")
@@ -357,6 +356,9 @@ def build(ctx: PaperContext) -> str:
                                   column="rise_time", **judged)) + ".")
         text.append(ctx.claim(trend("compliance.force_trend_judged", "disturbance force", k[sel], force[sel], 1e-3,
                                   "kN", column="max_disturbance_force", **judged)) + ".")
+    if fin.sum() >= 2:  # where the rise time levels off: on the judged designs when they are a part of the grid
+        scope = sel if part else fin
+        text.append(_knee_claims(ctx, k[scope], rise[scope], a_acc, part))
     text += [stop_text, _stop_contact_claims(ctx, g), _kink_claims(ctx, g), _window_claims(ctx, g)]
     verdict, holds = _verdict(ctx, k[sel], rise[sel], force[sel], rg, judged_on)
     numbers["compliance"] = {
