@@ -164,3 +164,98 @@ def test_compact_log_ticks_labels_decades_in_plain_text_and_keeps_labelled_minor
     fig, ax, _ = _log_figure(True, labels=True, x=(12.0, 80.0))
     assert not isinstance(ax.xaxis.get_minor_locator(), NullLocator)
     assert any(t.get_text() for t in ax.xaxis.get_minorticklabels())
+
+
+# --- the report's figures say what their numbers say: readable axes, visible groups, marked stops and points ---
+
+def _inside(fig, artist) -> bool:
+    """Whether ``artist``'s drawn extent lies inside the figure (nothing clipped at its edges)."""
+    fig.canvas.draw()
+    box = artist.get_window_extent(fig.canvas.get_renderer())
+    w, h = fig.canvas.get_width_height()
+    return box.x0 >= -0.5 and box.y0 >= -0.5 and box.x1 <= w + 0.5 and box.y1 <= h + 0.5
+
+
+def _pareto_table():
+    import numpy as np
+    import pandas as pd
+
+    rows = []
+    for area in (0.5, 1.0, 2.0):
+        for n, k in enumerate(np.geomspace(1e4, 1e8, 9)):
+            # a trade-off of a few ms and kN (as on the presets): rise falls, force rises with stiffness
+            rows.append({"stiffness": k, "area": area, "rise_time": 0.0272 + 0.004 / (1 + n) / area,
+                         "max_disturbance_force": 8e3 + 400 * n * area, "settled": True})
+    df = pd.DataFrame(rows)
+    from hydroact.studies.pareto import pareto_front
+
+    df["pareto"] = pareto_front(df[["rise_time", "max_disturbance_force"]].to_numpy())
+    return df
+
+
+def test_pareto_rise_axis_has_readable_ticks_and_the_front_keeps_its_groups_colours(tmp_path: Path) -> None:
+    import numpy as np
+    from matplotlib.colors import to_rgba
+
+    from hydroact.studies.pareto import plot_pareto
+
+    df = _pareto_table()
+    fig = plot_pareto(df, "stiffness", "area", tmp_path / "p.png")
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text() and t.get_visible()]
+    assert len(labels) >= 4, labels  # not one lone "30" on a log axis over 27..33 ms
+    front = df[df.pareto].sort_values("rise_time")
+    dots = [c for c in ax.collections if len(c.get_offsets()) == len(front)]
+    assert dots, "front markers missing"
+    faces = dots[0].get_facecolors()
+    line_colour = {float(a): to_rgba(line.get_color()) for line, a in zip(ax.get_lines(), sorted(df.area.unique()))}
+    for face, area in zip(faces, front.area):
+        assert np.allclose(face, line_colour[float(area)]), "a front point does not show its group's colour"
+    # the numbers beside the front points do not sit on each other
+    texts = [t for t in ax.texts if t.get_text().isdigit()]
+    boxes = [t.get_window_extent(fig.canvas.get_renderer()) for t in texts]
+    assert texts and all(not a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+    assert (tmp_path / "p.png").stat().st_size > 0
+
+
+def test_compliance_figure_hatches_exactly_the_stiffnesses_on_a_stop() -> None:
+    import numpy as np
+    import pandas as pd
+
+    from hydroact.studies.compliance import plot_compliance
+
+    k = np.geomspace(1e4, 1e8, 9)
+    travel_step = np.array([1.0001, 1.0, 0.9995, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01])  # the first three on the stop
+    travel_dist = np.array([1.0, 0.99, 1.0, 0.4, 0.2, 0.1, 0.05, 0.02, 0.01])  # the first and the third
+    df = pd.DataFrame({"stiffness": np.append(k, np.inf), "rigid": [False] * 9 + [True],
+                       "rise_time": np.linspace(0.03, 0.027, 10), "max_disturbance_force": np.linspace(8e3, 1.2e4, 10),
+                       "accumulator_travel_step": np.append(travel_step, np.nan),
+                       "accumulator_travel_disturbance": np.append(travel_dist, np.nan), "settled": True})
+    fig = plot_compliance(df)
+    for ax, expect in zip(fig.axes[:2], ([0, 1, 2], [0, 2])):
+        spans = [p for p in ax.patches if p.get_hatch() == "//"]
+        xs = [p.get_path().transformed(p.get_patch_transform()).vertices[:, 0] for p in spans]  # data x of each span
+        covered = [i for i, kk in enumerate(k) if any(v.min() <= kk <= v.max() for v in xs)]
+        assert covered == expect, (covered, expect)
+        legend = ax.get_legend()
+        assert legend is not None and _inside(fig, legend)
+
+
+def test_stability_map_marks_the_point_and_its_colour_bar_label_is_not_clipped() -> None:
+    import numpy as np
+
+    from hydroact.linear.plots import plot_stability_map
+    from hydroact.linear.stability import StabilityMap
+
+    x, y = np.geomspace(20, 2000, 6), np.geomspace(1e4, 1e8, 5)
+    mr = np.fromfunction(lambda c, i, j: i - 3.5 + 0 * j + 0 * c, (1, 6, 5))  # unstable beyond the 4th kp
+    smap = StabilityMap("controller.kp", "accumulators.stiffness", x, y, ("fixed_area",), mr, -mr / 20,
+                        np.full(mr.shape, None, dtype=object), "1/m", "N/m")
+    fig = plot_stability_map(smap, mark=(200.0, 2e5), mark_label="this actuator")
+    ax = fig.axes[0]
+    stars = [line for line in ax.get_lines() if line.get_marker() == "*"]
+    assert len(stars) == 1 and np.allclose(stars[0].get_xydata(), [[200.0, 2e5]])
+    bar = fig.axes[-1]
+    assert bar.get_ylabel() and _inside(fig, bar.yaxis.label)
+    assert _inside(fig, fig._suptitle)
