@@ -33,12 +33,12 @@ REPORT_CASES = {
     "default": ("default", ()),
     "robot_joint": ("robot_joint", ()),
     "my_joint": ("examples/my_joint.toml", ()),
-    "limit_cycle": ("default", ("controller.kp=900 1/m",)),  # beyond the fixed spool's stability boundary
+    "unstable_gain": ("default", ("controller.kp=900 1/m",)),  # beyond the fixed spool's stability boundary
+    "limit_cycle": ("tests/data/limit_cycling_joint.toml", ()),  # oscillates for ever with and without accumulators
     "inertial_load": ("default", ("load.stiffness=0 N/m",)),
     "independent_area": ("default", ("controller.type=independent_area",)),
     "unequal_supplies": ("default", ("supply.supply_pressure_2=9 MPa",)),
     "stiff": ("default", ("accumulators.stiffness=5e7 N/m",)),
-    "slow_controller": ("default", ("controller.kp=40 1/m",)),
     "opposing_load": ("default", ("piston.external_force=-3 kN",)),
 }
 
