@@ -320,12 +320,16 @@ def validation(rep: Report, claim: dict) -> None:
     assert f"{acc.departure * 100:.1f} % of the step" in text
 
 
+def usable(t: pd.DataFrame) -> pd.DataFrame:
+    """Settled, finite designs whose accumulators stay off their upper stops in both runs."""
+    off = (t.accumulator_travel_step.fillna(0) < ON_STOP) & (t.accumulator_travel_disturbance.fillna(0) < ON_STOP)
+    return t[np.isfinite(t.rise_time) & np.isfinite(t.max_disturbance_force) & t.settled.astype(bool) & off]
+
+
 def base_curve(rep: Report) -> tuple[pd.DataFrame, pd.DataFrame, float]:
-    g = rep.grid()
-    base = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force) & g.settled.astype(bool)]
-    p = rep.csv("pareto.csv")
+    base = usable(rep.grid())
     area = rep.config.actuator.accumulator_1.area if rep.config.actuator.accumulator_1 is not None else 1e-4
-    ok = p[np.isfinite(p.rise_time) & np.isfinite(p.max_disturbance_force) & p.settled.astype(bool)]
+    ok = usable(rep.csv("pareto.csv"))
     return base, ok[~np.isclose(ok["accumulators.area"], area)], area
 
 
@@ -339,9 +343,12 @@ def pareto_collapse(rep: Report, claim: dict) -> None:
     for col in ("rise_time", "max_disturbance_force"):
         ref = np.interp(co[inside], cb[order], base[col].to_numpy()[order])
         dev[col] = np.max(np.abs(others[col].to_numpy()[inside] / ref - 1)) * 100
-    assert (f"{inside.sum()} settled designs of other areas" in claim["text"]
+    assert (f"{inside.sum()} such designs of other areas" in claim["text"]
             and f"by up to {dev['rise_time']:.1f} % in rise time and {dev['max_disturbance_force']:.1f} % in force"
             in claim["text"])
+    alone = max(dev.values()) < 2.0
+    assert ("act through A²/k alone (within" in claim["text"]) == alone
+    assert ("do not act through A²/k alone" in claim["text"]) == (not alone)
 
 
 def pareto_gain(rep: Report, claim: dict) -> None:

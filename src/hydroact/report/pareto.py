@@ -27,6 +27,8 @@ TITLE = 'Pareto front over accumulator stiffness x accumulator area'
 PROGRESS = "Pareto front ..."
 #: A variant explains the gap between a design and its equal-A²/k twin when it closes at least this share of it.
 CLOSES = 0.5
+#: Designs of equal A²/k within this relative deviation [%] count as acting through A²/k alone.
+COLLAPSE_PCT = 2.0
 
 
 def collapse_deviation(base: pd.DataFrame, others: pd.DataFrame, base_area: float) -> dict:
@@ -60,6 +62,11 @@ def collapse_deviation(base: pd.DataFrame, others: pd.DataFrame, base_area: floa
     df = np.abs(others.max_disturbance_force.to_numpy()[m] / f_at - 1)
     return {"rise_pct": float(dr.max() * 100), "force_pct": float(df.max() * 100),
             "worst": others.index[np.nonzero(m)[0][int(np.argmax(dr))]], "compared": int(m.sum())}
+
+
+def _off_stops(df: pd.DataFrame) -> pd.Series:
+    """The designs whose accumulators stay off their upper stops in both runs (their springs compared)."""
+    return ~((df.accumulator_travel_step >= STOP_FRACTION) | (df.accumulator_travel_disturbance >= STOP_FRACTION))
 
 
 def _twin_runs(ctx: PaperContext, base_area: float, area: float, k: float) -> pd.DataFrame:
@@ -179,12 +186,18 @@ def _collapse_claims(ctx: PaperContext, basec: pd.DataFrame, okp: pd.DataFrame, 
         got = collapse_deviation(pd.DataFrame(d["base"]), pd.DataFrame(d["others"]), d["base_area"])
         return all(math.isclose(got[c], d[c], rel_tol=1e-9) for c in ("rise_pct", "force_pct"))
 
-    said = [ctx.claim(Claim(
-        "pareto.collapse", f"Against the {len(basec)} settled points of the compliance curve of section 2 "
-        f"({base_area * 1e4:.3g} cm²), interpolated at equal A²/k, the {dev['compared']} settled designs of other "
-        f"areas inside its range differ by up to {dev['rise_pct']:.1f} % in rise time and {dev['force_pct']:.1f} % "
-        f"in force.", d, same, "largest |design / base curve at equal log(A²/k) - 1| over the settled designs of "
-        "other areas inside the curve's range, by linear interpolation in log(A²/k)"))]
+    lead = (f"Against the {len(basec)} settled points of the compliance curve of section 2 "
+        f"({base_area * 1e4:.3g} cm²) whose accumulators stay off their stops, interpolated at equal A²/k, the "
+        f"{dev['compared']} such designs of other areas inside its range differ by up to {dev['rise_pct']:.1f} % in "
+        f"rise time and {dev['force_pct']:.1f} % in force")
+    rule = ("largest |design / base curve at equal log(A²/k) - 1| over the settled, off-stop designs of other areas "
+            f"inside the curve's range, by linear interpolation in log(A²/k); alone: both below {COLLAPSE_PCT:g} %")
+    said = [ctx.claim(
+        Claim("pareto.collapse", lead + f": off their stops, area and stiffness act through A²/k alone (within "
+              f"{COLLAPSE_PCT:g} %).", d, lambda d: same(d) and max(d["rise_pct"], d["force_pct"]) < COLLAPSE_PCT,
+              rule),
+        Claim("pareto.collapse", lead + ": area and stiffness do not act through A²/k alone.", d,
+              lambda d: same(d) and max(d["rise_pct"], d["force_pct"]) >= COLLAPSE_PCT, rule))]
     if curves_monotone:
         gain = _front_gain(front, basec)
         dg = {"tables": ["compliance.csv", "pareto.csv"], "base": basec[cols].to_dict("list"),
@@ -236,13 +249,13 @@ def build(ctx: PaperContext) -> str:
                  title="Rise time vs disturbance force over accumulator stiffness x accumulator area")
     files.append(p_par)
     front = pdf[pdf.pareto].sort_values("rise_time")
-    okp = pdf[np.isfinite(pdf.rise_time) & np.isfinite(pdf.max_disturbance_force) & pdf.settled]
+    okp = pdf[np.isfinite(pdf.rise_time) & np.isfinite(pdf.max_disturbance_force) & pdf.settled & _off_stops(pdf)]
     # reference: the finer compliance curve of section 2 (same actuator, same base area)
-    basec = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force) & g.settled]
+    basec = g[np.isfinite(g.rise_time) & np.isfinite(g.max_disturbance_force) & g.settled & _off_stops(g)]
     collapse_text, dev = _collapse_claims(ctx, basec, okp, front, base_area,
                                           curve.rise_monotone and curve.force_monotone)
     twin_text = ""
-    if dev:
+    if dev and max(dev["rise_pct"], dev["force_pct"]) >= COLLAPSE_PCT:  # a difference worth explaining
         worst = okp.loc[dev["worst"]]
         twins = _twin_runs(ctx, base_area, float(worst["accumulators.area"]), float(worst.stiffness))
         p = out / "pareto_twin.csv"

@@ -68,7 +68,8 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
     ``parameters`` maps a dotted key (``"accumulators.area"``, ``"controller.kp"``, ...,
     or ``"stiffness"`` for both accumulator springs) to its values. Returns one row per
     combination with the parameter values, ``rise_time`` [s], ``max_disturbance_force``
-    [N], ``settled`` (at rest by the end of both experiments and stable at rest, see
+    [N], ``accumulator_travel_step`` and ``accumulator_travel_disturbance`` (the larger share of
+    its travel either accumulator uses in that run; >= 1 on its upper stop), ``settled`` (at rest by the end of both experiments and stable at rest, see
     :func:`hydroact.studies.compliance.behaviour`), ``unsettled_reason``, ``pareto``
     (non-dominated among the settled designs, unless ``require_settled`` is False) and ``error``.
 
@@ -125,6 +126,8 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
         row: dict[str, Any] = dict(zip(keys, c))
         row["rise_time"] = srows[i].get("rise_time", math.nan)
         row["max_disturbance_force"] = drows[i].get("max_disturbance_force", math.nan)
+        row["accumulator_travel_step"] = srows[i].get("accumulator_travel", math.nan)
+        row["accumulator_travel_disturbance"] = drows[i].get("accumulator_travel", math.nan)
         ok, why = behaviour(srows[i], drows[i], bool(scan.stable[i]), float(scan.max_real_part[i]))
         zeta = float(scan.min_damping_ratio[i])
         if ok and min_damping_ratio is not None and not zeta >= min_damping_ratio:
