@@ -3,7 +3,9 @@
 Writes the figures (PNG), the numbers (CSV) and a self-contained ``report.html``
 (figures embedded as base64 PNG, numbers in HTML tables, a short text per figure that
 says what it shows and whether the paper's finding holds in our model, and why).
-Every statement about a trend is computed from the numbers of this run.
+Every sentence that states a trend, a comparison or a cause is a checked claim
+(:mod:`~hydroact.report.claims`): computed from the numbers of this run, shown only where its
+rule holds on them, and written with those numbers to ``claims.json``.
 
 One module per section (:mod:`~hydroact.report.validation`, :mod:`~hydroact.report.compliance`,
 :mod:`~hydroact.report.control`, :mod:`~hydroact.report.design`, :mod:`~hydroact.report.pareto`),

@@ -200,7 +200,7 @@ def _trend_holds(d: Mapping[str, Any]) -> bool:
 
 
 def trend(key: str, name: str, x: Sequence[float], y: Sequence[float], scale: float, unit: str,
-          x_name: str = "k", x_unit: str = "N/m", **context: Any) -> Claim:
+          x_name: str = "k", x_unit: str = "N/m", context: Mapping[str, Any] | None = None) -> Claim:
     """The one sentence that is true of ``y`` over the whole of ``x``: flat, rising, falling, or where it turns.
 
     Parameters
@@ -217,7 +217,7 @@ def trend(key: str, name: str, x: Sequence[float], y: Sequence[float], scale: fl
         The shown unit of ``y``.
     x_name, x_unit : str
         Symbol and unit of ``x``.
-    **context : Any
+    context : mapping, optional
         Further data recorded with the claim (e.g. which rows of which table).
 
     Returns
@@ -226,7 +226,7 @@ def trend(key: str, name: str, x: Sequence[float], y: Sequence[float], scale: fl
     """
     xs, ys = [float(v) for v in x], [float(v) for v in y]
     a = np.asarray(ys)
-    d: dict[str, Any] = {"x": xs, "y": ys, "scale": scale, "unit": unit, **context}
+    d: dict[str, Any] = {"x": xs, "y": ys, "scale": scale, "unit": unit, **(context or {})}
     first, last = f"{ys[0] * scale:.4g} {unit}", f"{ys[-1] * scale:.4g} {unit}"
     span = f"{x_name} = {xs[0]:.3g} .. {xs[-1]:.3g} {x_unit}"
     if _flat(ys):

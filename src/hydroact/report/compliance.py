@@ -340,10 +340,10 @@ def build(ctx: PaperContext) -> str:
     text = []
     if fin.sum() >= 2:
         text.append(ctx.claim(trend("compliance.rise_trend", "rise time", k[fin], rise[fin], 1e3, "ms",
-                                  column="rise_time", **trend_of))
+                                  context=dict(trend_of, column="rise_time")))
                     + f" ({rg.rise_time * 1e3:.4g} ms without accumulators).")
         text.append(ctx.claim(trend("compliance.force_trend", "disturbance force", k[fin], force[fin], 1e-3, "kN",
-                                  column="max_disturbance_force", **trend_of))
+                                  context=dict(trend_of, column="max_disturbance_force")))
                     + f" ({rg.max_disturbance_force / 1e3:.4g} kN without accumulators).")
         text.append(_compliance_cause(ctx, k[fin], force[fin], float(rg.max_disturbance_force), k_eq))
     judged_on = "settled designs whose accumulators stay off their stops" if on_stop.any() else "settled designs"
@@ -353,9 +353,9 @@ def build(ctx: PaperContext) -> str:
                                                      f"_disturbance < {STOP_FRACTION}, finite"}
         text.append(f"On the {sel.sum()} {judged_on} in both runs alone:")
         text.append(ctx.claim(trend("compliance.rise_trend_judged", "rise time", k[sel], rise[sel], 1e3, "ms",
-                                  column="rise_time", **judged)) + ".")
+                                  context=dict(judged, column="rise_time"))) + ".")
         text.append(ctx.claim(trend("compliance.force_trend_judged", "disturbance force", k[sel], force[sel], 1e-3,
-                                  "kN", column="max_disturbance_force", **judged)) + ".")
+                                  "kN", context=dict(judged, column="max_disturbance_force"))) + ".")
     if fin.sum() >= 2:  # where the rise time levels off: on the judged designs when they are a part of the grid
         scope = sel if part else fin
         text.append(_knee_claims(ctx, k[scope], rise[scope], a_acc, part))

@@ -18,8 +18,8 @@ from ..studies.control import (
     plot_improvements,
 )
 from . import figures
-from .context import PaperContext
 from .claims import Claim, trend
+from .context import PaperContext
 from .html import esc, figure, fmt, pct, plural, table, unsettled_note
 
 __all__ = ["TITLE", "PROGRESS", "build"]
@@ -90,8 +90,9 @@ def _energy_claims(ctx: PaperContext, imp: pd.DataFrame, ez: list[float], laps: 
         said.append(ctx.claim(Claim(
             "control.energy_range", f"In the step tests the independent laws' supply energy is {lo:+.1f} .. "
             f"{hi:+.1f} % below the fixed valve's (negative: above it), and the laws are within {e_spread:.1f} % of "
-            f"each other at every condition.", d, lambda d: math.isclose(np.nanmin(d["values"]), d["lo"]) and math.isclose(
-                np.nanmax(d["values"]), d["hi"]) and math.isclose(max(d["spread"].values()), d["largest_spread"]),
+            f"each other at every condition.", d,
+            lambda d: math.isclose(np.nanmin(d["values"]), d["lo"]) and math.isclose(np.nanmax(d["values"]), d["hi"])
+            and math.isclose(max(d["spread"].values()), d["largest_spread"]),
             "lo, hi: the extremes of energy_improvement_pct; the spread: (max - min) / mean of energy_independent "
             "per condition, its largest value")))
     de = {"table": "energy_check.csv", "fixed_zero_lap": ez[0], "fixed": ez[1], "pressure_compensated": ez[2]}
@@ -131,8 +132,9 @@ def _paper_claims(ctx: PaperContext, imp: pd.DataFrame, by_force: list, f_ext: l
     if len(ok) >= 2:
         said.append(ctx.claim(trend(
             "control.pc_gain_trend", "pressure-compensated rise-time gain", [f_ext[i] for i in ok],
-            [gain[i] for i in ok], 1.0, "%", x_name="F_ext", x_unit="N", table="control_improvements.csv",
-            conditions=[by_force[i].label for i in ok], column="rise_time_improvement_pct")
+            [gain[i] for i in ok], 1.0, "%", x_name="F_ext", x_unit="N",
+            context={"table": "control_improvements.csv", "conditions": [by_force[i].label for i in ok],
+                     "column": "rise_time_improvement_pct"})
             ) + " (negative F_ext opposes the step).")
     return " ".join(t for t in said if t)
 

@@ -307,8 +307,8 @@ orders and trends, not a replacement for the simulation.</p>"""
         {"quantity": "static stiffness [N/m]", "value": summ["static_stiffness"]},
     ])
     return f"""<p>The actuator ({esc(note)}) linearised on its exact analytic Jacobian about the steady state
-that holds its set point. Hydraulic natural frequency omega_h = {_or_na(summ['omega_h'] * _HZ, '.1f', ' Hz')} with damping
-ratio {_or_na(summ['zeta_h'], '.2f')} (plant, valve command held); closed-loop bandwidth
+that holds its set point. Hydraulic natural frequency omega_h = {_or_na(summ['omega_h'] * _HZ, '.1f', ' Hz')} with
+damping ratio {_or_na(summ['zeta_h'], '.2f')} (plant, valve command held); closed-loop bandwidth
 {_hz(summ['bandwidth_3db'])} at -3 dB and {_hz(summ['bandwidth_90deg'])} at -90 deg; gain margin
 {_db(summ['gain_margin'])} and phase margin {_deg(summ['phase_margin'])} with the loop broken at the valve
 command; static stiffness
@@ -320,7 +320,8 @@ command; static stiffness
 {figure(p_map, "stability map")}
 <p>Damping ratio of the least damped closed-loop mode over the proportional gain kp and the stiffness of
 both accumulators, for the fixed-area spool and each independent-area law with the same gains and valve limits
-({n} x {n} points; black line: the stability boundary; star: this actuator's kp and accumulator stiffness). Stable fractions: {", ".join(
+({n} x {n} points; black line: the stability boundary; star: this actuator's kp and accumulator stiffness).
+Stable fractions: {", ".join(
     f"{esc(k)} {100 * v:.0f} %" if math.isfinite(v) else f"{esc(k)} n/a (no steady state anywhere)"
     for k, v in frac.items())}. The largest stable kp at three stiffnesses:</p>
 {table(kdf)}

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..actuator import Actuator
 from ..metrics import accumulator_travel, step_info
 from ..metrics import max_disturbance_force as _mdf
 from ..simulate import simulate_batch

@@ -69,7 +69,8 @@ def pareto_study(actuator: Actuator, parameters: Mapping[str, Sequence[float]], 
     or ``"stiffness"`` for both accumulator springs) to its values. Returns one row per
     combination with the parameter values, ``rise_time`` [s], ``max_disturbance_force``
     [N], ``accumulator_travel_step`` and ``accumulator_travel_disturbance`` (the larger share of
-    its travel either accumulator uses in that run; >= 1 on its upper stop), ``settled`` (at rest by the end of both experiments and stable at rest, see
+    its travel either accumulator uses in that run; >= 1 on its upper stop), ``settled`` (at rest
+    by the end of both experiments and stable at rest, see
     :func:`hydroact.studies.compliance.behaviour`), ``unsettled_reason``, ``pareto``
     (non-dominated among the settled designs, unless ``require_settled`` is False) and ``error``.
 
