@@ -510,3 +510,47 @@ def test_the_issue_examples_are_gone(report: Report) -> None:
     assert not re.search(r"Monotone from .* up .*: rise time (yes|no), force (yes|no)", report.text)
     assert "That knee is where" not in report.text
     assert "The time series show why" not in report.text  # a cause without a counterfactual test
+
+
+# ---------------------------------------------------------------- the mechanism itself
+
+def test_the_first_wording_that_holds_is_shown_and_every_wording_is_recorded(tmp_path: Path) -> None:
+    from hydroact.report.claims import Claim, Claims
+
+    def broken(d: dict) -> bool:
+        raise KeyError("missing")
+
+    claims = Claims()
+    data = {"a": 1.0, "b": float("nan")}
+    shown = claims.say(Claim("x.y", "a is larger", data, lambda d: d["a"] > 2, "a > 2"),
+                       Claim("x.y", "broken", data, broken, "raises"),
+                       Claim("x.y", "a is small", data, lambda d: d["a"] <= 2, "a <= 2"),
+                       Claim("x.y", "also true", data, lambda d: True, "always"))
+    assert shown == "a is small"
+    assert [(r["text"], r["holds"], r["rendered"]) for r in claims.records] == [
+        ("a is larger", False, False), ("broken", False, False), ("a is small", True, True), ("also true", True, False)]
+    assert claims.say(Claim("x.z", "never", data, lambda d: False, "no")) == ""
+    claims.write(tmp_path)
+    back = json.loads((tmp_path / "claims.json").read_text(encoding="utf-8"))  # strict JSON: NaN as a string
+    assert back[0]["data"] == {"a": 1.0, "b": "nan"} and len(back) == 5
+    assert list(pd.read_csv(tmp_path / "claims.csv").rendered) == [False, False, True, False, False]
+
+
+@pytest.mark.parametrize("y, words", [
+    ([3.0, 2.0, 1.0], "falls from 3 ms"),
+    ([1.0, 2.0, 2.0000001, 3.0], "rises from 1 ms"),
+    ([2.0, 2.0005, 2.001], "stays at about 2 ms"),
+    ([1.0, 3.0, 0.5], "goes from 1 ms at k = 1 N/m to 0.5 ms at k = 3 N/m, not monotonically: it peaks at 3 ms"),
+    ([1.0, 3.0, 0.5, 0.8], "peaks at 3 ms at k = 2 N/m and dips to 0.5 ms at k = 3 N/m"),
+    ([1.0, 0.5, 2.0, 3.0], "dips to 0.5 ms at k = 2 N/m"),
+    ([1.0, 0.9, 2.0, 3.0, 2.9, 4.0], "dips to 0.9 ms at k = 2 N/m"),
+])
+def test_a_trend_sentence_names_the_shape_over_the_whole_range(y: list[float], words: str) -> None:
+    from hydroact.report.claims import trend
+
+    x = np.arange(1.0, len(y) + 1)
+    c = trend("t", "rise time", x, np.array(y) * 1e-3, 1e3, "ms")
+    assert words in c.text and c.holds(), c.text
+    check_shape(c.text, x, np.array(y) * 1e-3, 1e3)  # the independent check agrees
+    # the same sentence is false of the reversed data
+    assert not c.predicate(dict(c.data, y=list(np.array(y[::-1]) * 1e-3)))

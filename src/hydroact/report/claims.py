@@ -181,6 +181,8 @@ def _against(y: np.ndarray) -> int:
 def _trend_holds(d: Mapping[str, Any]) -> bool:
     """The predicate of :func:`trend`'s sentences, by the shape they name."""
     y, shape = np.asarray(d["y"], dtype=float), d["shape"]
+    if not (y.size >= 2 and y[0] == d["first"] and y[-1] == d["last"]):  # the values the sentence quotes
+        return False
     if shape == "flat":
         return _flat(y)
     if _flat(y):
@@ -226,7 +228,8 @@ def trend(key: str, name: str, x: Sequence[float], y: Sequence[float], scale: fl
     """
     xs, ys = [float(v) for v in x], [float(v) for v in y]
     a = np.asarray(ys)
-    d: dict[str, Any] = {"x": xs, "y": ys, "scale": scale, "unit": unit, **(context or {})}
+    d: dict[str, Any] = {"x": xs, "y": ys, "scale": scale, "unit": unit, "first": ys[0], "last": ys[-1],
+                         **(context or {})}
     first, last = f"{ys[0] * scale:.4g} {unit}", f"{ys[-1] * scale:.4g} {unit}"
     span = f"{x_name} = {xs[0]:.3g} .. {xs[-1]:.3g} {x_unit}"
     if _flat(ys):
