@@ -115,7 +115,8 @@ def plot_impedance(fa: FrequencyAnalysis, path: str | Path | None = None, title:
         _mark(a, fa.omega_h, f"omega_h {fa.omega_h * _HZ:.1f} Hz", "C3")
         a.set_xlabel("frequency [Hz]")
         a.grid(True, which="both", alpha=0.3)
-    ax[0, 1].legend(fontsize=8)
+    if ax[0, 1].get_legend_handles_labels()[0]:  # no static stiffness and no omega_h (e.g. no steady state): none
+        ax[0, 1].legend(fontsize=8)
     fig.suptitle(title or "passive behaviour in the frequency domain")
     place_subplots(fig, left=0.8, right=0.2, bottom=0.62, top=0.72, wspace=0.8)
     return _save(fig, path)
