@@ -113,7 +113,7 @@ def _compare(ctx: PaperContext, rows: list[dict]) -> str:
     rate = (f"{abs(d['rise_acc'] / d['rise_rigid'] - 1) * 100:.1f} % "
             f"{'longer' if d['rise_acc'] > d['rise_rigid'] else 'shorter'}")
     dev = f"{d['departure'] * 100:.1f} % of the step"
-    osc = f"overshoot {d['overshoot_acc']:.3g} % against {d['overshoot_rigid']:.3g} %"
+    osc = f"overshoot {d['overshoot_acc']:.2f} % against {d['overshoot_rigid']:.2f} %"
     rule = ("same: the trajectories within 2 % of the step; moving: a run not settled or moving by more than 2 % of "
             "the step peak to peak in its last quarter; paper: both at rest, rise time > 1 % longer with accumulators "
             "(less damped: overshoot more than 0.1 point larger); other: the rest")
@@ -128,7 +128,7 @@ def _compare(ctx: PaperContext, rows: list[dict]) -> str:
                           f"trajectories up to {dev} apart): slower, as the paper reports for added compliance, but "
                           f"not less damped."),
         ("moving", f"Here a run is still moving in the last quarter of the period (peak to peak "
-                   f"{d['final_motion_rigid'] * 100:.3g} % of the step without, {d['final_motion_acc'] * 100:.3g} % "
+                   f"{d['final_motion_rigid'] * 100:.2f} % of the step without, {d['final_motion_acc'] * 100:.2f} % "
                    f"with accumulators; the trajectories up to {dev} apart), so the difference is not the paper's "
                    f"slower, less damped step response."),
         ("other", f"Here, with accumulators, the 10-90 % rise time is {rate} ({osc}; the trajectories up to {dev} "
