@@ -41,6 +41,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "RIGID",
+    "STOP_FRACTION",
     "compliance_study",
     "evaluate_stiffnesses",
     "plot_compliance",
@@ -51,6 +52,8 @@ __all__ = [
 
 #: Stiffness value standing for "no accumulator" (rigid chamber walls).
 RIGID = math.inf
+#: An accumulator using this share of its travel or more counts as on its upper stop.
+STOP_FRACTION = 0.999
 
 
 def stiffness_grid(k_min: float = 1e4, k_max: float = 1e8, points: int = 30) -> np.ndarray:
@@ -122,7 +125,7 @@ def _metrics_of(results: list, errors: list, kind: str) -> list[dict[str, float]
         st = settling(res)
         row = {"settled": st.settled, "oscillating": st.oscillating,
                "settle_reason": f"{kind}: {st.reason}" if st.reason else "",
-               "rest_on_stop": _rests_on_stop(res)}
+               "rest_on_stop": _rests_on_stop(res), "accumulator_travel": _travel_fraction(res)}
         row.update(_limit_metrics(res))
         if kind == "step":
             si = step_info(res)
@@ -145,6 +148,14 @@ def _limit_metrics(res: object) -> dict[str, float]:
     out.update(accumulator_travel(res))  # type: ignore[arg-type]
     out["peak_pressure"] = max(peak_pressures(res))  # type: ignore[arg-type]
     return out
+
+
+def _travel_fraction(res: object) -> float:
+    """The larger share of its travel either accumulator uses in the run (>= 1: on its upper stop; NaN: none)."""
+    tr = accumulator_travel(res)  # type: ignore[arg-type]
+    fr = [tr[f"accumulator_travel_fraction_{i}"] for i in (1, 2)]
+    fr = [f for f in fr if math.isfinite(f)]
+    return max(fr) if fr else math.nan
 
 
 def _rests_on_stop(res: object) -> bool:
@@ -251,7 +262,11 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
     ``peak_pressure_disturbance``, ``peak_pressure_step`` [Pa], ``stop_time_step``,
     ``stop_time_disturbance`` [s] (time on the accumulators' upper stops plus the piston's end
     stops, :func:`~hydroact.metrics.stop_contact`), ``cavitation_time_step``,
-    ``cavitation_time_disturbance`` [s] (:func:`~hydroact.metrics.pressure_extremes`), ``stable`` (closed loop at rest),
+    ``cavitation_time_disturbance`` [s] (:func:`~hydroact.metrics.pressure_extremes`),
+    ``accumulator_travel_step``, ``accumulator_travel_disturbance`` (the larger share of its travel
+    either accumulator uses in that run [-]; >= 1 on its upper stop, NaN without accumulators or
+    travel limits), ``rest_on_stop`` (an accumulator on its upper stop already at the start of the
+    step), ``stable`` (closed loop at rest),
     ``min_damping_ratio`` [-], ``settled`` (at rest by the end of both experiments and
     stable: :func:`behaviour`), ``unsettled_reason``, ``error`` (empty unless a run failed).
 
@@ -295,6 +310,9 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
                                            if not (k == RIGID and c.startswith("accumulator")))
             row[f"cavitation_time_{name}"] = m.get("cavitation_time", math.nan)
         row["peak_pressure_step"] = s.get("peak_pressure", math.nan)
+        row["accumulator_travel_step"] = s.get("accumulator_travel", math.nan)
+        row["accumulator_travel_disturbance"] = d.get("accumulator_travel", math.nan)
+        row["rest_on_stop"] = bool(s.get("rest_on_stop", False))
         row["stable"] = bool(scan.stable[i])
         row["min_damping_ratio"] = float(scan.min_damping_ratio[i])
         row["settled"] = bool(extra["settled"][i])
@@ -302,6 +320,20 @@ def compliance_study(actuator: Actuator, stiffnesses: Sequence[float] | None = N
         row["error"] = "; ".join(e for e in (s.get("error"), d.get("error")) if e) or ""
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def _stop_spans(k: np.ndarray, on_stop: np.ndarray) -> list[tuple[float, float]]:
+    """Stiffness spans (between geometric midpoints to the neighbours) of the grid points on a stop."""
+    edges = np.sqrt(k[1:] * k[:-1])
+    lo = np.concatenate([[k[0] / 1.25], edges])
+    hi = np.concatenate([edges, [k[-1] * 1.25]])
+    spans: list[tuple[float, float]] = []
+    for i in np.nonzero(on_stop)[0]:
+        if spans and math.isclose(spans[-1][1], lo[i]):
+            spans[-1] = (spans[-1][0], float(hi[i]))
+        else:
+            spans.append((float(lo[i]), float(hi[i])))
+    return spans
 
 
 def _rigid_x(kmax: float) -> float:
@@ -316,8 +348,10 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     """Figs. 4 and 5 side by side: rise time and maximum disturbance force vs stiffness.
 
     The no-accumulator limit is drawn as a separate marker (with a dotted level line)
-    right of the grid, labelled "no accumulator". Optional design limits and a feasible
-    stiffness range are shaded.
+    right of the grid, labelled "no accumulator". The stiffnesses at which an accumulator
+    reaches its upper stop (column ``accumulator_travel_step`` on the left panel,
+    ``accumulator_travel_disturbance`` on the right, >= :data:`STOP_FRACTION`) are hatched.
+    Optional design limits and a feasible stiffness range are shaded.
 
     Parameters
     ----------
@@ -355,18 +389,18 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
     # one (low, high) pair or a list of them (a feasible set, possibly empty)
     pairs = [] if feasible is None or len(feasible) == 0 else (feasible if np.ndim(feasible) == 2 else [feasible])
     spans = [(float(lo), float(hi)) for lo, hi in pairs if math.isfinite(lo) and math.isfinite(hi)]
-    fig = Figure(figsize=(11.0, 4.4))
+    fig = Figure(figsize=(11.0, 5.6))  # the legends below the panels: they must not hide the curves
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, 2)
     k = grid["stiffness"].to_numpy()
     xr = _rigid_x(float(k.max()))
     panels = (
         (axes[0], "rise_time", 1e3, "rise time 10-90 % [ms]", "Fig. 4 analogue: active performance (step)",
-         rise_limit, "C0"),
+         rise_limit, "C0", "step"),
         (axes[1], "max_disturbance_force", 1e-3, "max disturbance force [kN]",
-         "Fig. 5 analogue: passive performance (disturbance)", force_limit, "C3"),
+         "Fig. 5 analogue: passive performance (disturbance)", force_limit, "C3", "disturbance"),
     )
-    for ax, col, fac, ylab, ttl, limit, color in panels:
+    for ax, col, fac, ylab, ttl, limit, color, run in panels:
         y = grid[col].to_numpy() * fac
         unit = "ms" if col == "rise_time" else "kN"
         ax.semilogx(k, y, "o-", color=color, ms=3.5, lw=1.5, label="both accumulators at stiffness k")
@@ -382,6 +416,14 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
                         textcoords="offset points", ha="center", fontsize=8)
         if limit is not None:
             ax.axhline(limit * fac, color="C2", ls="--", lw=1.2, label=f"limit {limit * fac:.3g} {unit}")
+        travel = f"accumulator_travel_{run}"
+        if travel in grid.columns:
+            on_stop = grid[travel].to_numpy(dtype=float) >= STOP_FRACTION
+            for n, (a, b) in enumerate(_stop_spans(k, on_stop)):
+                ax.axvspan(a, b, facecolor="0.5", alpha=0.18, hatch="//", edgecolor="0.45", lw=0.0,
+                           label=f"an accumulator reaches its stop in the {run} ({int(on_stop.sum())} of "
+                                 f"{k.size} stiffnesses)"
+                           if n == 0 else None)
         for i, (lo, hi) in enumerate(spans):
             ax.axvspan(lo, hi, color="C2", alpha=0.12, label=None if i else feasible_label, gid="feasible")
         ax.set_xlim(float(k.min()) / 1.6, xr * 1.8)
@@ -389,10 +431,10 @@ def plot_compliance(df: pd.DataFrame, path: str | Path | None = None, title: str
         ax.set_ylabel(ylab)
         ax.set_title(ttl, fontsize=10)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, loc="best", framealpha=0.85)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.15), framealpha=0.85)
     if title:
         fig.suptitle(title, fontsize=11, fontweight="bold")
-    place_subplots(fig, left=0.9, right=0.3, bottom=0.62, top=0.72 if title else 0.4, wspace=0.95)
+    place_subplots(fig, left=0.9, right=0.3, bottom=1.75, top=0.72 if title else 0.4, wspace=0.95)
     compact_log_ticks(fig)
     if path is not None:
         # the shaded set, read back from the drawing, in the PNG's text so a reader can check it
