@@ -305,7 +305,16 @@ def frequency_analysis(model: LinearModel, omega: np.ndarray | None = None) -> F
     Returns
     -------
     FrequencyAnalysis
+        Margins and bandwidths are those of the linear model as it stands; for an
+        unstable closed loop they describe no usable response (``hydroact linearize``
+        prints the unstable poles instead).
+
+    Raises
+    ------
+    hydroact.linear.UndeterminedError
+        When the model gives no verdict at its point (:attr:`LinearModel.undetermined`).
     """
+    model.require_verdict()
     w = default_frequencies(model) if omega is None else np.asarray(omega, dtype=float)
     cl = _channel(model, "x_command", "x", "closed", "free")
     g_cl = cl(w)

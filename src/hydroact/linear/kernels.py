@@ -1,8 +1,11 @@
 """Compiled kernels of the linear analysis: corner-aware partials and the batched stability scan.
 
 :func:`corner_partials` is the one implementation of how the linear model treats
-corners of the valve characteristics (see :mod:`hydroact.linear.statespace`); both
-the single-point models and the batched scan (:func:`stability_batch`) call it.
+corners of the valve characteristics (see :mod:`hydroact.linear.statespace`), and
+:func:`small_signal_params` / :func:`regularisation_bands` the one implementation of how
+it treats the model's regularisations (smoothed friction sign, laminar orifice region,
+cavitation floor, end-stop contact); both the single-point models and the batched scan
+(:func:`stability_batch`) call them.
 """
 
 from __future__ import annotations
@@ -11,14 +14,33 @@ import numpy as np
 from numba import njit, prange
 
 from ..model.control_laws import KIND_FIXED_AREA
-from ..model.jacobian import linear_partials
+from ..model.jacobian import _stop_partials, linear_partials
 from ..model.layout import (
+    A_BSTOP,
+    A_KSTOP,
+    A_MAX,
+    A_MIN,
+    A_PRESENT,
+    K_ACC1,
+    K_ACC2,
     K_ALEAK,
     K_AMAX0,
+    K_BSTOP,
     K_CTRL,
     K_CTRL_KIND,
+    K_FC,
+    K_FS,
+    K_KSTOP,
     K_LAP0,
+    K_PCAVW,
+    K_PLAM,
+    K_PR1,
+    K_PR2,
+    K_PS1,
+    K_PS2,
     K_PVAP,
+    K_STROKE,
+    K_VFRIC,
     K_W1,
     K_W2,
     K_XSMAX,
@@ -27,10 +49,15 @@ from ..model.layout import (
     P1,
     P2,
     U0,
+    V,
+    VA1,
+    VA2,
     X,
+    XA1,
+    XA2,
     Z,
 )
-from ..model.rhs import evaluate
+from ..model.rhs import evaluate, valve_areas
 from ..model.steady import CONVERGED, solve_rest
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
@@ -46,6 +73,83 @@ CORNER_INDEPENDENT = 2
 OK = 0
 NEWTON_FAILED = 1
 BELOW_VAPOUR = 2
+UNDETERMINED = 3  # the point lies in a regularisation band (see regularisation_bands)
+
+# how the linear model treats dry (Coulomb, Stribeck) friction
+FRICTION_EXCLUDE = 0      # no slope from the smoothed sign: the nonsmooth law's small-signal slope (default)
+FRICTION_REGULARISED = 1  # the smoothed sign's slope, Fc / friction_velocity at rest: what the model does below it
+
+# regularisation bands (bit flags of regularisation_bands); the first three make a verdict undetermined
+BAND_PISTON_STOP = 1      # the piston on (or within STOP_BAND of) an end stop
+BAND_LAMINAR = 2          # an open orifice with |dp| < LAMINAR_BAND laminar pressures
+BAND_CAVITATION = 4       # a chamber within CAVITATION_BAND widths of the vapour pressure
+BAND_FRICTION = 8         # 0 < |v| < FRICTION_BAND friction velocities (a note: dry friction excluded there)
+BANDS_UNDETERMINED = BAND_PISTON_STOP | BAND_LAMINAR | BAND_CAVITATION
+#: Widths of the bands, in multiples of each regularisation's own width.
+LAMINAR_BAND = 10.0       # the smooth law's slope is within 1 % of the turbulent one beyond it
+CAVITATION_BAND = 2.0     # 1 - exp(-4): the smooth factor is within 2 % of the liquid's beyond it
+FRICTION_BAND = 5.0       # 1 - tanh(5)^2 = 2e-4: the smoothed sign is flat beyond it
+STOP_BAND = 1e-6          # of the stroke
+
+
+@njit(**_JIT)
+def small_signal_params(y, p, friction):
+    """Parameters for the small-signal model at state ``y``: regularisations at their physical limits.
+
+    Dry friction (``friction`` = :data:`FRICTION_EXCLUDE`): within :data:`FRICTION_BAND`
+    friction velocities of rest its sign is undetermined (stiction) and its force has no
+    small-signal slope, so Coulomb and Stribeck forces are removed; beyond the band the
+    smoothed sign is replaced by the exact one (the regularisation velocity shrunk to
+    nothing), so the slope is viscous plus the physical Stribeck slope. The cavitation
+    width shrinks to nothing when both chambers lie beyond :data:`CAVITATION_BAND` widths
+    of the vapour pressure (the liquid's capacitance, exactly). Returns a copy.
+    """
+    q = p.copy()
+    if friction == FRICTION_EXCLUDE:
+        v = y[V]
+        if abs(v) < FRICTION_BAND * p[K_VFRIC]:
+            q[K_FC] = 0.0
+            q[K_FS] = 0.0
+        else:
+            q[K_VFRIC] = 1e-30 * abs(v)  # tanh(v / v_s) is exactly +-1 and its slope exactly 0
+    w = p[K_PCAVW]
+    if y[P1] - p[K_PVAP] >= CAVITATION_BAND * w and y[P2] - p[K_PVAP] >= CAVITATION_BAND * w:
+        q[K_PCAVW] = 1e-30 * w
+    return q
+
+
+@njit(**_JIT)
+def accumulator_locked(y, p, which):
+    """True when accumulator ``which`` (1 or 2) is present and pressed against its seat or stop."""
+    k = K_ACC1 if which == 1 else K_ACC2
+    if p[k + A_PRESENT] < 0.5:
+        return False
+    ix = XA1 if which == 1 else XA2
+    iv = VA1 if which == 1 else VA2
+    sx, _ = _stop_partials(y[ix], y[iv], p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
+    return sx != 0.0
+
+
+@njit(**_JIT)
+def regularisation_bands(y, p):
+    """Bit flags (:data:`BAND_PISTON_STOP`, ...) of the regularisation bands the state ``y`` lies in."""
+    flags = 0
+    half = 0.5 * p[K_STROKE]
+    sx, _ = _stop_partials(y[X], y[V], -half, half, p[K_KSTOP], p[K_BSTOP])
+    if sx != 0.0 or abs(y[X]) >= half - STOP_BAND * p[K_STROKE]:
+        flags |= BAND_PISTON_STOP
+    leak = p[K_ALEAK]
+    areas = valve_areas(y, p)
+    drops = (p[K_PS1] - y[P1], y[P1] - p[K_PR1], p[K_PS2] - y[P2], y[P2] - p[K_PR2])
+    for i in range(4):
+        if areas[i] > NULL_BAND_LEAKS * leak and abs(drops[i]) < LAMINAR_BAND * p[K_PLAM]:
+            flags |= BAND_LAMINAR
+    w = p[K_PCAVW]
+    if y[P1] - p[K_PVAP] < CAVITATION_BAND * w or y[P2] - p[K_PVAP] < CAVITATION_BAND * w:
+        flags |= BAND_CAVITATION
+    if (p[K_FC] > 0.0 or p[K_FS] > 0.0) and 0.0 < abs(y[V]) < FRICTION_BAND * p[K_VFRIC]:
+        flags |= BAND_FRICTION
+    return flags
 
 
 @njit(**_JIT)
@@ -136,8 +240,8 @@ def corner_partials(t, y, p, tab, t_seg, jac, bu, kfb, dfl, darea):
 
 
 @njit(**_JIT)
-def _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
-                   max_real, min_zeta, corner):
+def _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, friction, status,
+                   states, max_real, min_zeta, corner, bands):
     """Row ``r`` of :func:`stability_batch`."""
     nst = guesses.shape[1]
     p = params[r]
@@ -156,18 +260,32 @@ def _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, hi
         return
     for i in range(nst):
         states[r, i] = y[i]
+    bands[r] = regularisation_bands(y, p)
+    if bands[r] & BANDS_UNDETERMINED:
+        status[r] = UNDETERMINED
+        return
     jac = np.zeros((nst, nst))
     bu = np.empty(nst)
     kfb = np.empty(nst)
     dfl = np.empty(nst)
     darea = np.empty(4)
-    _, _, code = corner_partials(-1.0, y, p, tab, -1.0, jac, bu, kfb, dfl, darea)
+    q = small_signal_params(y, p, friction)
+    _, _, code = corner_partials(-1.0, y, q, tab, -1.0, jac, bu, kfb, dfl, darea)
     corner[r] = code
-    k = n_idx[r]
+    # an accumulator pressed against a stop is the rigid wall it becomes as the contact stiffens
+    lock1 = accumulator_locked(y, p, 1)
+    lock2 = accumulator_locked(y, p, 2)
+    keep = np.empty(n_idx[r], dtype=np.int64)
+    k = 0
+    for i in range(n_idx[r]):
+        j = idxs[r, i]
+        if not ((lock1 and (j == XA1 or j == VA1)) or (lock2 and (j == XA2 or j == VA2))):
+            keep[k] = j
+            k += 1
     a = np.empty((k, k), dtype=np.complex128)  # numba's real eigvals refuses complex eigenvalues
     for i in range(k):
         for j in range(k):
-            a[i, j] = jac[idxs[r, i], idxs[r, j]]
+            a[i, j] = jac[keep[i], keep[j]]
     ev = np.linalg.eigvals(a)
     mr = -np.inf
     mz = np.inf
@@ -182,26 +300,27 @@ def _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, hi
 
 
 @njit(parallel=True, **_JIT)
-def stability_batch(params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
-                    max_real, min_zeta, corner):
+def stability_batch(params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, friction, status,
+                    states, max_real, min_zeta, corner, bands):
     """Steady state, closed-loop Jacobian and eigenvalues of many actuators, in parallel.
 
     Row ``r``: parameters ``params[r]``, initial position ``x0s[r]``, Newton guess
     ``guesses[r]``, free states ``frees[r, :n_free[r]]``, scales ``scales[r]``, residual row
     factors and physical box ``rows``, ``los``, ``his`` (:func:`hydroact.model.equilibrium.residual_scales`), model
-    states ``idxs[r, :n_idx[r]]``. Writes ``status`` (:data:`OK`, :data:`NEWTON_FAILED`,
-    :data:`BELOW_VAPOUR`), the steady ``states``, the largest real part of the
-    eigenvalues, the smallest damping ratio and the corner code.
+    states ``idxs[r, :n_idx[r]]``; dry friction treated as ``friction`` (:data:`FRICTION_EXCLUDE`
+    or :data:`FRICTION_REGULARISED`). Writes ``status`` (:data:`OK`, :data:`NEWTON_FAILED`,
+    :data:`BELOW_VAPOUR`, :data:`UNDETERMINED`), the steady ``states``, the largest real part of the
+    eigenvalues, the smallest damping ratio, the corner code and the regularisation ``bands``.
     """
     for r in prange(params.shape[0]):
-        _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
-                       max_real, min_zeta, corner)
+        _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, friction, status,
+                       states, max_real, min_zeta, corner, bands)
 
 
 @njit(**_JIT)
-def stability_batch_serial(params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status,
-                           states, max_real, min_zeta, corner):
+def stability_batch_serial(params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, friction,
+                           status, states, max_real, min_zeta, corner, bands):
     """:func:`stability_batch` on one thread, row after row (no thread pool: fit for a forked process)."""
     for r in range(params.shape[0]):
-        _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, status, states,
-                       max_real, min_zeta, corner)
+        _stability_row(r, params, x0s, guesses, frees, n_free, scales, rows, los, his, idxs, n_idx, friction, status,
+                       states, max_real, min_zeta, corner, bands)

@@ -2,7 +2,11 @@
 
 The test is the linear one: the equilibrium holding the initial set point is
 asymptotically stable when every eigenvalue of the closed-loop Jacobian has a
-negative real part. Many actuators are scanned in one compiled parallel loop
+negative real part. The Jacobian is the small-signal model of
+:mod:`hydroact.linear.statespace`: no regularisation slope, dry friction excluded by
+default (the conservative answer; :func:`hydroact.linear.friction.friction_verdict` says
+whether friction alone holds an unstable loop), and a point whose answer would depend on
+a regularisation width is refused (a reason, never a number). Many actuators are scanned in one compiled parallel loop
 (steady-state Newton, corner-aware analytic Jacobian, eigenvalues); a point whose
 compiled Newton fails falls back to the full steady-state solver, and a point without
 a physical steady state is reported with the reason, never as a number.
@@ -25,7 +29,7 @@ from ..controllers import FixedAreaController, IndependentAreaController, Indepe
 from ..model import layout as L
 from ..model.assembly import SteadyStateError
 from . import kernels
-from .statespace import linear_model
+from .statespace import friction_code, linear_model, undetermined_reasons
 
 __all__ = [
     "CONTROLLER_CHOICES",
@@ -68,7 +72,7 @@ def _summary(ev: np.ndarray) -> Stability:
     return Stability(bool(mr < 0.0), mr, mz)
 
 
-def closed_loop_stability(actuator: Actuator) -> Stability:
+def closed_loop_stability(actuator: Actuator, *, friction: str = "exclude") -> Stability:
     """Is the actuator's steady operating point (its initial set point) stable in closed loop?
 
     Cheap (a steady-state solve and one eigenvalue problem of at most 17 states, well under
@@ -79,6 +83,9 @@ def closed_loop_stability(actuator: Actuator) -> Stability:
     ----------
     actuator : Actuator
         The actuator, at its initial position, external force and supply pressures.
+    friction : {"exclude", "regularised"}
+        Dry friction without small-signal slope (default, conservative) or with its
+        smoothed sign's slope (see :func:`~hydroact.linear.linear_model`).
 
     Returns
     -------
@@ -90,6 +97,9 @@ def closed_loop_stability(actuator: Actuator) -> Stability:
     ------
     hydroact.model.assembly.SteadyStateError
         When the actuator has no physical steady state to be stable about.
+    hydroact.linear.UndeterminedError
+        When the answer would depend on a regularisation width (the piston on an end
+        stop, an open orifice near zero drop, a chamber at the cavitation floor).
 
     Examples
     --------
@@ -98,7 +108,8 @@ def closed_loop_stability(actuator: Actuator) -> Stability:
     >>> s.stable, round(s.min_damping_ratio, 2)
     (True, 0.18)
     """
-    model = linear_model(actuator)
+    model = linear_model(actuator, friction=friction)
+    model.require_verdict()
     return _summary(np.linalg.eigvals(model.matrices("closed")[0]))
 
 
@@ -113,7 +124,8 @@ class StabilityScan:
     max_real_part, min_damping_ratio : ndarray
         As in :class:`Stability`; NaN where no steady state was found.
     reason : list of str or None
-        Why a point has no result (no physical steady state, invalid parameters).
+        Why a point has no result (no physical steady state, invalid parameters, or
+        "undetermined: ...": the answer would depend on a regularisation width).
     corner : ndarray of int
         1 where the spool sat at a lap point, 2 where the independent-area law sat
         at its null (the linear model took the mean of both sides there), else 0.
@@ -132,7 +144,8 @@ class StabilityScan:
         return Stability(bool(self.stable[i]), float(self.max_real_part[i]), float(self.min_damping_ratio[i]))
 
 
-def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True) -> StabilityScan:
+def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True, *,
+                   friction: str = "exclude") -> StabilityScan:
     """Closed-loop stability of many actuators, compiled and in parallel over all cores.
 
     Parameters
@@ -142,12 +155,15 @@ def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True) 
     parallel : bool
         On all cores (default); ``False``: on one thread with no thread pool, so that a
         forked process may scan while its parent works on (the same numbers).
+    friction : {"exclude", "regularised"}
+        How dry friction enters (see :func:`closed_loop_stability`).
 
     Returns
     -------
     StabilityScan
         One entry per actuator.
     """
+    code = friction_code(friction)
     m = len(actuators)
     n = L.N_STATES
     params = np.zeros((m, L.N_PARAMS))
@@ -178,22 +194,28 @@ def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True) 
     max_real = np.full(m, np.nan)
     min_zeta = np.full(m, np.nan)
     corner = np.zeros(m, dtype=np.int64)
+    bands = np.zeros(m, dtype=np.int64)
     rows = np.nonzero(valid)[0]
     if rows.size:
-        st, sy, mr, mz, co = (np.full(rows.size, -1, dtype=np.int64), np.zeros((rows.size, n)),
-                              np.full(rows.size, np.nan), np.full(rows.size, np.nan),
-                              np.zeros(rows.size, dtype=np.int64))
+        st, sy, mr, mz, co, bd = (np.full(rows.size, -1, dtype=np.int64), np.zeros((rows.size, n)),
+                                  np.full(rows.size, np.nan), np.full(rows.size, np.nan),
+                                  np.zeros(rows.size, dtype=np.int64), np.zeros(rows.size, dtype=np.int64))
         kernel = kernels.stability_batch if parallel else kernels.stability_batch_serial
         kernel(params[rows], x0s[rows], guesses[rows], frees[rows], n_free[rows], scales[rows], rowf[rows], los[rows],
-               his[rows], idxs[rows], n_free[rows], st, sy, mr, mz, co)
-        status[rows], states[rows], max_real[rows], min_zeta[rows], corner[rows] = st, sy, mr, mz, co
-    for r in np.nonzero(valid & (status != kernels.OK))[0]:
+               his[rows], idxs[rows], n_free[rows], code, st, sy, mr, mz, co, bd)
+        status[rows], states[rows], max_real[rows], min_zeta[rows], corner[rows], bands[rows] = st, sy, mr, mz, co, bd
+    for r in np.nonzero(valid & (status == kernels.UNDETERMINED))[0]:
+        reason[r] = "undetermined: " + "; ".join(undetermined_reasons(states[r], params[r], int(bands[r])))
+    for r in np.nonzero(valid & (status != kernels.OK) & (status != kernels.UNDETERMINED))[0]:
         act = actuators[r]
         assert act is not None
         try:  # the full rest-state search (bracketing, continuation, settling) where Newton gave up
-            model = linear_model(act)
+            model = linear_model(act, friction=friction)
         except SteadyStateError as exc:
             reason[r] = str(exc)
+            continue
+        if model.undetermined:
+            reason[r] = "undetermined: " + "; ".join(model.undetermined)
             continue
         s = _summary(np.linalg.eigvals(model.matrices("closed")[0]))
         max_real[r], min_zeta[r] = s.max_real_part, s.min_damping_ratio
@@ -346,7 +368,7 @@ class StabilityMap:
 
 def stability_map(actuator: Actuator, x_key: str, x_values: Sequence[float], y_key: str,
                   y_values: Sequence[float], controllers: Sequence[str] = ("fixed_area", "pressure_compensated"),
-                  parallel: bool = True) -> StabilityMap:
+                  parallel: bool = True, *, friction: str = "exclude") -> StabilityMap:
     """Largest closed-loop real part and smallest damping ratio over a 2-D parameter grid.
 
     Parameters
@@ -363,6 +385,8 @@ def stability_map(actuator: Actuator, x_key: str, x_values: Sequence[float], y_k
         From :data:`CONTROLLER_CHOICES`.
     parallel : bool
         On all cores (default) or on one thread (see :func:`stability_scan`).
+    friction : {"exclude", "regularised"}
+        How dry friction enters (see :func:`closed_loop_stability`).
 
     Returns
     -------
@@ -383,7 +407,7 @@ def stability_map(actuator: Actuator, x_key: str, x_values: Sequence[float], y_k
     for c, name in enumerate(names):
         base = controller_variant(actuator, name)
         acts, errs = _grid_actuators(base, x_key, vx.tolist(), y_key, vy.tolist())
-        scan = stability_scan(acts, parallel)
+        scan = stability_scan(acts, parallel, friction=friction)
         mr[c] = scan.max_real_part.reshape(vx.size, vy.size)
         mz[c] = scan.min_damping_ratio.reshape(vx.size, vy.size)
         why[c] = np.array([e or r for e, r in zip(errs, scan.reason)], dtype=object).reshape(vx.size, vy.size)

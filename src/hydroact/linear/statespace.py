@@ -21,14 +21,26 @@ mean of the two one-sided Jacobians, which is the small-amplitude describing-fun
 gain of the corner (a sine through the corner sees the mean slope). Independent valves
 at the null are taken as open-able on both sides: their channel state is a lag of a
 non-negative command, so it never enters the clipped region below closed. Away from
-corners the ordinary derivative is used. The orifice law is regularised near zero
-drop (laminar below ``valves.laminar_pressure``): its slope there is finite, a model
-property rather than a linearisation artefact; closed valves keep their leakage area,
-so a closed valve contributes a small, exact flow-pressure coefficient.
+corners the ordinary derivative is used. Closed valves keep their leakage area, so a
+closed valve contributes a small, exact flow-pressure coefficient.
+
+Regularisations. The model smooths four nonsmooth laws for the integrator: the sign of
+the dry friction (``piston.friction_velocity``), the orifice law near zero drop
+(``valves.laminar_pressure``), the cavitation floor (``fluid.cavitation_width``) and the
+end-stop contacts (their stiffness). None of these widths is physics, so the small-signal
+model contains none of their slopes (:func:`~hydroact.linear.kernels.small_signal_params`):
+dry friction has no slope at rest (excluded: the conservative model; its effect is given
+separately by :func:`hydroact.linear.friction.friction_verdict`), chambers far from the
+vapour pressure are liquid, and an accumulator pressed against a stop is the rigid wall a
+stiff contact tends to (its states leave the model). Where the point lies inside a band
+whose limit is not meaningful (the piston on an end stop, an open orifice within a few
+laminar pressures, a chamber at the cavitation floor) the model says so in
+:attr:`LinearModel.undetermined`, and the verdicts refuse (:class:`UndeterminedError`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -37,6 +49,8 @@ import numpy as np
 
 from ..model import layout as L
 from ..model.control_laws import KIND_FIXED_AREA
+from ..model.rhs import valve_areas
+from . import kernels as K
 from .kernels import CORNER_INDEPENDENT, CORNER_SPOOL, NULL_BAND_LEAKS, corner_partials
 from .operating import OperatingPoint, operating_point
 
@@ -47,12 +61,14 @@ if TYPE_CHECKING:  # python-control (and scipy.signal behind it) only when a Sta
 
 __all__ = [
     "CLOSED_INPUTS",
+    "FRICTION_CHOICES",
     "LOADS",
     "LOOPS",
     "NULL_BAND_LEAKS",
     "OUTPUT_CHANNELS",
     "PLANT_INPUTS",
     "LinearModel",
+    "UndeterminedError",
     "linear_model",
     "linearize",
 ]
@@ -63,6 +79,21 @@ CLOSED_INPUTS = {"free": ("x_command", "force_command", "external_force"),
                  "imposed": ("x_command", "force_command", "load_acceleration")}
 PLANT_INPUTS = {"free": ("valve_command", "external_force"), "imposed": ("valve_command", "load_acceleration")}
 OUTPUT_CHANNELS = ("x", "v", "p1", "p2", "force_load", "area_s1", "area_r1", "area_s2", "area_r2")
+#: How dry friction enters the linear model: ``"exclude"`` (no slope: the nonsmooth law, the default)
+#: or ``"regularised"`` (the smoothed sign's slope Fc / friction_velocity, what the model does at
+#: velocities below the friction velocity; it moves with that width).
+FRICTION_CHOICES = {"exclude": K.FRICTION_EXCLUDE, "regularised": K.FRICTION_REGULARISED}
+
+
+class UndeterminedError(ValueError):
+    """A linear verdict refused: the operating point lies in a band where it depends on a regularisation width."""
+
+
+def friction_code(friction: str) -> int:
+    """The kernels' code for a :data:`FRICTION_CHOICES` name (``ValueError`` for another)."""
+    if friction not in FRICTION_CHOICES:
+        raise ValueError(f"friction must be one of {', '.join(FRICTION_CHOICES)}, got {friction!r}")
+    return FRICTION_CHOICES[friction]
 
 
 @dataclass(frozen=True)
@@ -79,11 +110,13 @@ class _Raw:
     corner: int
 
 
-def _partials(op: OperatingPoint, prescribed: bool) -> _Raw:
-    """Partials at ``op`` (averaged over the two sides of a valve corner at the null)."""
-    p = op.params.copy()
+def _partials(op: OperatingPoint, prescribed: bool, friction: int, extra_damping: float = 0.0) -> _Raw:
+    """Partials at ``op`` (averaged over the two sides of a valve corner at the null; regularisations at their
+    limits; ``extra_damping`` [N s/m] added to the viscous friction)."""
+    p = K.small_signal_params(op.state, op.params, friction)
     p[L.K_PRESCRIBED] = 1.0 if prescribed else 0.0
     p[L.K_DIST_V] = 0.0  # an imposed motion about the operating point: no pulse of its own
+    p[L.K_BVISC] += extra_damping
     n = L.N_STATES
     jac = np.zeros((n, n))
     bu, kfb, dfl, darea = np.empty(n), np.empty(n), np.empty(n), np.empty(4)
@@ -113,9 +146,16 @@ class LinearModel:
     state_names : tuple of str
         Their names.
     notes : tuple of str
-        How corners of the valve characteristics were treated, saturation, non-equilibrium.
+        What the model contains (friction, regularisations at their limits, locked
+        accumulators) and how corners of the valve characteristics were treated,
+        saturation, non-equilibrium.
     saturated : bool
         The valve command is saturated: the feedback loop is open in the linear model.
+    friction : str
+        How dry friction entered (:data:`FRICTION_CHOICES`).
+    undetermined : tuple of str
+        Why no linear verdict is given here (empty when it is): the point lies in a band
+        where the answer depends on a regularisation width.
     """
 
     point: OperatingPoint
@@ -125,6 +165,30 @@ class LinearModel:
     saturated: bool
     _free: _Raw = field(repr=False)
     _imposed: _Raw = field(repr=False)
+    friction: str = "exclude"
+    undetermined: tuple[str, ...] = ()
+
+    def require_verdict(self) -> None:
+        """Raise :class:`UndeterminedError` when the model gives no verdict (:attr:`undetermined`)."""
+        if self.undetermined:
+            raise UndeterminedError("undetermined: " + "; ".join(self.undetermined))
+
+    def with_damping(self, extra: float) -> LinearModel:
+        """The same model with ``extra`` [N s/m] of viscous damping added on the piston.
+
+        Parameters
+        ----------
+        extra : float
+            Added viscous friction coefficient [N s/m] (e.g. the describing-function
+            damper of Coulomb friction, :mod:`hydroact.linear.friction`).
+
+        Returns
+        -------
+        LinearModel
+        """
+        code = friction_code(self.friction)
+        return dataclasses.replace(self, _free=_partials(self.point, False, code, extra),
+                                   _imposed=_partials(self.point, True, code, extra))
 
     @property
     def n_states(self) -> int:
@@ -233,7 +297,7 @@ class LinearModel:
                           name=f"{self.point.actuator.name} ({loop}, {load} load)")
 
 
-def linear_model(actuator, at: OperatingPoint | None = None) -> LinearModel:
+def linear_model(actuator, at: OperatingPoint | None = None, *, friction: str = "exclude") -> LinearModel:
     """Linearise ``actuator`` about an operating point (all loops and load cases at once).
 
     Parameters
@@ -244,6 +308,11 @@ def linear_model(actuator, at: OperatingPoint | None = None) -> LinearModel:
         Where: default the steady state at the actuator's initial set point
         (:func:`~hydroact.linear.operating_point`); or a simulation state
         (:func:`~hydroact.linear.state_at`).
+    friction : {"exclude", "regularised"}
+        Dry friction without a small-signal slope (default: the conservative model; its
+        effect is :func:`hydroact.linear.friction.friction_verdict`), or with the slope of
+        its smoothed sign (``Fc / piston.friction_velocity`` at rest: what a simulation
+        of the model does at velocities below the friction velocity, not physics).
 
     Returns
     -------
@@ -254,16 +323,21 @@ def linear_model(actuator, at: OperatingPoint | None = None) -> LinearModel:
     hydroact.model.assembly.SteadyStateError
         When ``at`` is omitted and no physical steady state exists.
     ValueError
-        When ``at`` belongs to another actuator.
+        When ``at`` belongs to another actuator, or for an unknown ``friction``.
     """
+    code = friction_code(friction)
     op = operating_point(actuator) if at is None else at
     if op.actuator != actuator:
         raise ValueError("the operating point belongs to another actuator")
-    free = _partials(op, prescribed=False)
-    imposed = _partials(op, prescribed=True)
+    free = _partials(op, False, code)
+    imposed = _partials(op, True, code)
     out = op.outputs()
     saturated = abs(out["valve_command"]) >= 1.0
-    notes = [_CORNER_NOTES[free.corner]] if free.corner in _CORNER_NOTES else []
+    bands = int(K.regularisation_bands(op.state, op.params))
+    locked = [i for i in (1, 2) if K.accumulator_locked(op.state, op.params, i)]
+    notes = list(_contents(op, friction, bands, locked))
+    if free.corner in _CORNER_NOTES:
+        notes.append(_CORNER_NOTES[free.corner])
     if saturated:
         notes.append("valve command saturated: the feedback loop is open in the linear model")
     notes += _end_stop_notes(actuator, float(op.state[L.X]))
@@ -272,9 +346,77 @@ def linear_model(actuator, at: OperatingPoint | None = None) -> LinearModel:
         if res > 1e-6:
             notes.append(f"not an equilibrium (largest scaled rate {res:.3g} per ms): "
                          "the model describes deviations along the trajectory")
-    idx = tuple(sorted(int(i) for i in op.implicit))
+    drop = {L.XA1, L.VA1} if 1 in locked else set()
+    drop |= {L.XA2, L.VA2} if 2 in locked else set()
+    idx = tuple(sorted(int(i) for i in op.implicit if int(i) not in drop))
     return LinearModel(point=op, state_index=idx, state_names=tuple(L.STATE_NAMES[i] for i in idx),
-                       notes=tuple(notes), saturated=saturated, _free=free, _imposed=imposed)
+                       notes=tuple(notes), saturated=saturated, _free=free, _imposed=imposed, friction=friction,
+                       undetermined=tuple(undetermined_reasons(op.state, op.params, bands)))
+
+
+def undetermined_reasons(y: np.ndarray, p: np.ndarray, bands: int) -> list[str]:
+    """Why a point in the regularisation ``bands`` (:func:`~hydroact.linear.kernels.regularisation_bands`) has no
+    linear verdict, one sentence per band; empty when it has one.
+
+    Parameters
+    ----------
+    y : ndarray
+        Full state (SI).
+    p : ndarray
+        Packed parameters.
+    bands : int
+        Band flags.
+
+    Returns
+    -------
+    list of str
+    """
+    out = []
+    if bands & K.BAND_PISTON_STOP:
+        out.append(f"the piston rests on its end stop (x = {y[L.X] * 1e3:.4g} mm of +-{p[L.K_STROKE] * 500:.4g} mm): "
+                   "the answer would follow piston.end_stop_stiffness")
+    if bands & K.BAND_LAMINAR:
+        drops = (p[L.K_PS1] - y[L.P1], y[L.P1] - p[L.K_PR1], p[L.K_PS2] - y[L.P2], y[L.P2] - p[L.K_PR2])
+        areas = valve_areas(y, p)
+        names = ("supply->1", "1->return", "supply->2", "2->return")
+        for name, a, d in zip(names, areas, drops):
+            if a > NULL_BAND_LEAKS * p[L.K_ALEAK] and abs(d) < K.LAMINAR_BAND * p[L.K_PLAM]:
+                out.append(f"the open {name} orifice works at a {abs(d) / 1e3:.3g} kPa drop, within "
+                           f"{K.LAMINAR_BAND:g} laminar pressures: the answer would follow valves.laminar_pressure")
+    if bands & K.BAND_CAVITATION:
+        pmin = min(y[L.P1], y[L.P2])
+        out.append(f"a chamber is at the cavitation floor ({pmin / 1e3:.4g} kPa, within {K.CAVITATION_BAND:g} "
+                   "widths of the vapour pressure): the answer would follow fluid.cavitation_width")
+    return out
+
+
+def _contents(op: OperatingPoint, friction: str, bands: int, locked: list[int]) -> list[str]:
+    """What the linear model contains, in words (friction, regularisations, locked accumulators)."""
+    p, v = op.params, float(op.state[L.V])
+    b = p[L.K_BVISC]
+    dry = p[L.K_FC] > 0.0 or p[L.K_FS] > 0.0
+    out = []
+    if friction == "regularised" and dry:
+        out.append(f"dry friction with its smoothed sign's slope (up to Fc/v_s = {p[L.K_FC] / p[L.K_VFRIC]:.4g} N s/m "
+                   "at rest): follows piston.friction_velocity, not a physical damper; viscous friction "
+                   f"b = {b:.4g} N s/m included")
+    elif not dry:
+        out.append(f"no dry friction in the configuration; viscous friction b = {b:.4g} N s/m included")
+    elif abs(v) < K.FRICTION_BAND * p[L.K_VFRIC]:
+        out.append(f"Coulomb/Stribeck friction excluded (no small-signal slope at rest); viscous friction "
+                   f"b = {b:.4g} N s/m included")
+    else:
+        out.append(f"dry friction sliding (v = {v:.4g} m/s): its exact sign, no smoothing slope; viscous friction "
+                   f"b = {b:.4g} N s/m and the Stribeck slope at v included")
+    if not bands & K.BAND_LAMINAR:
+        out.append(f"every open orifice beyond {K.LAMINAR_BAND:g} laminar pressures (turbulent law within 1 %)")
+    if not bands & K.BAND_CAVITATION:
+        out.append(f"both chambers liquid (more than {K.CAVITATION_BAND:g} cavitation widths above the vapour "
+                   "pressure)")
+    for i in locked:
+        out.append(f"accumulator {i} pressed against its travel limit: a rigid wall (the limit of a stiff contact), "
+                   "its states left out")
+    return out
 
 
 def _end_stop_notes(actuator: Actuator, x: float) -> list[str]:
@@ -292,7 +434,7 @@ def _end_stop_notes(actuator: Actuator, x: float) -> list[str]:
 
 
 def linearize(actuator, at: OperatingPoint | None = None, loop: str = "closed",
-              load: str = "free") -> control.StateSpace:
+              load: str = "free", *, friction: str = "exclude") -> control.StateSpace:
     """The actuator's linear model about an operating point, as a python-control ``StateSpace``.
 
     Parameters
@@ -308,6 +450,8 @@ def linearize(actuator, at: OperatingPoint | None = None, loop: str = "closed",
     load : {"free", "imposed"}
         Free load, or the load's motion imposed (input ``load_acceleration``; the
         output impedance is ``force_load / v = s force_load / a``).
+    friction : {"exclude", "regularised"}
+        How dry friction enters (see :func:`linear_model`).
 
     Returns
     -------
@@ -327,4 +471,4 @@ def linearize(actuator, at: OperatingPoint | None = None, loop: str = "closed",
     >>> sys.input_labels
     ['x_command', 'force_command', 'external_force']
     """
-    return linear_model(actuator, at).system(loop, load)
+    return linear_model(actuator, at, friction=friction).system(loop, load)
