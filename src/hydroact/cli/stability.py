@@ -33,7 +33,11 @@ those of 'hydroact sweep' (lin:START:STOP:N, log:START:STOP:N or a list; values 
 units), e.g. --x controller.kp=lin:50:2000:100 --y "accumulators.stiffness=log:1e4 N/m:1e8 N/m:100".
 --out DIR writes stability_map.png, stability.csv (one row per controller and point) and
 summary.json. A point without a physical steady state is kept, with the reason, and
-drawn hatched.
+drawn hatched; so is a point whose answer would follow a regularisation width
+("undetermined": the piston on an end stop, an open orifice near zero drop, a chamber at
+the cavitation floor). Dry friction has no small-signal slope (the conservative map); the
+"friction" line says for the configuration itself whether it is stable without friction
+or only through it.
 """
 
 
@@ -57,6 +61,22 @@ def register(sub: Any) -> None:
     add_out_arguments(p, "stability_map.png, stability.csv and summary.json")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object, nothing else")
     p.set_defaults(func=cmd_stability)
+
+
+def _own_friction_verdict(actuator: Any) -> dict[str, Any]:
+    """The describing-function friction verdict of the configuration itself (JSON-ready, key ``verdict`` always)."""
+    from ..linear import linear_model
+    from ..model.assembly import SteadyStateError
+    from .linearize import friction_report
+
+    try:
+        model = linear_model(actuator)
+    except SteadyStateError as exc:
+        return {"verdict": f"no steady state ({exc})"}
+    if model.undetermined:
+        return {"verdict": "undetermined: " + "; ".join(model.undetermined)}
+    rep = friction_report(model)
+    return rep if rep is not None else {"verdict": "n/a"}
 
 
 def cmd_stability(args: argparse.Namespace) -> int:
@@ -108,11 +128,13 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
     smap = dataclasses.replace(smap, x_unit=sx.unit, y_unit=sy.unit)
     frac = smap.stable_fraction()
-    failed = int(np.sum(~np.isfinite(smap.max_real_part)))
+    undetermined = int(sum(1 for r in smap.reason.ravel() if r and str(r).startswith("undetermined")))
+    failed = int(np.sum(~np.isfinite(smap.max_real_part))) - undetermined
+    friction = _own_friction_verdict(cfg.actuator)
     summary = {"preset": preset, "config": config, "actuator": cfg.actuator.name, "overrides": list(args.overrides),
                "x": sx.to_json(), "y": sy.to_json(), "controllers": list(names),
                "stable_fraction": {k: (None if math.isnan(v) else v) for k, v in frac.items()},
-               "points_without_steady_state": failed}
+               "points_without_steady_state": failed, "points_undetermined": undetermined, "friction": friction}
     written = []
     if args.out is not None:
         from ..linear.plots import plot_stability_map
@@ -131,8 +153,12 @@ def cmd_stability(args: argparse.Namespace) -> int:
         v = frac[name]
         print(f"  {name:22s} {'n/a' if math.isnan(v) else format(100 * v, '.1f') + ' %'} of the points stable")
     if failed:
-        first = next(r for r in smap.reason.ravel() if r)
+        first = next(r for r in smap.reason.ravel() if r and not str(r).startswith("undetermined"))
         print(f"  {failed} points without a steady state (e.g. {first})")
+    if undetermined:
+        first = next(r for r in smap.reason.ravel() if r and str(r).startswith("undetermined"))
+        print(f"  {undetermined} points undetermined (e.g. {first})")
+    print(f"  friction at the configuration's own operating point: {friction['verdict']}")
     for p in written:
         print(f"wrote {p}")
     return 0

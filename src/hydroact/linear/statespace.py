@@ -406,8 +406,9 @@ def _contents(op: OperatingPoint, friction: str, bands: int, locked: list[int]) 
         out.append(f"Coulomb/Stribeck friction excluded (no small-signal slope at rest); viscous friction "
                    f"b = {b:.4g} N s/m included")
     else:
+        stribeck = " and the Stribeck slope at v" if p[L.K_FS] > p[L.K_FC] else ""
         out.append(f"dry friction sliding (v = {v:.4g} m/s): its exact sign, no smoothing slope; viscous friction "
-                   f"b = {b:.4g} N s/m and the Stribeck slope at v included")
+                   f"b = {b:.4g} N s/m{stribeck} included")
     if not bands & K.BAND_LAMINAR:
         out.append(f"every open orifice beyond {K.LAMINAR_BAND:g} laminar pressures (turbulent law within 1 %)")
     if not bands & K.BAND_CAVITATION:
