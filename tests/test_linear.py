@@ -188,7 +188,9 @@ def test_small_step_rise_time_matches_nonlinear(name: str) -> None:
     amp = frac * act.piston.stroke
     exp = h.Step(amplitude=amp, duration=0.1, sample_time=2e-5)
     res = h.simulate(act, exp, h.Rodas4(rtol=1e-8))
-    lin = _linear_step(linear_model(act), res.t, amp)
+    # velocities here stay far below piston.friction_velocity, where the model's friction is its smoothed
+    # sign's slope: the linearisation is checked against that model (the default linear model excludes it)
+    lin = _linear_step(linear_model(act, friction="regularised"), res.t, amp)
     t_nl = _rise_time(res.t, res["x"], amp)
     t_lin = _rise_time(res.t, res["x"][0] + lin, amp)
     assert t_lin == pytest.approx(t_nl, rel=0.02)
@@ -196,7 +198,7 @@ def test_small_step_rise_time_matches_nonlinear(name: str) -> None:
 
 def test_underlapped_valve_leaves_its_linear_range_within_the_underlap() -> None:
     act = h.Actuator()  # 2 um underlap, full command at 5 mm error: 10 um of error moves the spool 1 um
-    m = linear_model(act)
+    m = linear_model(act, friction="regularised")  # as the model is below the friction velocity (see above)
     errs = []
     for amp in (1e-7, 1e-5):
         res = h.simulate(act, h.Step(amplitude=amp, duration=0.05, sample_time=1e-5), h.Rodas4(rtol=1e-9))
@@ -211,14 +213,14 @@ def test_large_step_diverges_from_linear() -> None:
     exp = h.Step(amplitude=amp, duration=0.3, sample_time=2e-4)
     res = h.simulate(act, exp)
     t_nl = _rise_time(res.t, res["x"], amp)
-    t_lin = _rise_time(res.t, res["x"][0] + _linear_step(linear_model(act), res.t, amp), amp)
+    t_lin = _rise_time(res.t, res["x"][0] + _linear_step(linear_model(act, friction="regularised"), res.t, amp), amp)
     assert t_nl > 1.5 * t_lin
 
 
 @pytest.mark.parametrize("hz", [2.0, 10.0, 30.0, 60.0, 100.0])
 def test_sine_response_matches_bode(hz: float) -> None:
     act = h.Actuator()
-    model = linear_model(act)
+    model = linear_model(act, friction="regularised")  # a 1e-7 m sine stays below the friction velocity
     w = 2 * math.pi * hz
     amp = 1e-7  # within the underlapped valve's linear range (see above)
     settle = 0.15
@@ -292,11 +294,11 @@ def test_linear_model_equals_central_differences(x0, load_fraction, kp, log_k, i
     if independent:
         act = act.replace(controller=h.IndependentAreaController(kp=kp))
     try:
-        model = linear_model(act)
+        model = linear_model(act, friction="regularised")  # the right-hand side's own friction slope
     except SteadyStateError:
         return
-    if model.notes:  # a corner of the valve characteristic: one-sided differences do not apply
-        return
+    if any("null" in n or "lap point" in n for n in model.notes) or model.undetermined:
+        return  # a corner of the valve characteristic: one-sided differences do not apply
     a, b, _, _, ins, _ = model.matrices("closed")
     a_fd, b_fd = _fd_closed(model)
     sc = model.point.scale[np.array(model.state_index)]
@@ -310,8 +312,9 @@ def test_linear_model_equals_central_differences(x0, load_fraction, kp, log_k, i
 # --- stability ----------------------------------------------------------------------------------
 
 def test_scan_agrees_with_single_and_with_simulation_near_the_boundary() -> None:
-    base = h.Actuator()
-    kps = np.linspace(200.0, 1500.0, 40)
+    # no dry friction: the friction-free linear model is then the small-signal model of the simulation
+    base = h.Actuator().with_values(**{"piston.coulomb_friction": 0.0})
+    kps = np.linspace(50.0, 600.0, 40)
     acts = [base.with_values(**{"controller.kp": float(k)}) for k in kps]
     scan = stability_scan(acts)
     for i in (0, 20, 39):
@@ -336,7 +339,7 @@ def test_stability_refuses_without_steady_state() -> None:
         h.closed_loop_stability(act)
     scan = stability_scan([act, h.Actuator()])
     assert math.isnan(scan.max_real_part[0]) and scan.reason[0]
-    assert scan.stable[1] and scan.reason[1] is None
+    assert np.isfinite(scan.max_real_part[1]) and scan.reason[1] is None
 
 
 def test_stability_map_on_one_thread_in_another_process_equals_a_parallel_scan_of_each_point() -> None:
@@ -363,7 +366,8 @@ def test_stability_map_on_one_thread_in_another_process_equals_a_parallel_scan_o
 def test_frequency_analysis_margins_agree_with_python_control() -> None:
     import control
 
-    model = linear_model(h.Actuator())
+    # a stable loop, whose margins mean something (python-control's polynomial form overflows on robot_joint)
+    model = linear_model(h.Actuator(), friction="regularised")
     fa = frequency_analysis(model)
     a, b, _, _, ins, _ = model.matrices("plant")
     kfb = model.matrices("closed")[2][-1]
@@ -385,7 +389,7 @@ def test_linear_model_equals_central_differences_along_a_trajectory(law: str) ->
     res = h.simulate(act, h.Step(amplitude=0.003, duration=0.05))
     checked = 0
     for t in (0.004, 0.01, 0.02):
-        model = linear_model(act, state_at(res, t))
+        model = linear_model(act, state_at(res, t), friction="regularised")
         if "null" in " ".join(model.notes):
             continue
         a = model.matrices("closed")[0]
@@ -400,13 +404,15 @@ def test_linear_model_equals_central_differences_along_a_trajectory(law: str) ->
 def test_docstring_examples() -> None:
     import doctest
 
+    import hydroact.linear.friction
     import hydroact.linear.stability
     import hydroact.linear.statespace
     import hydroact.linear.valve
 
     attempted = 0
-    for mod in (hydroact.linear.statespace, hydroact.linear.stability, hydroact.linear.valve):
+    for mod in (hydroact.linear.statespace, hydroact.linear.stability, hydroact.linear.valve,
+                hydroact.linear.friction):
         r = doctest.testmod(mod)
         assert r.failed == 0
         attempted += r.attempted
-    assert attempted >= 6
+    assert attempted >= 10

@@ -13,10 +13,12 @@ from hydroact.cli import main
 
 
 def test_linearize_json_and_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["linearize", "--preset", "default", "--json"]) == 0
+    assert main(["linearize", "--preset", "robot_joint", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     f = rep["frequency"]
     assert rep["stability"]["stable"] and f["omega_h"] > 0 and 0 < f["bandwidth_3db"] and f["phase_margin"] > 0
+    assert rep["stability"]["unstable_poles"] == [] and rep["friction"]["verdict"] == "stable without friction"
+    assert rep["undetermined"] == [] and any(n.startswith("Coulomb/Stribeck friction excluded") for n in rep["notes"])
     assert rep["valve"]["kp"] == pytest.approx(rep["valve"]["kq"] / rep["valve"]["kc"])
     assert any(p["imag"] > 0 for p in rep["poles"])
     out = tmp_path / "lin"
@@ -33,6 +35,42 @@ def test_linearize_json_and_out(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert max(ev.real) == pytest.approx(json.loads((out / "summary.json").read_text())["stability"]["max_real_part"])
 
 
+def test_unstable_loop_prints_its_poles_not_margins(capsys: pytest.CaptureFixture[str]) -> None:
+    # no dry friction and ten times the default gain: the piston mode grows
+    args = ["linearize", "--preset", "default", "--set", "piston.coulomb_friction=0 N", "--set", "controller.kp=2000"]
+    assert main(args + ["--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    st, f = rep["stability"], rep["frequency"]
+    assert not st["stable"] and st["unstable_poles"]
+    for key in ("bandwidth_3db", "bandwidth_90deg", "gain_margin", "phase_margin", "static_stiffness"):
+        assert f[key] is None, key
+    u = st["unstable_poles"][0]
+    assert u["growth_rate"] == pytest.approx(st["max_real_part"])
+    assert u["doubling_time"] == pytest.approx(math.log(2) / u["growth_rate"])
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "UNSTABLE" in text and "doubles every" in text and "unstable pole" in text
+    assert "gain margin" not in text and "bandwidth" not in text.replace("bandwidths", "")
+    assert "friction" in text and "no Coulomb friction" in text
+    # the same along a trajectory of that loop
+    assert main(args + ["--at-time", "2 ms"]) == 0
+    text = capsys.readouterr().out
+    assert "simulation at t = 0.002 s" in text
+    if "UNSTABLE" in text:
+        assert "gain margin" not in text and "doubles every" in text
+
+
+def test_undetermined_point_gives_no_numbers(capsys: pytest.CaptureFixture[str]) -> None:
+    # near stall the open supply->2 edge works at a few Pa: within the laminar band
+    assert main(["linearize", "--preset", "default", "--set", "piston.external_force=7.8 kN", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["undetermined"] and rep["poles"] is None and rep["frequency"] is None
+    assert rep["stability"]["stable"] is None
+    assert main(["linearize", "--preset", "default", "--set", "piston.external_force=7.8 kN"]) == 0
+    text = capsys.readouterr().out
+    assert "undetermined" in text and "laminar_pressure" in text and "pole [1/s]" not in text
+
+
 def test_linearize_at_time(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["linearize", "--preset", "default", "--at-time", "20 ms", "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
@@ -47,6 +85,7 @@ def test_stability_map_json_and_out(tmp_path: Path, capsys: pytest.CaptureFixtur
     rep = json.loads(capsys.readouterr().out)
     fr = rep["stable_fraction"]
     assert 0 < fr["fixed_area"] < fr["proportional"] < 1
+    assert rep["friction"]["verdict"]  # the configuration's own describing-function verdict
     out = tmp_path / "st"
     assert main(args + ["--out", str(out)]) == 0
     import pandas as pd

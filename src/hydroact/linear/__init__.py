@@ -20,9 +20,8 @@ from .statespace import LinearModel, UndeterminedError, linear_model, linearize
 from .valve import ValveCoefficients, valve_coefficients
 
 __all__ = [
-    "FrequencyAnalysis", "FrictionVerdict", "LinearModel", "Mode", "OperatingPoint", "Stability", "StabilityMap", "StabilityScan",
-    "UndeterminedError", "ValveCoefficients", "closed_loop_stability", "controller_variant", "frequency_analysis",
-    "frequency_response", "friction_verdict",
-    "hydraulic_mode", "linear_model", "linearize", "modes", "operating_point", "point_at", "stability_map",
-    "stability_scan", "state_at", "valve_coefficients",
+    "FrequencyAnalysis", "FrictionVerdict", "LinearModel", "Mode", "OperatingPoint", "Stability", "StabilityMap",
+    "StabilityScan", "UndeterminedError", "ValveCoefficients", "closed_loop_stability", "controller_variant",
+    "frequency_analysis", "frequency_response", "friction_verdict", "hydraulic_mode", "linear_model", "linearize",
+    "modes", "operating_point", "point_at", "stability_map", "stability_scan", "state_at", "valve_coefficients",
 ]

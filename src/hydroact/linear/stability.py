@@ -104,9 +104,9 @@ def closed_loop_stability(actuator: Actuator, *, friction: str = "exclude") -> S
     Examples
     --------
     >>> import hydroact as h
-    >>> s = closed_loop_stability(h.Actuator())
+    >>> s = closed_loop_stability(h.load_config("robot_joint")[0])
     >>> s.stable, round(s.min_damping_ratio, 2)
-    (True, 0.18)
+    (True, 0.04)
     """
     model = linear_model(actuator, friction=friction)
     model.require_verdict()
