@@ -57,7 +57,7 @@ def test_actuator_verdict_equals_a_configured_viscous_friction_at_the_boundary()
         assert (ev.real.max() < 0.0) == stable, factor
     assert fv.velocity_amplitude == pytest.approx(4 * 20.0 / (math.pi * fv.damping_needed), rel=1e-12)
     assert fv.position_amplitude == pytest.approx(fv.velocity_amplitude / fv.frequency, rel=1e-12)
-    assert "stable only through friction" in fv.text and f"{fv.position_amplitude * 1e3:.3g} mm" in fv.text
+    assert "stable only through friction" in fv.text and f"below {fv.position_amplitude * 1e3:.3g} mm" in fv.text
 
 
 def test_verdict_wording_follows_the_cases() -> None:
@@ -85,3 +85,27 @@ def test_friction_slope_is_excluded_by_default_and_regularised_on_request() -> N
     assert np.abs(d).max() == 0.0
     assert any(n.startswith("Coulomb/Stribeck friction excluded") for n in m.notes)
     assert any("follows piston.friction_velocity" in n for n in linear_model(act, friction="regularised").notes)
+
+
+def test_friction_holds_what_the_verdict_says_in_the_nonlinear_model() -> None:
+    # critically lapped spool (its null gain is the corner's mean slope at any amplitude) at twice the gain:
+    # unstable without dry friction. A velocity kick of 0.3 V* into the rest state dies out with 20 N of
+    # Coulomb friction and grows without it, in simulations of the full nonlinear model
+    crit = h.Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0)
+    base = h.Actuator(spool=crit).with_values(**{"controller.kp": 400.0, "controller.ki": 0.0,
+                                                 "controller.pressure_gain": 0.0})
+    model = linear_model(base)
+    fv = friction_verdict(model)
+    assert "stable only through friction" in fv.text
+    y = model.point.state
+    amps = {}
+    for fc in (20.0, 0.0):
+        init = h.InitialState(mode="given", position=0.0, velocity=0.3 * fv.velocity_amplitude,
+                              p1=float(y[2]), p2=float(y[3]))
+        act = base.replace(initial=init).with_values(**{"piston.coulomb_friction": fc})
+        res = h.simulate(act, h.Step(amplitude=1e-9, duration=0.5, sample_time=1e-4))
+        x, t = res["x"], res.t
+        amps[fc] = [float(np.ptp(x[(t >= a) & (t < a + 0.05)])) / 2 for a in (0.05, 0.4)]
+    held, free = amps[20.0], amps[0.0]
+    assert held[1] < 0.01 * held[0]          # friction holds it: the oscillation dies out
+    assert free[1] > 2.0 * free[0]           # without friction the same kick grows

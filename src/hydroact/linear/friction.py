@@ -11,8 +11,11 @@ If the friction-free loop is unstable, let ``dc`` be the least extra viscous dam
 piston that brings its least stable mode to the stability boundary, at frequency ``w``.
 Oscillations whose velocity amplitude stays below ``V* = 4 Fc / (pi dc)`` (position
 amplitude ``V* / w``) see more than ``dc`` and decay: friction holds them. Larger ones see
-less and grow. That is "stable only through friction". Stribeck friction (breakaway above
-``Fc``) adds damping at low speed; it is left out, so the amplitude is a conservative one.
+less and grow in the small-signal loop. That is "stable only through friction". Whether they
+grow in the actuator depends on what the linear model leaves out: an opening valve's
+flow-pressure coefficient rises with the amplitude and may damp them (the tests simulate
+both sides). Stribeck friction (breakaway above ``Fc``) adds damping at low speed; it is left
+out, so the amplitude is a conservative one.
 """
 
 from __future__ import annotations
@@ -128,8 +131,8 @@ class FrictionVerdict:
     frequency : float
         Frequency of the least stable mode at that damping [rad/s].
     velocity_amplitude, position_amplitude : float
-        ``V* = 4 Fc / (pi dc)`` [m/s] and ``V* / w`` [m]: oscillations above them grow,
-        smaller ones are held by friction (NaN where this does not apply).
+        ``V* = 4 Fc / (pi dc)`` [m/s] and ``V* / w`` [m]: smaller oscillations are held by
+        friction, larger ones grow in the small-signal loop (NaN where this does not apply).
     text : str
         The verdict in words.
     """
@@ -198,6 +201,7 @@ def friction_verdict(model: LinearModel) -> FrictionVerdict:
     vs = 4.0 * fc / (math.pi * dc)
     xs = vs / w
     return FrictionVerdict(False, fc, dc, w, vs, xs,
-                           f"stable only through friction (oscillations above {xs * 1e3:.3g} mm amplitude grow: "
-                           f"{fc:.3g} N of Coulomb friction stands in for the {dc:.3g} N s/m of damping the loop "
-                           "lacks)")
+                           f"stable only through friction (it holds oscillations below {xs * 1e3:.3g} mm amplitude "
+                           f"at {w / (2 * math.pi):.3g} Hz; above, {fc:.3g} N of Coulomb friction no longer makes up "
+                           f"the {dc:.3g} N s/m of damping the small-signal loop lacks, and they grow unless the "
+                           "valve's nonlinearity damps them)")

@@ -155,9 +155,10 @@ def behaviour(step_row: dict, dist_row: dict, stable: bool, max_real_part: float
     """
     reasons = [r for r in (step_row.get("settle_reason", ""), dist_row.get("settle_reason", "")) if r]
     if not stable:
-        reasons.insert(0, "unstable at rest (largest closed-loop eigenvalue real part "
+        # the linear verdict is the conservative one: dry friction, which may hold a loop, is not counted
+        reasons.insert(0, "unstable at rest without dry friction (largest closed-loop eigenvalue real part "
                           f"{max_real_part:+.3g} 1/s)" if math.isfinite(max_real_part) else
-                          "no stable steady state at rest")
+                          "no stable steady state at rest (none, or no linear verdict there)")
     ok = stable and bool(step_row.get("settled")) and bool(dist_row.get("settled"))
     return ok, "; ".join(reasons)
 

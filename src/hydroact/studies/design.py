@@ -90,7 +90,7 @@ class Limits:
             out.append(f"settling time {shown} exceeds {self.settling_time * 1e3:.4g} ms")
         z = aux.get("damping_ratio", math.nan)
         if self.damping_ratio is not None and not (z >= self.damping_ratio):
-            shown = f"{z:.3g}" if math.isfinite(z) else "unknown (no steady state)"
+            shown = f"{z:.3g}" if math.isfinite(z) else "unknown (no steady state, or no linear verdict there)"
             out.append(f"closed-loop damping ratio at rest {shown} is below {self.damping_ratio:.3g}")
         return "; ".join(out)
 
