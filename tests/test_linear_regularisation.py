@@ -79,6 +79,8 @@ def test_scan_verdict_does_not_follow_any_regularisation_width(config: str) -> N
     acts = [base] + [base.with_values(**{key: f * _width(base, key)}) for key in WIDTHS for f in SCALES]
     scan = stability_scan(acts)
     assert len(set(scan.stable.tolist())) == 1
+    single = closed_loop_stability(base)  # the compiled scan and the single model are one small-signal model
+    assert scan.min_damping_ratio[0] == pytest.approx(single.min_damping_ratio, rel=1e-9, abs=1e-12)
     for i in range(1, len(acts)):
         assert _close(scan.min_damping_ratio[i], scan.min_damping_ratio[0]), (i, scan.min_damping_ratio)
 
