@@ -5,9 +5,9 @@ The model smooths four nonsmooth laws for its integrator: the dry friction's sig
 the cavitation floor (``fluid.cavitation_width``) and the end-stop contacts (their stiffness).
 None of these widths is physics, so every verdict of the linear analysis (stable or not, zeta_h,
 omega_h, bandwidth, margins, the least damping ratio) must stay put when each moves over two
-decades around its default. Configurations: both presets, and the default with soft
-accumulators (8.15 MPa pushes both onto their 20 mm stops at rest: the contact stiffness is in
-play). Only the public API that predates the friction-free model is used here, so that the same
+decades around its default. Configurations: both presets, the default with soft accumulators
+(8.15 MPa pushes both onto their 20 mm stops at rest: the contact stiffness is in play), and the
+default with independent area control (every valve at its null). Only the public API that predates the friction-free model is used here, so that the same
 file can be run against an older tree (where it fails: the friction slope 20 N / 1 mm/s was part
 of the model).
 """
@@ -26,6 +26,7 @@ CONFIGS = {
     "robot_joint": lambda: h.load_config("robot_joint")[0],
     "default, soft accumulators on their stops": lambda: h.load_config("default")[0].with_values(
         **{"accumulators.stiffness": 2e4}),
+    "default, independent area control": lambda: h.load_config("default", ["controller.type=independent_area"])[0],
 }
 WIDTHS = ("piston.friction_velocity", "valves.laminar_pressure", "fluid.cavitation_width",
           "piston.end_stop_stiffness", "accumulators.end_stop_stiffness")

@@ -139,8 +139,10 @@ def linear_report(model: Any) -> dict[str, Any]:
     ev = np.linalg.eigvals(model.matrices("closed")[0])
     mr = float(np.max(ev.real))
     freq = {k: _finite(v) for k, v in fa.summary().items()}
+    freq["static_stiffness_infinite"] = bool(math.isinf(fa.static_stiffness))  # integral action: JSON has no inf
     if not mr < 0.0:
-        freq.update({k: None for k in freq if k not in ("omega_h", "zeta_h")})
+        freq.update({k: None for k in freq if k not in ("omega_h", "zeta_h", "static_stiffness_infinite")})
+        freq["static_stiffness_infinite"] = None
     rep.update({
         "poles": [{"real": m.eigenvalue.real, "imag": m.eigenvalue.imag, "natural_frequency": m.natural_frequency,
                    "damping_ratio": m.damping_ratio, "mode": m.label} for m in modes(model)],
@@ -201,7 +203,9 @@ def _text(rep: dict[str, Any], name: str) -> str:
                   f"gain margin / phase margin           "
                   f"{'inf' if f['gain_margin'] is None else format(20 * math.log10(f['gain_margin']), '.1f') + ' dB'}"
                   f" / {fmt(f['phase_margin'], 1.0, 'deg')}",
-                  f"static stiffness F_load / x          {fmt(f['static_stiffness'], 1.0, 'N/m', '.4g')}"]
+                  "static stiffness F_load / x          "
+                  + ("infinite (integral action)" if f["static_stiffness_infinite"] else
+                     fmt(f['static_stiffness'], 1.0, 'N/m', '.4g'))]
     lines += [f"valve Kq / Kc / Kp                   {rep['valve']['kq']:.4g} m^2/s / {rep['valve']['kc']:.4g} "
               f"m^3/(s Pa) / {fmt(rep['valve']['kp'], 1.0, 'Pa/m', '.4g')}"]
     lines += _verdict_lines(rep)
