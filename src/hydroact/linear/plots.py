@@ -127,7 +127,7 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
 
     The colour is the smallest damping ratio of the closed-loop poles (negative: unstable);
     the black line is where the largest real part crosses zero; hatched points have no
-    steady state.
+    steady state or no linear verdict (their answer would follow a regularisation width).
 
     Parameters
     ----------
@@ -182,5 +182,6 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
     for c in range(nc, nrows * ncols):
         ax[c // ncols, c % ncols].set_visible(False)
     fig.colorbar(im, cax=cax, label="damping ratio of the least damped mode (black line: stability boundary)")
-    fig.suptitle(title or "closed-loop stability about the steady operating point (hatched: no steady state)")
+    fig.suptitle(title or "closed-loop stability about the steady operating point (hatched: no steady state or "
+                          "no verdict)")
     return _save(fig, path)
