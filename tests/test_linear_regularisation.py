@@ -114,3 +114,23 @@ def test_a_point_inside_a_band_is_refused_not_answered() -> None:
     assert not scan.stable[0] and math.isnan(scan.max_real_part[0])
     assert scan.reason[0].startswith("undetermined") and "laminar" in scan.reason[0]
     assert scan.reason[1] is None
+
+
+def test_friction_free_zeta_h_is_merritts_closed_form() -> None:
+    # without accumulators the plant's hydraulic mode is Merritt's: omega_h^2 = 4 beta A^2 / (M Vt) + K_L / M and
+    # zeta_h = Kc/A sqrt(beta M / Vt) + B/(4 A) sqrt(Vt / (beta M)), B the viscous and load damping; no trace of
+    # the 2e4 N s/m that the smoothed Coulomb sign used to add (it made zeta_h 0.50 here, against 0.010)
+    from hydroact.linear import hydraulic_mode, valve_coefficients
+
+    act = h.Actuator(accumulator_1=None, accumulator_2=None)
+    model = linear_model(act)
+    mode = hydraulic_mode(model)
+    pc, area = act.piston, act.piston.area_1
+    beta, m = act.fluid.bulk_modulus, pc.mass + act.load.mass
+    vt = 2 * (act.chamber_1.dead_volume + area * pc.stroke / 2)
+    kc = valve_coefficients(act, 0.0, float(model.point.state[2]), float(model.point.state[3])).kc
+    b = pc.viscous_friction + act.load.damping
+    assert mode.natural_frequency == pytest.approx(math.sqrt(4 * beta * area**2 / (m * vt) + act.load.stiffness / m),
+                                                   rel=0.01)
+    zeta = kc / area * math.sqrt(beta * m / vt) + b / (4 * area) * math.sqrt(vt / (beta * m))
+    assert mode.damping_ratio == pytest.approx(zeta, rel=0.05)
