@@ -171,13 +171,16 @@ CRITICAL = h.Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_ret
 # (actuator, step as a fraction of the stroke). An underlapped spool is linear only while its
 # excursion stays well below the underlap (2 um on the default valve: a 1e-4-of-stroke step
 # moves the spool 1 um and the rise time differs by 16 %, see the next test), so those steps are smaller.
+# The corner cases are linear at any amplitude, but their steps stay at 1e-5 of the stroke so that the
+# piston's velocity stays far below piston.friction_velocity, where the simulated friction is the smoothed
+# sign's damper (friction="regularised"): a 10 um step of the default loop reaches about 1 mm/s.
 SMALL_STEPS = {
     "fixed area, underlapped spool": (h.Actuator(), 1e-6),
-    "fixed area, critically lapped (valve null: corner)": (h.Actuator(spool=CRITICAL), 1e-4),
+    "fixed area, critically lapped (valve null: corner)": (h.Actuator(spool=CRITICAL), 1e-5),
     "independent, pressure compensated (valve null: corner)": (
-        h.Actuator(controller=h.IndependentAreaController(kp=200.0)), 1e-4),
+        h.Actuator(controller=h.IndependentAreaController(kp=200.0)), 1e-5),
     "independent, flow matched": (
-        h.Actuator(controller=h.IndependentAreaController(kp=200.0, law="flow_matched")), 1e-4),
+        h.Actuator(controller=h.IndependentAreaController(kp=200.0, law="flow_matched")), 1e-5),
     "robot joint preset": (h.load_config("robot_joint")[0], 1e-6),
 }
 
@@ -366,8 +369,10 @@ def test_stability_map_on_one_thread_in_another_process_equals_a_parallel_scan_o
 def test_frequency_analysis_margins_agree_with_python_control() -> None:
     import control
 
-    # a stable loop, whose margins mean something (python-control's polynomial form overflows on robot_joint)
-    model = linear_model(h.Actuator(), friction="regularised")
+    # a stable loop without integral action, whose margins mean something (python-control's polynomial
+    # form overflows on robot_joint, and finds no finite margin past an integrator's phase)
+    act = h.Actuator().with_values(**{"controller.kp": 200.0, "controller.ki": 0.0, "controller.pressure_gain": 0.0})
+    model = linear_model(act, friction="regularised")
     fa = frequency_analysis(model)
     a, b, _, _, ins, _ = model.matrices("plant")
     kfb = model.matrices("closed")[2][-1]

@@ -36,8 +36,9 @@ def test_linearize_json_and_out(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 
 def test_unstable_loop_prints_its_poles_not_margins(capsys: pytest.CaptureFixture[str]) -> None:
-    # no dry friction and ten times the default gain: the piston mode grows
-    args = ["linearize", "--preset", "default", "--set", "piston.coulomb_friction=0 N", "--set", "controller.kp=2000"]
+    # no dry friction, position feedback alone at 400 1/m: the piston mode grows
+    args = ["linearize", "--preset", "default", "--set", "piston.coulomb_friction=0 N", "--set", "controller.kp=400",
+            "--set", "controller.pressure_gain=0", "--set", "controller.ki=0"]
     assert main(args + ["--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     st, f = rep["stability"], rep["frequency"]
@@ -52,21 +53,23 @@ def test_unstable_loop_prints_its_poles_not_margins(capsys: pytest.CaptureFixtur
     assert "UNSTABLE" in text and "doubles every" in text and "unstable pole" in text
     assert "gain margin" not in text and "bandwidth" not in text.replace("bandwidths", "")
     assert "friction" in text and "no Coulomb friction" in text
-    # the same along a trajectory of that loop
-    assert main(args + ["--at-time", "2 ms"]) == 0
+    # the same along a trajectory of that loop (a 1 um step, which leaves the valve unsaturated)
+    assert main(args + ["--set", "experiment.step.amplitude=1 um", "--at-time", "20 ms"]) == 0
     text = capsys.readouterr().out
-    assert "simulation at t = 0.002 s" in text
-    if "UNSTABLE" in text:
-        assert "gain margin" not in text and "doubles every" in text
+    assert "simulation at t = 0.02 s" in text and "UNSTABLE" in text
+    assert "gain margin" not in text and "doubles every" in text
 
 
 def test_undetermined_point_gives_no_numbers(capsys: pytest.CaptureFixture[str]) -> None:
     # near stall the open supply->2 edge works at a few Pa: within the laminar band
-    assert main(["linearize", "--preset", "default", "--set", "piston.external_force=7.8 kN", "--json"]) == 0
+    # (position feedback alone: load-pressure feedback would give way before the load is held there)
+    args = ["linearize", "--preset", "default", "--set", "piston.external_force=7.8 kN", "--set", "controller.ki=0",
+            "--set", "controller.pressure_gain=0", "--set", "controller.kp=200"]
+    assert main(args + ["--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["undetermined"] and rep["poles"] is None and rep["frequency"] is None
     assert rep["stability"]["stable"] is None
-    assert main(["linearize", "--preset", "default", "--set", "piston.external_force=7.8 kN"]) == 0
+    assert main(args) == 0
     text = capsys.readouterr().out
     assert "undetermined" in text and "laminar_pressure" in text and "pole [1/s]" not in text
 

@@ -12,6 +12,14 @@ from hydroact.linear import friction_verdict, linear_model
 from hydroact.linear.friction import coulomb_equivalent_damping, damping_to_boundary
 from hydroact.physics import friction_force
 
+#: Position feedback alone (kp = 200 1/m, no pressure feedback, no integral): its hydraulic mode has no damping
+#: but the viscous friction's and the load's, and the friction-free loop is unstable (5.0 1/s at 85 Hz).
+BARE = {"controller.kp": 200.0, "controller.ki": 0.0, "controller.pressure_gain": 0.0}
+
+
+def _bare(**values: float) -> h.Actuator:
+    return h.Actuator().with_values(**BARE, **values)
+
 
 @pytest.mark.parametrize("amplitude", [0.01, 0.1, 1.0])
 def test_equivalent_damping_is_the_first_harmonic_of_the_friction_force(amplitude: float) -> None:
@@ -47,7 +55,7 @@ def test_boundary_search_reports_stable_and_hopeless_systems() -> None:
 
 def test_actuator_verdict_equals_a_configured_viscous_friction_at_the_boundary() -> None:
     # independent check: configure the missing damping as viscous friction and read the eigenvalues
-    act = h.Actuator()
+    act = _bare()
     fv = friction_verdict(linear_model(act))
     assert not fv.stable_without_friction and fv.coulomb_force == act.piston.coulomb_friction
     b = act.piston.viscous_friction
@@ -61,9 +69,9 @@ def test_actuator_verdict_equals_a_configured_viscous_friction_at_the_boundary()
 
 
 def test_verdict_wording_follows_the_cases() -> None:
-    damped = h.Actuator().with_values(**{"piston.viscous_friction": 2000.0})
+    damped = _bare(**{"piston.viscous_friction": 2000.0})
     assert friction_verdict(linear_model(damped)).text == "stable without friction"
-    bare = h.Actuator().with_values(**{"piston.coulomb_friction": 0.0})
+    bare = _bare(**{"piston.coulomb_friction": 0.0})
     fv = friction_verdict(linear_model(bare))
     assert not fv.stable_without_friction and fv.text.startswith("unstable (no Coulomb friction")
     with pytest.raises(ValueError, match="friction-free"):

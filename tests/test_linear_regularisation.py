@@ -103,7 +103,9 @@ def test_a_point_inside_a_band_is_refused_not_answered() -> None:
     from hydroact.linear import UndeterminedError
 
     # near stall the held load needs p2 at the supply: the open supply->2 edge works at a few Pa
-    act = h.Actuator().with_values(**{"piston.external_force": 7.8e3})
+    # (position feedback alone: load-pressure feedback would give way before the load is held there)
+    act = h.Actuator().with_values(**{"controller.kp": 200.0, "controller.ki": 0.0, "controller.pressure_gain": 0.0,
+                                      "piston.external_force": 7.8e3})
     model = linear_model(act)
     assert any("laminar" in u for u in model.undetermined)
     with pytest.raises(UndeterminedError, match="laminar_pressure"):
