@@ -149,9 +149,10 @@ def cmd_stability(args: argparse.Namespace) -> int:
         return 0
     nx, ny = smap.x.size, smap.y.size
     print(f"{cfg.actuator.name}: closed-loop stability over {sx.key} ({nx} values) x {sy.key} ({ny} values)")
+    of = "of the points stable" if not (failed or undetermined) else "of the points with a verdict stable"
     for name in names:
         v = frac[name]
-        print(f"  {name:22s} {'n/a' if math.isnan(v) else format(100 * v, '.1f') + ' %'} of the points stable")
+        print(f"  {name:22s} {'n/a' if math.isnan(v) else format(100 * v, '.1f') + ' %'} {of}")
     if failed:
         first = next(r for r in smap.reason.ravel() if r and not str(r).startswith("undetermined"))
         print(f"  {failed} points without a steady state (e.g. {first})")
