@@ -347,7 +347,7 @@ class StabilityMap:
             return np.isfinite(self.max_real_part) & (self.max_real_part < 0.0)
 
     def stable_fraction(self) -> dict[str, float]:
-        """Fraction of the grid points with a verdict (a steady state, not undetermined) that are stable, per controller."""
+        """Fraction of the grid points with a verdict (a steady state, not undetermined) that are stable."""
         out = {}
         for c, name in enumerate(self.controllers):
             ok = np.isfinite(self.max_real_part[c])
