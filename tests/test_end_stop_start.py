@@ -62,12 +62,16 @@ def test_given_start_on_the_stop_is_accepted() -> None:
 
 
 def test_linearize_on_the_stop(capsys: pytest.CaptureFixture[str]) -> None:
+    # a valid start, but no linear verdict there: small motions alternate between free travel and the stop
+    from hydroact.linear import UndeterminedError
+
     act, _ = _load("piston.initial_position=-50 mm")
-    stable, max_real, _ = h.closed_loop_stability(act)
-    assert stable and max_real < 0
+    with pytest.raises(UndeterminedError, match="end stop"):
+        h.closed_loop_stability(act)
     assert main(["linearize", "--preset", "default", "--set", FREE[0], "--set", "piston.initial_position=-50 mm"]) == 0
     out = capsys.readouterr().out
     assert "x = -50.000 mm" in out and "on its end stop" in out and "free to leave it" in out
+    assert "undetermined" in out and "pole [1/s]" not in out
 
 
 def test_the_linear_model_pressed_onto_the_stop_says_it_holds_the_contact_stiffness() -> None:

@@ -373,8 +373,13 @@ def undetermined_reasons(y: np.ndarray, p: np.ndarray, bands: int) -> list[str]:
     """
     out = []
     if bands & K.BAND_PISTON_STOP:
-        out.append(f"the piston rests on its end stop (x = {y[L.X] * 1e3:.4g} mm of +-{p[L.K_STROKE] * 500:.4g} mm): "
-                   "the answer would follow piston.end_stop_stiffness")
+        half = 0.5 * p[L.K_STROKE]
+        where = f"the piston rests on its end stop (x = {y[L.X] * 1e3:.4g} mm of +-{half * 1e3:.4g} mm)"
+        if abs(y[L.X]) > half:
+            out.append(f"{where}, pressed into it: the answer would follow piston.end_stop_stiffness")
+        else:
+            out.append(f"{where}: small motions alternate between free travel and the stop's contact, which no "
+                       "linear model describes")
     if bands & K.BAND_LAMINAR:
         drops = (p[L.K_PS1] - y[L.P1], y[L.P1] - p[L.K_PR1], p[L.K_PS2] - y[L.P2], y[L.P2] - p[L.K_PR2])
         areas = valve_areas(y, p)
