@@ -112,8 +112,9 @@ def test_refined_boundaries_match_a_fine_grid_of_simulations() -> None:
     act = Actuator().with_values(**{"accumulators.travel_min": None, "accumulators.travel_max": None})
     rmax, fmax = 0.030, 9000.0
     fine = stiffness_grid(1e4, 1e7, 241)                       # 0.0125 decade spacing
-    r, f, _ = evaluate_stiffnesses(act, fine)
-    ok = (r <= rmax) & (f <= fmax)
+    r, f, extra = evaluate_stiffnesses(act, fine)
+    # a design must also settle and be stable at rest (friction-free linear model), as design_compliance asks
+    ok = (r <= rmax) & (f <= fmax) & extra["settled"]
     assert ok.any() and not ok[0] and not ok[-1]
     idx = np.nonzero(ok)[0]
     assert np.all(np.diff(idx) == 1)                           # one feasible interval
@@ -182,8 +183,12 @@ def test_pareto_front_matches_brute_force_dominance() -> None:
 def test_pareto_study_front_is_non_dominated() -> None:
     df = pareto_study(Actuator(), {"stiffness": stiffness_grid(1e4, 1e7, 5), "accumulators.area": [1e-4, 2e-4]})
     assert len(df) == 10 and (df.error == "").all()
+    # the front is taken over the designs that settle and are stable at rest (friction-free linear model)
+    ok = df.settled.to_numpy()
     pts = df[["rise_time", "max_disturbance_force"]].to_numpy()
-    np.testing.assert_array_equal(df.pareto.to_numpy(), _dominated_brute(pts))
+    expected = np.zeros(len(df), dtype=bool)
+    expected[ok] = _dominated_brute(pts[ok])
+    np.testing.assert_array_equal(df.pareto.to_numpy(), expected)
 
 
 # ----------------------------------------------------------------------------- Figs. 4-5 trend
