@@ -122,6 +122,13 @@ def prepare(ctx: PaperContext) -> None:
                                                  "accumulators.stiffness", ks, _LAWS, parallel=False)
 
 
+def _static_words(k: float) -> str:
+    """The static stiffness in words: infinite under integral action, else the valve's pressure gain behind the loop."""
+    if math.isinf(k):
+        return "infinite (the integral action holds the position against any constant load)"
+    return f"{k:.3g} N/m (the valve's pressure gain behind the position loop)"
+
+
 def build(ctx: PaperContext) -> str:
     """Linearise the configuration's actuator, draw its Bode and impedance, its impedance against
     accumulator stiffness and its stability map (fixed vs independent area control), and describe them.
@@ -250,7 +257,7 @@ ratio {summ['zeta_h']:.2f} (plant, valve command held); closed-loop bandwidth
 {_hz(summ['bandwidth_3db'])} at -3 dB and {_hz(summ['bandwidth_90deg'])} at -90 deg; gain margin
 {_db(summ['gain_margin'])} and phase margin {_deg(summ['phase_margin'])} with the loop broken at the valve
 command; static stiffness
-{summ['static_stiffness']:.3g} N/m (the valve's pressure gain behind the position loop).</p>
+{_static_words(summ['static_stiffness'])}.</p>
 {figure(p_bode, "Bode")}
 {figure(p_imp, "output impedance")}
 {table(rows_fa, {"value": fmt(1, 4)})}
