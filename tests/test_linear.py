@@ -316,7 +316,8 @@ def test_linear_model_equals_central_differences(x0, load_fraction, kp, log_k, i
 
 def test_scan_agrees_with_single_and_with_simulation_near_the_boundary() -> None:
     # no dry friction: the friction-free linear model is then the small-signal model of the simulation
-    base = h.Actuator().with_values(**{"piston.coulomb_friction": 0.0})
+    base = h.Actuator().with_values(**{"piston.coulomb_friction": 0.0, "controller.ki": 0.0,
+                                       "controller.pressure_gain": 0.0, "accumulators.damping": 40.0})
     kps = np.linspace(50.0, 600.0, 40)
     acts = [base.with_values(**{"controller.kp": float(k)}) for k in kps]
     scan = stability_scan(acts)

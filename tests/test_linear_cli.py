@@ -36,9 +36,9 @@ def test_linearize_json_and_out(tmp_path: Path, capsys: pytest.CaptureFixture[st
 
 
 def test_unstable_loop_prints_its_poles_not_margins(capsys: pytest.CaptureFixture[str]) -> None:
-    # no dry friction, position feedback alone at 400 1/m: the piston mode grows
+    # no dry friction, position feedback alone at 400 1/m, lightly damped accumulators: the piston mode grows
     args = ["linearize", "--preset", "default", "--set", "piston.coulomb_friction=0 N", "--set", "controller.kp=400",
-            "--set", "controller.pressure_gain=0", "--set", "controller.ki=0"]
+            "--set", "controller.pressure_gain=0", "--set", "controller.ki=0", "--set", "accumulators.damping=40"]
     assert main(args + ["--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     st, f = rep["stability"], rep["frequency"]

@@ -12,9 +12,10 @@ from hydroact.linear import friction_verdict, linear_model
 from hydroact.linear.friction import coulomb_equivalent_damping, damping_to_boundary
 from hydroact.physics import friction_force
 
-#: Position feedback alone (kp = 200 1/m, no pressure feedback, no integral): its hydraulic mode has no damping
-#: but the viscous friction's and the load's, and the friction-free loop is unstable (5.0 1/s at 85 Hz).
-BARE = {"controller.kp": 200.0, "controller.ki": 0.0, "controller.pressure_gain": 0.0}
+#: Position feedback alone (kp = 200 1/m, no pressure feedback, no integral) with lightly damped accumulators
+#: (40 N s/m): the hydraulic mode has little damping but the viscous friction's and the load's, and the
+#: friction-free loop is unstable (5.0 1/s at 85 Hz).
+BARE = {"controller.kp": 200.0, "controller.ki": 0.0, "controller.pressure_gain": 0.0, "accumulators.damping": 40.0}
 
 
 def _bare(**values: float) -> h.Actuator:
@@ -100,8 +101,7 @@ def test_friction_holds_what_the_verdict_says_in_the_nonlinear_model() -> None:
     # unstable without dry friction. A velocity kick of 0.3 V* into the rest state dies out with 20 N of
     # Coulomb friction and grows without it, in simulations of the full nonlinear model
     crit = h.Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0)
-    base = h.Actuator(spool=crit).with_values(**{"controller.kp": 400.0, "controller.ki": 0.0,
-                                                 "controller.pressure_gain": 0.0})
+    base = h.Actuator(spool=crit).with_values(**{**BARE, "controller.kp": 400.0})
     model = linear_model(base)
     fv = friction_verdict(model)
     assert "stable only through friction" in fv.text
