@@ -150,14 +150,14 @@ def test_compliance_study_and_pareto_mark_unsettled_points(soft_joint) -> None: 
 def test_damping_ratio_constraint_holds_at_the_optimum() -> None:
     """The chosen design's least damped closed-loop mode (checked by linearising it directly)
     is at least as damped as asked, and the constraint removes designs the plain limits accept."""
-    # the default's plain feasible interval runs from its friction-free stability boundary (about 1.06e5 N/m,
-    # zeta 0) to the force limit (about 1.56e5 N/m, zeta 0.039); of this grid only 1.26e5 N/m lies inside
-    # (zeta 0.0195), so 0.015 is a limit its upper part meets and the part near the boundary misses
+    # friction-free, the default's least damped closed-loop mode has zeta 0.224 at 1.6e5 N/m falling to 0.195 at
+    # 4e5 N/m (stiffer accumulators move less, so their dampers damp less); with a 12 kN force limit the plain
+    # interval reaches 4e5 N/m, and a 0.215 limit cuts its stiff end
     act = h.Actuator()
     grid = stiffness_grid(2e4, 4e5, 14)
-    zmin = 0.015
-    plain = design_compliance(act, 0.03, 9000.0, "speed", grid)
-    damped = design_compliance(act, 0.03, 9000.0, "speed", grid, min_damping_ratio=zmin)
+    zmin = 0.215
+    plain = design_compliance(act, 0.03, 12000.0, "speed", grid)
+    damped = design_compliance(act, 0.03, 12000.0, "speed", grid, min_damping_ratio=zmin)
     assert damped.optimum is not None
     k_opt = damped.optimum.stiffness
     zeta = h.closed_loop_stability(act.with_values(**{"accumulators.stiffness": k_opt})).min_damping_ratio
