@@ -150,16 +150,20 @@ def test_compliance_study_and_pareto_mark_unsettled_points(soft_joint) -> None: 
 def test_damping_ratio_constraint_holds_at_the_optimum() -> None:
     """The chosen design's least damped closed-loop mode (checked by linearising it directly)
     is at least as damped as asked, and the constraint removes designs the plain limits accept."""
+    # friction-free, the default's least damped closed-loop mode has zeta 0.224 at 1.6e5 N/m falling to 0.195 at
+    # 4e5 N/m (stiffer accumulators move less, so their dampers damp less); with a 12 kN force limit the plain
+    # interval reaches 4e5 N/m, and a 0.215 limit cuts its stiff end
     act = h.Actuator()
     grid = stiffness_grid(2e4, 4e5, 14)
     # the damping constraint alone on top of the two limits (no pressure limit, stops allowed)
-    plain = design_compliance(act, 0.03, 9000.0, "speed", grid, max_pressure=math.inf, allow_stops=True)
-    damped = design_compliance(act, 0.03, 9000.0, "speed", grid, min_damping_ratio=0.2, max_pressure=math.inf,
+    zmin = 0.215
+    plain = design_compliance(act, 0.03, 12000.0, "speed", grid, max_pressure=math.inf, allow_stops=True)
+    damped = design_compliance(act, 0.03, 12000.0, "speed", grid, min_damping_ratio=zmin, max_pressure=math.inf,
                                allow_stops=True)
     assert damped.optimum is not None
     k_opt = damped.optimum.stiffness
     zeta = h.closed_loop_stability(act.with_values(**{"accumulators.stiffness": k_opt})).min_damping_ratio
-    assert zeta >= 0.2
+    assert zeta >= zmin
     width = lambda d: sum(math.log(b / a) for a, b in d.intervals)  # noqa: E731
     assert width(damped) < width(plain)
     with pytest.raises(ValueError, match="min_damping_ratio"):

@@ -152,7 +152,8 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
 
     The colour is the smallest damping ratio of the closed-loop poles (negative: unstable);
     the black line is where the largest real part crosses zero; hatched points have no
-    steady state; a star marks ``mark`` (e.g. the preset's own values of the two keys).
+    steady state or no linear verdict (their answer would follow a regularisation width); a star marks
+    ``mark`` (e.g. the preset's own values of the two keys).
 
     Parameters
     ----------
@@ -217,6 +218,6 @@ def plot_stability_map(smap: StabilityMap, path: str | Path | None = None, title
     fig.colorbar(im, cax=cax, label="least damping ratio ζ")  # short: it must fit a one-row figure's height
     fig.suptitle((title + "\n" if title else "closed-loop stability about the steady operating point\n")
                  + "colour: damping ratio of the least damped mode; black line: stability boundary"
-                 + ("; hatched: no steady state" if any((~np.isfinite(m)).any() for m in smap.max_real_part) else ""),
+                 + ("; hatched: no steady state or no linear verdict" if any((~np.isfinite(m)).any() for m in smap.max_real_part) else ""),
                  fontsize=10)
     return _save(fig, path)
