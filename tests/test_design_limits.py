@@ -156,7 +156,7 @@ def test_the_issue_command_picks_a_design_off_the_stops_within_the_pressure_limi
     d = design_compliance(act, 0.030, 9000.0, "compliance", stiffness_grid(1e4, 1e8, 12),
                           step=exps["step"], disturbance=exps["disturbance"])
     if not d.feasible:
-        pytest.skip(f"{preset}: no feasible design under these limits (the preset may have been retuned)")
+        pytest.fail(f"{preset}: no feasible design under these limits (a retuned preset needs new limits here)")
     ok, c = _sound(act, exps, d.optimum.stiffness, 0.030, 9000.0)
     assert ok, c
     below = d.optimum_bracket[0] if d.optimum_bracket is not None else None
@@ -179,7 +179,7 @@ def test_the_default_optimum_agrees_between_grids_and_a_feasible_grid_point_is_n
         assert (d.closest.violation <= 0) == d.feasible
         optima.append(None if d.optimum is None else d.optimum.stiffness)
     if optima == [None] * len(optima):
-        pytest.skip("no feasible design on the default preset under these limits (it may have been retuned)")
+        pytest.fail("no feasible design on the default preset under these limits (a retune needs new limits here)")
     assert None not in optima, optima  # feasible on one grid and not on another: grid dependence
     spread = max(optima) / min(optima) - 1
     assert spread <= 2 * RESOLUTION, optima
@@ -203,7 +203,7 @@ def test_the_design_optimum_does_not_hang_on_a_regularisation_width(key: str) ->
     for prio in ("speed", "compliance"):
         k0 = optimum(act, prio)
         if k0 is None:
-            pytest.skip("no feasible design on the default preset under these limits (it may have been retuned)")
+            pytest.fail("no feasible design on the default preset under these limits (a retune needs new limits here)")
         for fac in (10 ** -0.5, 10 ** 0.5):
             k = optimum(act.with_values(**{key: v0 * fac}), prio)
             assert k is not None and abs(k / k0 - 1) <= 0.02, (prio, fac, k, k0)

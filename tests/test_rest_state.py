@@ -20,7 +20,6 @@ import hydroact as h
 from hydroact.components import InitialState
 from hydroact.errors import SteadyStateError
 from hydroact.model.assembly import assemble
-from hydroact.model.equilibrium import rest_eigenvalues
 
 RHO_DEFAULT = 870.0
 
@@ -92,8 +91,18 @@ def _drift(act: h.Actuator) -> tuple[float, float]:
 
 
 def _stable(act: h.Actuator) -> bool:
-    asm = assemble(act, _hold(act))
-    return bool(np.max(rest_eigenvalues(asm.params, asm.table, asm.y0, asm.implicit).real) < 0.0)
+    """Stable at rest by the linear analysis of the simulated model (its friction smoothing included).
+
+    Not the bare Jacobian at the rest state: where the valve rests at a corner of its characteristic
+    (independent valves at null) its one-sided slope can call an unstable rest stable (a flow-matched
+    law at kp 1000 1/m: +96 1/s, and the piston drifts 2.7 mm in 1 s), so the drift check would blame
+    the rest state for an instability of the loop."""
+    from hydroact.linear import UndeterminedError, closed_loop_stability
+
+    try:
+        return bool(closed_loop_stability(act, friction="regularised").stable)
+    except UndeterminedError:
+        return False
 
 
 REPRODUCER = {

@@ -86,9 +86,10 @@ def test_pressure_ripple_within_the_band_is_settled() -> None:
 @pytest.fixture(scope="module")
 def soft_joint() -> tuple[h.Actuator, h.Step, h.Disturbance]:
     """robot_joint with the 1 cm^2 default accumulators of unlimited travel: the issue's reproducer,
-    where the controller tuned for the stiff joint limit-cycles for soft springs."""
+    where the controller tuned for the stiff joint limit-cycles for soft springs. The dampers are the
+    40 N s/m the default accumulator had then (the default's 1000 N s/m damps that limit cycle away)."""
     act, exps = h.load_config("robot_joint")
-    acc = h.Accumulator(travel_min=None, travel_max=None)
+    acc = h.Accumulator(damping=40.0, travel_min=None, travel_max=None)
     return act.replace(accumulator_1=acc, accumulator_2=acc), exps["step"], exps["disturbance"]
 
 

@@ -52,5 +52,7 @@ def test_fitting_the_simulated_response_recovers_the_parameter(simulated: Path,
     assert code == 0
     (par,) = json.loads(capsys.readouterr().out)["parameters"]
     assert par["start"] == pytest.approx(2e-3)
-    assert abs(par["value"] - TRUE_TAU) <= par["stderr"], par
-    assert par["value"] == pytest.approx(TRUE_TAU, rel=1e-5)
+    # noise-free data: what is left is the solver's error (about 1e-7 relative), not noise, so the standard
+    # error (from those residuals) is no yardstick for it; both must be tiny
+    assert par["value"] == pytest.approx(TRUE_TAU, rel=1e-5), par
+    assert 0.0 < par["stderr"] < 1e-5 * TRUE_TAU, par

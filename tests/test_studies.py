@@ -154,12 +154,12 @@ def test_shared_simulations_give_each_design_its_own_answer_and_simulate_shared_
             np.testing.assert_equal(b[key], a[key], err_msg=key)
         simulated.append(sims.simulated)
         used.append(alone.evaluations)
-    # the same limits refine the same brackets: the second design simulates only the robustness check of its
-    # own optimum (the other end of the same interval); the third only its own refinements (the scanned grid
-    # and the rigid limit are shared)
+    # the same limits refine the same brackets: the second design simulates at most the robustness check of
+    # its own optimum (the other end of the same interval: none when the first design's runs cover it); the
+    # third only its own refinements (the scanned grid and the rigid limit are shared)
     scanned = alone.grid.size
     assert simulated[0] == used[0]
-    assert simulated[1] == simulated[0] + 2
+    assert simulated[0] <= simulated[1] <= simulated[0] + 2
     assert simulated[1] < simulated[2] <= sum(used) - 2 * (scanned + 1)
     with pytest.raises(ValueError, match="StiffnessSimulations"):
         design_compliance(sims, 0.03, 9000.0, "speed", grid, rtol=1e-5)

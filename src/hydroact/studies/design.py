@@ -607,19 +607,32 @@ def _evaluate_grid(ev: Evaluator, ks: np.ndarray, lim: Limits, store: _Store, wi
 
 def _refine_closest(ev: Evaluator, ks: np.ndarray, curves: tuple[np.ndarray, np.ndarray, list[dict[str, Any]]],
                     lim: Limits, store: _Store, rounds: int, per_round: int) -> None:
-    """No design is feasible: refine where the normalised rise and force curves cross next to the best point."""
+    """No design is feasible: minimise the normalised violation between the best point's neighbours.
+
+    The violation is the largest of the limits' normalised excesses; where two of them bind from either
+    side (rise time softer, force or the pressure limit stiffer) its minimum is where they cross, often
+    between two scanned points that each miss one limit. Batched n-section on the violation: each round
+    evaluates ``per_round`` points of the bracket in one call and keeps the cells around the best one.
+    """
     r, f, aux = curves
     v = np.array([lim.violation(a, b, c) for a, b, c in zip(r, f, aux)])
     j = int(np.argmin(v))
     if not np.isfinite(v[j]):
         return
-
-    def bal(ri: float, fi: float, ai: dict[str, Any]) -> float:
-        return (ri / lim.rise_time) - (fi / lim.force) if math.isfinite(ri) else math.inf
-
-    cands = [(float(ks[j]), float(ks[nb])) for nb in (j - 1, j + 1)
-             if 0 <= nb < ks.size and np.sign(bal(r[j], f[j], aux[j])) != np.sign(bal(r[nb], f[nb], aux[nb]))]
-    _refine(ev, cands, bal, rounds, per_round, store)
+    a, b = float(ks[max(j - 1, 0)]), float(ks[min(j + 1, ks.size - 1)])
+    for _ in range(rounds):
+        if not b / a > 1.0 + 1e-9:
+            break
+        x = np.exp(np.linspace(math.log(a), math.log(b), per_round + 2))[1:-1]
+        rr, ff, aa = _evaluate(ev, x)
+        for k, ri, fi, ai in zip(x, rr, ff, aa):
+            store[float(k)] = (float(ri), float(fi), ai)
+        seq = sorted(k for k in store if a <= k <= b)
+        vs = [lim.violation(*store[k]) for k in seq]
+        i = int(np.argmin(vs))
+        if vs[i] <= 0.0:  # feasible: the search brackets the run it starts
+            return
+        a, b = seq[max(i - 1, 0)], seq[min(i + 1, len(seq) - 1)]
 
 
 def _rank(pt: DesignPoint, lim: Limits, priority: str) -> tuple[float, float, float]:
