@@ -16,7 +16,7 @@ import pytest
 
 import hydroact as h
 from hydroact.cli import main
-from hydroact.studies import design_compliance, stiffness_grid
+from hydroact.studies import design_compliance, evaluate_stiffnesses, stiffness_grid
 from hydroact.studies.design import RESOLUTION, StiffnessSimulations
 
 # ----------------------------------------------------------------------------- synthetic sources
@@ -316,3 +316,30 @@ def test_report_design_example_text_table_and_figure_show_one_set(tmp_path: Path
     for req in table.requirement.unique():
         if req not in set(sets.requirement):
             assert set(table[table.requirement == req]["feasible set [N/m]"]) == {"none"}
+
+
+def test_stability_limits_leave_out_dry_friction_unless_asked() -> None:
+    """The design's stability verdict is the conservative one: an actuator stable only through its smoothed
+    Coulomb friction (the earlier default, 40 N s/m accumulator dampers: its piston mode at 85 Hz has zeta -0.009
+    without friction) is unsettled for the design by default, and settled when the smoothed friction is asked for.
+    The simulations are the same; only the verdict at rest changes."""
+    act = h.Actuator().with_values(**{"accumulators.damping": 40.0})
+    out = {}
+    for friction in ("exclude", "regularised"):
+        _, _, extra = evaluate_stiffnesses(act, [2e5], friction=friction)
+        out[friction] = (bool(extra["stability"].stable[0]), bool(extra["settled"][0]), extra["reasons"][0])
+    assert out["exclude"][:2] == (False, False) and "without dry friction" in out["exclude"][2], out
+    assert out["regularised"][:2] == (True, True), out
+    sims = StiffnessSimulations(act, friction="regularised")
+    with pytest.raises(ValueError, match="friction"):
+        design_compliance(sims, 0.03, 9000.0, friction="exclude")
+    with pytest.raises(ValueError, match="friction"):
+        StiffnessSimulations(act, friction="smoothed")
+
+
+def test_design_cli_names_how_stability_was_judged(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["design", "--max-rise-time", "30 ms", "--max-force", "9 kN", "--points", "5", "--json"]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["stability_friction"] == "exclude"
+    assert main(argv + ["--stability-friction", "regularised"]) == 0
+    assert json.loads(capsys.readouterr().out)["stability_friction"] == "regularised"

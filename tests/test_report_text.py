@@ -67,3 +67,33 @@ def test_sections_appear_in_report_order(report_text: str) -> None:
     assert sorted(s.__name__ for s in BUILD_ORDER) == sorted(s.__name__ for s in SECTIONS)
     at = [report_text.index(f"{n}. {s.TITLE}") for n, s in enumerate(SECTIONS, start=1)]
     assert at == sorted(at)
+
+
+
+@pytest.mark.parametrize(("case", "kp"), [("unstable_gain", 900.0), ("default", None)])
+def test_an_unstable_loop_is_described_by_its_poles_not_its_margins(case: str, kp: float | None, paper_report,
+                                                                     page_text) -> None:
+    """The frequency section of an unstable set point names its fastest-growing pole (checked against the
+    eigenvalues of a linear model built here) and prints no margin; a stable one prints margins and no pole.
+    Both cases keep the default's own accumulators, which the section linearises."""
+    import numpy as np
+
+    import hydroact as h
+    from hydroact.linear import linear_model
+
+    act = h.Actuator() if kp is None else h.Actuator().with_values(**{"controller.kp": kp})
+    ev = np.linalg.eigvals(linear_model(act).matrices("closed")[0])
+    growing = ev[ev.real >= 0]
+    text = page_text(paper_report(case))
+    section = text[text.index("Frequency domain"):]
+    section = section[:section.index("Damping ratio of the least damped closed-loop mode")]
+    if growing.size:
+        assert kp is not None, "the default's set point must be stable"
+        m = re.search(r"the closed loop is unstable about that set point: .*? the fastest growing at ([0-9.e+-]+) 1/s",
+                      section)
+        assert m is not None, section[:600]
+        assert float(m.group(1)) == pytest.approx(float(growing.real.max()), rel=5e-3)
+        assert "margin" not in section.replace("Bandwidths, margins", "")
+    else:
+        assert kp is None, "kp = 900 1/m must be beyond the spool's stability limit"
+        assert "unstable" not in section and "phase margin" in section

@@ -84,6 +84,11 @@ def register(sub: Any) -> None:
                    help="experiments in which a cavitating design (a chamber below the vapour pressure + 0.1 MPa) "
                         "is excluded: step (default; in the disturbance the driven load empties a chamber at "
                         "nearly every stiffness), both, or none")
+    p.add_argument("--stability-friction", default="exclude", choices=("exclude", "regularised"),
+                   help="how dry friction enters the stability and damping limits at rest: exclude (default, the "
+                        "conservative answer: Coulomb friction adds no small-signal damping) or regularised (the "
+                        "simulated model's smoothed friction, which can make an actuator look stable only "
+                        "through its smoothing)")
     p.add_argument("--allow-unsettled", action="store_true",
                    help="also accept designs that do not come to rest within the experiments or are unstable "
                         "at rest (by default they are excluded)")
@@ -156,13 +161,13 @@ def cmd_design(args: argparse.Namespace) -> int:
                             step=cfg.experiment("step"), disturbance=cfg.experiment("disturbance"),
                             max_overshoot=max_os, max_settling_time=max_ts, require_settled=not args.allow_unsettled,
                             min_damping_ratio=zeta, rtol=args.rtol, max_pressure=max_p,
-                            allow_stops=args.allow_stops,
+                            allow_stops=args.allow_stops, friction=args.stability_friction,
                             cavitation_in={"step": ("step",), "both": ("step", "disturbance"),
                                            "none": ()}[args.cavitation_in])
     if not np.isfinite(res.rise).any() and not np.isfinite(res.force).any():
         raise UserError(f"{cfg.actuator.name!r}: every simulation of the grid failed")
     report: dict[str, Any] = {"preset": preset, "config": config, "actuator": cfg.actuator.name,
-                              "overrides": list(args.overrides)}
+                              "overrides": list(args.overrides), "stability_friction": args.stability_friction}
     report.update(res.to_dict())
     written = []
     if args.out is not None:

@@ -90,13 +90,9 @@ def friction_report(model: Any) -> dict[str, Any] | None:
 
 
 def _unstable_poles(ev: Any) -> list[dict[str, float]]:
-    """Growth rate [1/s], frequency [rad/s] and doubling time [s] of each unstable pole (pairs once)."""
-    out = []
-    for lam in sorted(ev, key=lambda z: -z.real):
-        if lam.real >= 0.0 and lam.imag >= 0.0:
-            out.append({"growth_rate": float(lam.real), "frequency": float(lam.imag),
-                        "doubling_time": math.log(2.0) / lam.real if lam.real > 0.0 else math.inf})
-    return out
+    from ..linear.stability import unstable_poles
+
+    return unstable_poles(ev)
 
 
 def linear_report(model: Any) -> dict[str, Any]:

@@ -40,6 +40,7 @@ __all__ = [
     "controller_variant",
     "stability_map",
     "stability_scan",
+    "unstable_poles",
 ]
 
 #: Controller names accepted by :func:`controller_variant` and :func:`stability_map`.
@@ -70,6 +71,28 @@ def _summary(ev: np.ndarray) -> Stability:
     mag = np.abs(ev)
     mz = float(np.min(-ev.real[mag > 1e-12] / mag[mag > 1e-12])) if np.any(mag > 1e-12) else math.nan
     return Stability(bool(mr < 0.0), mr, mz)
+
+
+def unstable_poles(eigenvalues: np.ndarray) -> list[dict[str, float]]:
+    """Growth rate, frequency and doubling time of each unstable pole (a complex pair once).
+
+    Parameters
+    ----------
+    eigenvalues : ndarray of complex
+        Closed-loop eigenvalues [1/s].
+
+    Returns
+    -------
+    list of dict
+        ``growth_rate`` [1/s], ``frequency`` [rad/s] and ``doubling_time`` [s] (``inf`` on the
+        boundary), the fastest-growing first; empty for a stable loop.
+    """
+    out = []
+    for lam in sorted(np.asarray(eigenvalues, dtype=complex), key=lambda z: -z.real):
+        if lam.real >= 0.0 and lam.imag >= 0.0:
+            out.append({"growth_rate": float(lam.real), "frequency": float(lam.imag),
+                        "doubling_time": math.log(2.0) / lam.real if lam.real > 0.0 else math.inf})
+    return out
 
 
 def closed_loop_stability(actuator: Actuator, *, friction: str = "exclude") -> Stability:

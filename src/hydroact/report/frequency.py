@@ -10,6 +10,7 @@ import pandas as pd
 from ..errors import ParameterError, SteadyStateError
 from ..linear import frequency_analysis, linear_model, stability_map
 from ..linear.plots import plot_bode, plot_impedance, plot_stability_map
+from ..linear.stability import unstable_poles
 from ..plotting import compact_log_ticks, place_subplots
 from ..studies.compliance import with_stiffness
 from . import figures
@@ -238,6 +239,8 @@ def build(ctx: PaperContext) -> str:
     figures.draw(p_imp, plot_impedance, fa, p_imp, title=f"{act.name}: output impedance")
     files += [p_bode, p_imp]
     summ = fa.summary()
+    poles = unstable_poles(np.linalg.eigvals(model.matrices("closed")[0]))
+    ctx.numbers["unstable_poles"] = poles
     # impedance against stiffness, next to the simulated disturbance force of the compliance study
     curve = ctx.parts.get("compliance")
     imp_html = ""
@@ -305,23 +308,36 @@ orders and trends, not a replacement for the simulation.</p>"""
     verdict = _map_claims(ctx, frac, best, limits[0], limits[laws.index(best)], kps, kq)
     grows = frac[best] > frac["fixed_area"]
     ctx.numbers["null_flow_gain"] = kq
-    rows_fa = pd.DataFrame([
-        {"quantity": "hydraulic natural frequency omega_h [Hz]", "value": summ["omega_h"] * _HZ},
-        {"quantity": "hydraulic damping ratio zeta_h", "value": summ["zeta_h"]},
+    loop_rows = [
         {"quantity": "bandwidth at -3 dB [Hz]", "value": summ["bandwidth_3db"] * _HZ},
         {"quantity": "bandwidth at -90 deg [Hz]", "value": summ["bandwidth_90deg"] * _HZ},
         {"quantity": "gain margin [dB] (n/a: no -180 deg crossing)",
          "value": 20 * math.log10(summ["gain_margin"]) if 0 < summ["gain_margin"] < math.inf else math.nan},
         {"quantity": "phase margin [deg]", "value": summ["phase_margin"]},
         {"quantity": "static stiffness [N/m]", "value": summ["static_stiffness"]},
-    ])
-    return f"""<p>The actuator ({esc(note)}) linearised on its exact analytic Jacobian about the steady state
-that holds its set point. Hydraulic natural frequency omega_h = {_or_na(summ['omega_h'] * _HZ, '.1f', ' Hz')} with
-damping ratio {_or_na(summ['zeta_h'], '.2f')} (plant, valve command held); closed-loop bandwidth
-{_hz(summ['bandwidth_3db'])} at -3 dB and {_hz(summ['bandwidth_90deg'])} at -90 deg; gain margin
-{_db(summ['gain_margin'])} and phase margin {_deg(summ['phase_margin'])} with the loop broken at the valve
-command; static stiffness
-{_static_words(summ['static_stiffness'])}.</p>
+    ]
+    # an unstable loop has no usable response: its poles say what it does, not margins or bandwidths
+    pole_rows = [{"quantity": f"unstable pole {i + 1}: growth rate [1/s] at {u['frequency'] * _HZ:.4g} Hz",
+                  "value": u["growth_rate"]} for i, u in enumerate(poles)]
+    rows_fa = pd.DataFrame([
+        {"quantity": "hydraulic natural frequency omega_h [Hz]", "value": summ["omega_h"] * _HZ},
+        {"quantity": "hydraulic damping ratio zeta_h", "value": summ["zeta_h"]},
+    ] + (pole_rows if poles else loop_rows))
+    plant = (f"""The actuator ({esc(note)}) linearised on its exact analytic Jacobian about the steady state
+that holds its set point (dry friction left out: it adds no small-signal damping). Hydraulic natural frequency
+omega_h = {_or_na(summ['omega_h'] * _HZ, '.1f', ' Hz')} with damping ratio {_or_na(summ['zeta_h'], '.2f')} (plant,
+valve command held);""")
+    if poles:
+        u = poles[0]
+        loop = (f""" the closed loop is unstable about that set point: {len(poles)} unstable
+mode{'s' if len(poles) > 1 else ''}, the fastest growing at {u['growth_rate']:.3g} 1/s at {u['frequency'] * _HZ:.3g} Hz (the amplitude doubles every
+{u['doubling_time'] * 1e3:.3g} ms). Bandwidths, margins and a static stiffness describe no usable response of an
+unstable loop and are not given.""")
+    else:
+        loop = (f""" closed-loop bandwidth {_hz(summ['bandwidth_3db'])} at -3 dB and {_hz(summ['bandwidth_90deg'])} at
+-90 deg; gain margin {_db(summ['gain_margin'])} and phase margin {_deg(summ['phase_margin'])} with the loop broken
+at the valve command; static stiffness {_static_words(summ['static_stiffness'])}.""")
+    return f"""<p>{plant}{loop}</p>
 {figure(p_bode, "Bode")}
 {figure(p_imp, "output impedance")}
 {table(rows_fa, {"value": fmt(1, 4)})}

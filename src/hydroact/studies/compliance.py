@@ -196,7 +196,7 @@ def behaviour(step_row: dict, dist_row: dict, stable: bool, max_real_part: float
 
 def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step: Step | None = None,
                          disturbance: Disturbance | None = None, keep_results: bool = False,
-                         rtol: float | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+                         rtol: float | None = None, friction: str = "exclude") -> tuple[np.ndarray, np.ndarray, dict]:
     """Rise time [s] and maximum disturbance force [N] at each stiffness (``inf`` = rigid).
 
     Two :func:`~hydroact.simulate_batch` calls (one per experiment). Failed runs give NaN.
@@ -215,6 +215,10 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
         Also return the simulation results in ``extra`` (default False).
     rtol : float, optional
         Relative tolerance of the solver (default: that of :class:`~hydroact.Rodas4`).
+
+    friction : {"exclude", "regularised"}
+        How dry friction enters the stability verdict (:func:`hydroact.linear.stability_scan`):
+        left out at rest, the conservative default, or as the simulated model's smoothed friction.
 
     Returns
     -------
@@ -241,7 +245,7 @@ def evaluate_stiffnesses(actuator: Actuator, stiffnesses: Sequence[float], step:
     drows = _metrics_of(bd.results, bd.errors, "disturbance")
     rise = np.array([r.get("rise_time", math.nan) for r in srows], dtype=float)
     force = np.array([r.get("max_disturbance_force", math.nan) for r in drows], dtype=float)
-    scan = stability_scan(acts)
+    scan = stability_scan(acts, friction=friction)
     verdicts = [behaviour(a, b, bool(scan.stable[i]), float(scan.max_real_part[i]))
                 for i, (a, b) in enumerate(zip(srows, drows))]
     extra: dict = {"step_rows": srows, "dist_rows": drows, "stability": scan,

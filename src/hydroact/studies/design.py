@@ -208,12 +208,20 @@ class StiffnessSimulations:
         Defaults: ``Step()``, ``Disturbance()``.
     rtol : float, optional
         Solver tolerance; default ``hydroact.simulate.STUDY_RTOL``.
+    friction : {"exclude", "regularised"}
+        How dry friction enters the stability verdict at rest: ``"exclude"`` (default, the
+        conservative answer: Coulomb friction gives no small-signal damping) or
+        ``"regularised"`` (the simulated model's smoothed friction, on purpose).
     """
 
     def __init__(self, actuator: Actuator, step: Step | None = None, disturbance: Disturbance | None = None,
-                 rtol: float | None = None) -> None:
+                 rtol: float | None = None, friction: str = "exclude") -> None:
+        from ..linear.statespace import friction_code
+
+        friction_code(friction)  # a ValueError naming the choices for another
         self.actuator, self.step, self.disturbance = actuator, step, disturbance
         self.rtol = STUDY_RTOL if rtol is None else rtol
+        self.friction = friction
         self._done: _Store = {}
         self._simulated = 0
 
@@ -239,7 +247,8 @@ class StiffnessSimulations:
         keys = [float(k) for k in ks]
         new = list(dict.fromkeys(k for k in keys if k not in self._done))
         if new:
-            r, f, extra = evaluate_stiffnesses(self.actuator, new, self.step, self.disturbance, rtol=self.rtol)
+            r, f, extra = evaluate_stiffnesses(self.actuator, new, self.step, self.disturbance, rtol=self.rtol,
+                                               friction=self.friction)
             self._simulated += len(new)
             for i, k in enumerate(new):
                 srow, drow = extra["step_rows"][i], extra["dist_rows"][i]
@@ -274,12 +283,12 @@ def _limit_aux(srow: dict[str, Any], drow: dict[str, Any]) -> dict[str, Any]:
 
 
 def _as_evaluator(source: Any, step: Step | None, disturbance: Disturbance | None,
-                  rtol: float) -> tuple[Evaluator, bool]:
+                  rtol: float, friction: str = "exclude") -> tuple[Evaluator, bool]:
     """(evaluator, is_simulation)."""
     if isinstance(source, StiffnessSimulations):
         return source, True
     if isinstance(source, Actuator):
-        return StiffnessSimulations(source, step, disturbance, rtol), True
+        return StiffnessSimulations(source, step, disturbance, rtol, friction), True
     if isinstance(source, tuple) and len(source) == 2 and all(callable(s) for s in source):
         rf, ff = source
 
@@ -357,7 +366,8 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
                       min_damping_ratio: float | None = None, rtol: float | None = None,
                       max_pressure: float | None = None, allow_stops: bool = False,
                       cavitation_in: Sequence[str] = CAVITATION_IN, resolution: float = RESOLUTION,
-                      max_scan_step: float = MAX_SCAN_STEP, perturbation: float = PERTURBATION) -> DesignResult:
+                      max_scan_step: float = MAX_SCAN_STEP, perturbation: float = PERTURBATION,
+                      friction: str | None = None) -> DesignResult:
     """Choose the accumulator stiffness from speed and disturbance-force requirements.
 
     A design is feasible when it meets the rise-time and force limits, and, for an
@@ -431,6 +441,11 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
         Largest spacing of the scanned stiffnesses [decades] (default 0.15).
     perturbation : float
         Relative change of the stiffness for the robustness check [-] (default 10 %; 0: none).
+    friction : {"exclude", "regularised"}, optional
+        How dry friction enters the stability and damping limits at rest (actuator sources;
+        a :class:`StiffnessSimulations` source carries its own): ``"exclude"`` (default, the
+        conservative answer: Coulomb friction adds no small-signal damping) or
+        ``"regularised"`` (the simulated model's smoothed friction, on purpose).
 
     Returns
     -------
@@ -444,10 +459,11 @@ def design_compliance(source: Any = None, max_rise_time: float = math.nan, max_d
     ks = np.sort(np.asarray(stiffness_grid() if grid is None else grid, dtype=float))
     if ks.size < 2 or not np.all(np.isfinite(ks)) or np.any(ks <= 0) or np.any(np.diff(ks) <= 0):
         raise ValueError("grid must hold at least 2 distinct positive finite stiffnesses")
-    if isinstance(source, StiffnessSimulations) and not (step is disturbance is rtol is None):
-        raise ValueError("step, disturbance and rtol belong to the StiffnessSimulations source, not to "
+    if isinstance(source, StiffnessSimulations) and not (step is disturbance is rtol is friction is None):
+        raise ValueError("step, disturbance, rtol and friction belong to the StiffnessSimulations source, not to "
                          "design_compliance")
-    ev, is_sim = _as_evaluator(source, step, disturbance, STUDY_RTOL if rtol is None else rtol)
+    ev, is_sim = _as_evaluator(source, step, disturbance, STUDY_RTOL if rtol is None else rtol,
+                               "exclude" if friction is None else friction)
     if not is_sim and (max_overshoot is not None or max_settling_time is not None or min_damping_ratio is not None
                        or max_pressure is not None):
         raise ValueError("max_overshoot, max_settling_time, min_damping_ratio and max_pressure need an Actuator "
