@@ -89,6 +89,9 @@ class _Stacked:
     def __init__(self, results: list) -> None:  # type: ignore[type-arg]
         self.t, self.experiment = results[0].t, results[0].experiment
         self.actuator, self.actuators = results[0].actuator, [r.actuator for r in results]
+        import numpy as np
+
+        self.atol = np.stack([r.atol for r in results])  # the solver tolerances: the settling check's noise floors
         self._results = results
 
     def __getitem__(self, name: str) -> object:
@@ -137,7 +140,7 @@ def phases_child(n: int) -> None:
             sb += time.perf_counter() - t
             integ += b.wall_time
             t = time.perf_counter()
-            metrics.summaries(_Stacked([r for r in b.results if r is not None]))
+            metrics.summaries(_Stacked([r.metric_signals for r in b.results if r is not None]))
             met += time.perf_counter() - t
             del b
         out["simulate_batch (Results)"], out["  of which integrate_batch"] = sb, integ

@@ -22,6 +22,7 @@ from hydroact.config import (
     to_toml,
 )
 from hydroact.controllers import IndependentAreaController, IndependentLaw
+from hydroact.metrics import METRIC_SPACING
 
 
 def _roundtrip(act: h.Actuator, exps: dict) -> tuple[h.Actuator, dict]:
@@ -113,7 +114,9 @@ def test_presets_simulate(preset: str, experiment: str) -> None:
     exp = exps[experiment]
     res = h.simulate(act, exp)
     m = res.metrics()
-    ref = simulate_reference(act, exp, rtol=1e-10).metrics()
+    # the reference sampled as finely as hydroact's metric grid: both read their metrics at one resolution
+    fine = dataclasses.replace(exp, sample_time=min(exp.sample_time, METRIC_SPACING))
+    ref = simulate_reference(act, fine, rtol=1e-10).metrics()
     for k, v in m.items():
         if k in ("settling_time", "peak_time"):
             if k == "settling_time" or m["overshoot"] > 0.5:  # argmax of a flat top: ill-conditioned

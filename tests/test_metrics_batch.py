@@ -12,9 +12,10 @@ from hydroact import metrics
 from hydroact.controllers import IndependentAreaController
 from hydroact.metrics_batch import batch_summaries
 from hydroact.model import layout as L
-from hydroact.model.assembly import pack
+from hydroact.model.assembly import pack, state_scales
 from hydroact.result import Result, SolverStats
 from hydroact.simulate import STUDY_RTOL, Rodas4
+from hydroact.solver.tolerances import SIMULATION_RTOL
 
 STUDY = Rodas4(rtol=STUDY_RTOL)
 
@@ -25,7 +26,8 @@ def _measure(act: h.Actuator, exp: h.experiments.Experiment, states: np.ndarray)
     tab, linear = exp.command_table(act.piston.initial_position)
     p[L.K_CMD_MODE] = 1.0 if linear else 0.0
     bounds = np.array([0.0] + sorted(b for b in set(exp.breakpoints()) if 0.0 < b < exp.duration) + [exp.duration])
-    out = batch_summaries(states[None], p[None], tab, exp.times(), bounds, exp, [act.controller.uses_spool])
+    atol = SIMULATION_RTOL * state_scales(act)
+    out = batch_summaries(states[None], p[None], tab, exp.times(), bounds, exp, [act.controller.uses_spool], atol[None])
     return {k: float(v[0]) for k, v in out.items()}
 
 
@@ -132,11 +134,12 @@ def test_energies_peaks_and_accumulator_travel() -> None:
     assert math.isnan(m["accumulator_travel_fraction_1"])
 
 
-@pytest.mark.parametrize("moves, settled", [(0.015, 0.0), (0.005, 1.0)])
-def test_settled_reads_every_valve_channel_of_independent_control(moves: float, settled: float) -> None:
+@pytest.mark.parametrize("moves, tau, settled", [(0.015, math.inf, 0.0), (0.005, 0.02, 1.0), (0.005, math.inf, 0.0)])
+def test_settled_reads_every_valve_channel_of_independent_control(moves: float, tau: float, settled: float) -> None:
     """Under independent area control each valve must stay within 2 % of its own maximum area in the final
     quarter: the return valve of side 2 (half the others' maximum) swinging by +-1.5 % of it is not at
-    rest, by +-0.5 % it is."""
+    rest; by +-0.5 % and dying out (time constant 20 ms) it is; by +-0.5 % without dying out it is not
+    (a sustained oscillation inside the band)."""
     act = h.Actuator(controller=IndependentAreaController())
     half = 0.5 * act.independent_valves.resolved(act.spool)[3]
     act = act.with_values(**{"independent_valves.max_area_return_2": half})
@@ -145,7 +148,7 @@ def test_settled_reads_every_valve_channel_of_independent_control(moves: float, 
     t = exp.times()
     y = _at_rest(t, act)
     y[:, L.X] = np.where(t > 0.0, 0.01, 0.0)
-    y[:, L.U0 + 3] = moves * amax[3] * np.sin(2 * math.pi * t / 0.01)
+    y[:, L.U0 + 3] = moves * amax[3] * np.sin(2 * math.pi * t / 0.01) * np.exp(-t / tau)
     assert _measure(act, exp, y)["settled"] == settled
     assert metrics.settling(_as_result(act, exp, y)).settled == bool(settled)
 

@@ -72,11 +72,16 @@ def test_a_valve_limit_cycle_inside_the_position_band_is_caught() -> None:
     assert not s.settled and s.oscillating and "spool" in s.reason
 
 
-def test_pressure_ripple_within_the_band_is_settled() -> None:
-    """2 % of the 15.7 MPa supply-return range is 0.314 MPa: a 0.2 MPa ripple is inside."""
+def test_pressure_ripple_within_the_band_is_settled_only_when_it_dies_out() -> None:
+    """2 % of the 15.7 MPa supply-return range is 0.314 MPa: a 0.2 MPa ripple is inside; dying out (time
+    constant 50 ms: it loses 1 - exp(-75/50) = 78 % of its swing per 75 ms window) it is settled;
+    sustained it is a limit cycle, not at rest; a 1 MPa ripple is beyond the band."""
     x = 0.01 * (1 - np.exp(-T / 0.01))
-    p1 = 8e6 + 0.1e6 * np.sin(2 * math.pi * 50 * T)
+    p1 = 8e6 + 0.1e6 * np.sin(2 * math.pi * 50 * T) * np.exp(-T / 0.05)
     assert settling(_fake(x, p1=p1)).settled
+    p1 = 8e6 + 0.1e6 * np.sin(2 * math.pi * 50 * T)
+    s = settling(_fake(x, p1=p1))
+    assert not s.settled and s.oscillating and "p1 oscillates" in s.reason and "sustained" in s.reason
     p1 = 8e6 + 0.5e6 * np.sin(2 * math.pi * 50 * T)
     assert not settling(_fake(x, p1=p1)).settled
 

@@ -196,10 +196,13 @@ def test_simulate_raises_simulation_error() -> None:
 
 def test_successful_run_has_no_nan() -> None:
     """A run long enough to settle: finite states, outputs and metrics (a metric is only
-    nan by design when the response never reaches a level, e.g. not settled yet)."""
+    nan by design when the response never reaches a level, e.g. not settled yet, and the
+    peak time of a response without overshoot)."""
     r = simulate(Actuator(), Step())
     assert np.all(np.isfinite(r.states)) and np.all(np.isfinite(r.outputs))
-    assert all(math.isfinite(v) for v in r.metrics().values() if not isinstance(v, str))
+    m = r.metrics()
+    assert all(math.isfinite(v) for k, v in m.items() if not (k == "peak_time" and m["overshoot"] == 0.0))
+    assert math.isfinite(m["peak_time"]) == (m["overshoot"] > 0.0)
 
 
 @pytest.mark.parametrize("duration, sample_time", [(0.03, 1e-4), (0.7, 1e-3)])

@@ -43,7 +43,7 @@ def test_metric_changes_by_hand(step_result) -> None:
     ch = metric_changes(val, ref, step_result)
     assert ch["rise_time"] == pytest.approx(0.00003 / 0.028)
     assert ch["overshoot"] == pytest.approx(0.005)               # 0.005 % against the 1 % floor
-    assert ch["settling_time"] == 0.0                             # one 0.2 ms sample: the grid's resolution
+    assert ch["settling_time"] == pytest.approx(0.0002 / 0.055)  # interpolated: no allowance for a grid
     assert ch["steady_state_error"] == pytest.approx(1e-5 / 0.01)  # relative to the 10 mm step
     assert ch["peak_pressure_1"] == pytest.approx(2e-4)
     assert ch["energy_supply"] == pytest.approx(0.001)            # every energy relative to the largest, 90 J

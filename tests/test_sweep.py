@@ -644,6 +644,7 @@ class _Stacked:
     def __init__(self, results: list) -> None:  # type: ignore[type-arg]
         self.t, self.experiment = results[0].t, results[0].experiment
         self.actuator, self.actuators = results[0].actuator, [r.actuator for r in results]
+        self.atol = np.stack([r.atol for r in results])  # the solver tolerances: the settling check's noise floors
         self._results = results
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -661,7 +662,7 @@ def test_batch_metrics_equal_the_single_result_metrics_bit_for_bit() -> None:
              (acts, hydroact.SquareWave(duration=0.05, frequency=20.0, amplitude=5e-3))]
     for batch_acts, exp in cases:
         results = hydroact.simulate_batch(batch_acts, exp).results
-        batch = summaries(_Stacked(results))
+        batch = summaries(_Stacked([r.metric_signals for r in results]))
         compiled = hydroact.simulate_batch(batch_acts, exp, output="metrics").metrics
         assert compiled is not None and list(compiled) == list(batch)
         for i, res in enumerate(results):

@@ -1,7 +1,10 @@
 """Performance metrics as pure functions of a :class:`~hydroact.result.Result`.
 
-Times come from linear interpolation between output samples, so their resolution
-is well below the output spacing for smooth responses.
+A :class:`~hydroact.result.Result` from :func:`hydroact.simulate` carries, besides the
+user's output grid, the solution on an internal metric grid (:func:`metric_times`: a fixed
+spacing and the experiment's breakpoints, independent of ``sample_time``); every metric is
+read there (:func:`on_metric_grid`), so the output spacing does not change a metric. Times
+come from linear interpolation between the metric grid's samples.
 
 Every metric is computed by one array function that works on a batch of runs at
 once: signals of shape ``(n_runs, n_times)`` sharing one time grid and one
@@ -17,7 +20,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .experiments import Disturbance, SquareWave, Step
+from .experiments import Disturbance, Experiment, SquareWave, Step
+from .model import layout as L
 from .signals import Signals
 
 __all__ = [
@@ -38,18 +42,104 @@ __all__ = [
     "SETTLING_BAND",
     "SETTLING_WINDOW",
     "CAVITATION_MARGIN",
+    "SETTLING_DECAY",
+    "NOISE_FACTOR",
+    "METRIC_SPACING",
+    "METRIC_MAX_ROWS",
+    "metric_times",
+    "on_metric_grid",
+    "noise_floors",
 ]
 
 #: Settling band: a fraction of the commanded change (position), of the supply-return
 #: pressure range (pressures) and of each valve's full range (openings) [-].
 SETTLING_BAND = 0.02
-#: The final part of the run inspected for residual motion and sustained oscillation [-, of the duration].
+#: The final part of the run inspected for residual motion and sustained oscillation [-, of the duration];
+#: the equally long part before it is the reference a sustained or growing oscillation is told by.
 SETTLING_WINDOW = 0.25
 #: A chamber counts as cavitating below the fluid's vapour pressure plus this margin [Pa]: 0.1 MPa puts the
 #: threshold near atmospheric pressure, where the air dissolved in oil at the reservoir's pressure comes out of
 #: solution and the oil loses its stiffness. It is a physical level, far above the model's smooth cavitation
 #: floor (``fluid.cavitation_width``, 10 kPa by default), so the verdict does not hang on that width.
 CAVITATION_MARGIN = 1.0e5
+#: An oscillation whose largest swing in the final window is at least this share of its largest swing in the
+#: window before does not die out: sustained (about 1) or growing (> 1) [-].
+SETTLING_DECAY = 0.9
+#: Swings up to this many times a signal's absolute solver tolerance are numerical noise, not oscillation [-].
+NOISE_FACTOR = 100.0
+#: Spacing of the metric grid [s]: read with linear interpolation, the default step's rise time, peak pressures
+#: and disturbance force lie within 4e-6 relative of their values on a 2 us grid (measured).
+METRIC_SPACING = 5e-5
+#: Most samples of the uniform part of the metric grid: longer runs get a coarser spacing.
+METRIC_MAX_ROWS = 200_000
+
+
+def metric_times(experiment: Experiment) -> np.ndarray:
+    """The metric grid of ``experiment``: where the solution is sampled for the metrics [s].
+
+    A uniform grid from 0 to the duration, spaced :data:`METRIC_SPACING` (or
+    ``duration / METRIC_MAX_ROWS`` when that is coarser), joined with the
+    experiment's breakpoints (step, switch, pulse start and end). It depends on
+    the experiment's timing only, never on its ``sample_time``.
+
+    Parameters
+    ----------
+    experiment : Experiment
+        The experiment.
+
+    Returns
+    -------
+    ndarray
+        Increasing times [s].
+    """
+    if not isinstance(experiment, Experiment):
+        raise TypeError(f"experiment must be an Experiment, got {type(experiment).__name__}")
+    end = float(experiment.duration)
+    n = max(1, min(int(math.ceil(end / METRIC_SPACING - 1e-9)), METRIC_MAX_ROWS))
+    t = np.linspace(0.0, end, n + 1)
+    inner = [b for b in experiment.breakpoints() if 0.0 < b < end]
+    return np.union1d(t, np.asarray(inner, dtype=float)) if inner else t
+
+
+def on_metric_grid(result: Signals) -> Signals:
+    """The signals the metrics read: ``result``'s metric grid when it carries one, else ``result`` itself.
+
+    Parameters
+    ----------
+    result : Signals
+        A :class:`~hydroact.result.Result` or any signal set.
+
+    Returns
+    -------
+    Signals
+    """
+    grid = getattr(result, "metric_signals", None)
+    return result if grid is None else grid
+
+
+def noise_floors(result: Signals) -> np.ndarray:
+    """Per run and state: :data:`NOISE_FACTOR` times the absolute solver tolerance [SI units of each state].
+
+    From the result's ``atol`` (one row per run, or one shared row) when it carries one, else
+    the default simulation tolerance on the states' typical magnitudes.
+
+    Parameters
+    ----------
+    result : Signals
+        Any result.
+
+    Returns
+    -------
+    ndarray, shape (n_runs, n_states)
+    """
+    n = _rows(result, "x").shape[0]
+    atol = getattr(result, "atol", None)
+    if atol is None:
+        from .model.assembly import state_scales
+        from .solver.tolerances import SIMULATION_RTOL
+
+        atol = np.array([SIMULATION_RTOL * state_scales(a) for a in _actuators(result, n)])
+    return NOISE_FACTOR * np.broadcast_to(np.atleast_2d(np.asarray(atol, dtype=float)), (n, L.N_STATES))
 
 
 def _rows(result: Signals, name: str) -> np.ndarray:
@@ -112,9 +202,11 @@ def step_info(result: Signals, low: float = _LOW, high: float = _HIGH, band: flo
     Returns
     -------
     StepInfo
-        ``nan`` where the response never reaches a level (e.g. no rise).
+        ``nan`` where the response never reaches a level (e.g. no rise). The settling
+        time is where the response last enters the band (interpolated); ``peak_time``
+        is ``nan`` without overshoot (a response that never passes its command has no peak).
     """
-    return StepInfo(*(float(v[0]) for v in _step_arrays(result, low, high, band)))
+    return StepInfo(*(float(v[0]) for v in _step_arrays(on_metric_grid(result), low, high, band)))
 
 
 def _step_arrays(result: Signals, low: float, high: float, band: float) -> tuple[np.ndarray, ...]:
@@ -142,12 +234,16 @@ def _step_arrays(result: Signals, low: float, high: float, band: float) -> tuple
     overshoot = np.fmax(0.0, y[rows, ipk] - 1.0) * 100.0
     outside = np.abs(y[:, k0:] - 1.0) > band
     last = outside.shape[1] - 1 - np.argmax(outside[:, ::-1], axis=1) + k0  # last sample outside the band
-    after = t[np.minimum(last + 1, t.size - 1)] - t_step
+    nxt = np.minimum(last + 1, t.size - 1)
+    d0 = np.abs(y[rows, last] - 1.0) - band  # > 0: outside
+    d1 = np.abs(y[rows, nxt] - 1.0) - band  # <= 0: inside
+    w = np.where(d0 > d1, d0 / np.where(d0 > d1, d0 - d1, 1.0), 0.0)
+    after = t[last] + w * (t[nxt] - t[last]) - t_step  # where it enters the band for good
     # inside the band throughout: 0; still outside at the end: nan
     settling = np.where(~outside.any(axis=1), 0.0, np.where(last == y.shape[1] - 1, math.nan, after))
     nan = np.full(y.shape[0], math.nan)
     return (np.where(moves, rise, nan), np.where(moves, overshoot, nan), np.where(moves, settling, nan), error,
-            np.where(moves, t[ipk] - t_step, nan))
+            np.where(moves & (overshoot > 0.0), t[ipk] - t_step, nan))
 
 
 def rise_time(result: Signals) -> float:
@@ -191,7 +287,7 @@ def max_disturbance_force(result: Signals, signal: str = "force_actuator", windo
     float
         Force [N].
     """
-    return float(_disturbance_array(result, signal, window)[0])
+    return float(_disturbance_array(on_metric_grid(result), signal, window)[0])
 
 
 def _disturbance_array(result: Signals, signal: str, window: str) -> np.ndarray:
@@ -207,6 +303,9 @@ def _disturbance_array(result: Signals, signal: str, window: str) -> np.ndarray:
     sel = t >= exp.start_time
     if window == "pulse":
         sel &= t <= exp.start_time + exp.pulse_duration
+    if not sel.any():  # a grid coarser than the pulse (a result without its metric grid): refuse, not guess
+        raise ValueError(f"no sample of the result lies inside the disturbance pulse ({exp.start_time:g} s .. "
+                         f"{exp.start_time + exp.pulse_duration:g} s): simulate with its metric grid")
     return np.max(np.abs(f[:, sel] - f0[:, None]), axis=1)
 
 
@@ -223,7 +322,7 @@ def peak_pressures(result: Signals) -> tuple[float, float]:
     tuple of float
         ``(max p1, max p2)`` [Pa].
     """
-    p1, p2 = _peak_arrays(result)
+    p1, p2 = _peak_arrays(on_metric_grid(result))
     return float(p1[0]), float(p2[0])
 
 
@@ -247,7 +346,7 @@ def energy(result: Signals) -> dict[str, float]:
     dict
         ``energy_supply``, ``energy_throttle_s1`` .. ``_r2`` and ``energy_throttle_total`` [J].
     """
-    return {k: float(v[0]) for k, v in _energy_arrays(result).items()}
+    return {k: float(v[0]) for k, v in _energy_arrays(on_metric_grid(result)).items()}
 
 
 def _energy_arrays(result: Signals) -> dict[str, np.ndarray]:
@@ -264,10 +363,11 @@ def _energy_arrays(result: Signals) -> dict[str, np.ndarray]:
 class SettlingInfo:
     """Whether a response has come to rest by the end of its experiment.
 
-    ``settled`` is True when nothing still moves beyond its band in the final window;
-    ``oscillating`` when, in that window, a signal swings beyond its band back and forth
-    (a limit cycle, e.g. at the valve limits) rather than drifting one way; ``reason``
-    says which signal failed and by how much ("" when settled).
+    ``settled`` is True when, in the final window, nothing still moves beyond its band
+    and no signal keeps oscillating (:func:`settling`); ``oscillating`` when a signal
+    swings back and forth there (beyond its band, or within it without dying out: a
+    limit cycle) rather than drifting one way; ``reason`` says which signal failed and
+    what was seen ("" when settled).
     """
 
     settled: bool
@@ -275,32 +375,56 @@ class SettlingInfo:
     reason: str
 
 
-def _turns(y: np.ndarray, limit: float) -> int:
-    """Direction reversals of ``y`` by more than ``limit`` (moves within the limit are noise)."""
-    turns, direction, anchor = 0, 0, float(y[0])
+def _extrema(y: np.ndarray, limit: float) -> list[float]:
+    """Turning points of ``y``: the values where it reverses by more than ``limit`` (smaller moves are noise)."""
+    # a turn needs a fall and a rise of more than the limit: a signal without one of them (a drift) has none
+    if y.size and min(np.max(np.maximum.accumulate(y) - y), np.max(y - np.minimum.accumulate(y))) <= limit:
+        return []
+    out: list[float] = []
+    direction, anchor = 0, float(y[0])
     for v in y[1:]:
         d = float(v) - anchor
         if direction >= 0 and d < -limit:
-            turns += direction > 0
+            if direction > 0:
+                out.append(anchor)
             direction, anchor = -1, float(v)
         elif direction <= 0 and d > limit:
-            turns += direction < 0
+            if direction < 0:
+                out.append(anchor)
             direction, anchor = 1, float(v)
         elif (direction > 0 and v > anchor) or (direction < 0 and v < anchor):
             anchor = float(v)
-    return turns
+    return out
+
+
+def _swing(ext: list[float]) -> float:
+    """Largest peak-to-peak swing between successive turning points (0 with fewer than two)."""
+    return max((abs(b - a) for a, b in zip(ext, ext[1:])), default=0.0)
 
 
 def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTLING_WINDOW) -> SettlingInfo:
-    """Settled or not by the end of the run: residual motion and sustained oscillation.
+    """Settled or not by the end of the run: residual motion, sustained or growing oscillation.
 
-    Inspected over the final ``window`` of the run, each signal's peak-to-peak must stay
-    within its band: the position within ``band`` of the commanded change (at rest, not
-    necessarily at the command: the steady-state error and the command-based settling
-    time of :func:`step_info` measure that), both chamber pressures within ``band`` of the
-    supply-return range, and every valve channel's opening within ``band`` of its full
-    range. A signal that reverses direction by more than its band three or more times
-    there oscillates. A square wave is judged on its first half period, like :func:`step_info`.
+    Two rules, over the final ``window`` of the run (W2) and the equally long part before
+    it (W1), on each signal: the position (not for a disturbance, whose load is moved from
+    outside), both chamber pressures and every valve channel's opening.
+
+    1. Residual motion: the signal's peak-to-peak in W2 must stay within its band: the
+       position within ``band`` of the commanded change (at rest, not necessarily at the
+       command: the steady-state error and the settling time of :func:`step_info` measure
+       that), the pressures within ``band`` of the supply-return range, each opening within
+       ``band`` of its full range. Beyond it, a signal that reverses by more than its band
+       three or more times oscillates, else it still moves.
+    2. No oscillation that does not die out, however small: a signal that reverses three or
+       more times in W2 by more than its noise floor (:data:`NOISE_FACTOR` times its
+       absolute solver tolerance, :func:`noise_floors`), with a largest swing there of at
+       least :data:`SETTLING_DECAY` times its largest swing in W1, is a sustained or growing
+       oscillation (a limit cycle still building up inside the band is caught here). A
+       monotone drift has no reversals; a decaying ring-down loses more than 10 % per window.
+
+    A square wave is judged on its first half period, like :func:`step_info`. An oscillation
+    with fewer than three reversals in W2 (a period longer than about W2 / 1.5) is not seen:
+    give the run the time.
 
     Parameters
     ----------
@@ -309,14 +433,41 @@ def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTL
     band : float
         Settling band [-] (default 2 %).
     window : float
-        Final fraction of the run inspected [-] (default 25 %).
+        Fraction of the run in each of the two windows [-] (default 25 %).
 
     Returns
     -------
     SettlingInfo
     """
-    settled, oscillating, reasons = _settling_arrays(result, band, window)
+    settled, oscillating, reasons = _settling_arrays(on_metric_grid(result), band, window)
     return SettlingInfo(bool(settled[0]), bool(oscillating[0]), reasons[0])
+
+
+def _settling_checks(result: Signals, keep: np.ndarray, band: float) -> list[tuple[str, str, np.ndarray, int, str,
+                                                                                      float]]:
+    """(name, signal, band per run, state column, unit, display factor) of each signal :func:`settling` reads."""
+    exp = result.experiment
+    x = _rows(result, "x")
+    n = x.shape[0]
+    acts = _actuators(result, n)
+    checks: list[tuple[str, str, np.ndarray, int, str, float]] = []
+    if not isinstance(exp, Disturbance):
+        change = np.abs(_rows(result, "x_command")[:, keep][:, -1] - x[:, 0])
+        checks.append(("position", "x", np.where(change > 0.0, band * change, np.inf), L.X, "mm", 1e3))
+    dp = np.array([max(a.supply.supply_pressure_1, a.supply.supply_pressure_2)
+                   - min(a.supply.return_pressure_1, a.supply.return_pressure_2) for a in acts])
+    checks.append(("p1", "p1", band * dp, L.P1, "MPa", 1e-6))
+    checks.append(("p2", "p2", band * dp, L.P2, "MPa", 1e-6))
+    spool = np.array([a.controller.uses_spool for a in acts])
+    if spool.any():  # one spool position sets all four edges
+        stroke = np.array([a.spool.max_stroke for a in acts])
+        checks.append(("spool", "valve_s1", np.where(spool, band * stroke, np.inf), L.U0, "mm", 1e3))
+    if not spool.all():
+        amax = np.array([a.independent_valves.resolved(a.spool) for a in acts])
+        for i, v in enumerate(("s1", "r1", "s2", "r2")):
+            checks.append((f"valve {v}", f"valve_{v}", np.where(spool, np.inf, band * amax[:, i]), L.U0 + i, "mm^2",
+                           1e6))
+    return checks
 
 
 def _settling_arrays(result: Signals, band: float, window: float) -> tuple[np.ndarray, np.ndarray, list[str]]:
@@ -327,37 +478,39 @@ def _settling_arrays(result: Signals, band: float, window: float) -> tuple[np.nd
     if isinstance(exp, SquareWave):
         keep = t < 0.5 / exp.frequency  # the first half period, as in step_info
     t_end = float(t[keep][-1])
-    tail = keep & (t >= t_end - window * (t_end - float(t[0])))
-    x = _rows(result, "x")
-    n = x.shape[0]
-    acts = _actuators(result, n)
-    # (name, rows in the window, band per run, unit, display factor)
-    checks: list[tuple[str, np.ndarray, np.ndarray, str, float]] = []
-    if not isinstance(exp, Disturbance):
-        change = np.abs(_rows(result, "x_command")[:, keep][:, -1] - x[:, 0])
-        checks.append(("position", x[:, tail], np.where(change > 0.0, band * change, np.inf), "mm", 1e3))
-    dp = np.array([max(a.supply.supply_pressure_1, a.supply.supply_pressure_2)
-                   - min(a.supply.return_pressure_1, a.supply.return_pressure_2) for a in acts])
-    checks.append(("p1", _rows(result, "p1")[:, tail], band * dp, "MPa", 1e-6))
-    checks.append(("p2", _rows(result, "p2")[:, tail], band * dp, "MPa", 1e-6))
-    spool = np.array([a.controller.uses_spool for a in acts])
-    if spool.any():  # one spool position sets all four edges
-        stroke = np.array([a.spool.max_stroke for a in acts])
-        checks.append(("spool", _rows(result, "valve_s1")[:, tail], np.where(spool, band * stroke, np.inf), "mm", 1e3))
-    if not spool.all():
-        amax = np.array([a.independent_valves.resolved(a.spool) for a in acts])
-        for i, v in enumerate(("s1", "r1", "s2", "r2")):
-            checks.append((f"valve {v}", _rows(result, f"valve_{v}")[:, tail],
-                           np.where(spool, np.inf, band * amax[:, i]), "mm^2", 1e6))
+    span = window * (t_end - float(t[0]))
+    tail = keep & (t >= t_end - span)
+    prior = keep & (t >= t_end - 2.0 * span) & ~tail
+    floors = noise_floors(result)
+    n = floors.shape[0]
+    ms = f"{span * 1e3:.3g} ms"
     reasons: list[list[str]] = [[] for _ in range(n)]
     oscillating = np.zeros(n, dtype=bool)
-    for name, y, lim, unit, fac in checks:
+    for name, sig, lim, col, unit, fac in _settling_checks(result, keep, band):
+        rows = _rows(result, sig)
+        y, y1 = rows[:, tail], rows[:, prior]
         ptp = np.ptp(y, axis=1) if y.shape[1] else np.zeros(n)
-        for r in np.nonzero(ptp > lim)[0]:  # only the runs that move: a per-sample scan is affordable there
-            osc = _turns(y[r], float(lim[r])) >= 3
-            oscillating[r] |= osc
-            reasons[r].append(f"{name} {'oscillates' if osc else 'still moves'} by {ptp[r] * fac:.3g} {unit} peak "
-                              f"to peak in the last {100 * window:.0f} % of the run (band {lim[r] * fac:.3g} {unit})")
+        floor = floors[:, col]
+        for r in np.nonzero(ptp > np.minimum(lim, floor))[0]:  # only the runs that move: a per-sample scan there
+            if ptp[r] > lim[r]:
+                osc = len(_extrema(y[r], float(lim[r]))) >= 3
+                oscillating[r] |= osc
+                reasons[r].append(f"{name} {'oscillates' if osc else 'still moves'} by {ptp[r] * fac:.3g} {unit} "
+                                  f"peak to peak in the last {100 * window:.0f} % of the run (band "
+                                  f"{lim[r] * fac:.3g} {unit})")
+                continue
+            ext = _extrema(y[r], float(floor[r]))
+            if len(ext) < 3:
+                continue
+            a2 = _swing(ext)
+            a1 = _swing(_extrema(y1[r], float(floor[r]))) if y1.shape[1] else 0.0
+            if a2 >= SETTLING_DECAY * a1:
+                oscillating[r] = True
+                # the words for the ratio: within 5 % either way the swing holds (a limit cycle)
+                trend = ("growing from" if a2 > 1.05 * a1 else "sustained against") + f" {a1 * fac:.3g} {unit}"
+                reasons[r].append(f"{name} oscillates by {a2 * fac:.3g} {unit} peak to peak ({len(ext)} reversals) in "
+                                  f"the last {ms}, {trend} in the {ms} before: not dying out (inside its band of "
+                                  f"{lim[r] * fac:.3g} {unit}; noise floor {floor[r] * fac:.2g} {unit})")
     settled = np.array([not r for r in reasons], dtype=bool)
     return settled, oscillating, ["; ".join(r) for r in reasons]
 
@@ -378,7 +531,7 @@ def accumulator_travel(result: Signals) -> dict[str, float]:
         ``_2`` [-]: that over the full travel (> 1 means pressed into the upper stop;
         NaN without travel limits). NaN for an absent accumulator.
     """
-    return {k: float(v[0]) for k, v in _travel_arrays(result).items()}
+    return {k: float(v[0]) for k, v in _travel_arrays(on_metric_grid(result)).items()}
 
 
 def _travel_arrays(result: Signals) -> dict[str, np.ndarray]:
@@ -454,7 +607,7 @@ def stop_contact(result: Signals) -> dict[str, float]:
         ``accumulator_stop_time_1``, ``accumulator_stop_time_2`` [s] (NaN for an absent
         accumulator, 0 without an upper stop) and ``piston_stop_time`` [s] (either end stop).
     """
-    return {k: float(v[0]) for k, v in _stop_arrays(result).items()}
+    return {k: float(v[0]) for k, v in _stop_arrays(on_metric_grid(result)).items()}
 
 
 def _stop_arrays(result: Signals) -> dict[str, np.ndarray]:
@@ -492,7 +645,7 @@ def pressure_extremes(result: Signals) -> dict[str, float]:
         ``min_pressure_1``, ``min_pressure_2`` [Pa] (absolute) and ``cavitation_time`` [s]:
         the time either chamber spends below the threshold (the sum over both chambers).
     """
-    return {k: float(v[0]) for k, v in _low_pressure_arrays(result).items()}
+    return {k: float(v[0]) for k, v in _low_pressure_arrays(on_metric_grid(result)).items()}
 
 
 def _low_pressure_arrays(result: Signals) -> dict[str, np.ndarray]:
@@ -517,7 +670,8 @@ def summary(result: Signals) -> dict[str, float]:
         Step metrics (:class:`StepInfo` fields) or disturbance forces, plus peak
         pressures, energies, accumulator travel (:func:`accumulator_travel`), stop
         contact (:func:`stop_contact`), low pressures and cavitation (:func:`pressure_extremes`) and
-        ``settled`` (1.0 if :func:`settling` finds the response at rest by the end, else 0.0).
+        ``settled`` (1.0 if :func:`settling` finds the response at rest by the end, else 0.0:
+        a number, so that it sits in the same arrays and tables as the other metrics).
     """
     return {k: float(v[0]) for k, v in summaries(result).items()}
 
@@ -538,6 +692,7 @@ def summaries(batch: Signals) -> dict[str, np.ndarray]:
     dict of ndarray
         The keys of :func:`summary`, each with shape ``(n_runs,)``, in SI units.
     """
+    batch = on_metric_grid(batch)
     out: dict[str, np.ndarray] = {}
     if isinstance(batch.experiment, Disturbance):
         out["max_disturbance_force"] = _disturbance_array(batch, "force_actuator", "pulse")

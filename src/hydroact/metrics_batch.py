@@ -13,8 +13,10 @@ after its integration, while its states are still in the core's cache; it releas
 GIL, so Python can prepare the next batch meanwhile. :func:`hydroact.simulate_batch` runs
 it for ``output="metrics"`` and ``"both"``.
 
-Time grids the compiled metrics do not cover (a disturbance pulse with no output sample
-inside it) get ``None`` from :func:`grid_plan`; callers then use :mod:`hydroact.metrics`.
+The runs are measured on their metric grid (:func:`hydroact.metrics.metric_times`), as
+:func:`hydroact.metrics.summary` measures a :class:`~hydroact.result.Result`. Time grids the
+compiled metrics do not cover (a disturbance pulse with no sample inside it) get ``None``
+from :func:`grid_plan`; callers then use :mod:`hydroact.metrics`.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ import numpy as np
 from numba import njit, prange
 
 from .experiments import Disturbance, Experiment, SquareWave, Step
-from .metrics import _BAND, _HIGH, _LOW, CAVITATION_MARGIN, SETTLING_BAND, SETTLING_WINDOW
+from .metrics import _BAND, _HIGH, _LOW, CAVITATION_MARGIN, NOISE_FACTOR, SETTLING_BAND, SETTLING_DECAY, SETTLING_WINDOW
 from .model import layout as L
 from .model.layout import E_SUPPLY, N_STATES, P1, P2, U0, XA1, XA2, V, X
 from .model.rhs import commands, mechanics
@@ -48,8 +50,8 @@ N_COLUMNS = _HEAD + len(_COMMON_KEYS)
 
 # the grid plan: constants of one time grid and experiment, shared by every run
 _G_KIND, _G_NKEEP, _G_K0, _G_TSTEP, _G_TAIL0, _G_J0, _G_TD, _G_EXACT0, _G_IA, _G_IB = range(10)
-_G_LOW, _G_HIGH, _G_BAND, _G_SBAND = range(10, 14)
-_N_GRID = 14
+_G_LOW, _G_HIGH, _G_BAND, _G_SBAND, _G_PRIOR0, _G_DECAY = range(10, 16)
+_N_GRID = 16
 _KIND_STEP, _KIND_DISTURBANCE = 0.0, 1.0
 
 _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
@@ -101,9 +103,12 @@ def grid_plan(experiment: Experiment, times: np.ndarray) -> np.ndarray | None:
     if n_keep == 0 or not keep[:n_keep].all():
         return None
     t_end = float(t[keep][-1])
-    tail = keep & (t >= t_end - SETTLING_WINDOW * (t_end - float(t[0])))
+    span = SETTLING_WINDOW * (t_end - float(t[0]))
+    tail = keep & (t >= t_end - span)
     g[_G_NKEEP] = n_keep
     g[_G_TAIL0] = int(np.argmax(tail))
+    g[_G_PRIOR0] = int(np.argmax(keep & (t >= t_end - 2.0 * span)))  # W1 runs from here to the tail
+    g[_G_DECAY] = SETTLING_DECAY
     g[_G_LOW], g[_G_HIGH], g[_G_BAND], g[_G_SBAND] = _LOW, _HIGH, _BAND, SETTLING_BAND
     if isinstance(experiment, Disturbance):
         t0 = experiment.start_time
@@ -206,9 +211,64 @@ def _step(y, t, xd, g, out):
         out[2] = 0.0
     elif last == n_keep - 1:
         out[2] = math.nan
-    else:
-        out[2] = t[last + 1] - t_step
-    out[4] = t[ipk] - t_step
+    else:  # where it enters the band for good, as metrics._step_arrays
+        d0 = abs(s * (y[last, X] - x0) / size - 1.0) - g[_G_BAND]
+        d1 = abs(s * (y[last + 1, X] - x0) / size - 1.0) - g[_G_BAND]
+        w = d0 / (d0 - d1) if d0 > d1 else 0.0
+        out[2] = t[last] + w * (t[last + 1] - t[last]) - t_step
+    if out[1] > 0.0:
+        out[4] = t[ipk] - t_step
+
+
+@njit(**_JIT)
+def _turning(y, c, lo, hi, limit):
+    """:func:`hydroact.metrics._extrema` and :func:`~hydroact.metrics._swing` of ``y[lo:hi, c]``: (count, swing)."""
+    count = 0
+    swing = 0.0
+    last = 0.0
+    ext = 0.0
+    direction = 0
+    anchor = y[lo, c]
+    for i in range(lo + 1, hi):
+        v = y[i, c]
+        d = v - anchor
+        turned = False
+        if direction >= 0 and d < -limit:
+            turned = direction > 0
+            ext = anchor
+            direction = -1
+            anchor = v
+        elif direction <= 0 and d > limit:
+            turned = direction < 0
+            ext = anchor
+            direction = 1
+            anchor = v
+        elif (direction > 0 and v > anchor) or (direction < 0 and v < anchor):
+            anchor = v
+        if turned:
+            if count > 0 and abs(ext - last) > swing:
+                swing = abs(ext - last)
+            last = ext
+            count += 1
+    return count, swing
+
+
+@njit(**_JIT)
+def _unsettled(y, c, g, lim, floor):
+    """:func:`hydroact.metrics.settling`'s two rules on state column ``c`` (band ``lim``, noise floor ``floor``)."""
+    n_keep = int(g[_G_NKEEP])
+    tail0 = int(g[_G_TAIL0])
+    ptp = _ptp(y, c, tail0, n_keep)
+    if ptp > lim:
+        return True
+    if not ptp > min(lim, floor):
+        return False
+    count, a2 = _turning(y, c, tail0, n_keep, floor)
+    if count < 3:
+        return False
+    prior0 = int(g[_G_PRIOR0])
+    a1 = _turning(y, c, prior0, tail0, floor)[1] if tail0 > prior0 else 0.0
+    return a2 >= g[_G_DECAY] * a1
 
 
 @njit(**_JIT)
@@ -316,18 +376,18 @@ def _stops_and_cavitation(y, p, t, out, j):
 
 
 @njit(**_JIT)
-def measure_run(y, p, tab, t, mids, spool, g, out):
+def measure_run(y, p, tab, t, mids, spool, g, floors, out):
     """The metrics of one run into ``out`` (:data:`N_COLUMNS` entries; unused ones NaN).
 
     ``y`` holds the run's states on the grid ``t`` (segment midpoints ``mids``), ``p`` its
     packed parameters, ``tab`` the command table, ``spool`` whether its controller moves
-    a spool, ``g`` the :func:`grid_plan`.
+    a spool, ``g`` the :func:`grid_plan`, ``floors`` the noise floor of each state
+    (:func:`hydroact.metrics.noise_floors`).
     """
     n = t.size
     for c in range(out.size):
         out[c] = math.nan
     n_keep = int(g[_G_NKEEP])
-    tail0 = int(g[_G_TAIL0])
     band = g[_G_SBAND]
     unsettled = False
     if g[_G_KIND] == _KIND_DISTURBANCE:
@@ -336,7 +396,7 @@ def measure_run(y, p, tab, t, mids, spool, g, out):
         xd, _ = commands(t[n_keep - 1], mids[n_keep - 1], p, tab)
         _step(y, t, xd, g, out)
         change = abs(xd - y[0, X])
-        unsettled |= _ptp(y, X, tail0, n_keep) > (band * change if change > 0.0 else np.inf)
+        unsettled |= _unsettled(y, X, g, band * change if change > 0.0 else np.inf, floors[X])
     h = _HEAD
     out[h] = _colmax(y, P1, 0, n)
     out[h + 1] = _colmax(y, P2, 0, n)
@@ -351,32 +411,33 @@ def measure_run(y, p, tab, t, mids, spool, g, out):
     _travel(y, p, L.K_ACC2, XA2, n, out, h + 10)
     _stops_and_cavitation(y, p, t, out, h + 12)
     dp = max(p[L.K_PS1], p[L.K_PS2]) - min(p[L.K_PR1], p[L.K_PR2])
-    unsettled |= _ptp(y, P1, tail0, n_keep) > band * dp
-    unsettled |= _ptp(y, P2, tail0, n_keep) > band * dp
+    unsettled |= _unsettled(y, P1, g, band * dp, floors[P1])
+    unsettled |= _unsettled(y, P2, g, band * dp, floors[P2])
     if spool:
-        unsettled |= _ptp(y, U0, tail0, n_keep) > band * p[L.K_XSMAX]
+        unsettled |= _unsettled(y, U0, g, band * p[L.K_XSMAX], floors[U0])
     else:
         for i in range(4):
-            unsettled |= _ptp(y, U0 + i, tail0, n_keep) > band * p[L.K_AMAX0 + i]
+            unsettled |= _unsettled(y, U0 + i, g, band * p[L.K_AMAX0 + i], floors[U0 + i])
     out[h + 18] = 0.0 if unsettled else 1.0
 
 
 @njit(parallel=True, **_JIT)
-def _measure_batch(states, rows, ps, tab, t, mids, spool, g, out):
+def _measure_batch(states, rows, ps, tab, t, mids, spool, g, floors, out):
     for ii in prange(rows.size):
         r = rows[ii]
-        measure_run(states[r], ps[r], tab, t, mids, spool[r], g, out[r])
+        measure_run(states[r], ps[r], tab, t, mids, spool[r], g, floors[r], out[r])
 
 
 @njit(parallel=True, **_JIT)
 def integrate_and_measure(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl, rtol, atols, scales, h_init,
                           h_max, max_steps, order, keep, y_outs, statuses, t_lasts, y_lasts, stats, method,
-                          mids, spool, g, metrics):
+                          t_metric, metric_rows, mids, spool, g, floors, metrics):
     """:func:`hydroact.solver.rodas.integrate_batch`, and :func:`measure_run` on each successful run.
 
     With ``keep`` the states go to ``y_outs[b]`` as there; without, each run integrates
     into a buffer of its own that is dropped after its metrics (``y_outs`` unused).
-    ``metrics[b]`` is NaN for a failed run.
+    The metrics read rows ``metric_rows`` of ``t_out``: the metric grid ``t_metric``
+    (segment midpoints ``mids``). ``metrics[b]`` is NaN for a failed run.
     """
     nb = ps.shape[0]
     for ii in prange(nb):
@@ -394,7 +455,10 @@ def integrate_and_measure(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl,
         y_lasts[b, :] = yl
         stats[b, :] = sts
         if st == rodas.SUCCESS:
-            measure_run(y_out, ps[b], tab, t_out, mids, spool[b], g, metrics[b])
+            ym = np.empty((metric_rows.size, N_STATES))
+            for i in range(metric_rows.size):
+                ym[i, :] = y_out[metric_rows[i], :]
+            measure_run(ym, ps[b], tab, t_metric, mids, spool[b], g, floors[b], metrics[b])
         else:
             metrics[b, :] = math.nan
 
@@ -435,7 +499,7 @@ def segment_midpoints(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
 
 
 def batch_summaries(states: np.ndarray, params: np.ndarray, table: np.ndarray, times: np.ndarray,
-                    bounds: np.ndarray, experiment: Experiment, uses_spool: Sequence[bool],
+                    bounds: np.ndarray, experiment: Experiment, uses_spool: Sequence[bool], atols: np.ndarray,
                     rows: Sequence[int] | None = None) -> dict[str, np.ndarray]:
     """:func:`hydroact.metrics.summaries` of runs given by their state arrays, in compiled code.
 
@@ -455,6 +519,9 @@ def batch_summaries(states: np.ndarray, params: np.ndarray, table: np.ndarray, t
         Shared by the runs.
     uses_spool : sequence of bool
         Per run: the controller moves a spool (fixed area relationships).
+    atols : ndarray, shape (n_runs, n_states)
+        Absolute solver tolerance of each run's states [SI]: the settling check's noise
+        floors are :data:`hydroact.metrics.NOISE_FACTOR` times it.
     rows : sequence of int, optional
         Runs to measure (default all); the others get NaN.
 
@@ -478,5 +545,5 @@ def batch_summaries(states: np.ndarray, params: np.ndarray, table: np.ndarray, t
     out = np.full((nb, N_COLUMNS), math.nan)
     _measure_batch(states, idx, np.ascontiguousarray(params, dtype=float), np.ascontiguousarray(table, dtype=float),
                    t, segment_midpoints(t, np.asarray(bounds, dtype=float)), np.asarray(uses_spool, dtype=np.bool_),
-                   g, out)
+                   g, NOISE_FACTOR * np.ascontiguousarray(atols, dtype=float), out)
     return to_dict(out, experiment)

@@ -63,12 +63,19 @@ class Result:
         (commands, actuator force), used before the full outputs are needed.
     meta : dict, optional
         Free-form information.
+    metric : Result, optional
+        The same run on its metric grid (:func:`hydroact.metrics.metric_times`), where
+        the metrics read it; without one they read this result's own grid.
+    atol : ndarray, optional
+        The solver's absolute tolerance of each state [SI]: sets the noise floor of the
+        settling check (:func:`hydroact.metrics.noise_floors`).
     """
 
     def __init__(self, t: np.ndarray, states: np.ndarray, outputs: "np.ndarray | Callable[[], np.ndarray]",
                  stats: SolverStats, actuator: "Actuator", experiment: "Experiment",
                  light: "Callable[[], dict[str, np.ndarray]] | None" = None,
-                 meta: dict[str, Any] | None = None) -> None:
+                 meta: dict[str, Any] | None = None, metric: "Result | None" = None,
+                 atol: np.ndarray | None = None) -> None:
         self._t = t
         self._states = states
         self._outputs = None if callable(outputs) else outputs
@@ -79,6 +86,8 @@ class Result:
         self._actuator = actuator
         self._experiment = experiment
         self._meta = dict(meta or {})
+        self._metric = metric
+        self._atol = atol
 
     t = property(lambda self: self._t, doc="Output times [s].")
     states = property(lambda self: self._states, doc="States, one row per output time.")
@@ -86,6 +95,8 @@ class Result:
     actuator = property(lambda self: self._actuator, doc="The simulated actuator.")
     experiment = property(lambda self: self._experiment, doc="The experiment.")
     meta = property(lambda self: self._meta, doc="Free-form information.")
+    metric_signals = property(lambda self: self._metric, doc="The run on its metric grid (None: read this grid).")
+    atol = property(lambda self: self._atol, doc="Absolute solver tolerance of each state (None: unknown).")
 
     @property
     def outputs(self) -> np.ndarray:

@@ -269,27 +269,55 @@ def _segment_mid(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     return 0.5 * (bounds[seg] + bounds[seg + 1])
 
 
-def outputs_of(asm: Assembled, states: np.ndarray) -> np.ndarray:
-    """Outputs at every output time from the states there."""
+def outputs_of(asm: Assembled, states: np.ndarray, times: np.ndarray | None = None) -> np.ndarray:
+    """Outputs at every output time (``times``, default the output grid) from the states there."""
     out = np.empty((states.shape[0], L.N_OUTPUTS))
-    times = asm.times[: states.shape[0]]
+    times = asm.times[: states.shape[0]] if times is None else times
     _rhs.evaluate_outputs(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds),
                           out)
     return out
 
 
-def light_outputs_of(asm: Assembled, states: np.ndarray) -> dict[str, np.ndarray]:
+def light_outputs_of(asm: Assembled, states: np.ndarray, times: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The cheap outputs (commands, actuator force) used by the metrics."""
-    times = asm.times[: states.shape[0]]
+    times = asm.times[: states.shape[0]] if times is None else times
     out = np.empty((states.shape[0], 4))
     _rhs.evaluate_light(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds),
                         out)
     return {"x_command": out[:, 0], "force_command": out[:, 1], "force_actuator": out[:, 2], "force_load": out[:, 3]}
 
 
-def _result(asm: Assembled, states: np.ndarray, stats: SolverStats, act: Actuator, exp: Experiment) -> Result:
-    return Result(t=asm.times.copy(), states=states, outputs=lambda: outputs_of(asm, states), stats=stats,
-                  actuator=act, experiment=exp, light=lambda: light_outputs_of(asm, states))
+@dataclass(frozen=True)
+class _Grids:
+    """The times a run is integrated to: the user's output grid joined with the metric grid."""
+
+    times: np.ndarray  # every output time, increasing
+    user: np.ndarray  # rows of ``times`` on the output grid
+    metric: np.ndarray  # rows of ``times`` on the metric grid
+    metric_times: np.ndarray
+
+    @classmethod
+    def of(cls, asm: Assembled, exp: Experiment, metric_grid: bool = True) -> "_Grids":
+        """The grids of a run; without ``metric_grid`` the output grid alone (the metrics then read it)."""
+        from .metrics import metric_times
+
+        if not metric_grid:
+            return cls(asm.times, np.arange(asm.times.size), np.zeros(0, dtype=np.int64), np.zeros(0))
+        tm = metric_times(exp)
+        times = np.union1d(asm.times, tm)
+        return cls(times, np.searchsorted(times, asm.times), np.searchsorted(times, tm), tm)
+
+
+def _result(asm: Assembled, states: np.ndarray, stats: SolverStats, act: Actuator, exp: Experiment,
+            grids: _Grids, atol: np.ndarray) -> Result:
+    """The run's Result on the output grid, carrying the run on its metric grid (``states`` on ``grids.times``)."""
+    ys, ym = states[grids.user], states[grids.metric]
+    tm = grids.metric_times
+    metric = None if tm.size == 0 else Result(
+        t=tm, states=ym, outputs=lambda: outputs_of(asm, ym, tm), stats=stats, actuator=act, experiment=exp,
+        light=lambda: light_outputs_of(asm, ym, tm), atol=atol)
+    return Result(t=asm.times.copy(), states=ys, outputs=lambda: outputs_of(asm, ys), stats=stats,
+                  actuator=act, experiment=exp, light=lambda: light_outputs_of(asm, ys), metric=metric, atol=atol)
 
 
 def _named(y: np.ndarray) -> dict[str, float]:
@@ -302,36 +330,36 @@ def _solver_stats(st: np.ndarray, wall: float) -> SolverStats:
                        int(st[5]), int(st[6]), int(st[7]))
 
 
-def _run_rodas(asm: Assembled, opt: Rodas4) -> tuple[np.ndarray, SolverStats]:
+def _run_rodas(asm: Assembled, opt: Rodas4, times: np.ndarray) -> tuple[np.ndarray, SolverStats]:
     # uninitialised: the run either writes every row or raises below
-    y_out = np.empty((asm.times.size, L.N_STATES))
+    y_out = np.empty((times.size, L.N_STATES))
     atol = opt.rtol * opt.atol_factor * asm.scale
     t0 = time.perf_counter()
     if isinstance(opt, Ros34PW2):
         status, t_last, y_last, st = rosw.integrate_w(
-            asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
+            asm.params, asm.table, asm.y0, times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
             asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True, opt.jacobian_reuse,
         )
     elif isinstance(opt, Rodas5P):
         status, t_last, y_last, st = rodas5.integrate5(
-            asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
+            asm.params, asm.table, asm.y0, times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
             asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True,
         )
     else:
         status, t_last, y_last, st = rodas.integrate(
-            asm.params, asm.table, asm.y0, asm.times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
+            asm.params, asm.table, asm.y0, times, asm.bounds, asm.implicit, asm.explicit, opt.rtol, atol,
             asm.scale, opt.first_step, opt.max_step, opt.max_steps, y_out, True, opt.method,
         )
     wall = time.perf_counter() - t0
     if status != rodas.SUCCESS:
         raise SimulationError(rodas.STATUS_TEXT[status], float(t_last), _named(y_last))
-    if int(st[4]) != asm.times.size:
-        raise SimulationError(f"only {int(st[4])} of {asm.times.size} output times were reached",
+    if int(st[4]) != times.size:
+        raise SimulationError(f"only {int(st[4])} of {times.size} output times were reached",
                               float(t_last), _named(y_last))
     return y_out, _solver_stats(st, wall)
 
 
-def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverStats]:
+def _run_scipy(asm: Assembled, opt: ScipyReference, times: np.ndarray) -> tuple[np.ndarray, SolverStats]:
     from scipy.integrate import solve_ivp
 
     atol = opt.rtol * opt.atol_factor * asm.scale
@@ -347,8 +375,8 @@ def _run_scipy(asm: Assembled, opt: ScipyReference) -> tuple[np.ndarray, SolverS
             _rhs.rhs(t, yy, asm.params, asm.table, mid, dy)
             return dy.copy()
 
-        sel = (asm.times >= a) & ((asm.times < b) | (b == asm.bounds[-1]))
-        t_eval = asm.times[sel]
+        sel = (times >= a) & ((times < b) | (b == asm.bounds[-1]))
+        t_eval = times[sel]
         # the segment's end state seeds the next segment: ask for it in the same solve
         with_end = t_eval.size == 0 or t_eval[-1] != b
         if with_end:
@@ -375,7 +403,8 @@ def _check_experiment(experiment: object) -> None:
                         "Experiment commands nothing and has no metrics")
 
 
-def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyReference | None = None) -> Result:
+def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyReference | None = None, *,
+             metric_grid: bool = True) -> Result:
     """Simulate ``actuator`` under ``experiment``, starting from its steady state.
 
     Parameters
@@ -386,11 +415,15 @@ def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyR
         A :class:`~hydroact.experiments.Step`, :class:`~hydroact.experiments.Disturbance`, ...
     solver : Rodas4 or ScipyReference, optional
         Integrator and tolerances; default ``Rodas4()``.
+    metric_grid : bool
+        Also sample the run on its metric grid (:func:`hydroact.metrics.metric_times`),
+        where its metrics are then read (default). ``False`` saves that work for a caller
+        that needs only the time series (a fit); the metrics then read the output grid.
 
     Returns
     -------
     Result
-        States and outputs on the experiment's time grid.
+        States and outputs on the experiment's time grid, and the run on its metric grid.
 
     Raises
     ------
@@ -401,14 +434,13 @@ def simulate(actuator: Actuator, experiment: Experiment, solver: Rodas4 | ScipyR
         raise TypeError(f"actuator must be an Actuator, got {type(actuator).__name__}")
     _check_experiment(experiment)
     solver = _DEFAULT_SOLVER if solver is None else solver
-    asm = assemble(actuator, experiment)
-    if isinstance(solver, Rodas4):
-        states, stats = _run_rodas(asm, solver)
-    elif isinstance(solver, ScipyReference):
-        states, stats = _run_scipy(asm, solver)
-    else:
+    if not isinstance(solver, (Rodas4, ScipyReference)):
         raise TypeError(f"solver must be Rodas4 or ScipyReference, got {type(solver).__name__}")
-    return _result(asm, states, stats, actuator, experiment)
+    asm = assemble(actuator, experiment)
+    grids = _Grids.of(asm, experiment, bool(metric_grid))
+    run = _run_rodas if isinstance(solver, Rodas4) else _run_scipy
+    states, stats = run(asm, solver, grids.times)  # type: ignore[arg-type]
+    return _result(asm, states, stats, actuator, experiment, grids, solver.rtol * solver.atol_factor * asm.scale)
 
 
 @dataclass(frozen=True)
@@ -487,11 +519,12 @@ def _prepare_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
     return _Prepared(list(actuators), experiment, solver, asms, errors, ok, arrays)
 
 
-def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> BatchResult:
+def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results", metric_grid: bool = True) -> BatchResult:
     """The compiled parallel loop over a prepared batch, then the results and metrics (see :func:`simulate_batch`)."""
     import numba
 
     from . import metrics_batch
+    from .metrics import NOISE_FACTOR
 
     nb = len(prep.actuators)
     solver, experiment, errors = prep.solver, prep.experiment, list(prep.errors)
@@ -503,21 +536,25 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> Ba
     ref = prep.asms[ok[0]]
     assert ref is not None
     m = len(ok)
+    grids = _Grids.of(ref, experiment, metric_grid)
     # Rodas5P's runs keep their results and take the metrics from them (the fused loop runs rodas.integrate)
-    plan = None if output == "results" or isinstance(solver, Rodas5P) else metrics_batch.grid_plan(experiment,
-                                                                                                   ref.times)
+    plan = None if output == "results" or isinstance(solver, Rodas5P) else metrics_batch.grid_plan(
+        experiment, grids.metric_times)
     fused = plan is not None
     keep = output != "metrics" or not fused
+    # kept runs integrate to the output and the metric grid, the others to the metric grid alone
+    times = grids.times if keep else grids.metric_times
+    rows = grids.metric if keep else np.arange(times.size)
     # uninitialised on purpose: every row of a successful run is written, and a failed
     # run's rows are never exposed (its result is None); filling 1000 x 1500 x 25 costs 0.4 s
-    y_outs = np.empty((m, ref.times.size, L.N_STATES) if keep else (1, 1, L.N_STATES))
+    y_outs = np.empty((m, times.size, L.N_STATES) if keep else (1, 1, L.N_STATES))
     statuses = np.zeros(m, dtype=np.int64)
     t_lasts = np.zeros(m)
     y_lasts = np.zeros((m, L.N_STATES))
     stats = np.zeros((m, rodas.N_STATS), dtype=np.int64)
     table = np.full((m, metrics_batch.N_COLUMNS), math.nan)
     order = np.random.default_rng(seed).permutation(m).astype(np.int64)
-    common = (arr["ps"], ref.table, arr["y0s"], ref.times, ref.bounds, arr["imps"], arr["n_imp"], arr["exls"],
+    common = (arr["ps"], ref.table, arr["y0s"], times, ref.bounds, arr["imps"], arr["n_imp"], arr["exls"],
               arr["n_exl"], solver.rtol, arr["atols"], arr["scales"], solver.first_step, solver.max_step,
               solver.max_steps, order)
     old_chunk = numba.get_parallel_chunksize()
@@ -527,8 +564,9 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> Ba
         numba.set_parallel_chunksize(1)
         spool = np.array([prep.actuators[i].controller.uses_spool for i in ok], dtype=np.bool_)
         metrics_batch.integrate_and_measure(*common, keep, y_outs, statuses, t_lasts, y_lasts, stats, solver.method,
-                                            metrics_batch.segment_midpoints(ref.times, ref.bounds), spool, plan,
-                                            table)
+                                            grids.metric_times, rows,
+                                            metrics_batch.segment_midpoints(grids.metric_times, ref.bounds), spool,
+                                            plan, NOISE_FACTOR * arr["atols"], table)
     else:
         numba.set_parallel_chunksize(max(1, m // (8 * numba.get_num_threads())))
         if isinstance(solver, Rodas5P):
@@ -543,7 +581,7 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results") -> Ba
                                             _named(y_lasts[r])))
         elif keep:
             results[i] = _result(prep.asms[i], y_outs[r], _solver_stats(stats[r], math.nan),  # type: ignore[arg-type]
-                                 prep.actuators[i], experiment)
+                                 prep.actuators[i], experiment, grids, arr["atols"][r])
     per_run: dict[str, np.ndarray] | None = None
     if output != "results":
         if fused:
@@ -580,7 +618,7 @@ def _python_metrics(results: list[Result | None], errors: list[str | None],
 
 
 def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Rodas4 | None = None,
-                   seed: int = 0, output: str = "results") -> BatchResult:
+                   seed: int = 0, output: str = "results", *, metric_grid: bool = True) -> BatchResult:
     """Simulate many actuators under one experiment, in parallel over all cores.
 
     Runs are shuffled before the parallel loop so that expensive ones (stiff
@@ -601,6 +639,8 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
         What to return: a :class:`Result` per run (default); only the metrics of every
         run (:func:`hydroact.metrics.summary`, computed in compiled code right after each
         run's integration, so no time series is kept); or both.
+    metric_grid : bool
+        As for :func:`simulate`; ``False`` only with ``output="results"``.
 
     Returns
     -------
@@ -608,12 +648,10 @@ def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
     """
     if output not in _OUTPUTS:
         raise ValueError(f"output must be one of {', '.join(_OUTPUTS)}, got {output!r}")
-    return _run_prepared(_prepare_batch(actuators, experiment, solver), seed, output)
-
-
-# read off the output grid (the first sample inside the band): a change of one sample
-# is the grid's resolution, not a solver error
-_GRID_TIMES = ("settling_time",)
+    if not metric_grid and output != "results":
+        raise ValueError(f"metric_grid=False keeps no metric grid to measure on: output must be 'results', got "
+                         f"{output!r}")
+    return _run_prepared(_prepare_batch(actuators, experiment, solver), seed, output, bool(metric_grid))
 
 
 def metric_changes(metrics: dict[str, float], reference: dict[str, float], result: Result) -> dict[str, float]:
@@ -622,10 +660,10 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
     Each change is ``|m - m_ref| / scale`` with a scale that makes it meaningful for
     values near zero: the overshoot (in %) relative to at least 1 %, the steady-state
     error relative to the commanded change, every energy relative to the largest
-    energy of the run; all others relative to themselves. The settling time is read
-    off the output grid and changes by whole samples: one sample is discounted. The
-    time of the peak is ill-conditioned where the peak is flat (no overshoot: any
-    time on the plateau is "the peak"), so its change is measured by what matters,
+    energy of the run; all others relative to themselves (the settling time is
+    interpolated where the response enters its band, so it needs no allowance for
+    the grid). The time of the peak is ill-conditioned where the peak is flat (a
+    barely passed command: any time on the plateau is "the peak"), so its change is measured by what matters,
     how far below the reference peak the reference response is at the other peak
     time, relative to the commanded change. A metric that is ``nan`` in both agrees
     (0), in one only differs (``inf``).
@@ -635,7 +673,7 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
     metrics, reference : dict
         Metrics of the same experiment (:meth:`Result.metrics`), the second the reference.
     result : Result
-        The run of ``reference`` (its experiment gives the sample time and amplitude).
+        The run of ``reference`` (its experiment gives the amplitude).
 
     Returns
     -------
@@ -653,12 +691,13 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
             continue
         diff = abs(val - ref)
         scale = abs(ref)
-        if name in _GRID_TIMES:
-            diff = max(0.0, diff - exp.sample_time * (1.0 + 1e-9))
-        elif name == "peak_time" and amplitude > 0.0:
+        if name == "peak_time" and amplitude > 0.0:
+            from .metrics import on_metric_grid
+
             t0 = float(getattr(exp, "start_time", 0.0))
-            x = result["x"]
-            diff = abs(float(np.interp(t0 + ref, result.t, x) - np.interp(t0 + val, result.t, x)))
+            grid = on_metric_grid(result)
+            x = grid["x"]
+            diff = abs(float(np.interp(t0 + ref, grid.t, x) - np.interp(t0 + val, grid.t, x)))
             scale = amplitude
         elif name == "overshoot":
             scale = max(scale, 1.0)

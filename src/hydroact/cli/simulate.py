@@ -62,7 +62,7 @@ METRIC_UNITS = {
     "energy_throttle_s2": "J", "energy_throttle_r2": "J", "energy_throttle_total": "J",
     "accumulator_travel_1": "m", "accumulator_travel_2": "m", "accumulator_travel_fraction_1": "1",
     "accumulator_travel_fraction_2": "1", "accumulator_stop_time_1": "s", "accumulator_stop_time_2": "s",
-    "piston_stop_time": "s", "min_pressure_1": "Pa", "min_pressure_2": "Pa", "cavitation_time": "s", "settled": "1",
+    "piston_stop_time": "s", "min_pressure_1": "Pa", "min_pressure_2": "Pa", "cavitation_time": "s", "settled": "",
 }
 
 _EXPERIMENT_CHOICES = ("step", "disturbance", "square")
@@ -153,6 +153,8 @@ def metrics_table(metrics: dict[str, float]) -> str:
         if key == "settled":
             rows.append(("at rest at the end", _yes_no(value), ""))
             continue
+        if key == "peak_time" and not metrics.get("overshoot", 0.0) > 0.0:
+            continue  # no overshoot: no peak to time
         label, unit, factor = _METRIC_DISPLAY.get(key) or _guess_display(key)
         if unit == "N" and isinstance(value, float) and abs(value) >= 1e3:
             unit, factor = "kN", 1e-3
@@ -185,8 +187,15 @@ def _si_unit(key: str) -> str:
     return {"MPa": "Pa", "ms": "s"}.get(unit, unit)
 
 
-def _jsonable(metrics: dict[str, float]) -> dict[str, float | None]:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else float(v)) for k, v in metrics.items()}
+def _jsonable(values: dict[str, float], flags: tuple[str, ...] = ()) -> dict[str, float | bool | None]:
+    """Numbers for JSON: non-finite ones as null, the keys in ``flags`` (yes/no metrics) as booleans."""
+    out: dict[str, float | bool | None] = {}
+    for k, v in values.items():
+        if isinstance(v, float) and not math.isfinite(v):
+            out[k] = None
+        else:
+            out[k] = bool(v) if k in flags else float(v)
+    return out
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -220,17 +229,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise UserError(f"{cfg.actuator.name!r}, {args.experiment} experiment: {exc}") from None
     metrics = result.metrics()
     warnings = run_warnings(metrics, cfg.actuator)
+    from ..metrics import settling
+
+    # which signal is not at rest and what was seen ("" when at rest)
+    unsettled = settling(result).reason if metrics.get("settled") == 0.0 else ""
     report: dict[str, Any] = {
         "preset": preset,
         "config": config,
         "actuator": cfg.actuator.name,
         "experiment": args.experiment,
         "overrides": list(args.overrides),
-        "metrics": _jsonable(metrics),
+        "metrics": _jsonable(metrics, flags=("settled",)),
         "units": {k: _si_unit(k) for k in metrics},
         "rtol": solver.rtol,
         "solver": type(solver).__name__,
         "warnings": warnings,
+        "unsettled_reason": unsettled,
     }
     if conv is not None:
         report["convergence"] = {"reference_rtol": conv.reference_rtol, "max_change": conv.max_change,
@@ -253,6 +267,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     label = preset if preset is not None else config
     print(f"{cfg.actuator.name} ({label}), {args.experiment} experiment, {exp.duration * 1e3:g} ms simulated")
     print(metrics_table(metrics))
+    if unsettled:
+        print(f"not at rest: {unsettled}")
     for w in warnings:
         print(f"warning: {w['message']}")
     if conv is not None:

@@ -534,7 +534,8 @@ def validate(result: FitResult, sets: list[FitSet], like: int | None = None,
     lags = [ps.lags | fitted_lags for ps in prepared]
     for ps, lag in zip(prepared, lags):
         try:
-            res = simulate(ps.configured(set_values(ps.actuator, values), lag), ps.experiment, options.solver)
+            res = simulate(ps.configured(set_values(ps.actuator, values), lag), ps.experiment, options.solver,
+                           metric_grid=False)
         except RunError as exc:
             raise FitError(f"validation on {ps.label}: {exc}") from None
         sim = ps.simulated(res, lag)

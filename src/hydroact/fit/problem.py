@@ -407,7 +407,8 @@ class Problem:
         z : ndarray
             Internal coordinates.
         """
-        return [simulate(self.actuator(z, s), ps.experiment, self.solver) for s, ps in enumerate(self.sets)]
+        return [simulate(self.actuator(z, s), ps.experiment, self.solver, metric_grid=False)
+                for s, ps in enumerate(self.sets)]
 
     def residuals(self, z: np.ndarray) -> np.ndarray:
         """Weighted residuals at ``z``; all NaN where a simulation failed (the optimiser backs off).
@@ -450,11 +451,11 @@ class Problem:
     def _runs(self, acts: list[Actuator], s: int) -> list[Result | None]:
         exp = self.sets[s].experiment
         if self.jacobian_mode == "batch" and len(acts) > 1:
-            return simulate_batch(acts, exp, self.solver).results
+            return simulate_batch(acts, exp, self.solver, metric_grid=False).results
         out: list[Result | None] = []
         for a in acts:
             try:
-                out.append(simulate(a, exp, self.solver))
+                out.append(simulate(a, exp, self.solver, metric_grid=False))
             except RunError:
                 out.append(None)
         return out
@@ -498,7 +499,7 @@ class Problem:
                     h = -h
                     zi[i] += h
                     try:
-                        res = simulate(self.actuator(zi, s), ps.experiment, self.solver)
+                        res = simulate(self.actuator(zi, s), ps.experiment, self.solver, metric_grid=False)
                     except RunError as exc:
                         raise FitError(f"{self.names[i]}: the simulation fails on both sides of "
                                        f"{self.values(z)[i]:.6g} ({exc})") from None
