@@ -209,7 +209,8 @@ def test_api_misuse_raises_a_clear_error() -> None:
     with pytest.raises(TypeError, match="base class Experiment commands nothing"):
         h.simulate_batch([h.Actuator()], Experiment())
     m = h.simulate(h.Actuator(), h.Step()).metrics()  # a real experiment: every metric measured
-    assert all(math.isfinite(v) for v in m.values())
+    assert all(math.isfinite(v) for k, v in m.items() if k != "peak_time")  # no overshoot, no peak time
+    assert math.isfinite(m["peak_time"]) == (m["overshoot"] > 0.0)
 
 
 # ----------------------------------------------------------------------------- 6. bounded, and saying what is true

@@ -62,8 +62,8 @@ SETTLING_WINDOW = 0.25
 #: solution and the oil loses its stiffness. It is a physical level, far above the model's smooth cavitation
 #: floor (``fluid.cavitation_width``, 10 kPa by default), so the verdict does not hang on that width.
 CAVITATION_MARGIN = 1.0e5
-#: An oscillation whose largest swing in the final window is at least this share of its largest swing in the
-#: window before does not die out: sustained (about 1) or growing (> 1) [-].
+#: An oscillation whose largest swing in the final window is at least this share of the signal's peak-to-peak
+#: in the window before does not die out: sustained (about 1) or growing (> 1) [-].
 SETTLING_DECAY = 0.9
 #: Swings up to this many times a signal's absolute solver tolerance are numerical noise, not oscillation [-].
 NOISE_FACTOR = 100.0
@@ -418,7 +418,7 @@ def settling(result: Signals, band: float = SETTLING_BAND, window: float = SETTL
     2. No oscillation that does not die out, however small: a signal that reverses three or
        more times in W2 by more than its noise floor (:data:`NOISE_FACTOR` times its
        absolute solver tolerance, :func:`noise_floors`), with a largest swing there of at
-       least :data:`SETTLING_DECAY` times its largest swing in W1, is a sustained or growing
+       least :data:`SETTLING_DECAY` times its peak-to-peak in W1, is a sustained or growing
        oscillation (a limit cycle still building up inside the band is caught here). A
        monotone drift has no reversals; a decaying ring-down loses more than 10 % per window.
 
@@ -503,7 +503,7 @@ def _settling_arrays(result: Signals, band: float, window: float) -> tuple[np.nd
             if len(ext) < 3:
                 continue
             a2 = _swing(ext)
-            a1 = _swing(_extrema(y1[r], float(floor[r]))) if y1.shape[1] else 0.0
+            a1 = float(np.ptp(y1[r])) if y1.shape[1] else 0.0  # all W1's motion: a transient there is no growth
             if a2 >= SETTLING_DECAY * a1:
                 oscillating[r] = True
                 # the words for the ratio: within 5 % either way the swing holds (a limit cycle)

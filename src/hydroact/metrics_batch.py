@@ -267,7 +267,7 @@ def _unsettled(y, c, g, lim, floor):
     if count < 3:
         return False
     prior0 = int(g[_G_PRIOR0])
-    a1 = _turning(y, c, prior0, tail0, floor)[1] if tail0 > prior0 else 0.0
+    a1 = _ptp(y, c, prior0, tail0) if tail0 > prior0 else 0.0
     return a2 >= g[_G_DECAY] * a1
 
 

@@ -658,7 +658,8 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
     """Relative change of each metric from its reference value.
 
     Each change is ``|m - m_ref| / scale`` with a scale that makes it meaningful for
-    values near zero: the overshoot (in %) relative to at least 1 %, the steady-state
+    values near zero: the overshoot (in %) relative to at least 1 %, a lowest pressure
+    relative to at least :data:`hydroact.metrics.CAVITATION_MARGIN`, the steady-state
     error relative to the commanded change, every energy relative to the largest
     energy of the run; all others relative to themselves (the settling time is
     interpolated where the response enters its band, so it needs no allowance for
@@ -701,6 +702,10 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
             scale = amplitude
         elif name == "overshoot":
             scale = max(scale, 1.0)
+        elif name.startswith("min_pressure"):  # near the vapour pressure: against the cavitation margin
+            from .metrics import CAVITATION_MARGIN
+
+            scale = max(scale, CAVITATION_MARGIN)
         elif name == "steady_state_error" and amplitude > 0.0:
             scale = amplitude
         elif name.startswith("energy_"):
