@@ -152,7 +152,8 @@ priority or the softest when compliance has priority. <code>design_compliance</c
 brackets every end of every feasible interval to {100 * RESOLUTION:.2g} % between a simulated feasible stiffness
 and an infeasible one, and takes the optimum from those ends, so it is itself simulated. Besides the two limits a
 design must meet: {limits}, and come to rest (in the last quarter of both experiments nothing may still move by
-more than 2 % of its range, and the closed loop must be stable at rest). The optimum is simulated again at
+more than 2 % of its range, no oscillation may keep up against the quarter before, and the closed loop must be
+stable at rest without dry friction). The optimum is simulated again at
 ±{100 * PERTURBATION:.0f} % stiffness; a metric moving by more than {100 * CLIFF_CHANGE:.0f} % or a constraint
 failing there marks it as a cliff. The requirements are stated relative to the rigid actuator of this preset;
 the second is deliberately tight. The shaded bands in the figure are the feasible set of the first requirement,
