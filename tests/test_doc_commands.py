@@ -114,9 +114,10 @@ def _skip_reason(command: str) -> str | None:
 def test_command_runs_as_shown(page: Path, line: int, command: str, page_dirs: dict[str, Path],
                                monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     reason = _skip_reason(command)
+    if reason is not None:
+        pytest.skip(reason)
     argv = _argv(command)
-    if reason is not None or argv is None:
-        pytest.skip(reason or f"not a hydroact command, and not in SKIPPED: {command!r}")
+    assert argv is not None, f"{page.name}:{line}: not a hydroact command, and not in SKIPPED with a reason: {command!r}"
     monkeypatch.chdir(page_dirs[page.name])
     dry = DRY.get(argv[0]) if argv and argv[0] in DRY else None
     if dry is not None:

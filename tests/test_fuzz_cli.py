@@ -94,10 +94,7 @@ def _hung(signum: int, frame: object) -> None:
     raise TimeoutError(f"no answer within {HANG_S} s")
 
 
-@settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
-          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
-@given(args=_command())
-def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixture[str], _compiled: None) -> None:
+def _run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
     old = signal.signal(signal.SIGALRM, _hung)
     signal.alarm(HANG_S)
     try:
@@ -109,6 +106,14 @@ def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixtu
         signal.alarm(0)
         signal.signal(signal.SIGALRM, old)
     out, err = capsys.readouterr()
+    return code, out, err
+
+
+@settings(max_examples=EXAMPLES, derandomize=True, deadline=None, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(args=_command())
+def test_cli_contract_under_fuzzing(args: list[str], capsys: pytest.CaptureFixture[str], _compiled: None) -> None:
+    code, out, err = _run(args, capsys)
     assert "Traceback" not in err, (args, err)
     if code == 0:
         notes = ("warning: ", "compiling the model")
@@ -247,21 +252,6 @@ def test_fitting_mutated_data_keeps_the_contract(files: tuple[str, bytes | None]
 
 
 # ----------------------------------------------------------------------------- commands and their references
-
-def _run(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    old = signal.signal(signal.SIGALRM, _hung)
-    signal.alarm(HANG_S)
-    try:
-        try:
-            code = main(args)
-        except SystemExit as exc:
-            code = int(exc.code or 0)
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-    out, err = capsys.readouterr()
-    return code, out, err
-
 
 _OTHER_TABLES = st.builds(lambda t, a: f"experiment.{t}.amplitude={a}", st.sampled_from(["square"]),
                           st.sampled_from(["60 mm", "-60 mm", "50.1 mm", "1 m"]))  # beyond the 50 mm end

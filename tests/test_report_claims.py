@@ -97,12 +97,16 @@ def trend_check(column: str, scale: float):
     return check
 
 
-def levels_off(rep: Report, claim: dict) -> None:
+def _levels_off_at(rep: Report, claim: dict) -> float:
+    """The first stiffness from which the rise time stays within 10 % of its change of its stiffest value."""
     rows = rows_of_trend(rep, {"key": "_judged" if claim["data"]["judged"] else ""})
     k, y = rows.stiffness.to_numpy(), rows.rise_time.to_numpy()
     within = np.abs(y - y[-1]) <= 0.1 * abs(y[0] - y[-1])
-    first = next(i for i in range(y.size) if within[i:].all())
-    assert near(k[first], nums(claim["text"])[0], 3), claim["text"]
+    return float(k[next(i for i in range(y.size) if within[i:].all())])
+
+
+def levels_off(rep: Report, claim: dict) -> None:
+    assert near(_levels_off_at(rep, claim), nums(claim["text"])[0], 3), claim["text"]
 
 
 def knee_cause(rep: Report, claim: dict) -> None:
@@ -110,10 +114,7 @@ def knee_cause(rep: Report, claim: dict) -> None:
     dp = (act.load.stiffness * abs(step.amplitude) + abs(act.piston.external_force)) / act.piston.area_1
     k_charge = act.accumulator_1.area ** 2 * dp / (0.1 * act.piston.area_1 * abs(step.amplitude))
     assert near(k_charge, float(re.search(r"at k ≈ " + NUM, claim["text"]).group(1)), 2)
-    g = rows_of_trend(rep, {"key": "_judged" if claim["data"]["judged"] else ""})
-    k, y = g.stiffness.to_numpy(), g.rise_time.to_numpy()
-    within = np.abs(y - y[-1]) <= 0.1 * abs(y[0] - y[-1])
-    k90 = k[next(i for i in range(y.size) if within[i:].all())]
+    k90 = _levels_off_at(rep, claim)
     assert 1 / 3 <= k90 / k_charge <= 3, (k90, k_charge)
 
 

@@ -89,12 +89,6 @@ def friction_report(model: Any) -> dict[str, Any] | None:
     return friction_verdict(model).to_json()
 
 
-def _unstable_poles(ev: Any) -> list[dict[str, float]]:
-    from ..linear.stability import unstable_poles
-
-    return unstable_poles(ev)
-
-
 def linear_report(model: Any) -> dict[str, Any]:
     """The JSON-ready summary of a linear model (SI units: rad/s, deg, N/m, m^2/s, ...).
 
@@ -118,6 +112,7 @@ def linear_report(model: Any) -> dict[str, Any]:
     import numpy as np
 
     from ..linear import frequency_analysis, modes, valve_coefficients
+    from ..linear.stability import unstable_poles
 
     op = model.point
     outs = op.outputs()
@@ -144,7 +139,7 @@ def linear_report(model: Any) -> dict[str, Any]:
                    "damping_ratio": m.damping_ratio, "mode": m.label} for m in modes(model)],
         "frequency": freq,
         "valve": {"kq": vc.kq, "kc": vc.kc, "kp": _finite(vc.kp)},
-        "stability": {"stable": bool(mr < 0.0), "max_real_part": mr, "unstable_poles": _unstable_poles(ev)},
+        "stability": {"stable": bool(mr < 0.0), "max_real_part": mr, "unstable_poles": unstable_poles(ev)},
         "friction": friction_report(model),
     })
     return rep
