@@ -21,14 +21,21 @@ from .jitcache import ensure_consistent
 ensure_consistent()
 
 __all__ = [
-    "orifice_flow",
-    "spool_edge_areas",
+    "accumulator_force",
+    "air_volume_ratio",
     "cavitation_factor",
     "chamber_pressure_rate",
-    "accumulator_force",
-    "friction_force",
+    "dead_band",
+    "effective_bulk_modulus",
     "end_stop_force",
+    "friction_force",
+    "gas_pressure",
+    "gas_temperature_rate",
+    "orifice_flow",
+    "play_engagement",
+    "relief_opening_rate",
     "smooth_sign",
+    "spool_edge_areas",
 ]
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
@@ -330,4 +337,239 @@ def end_stop_force(
         return -max(stiffness * (x - x_max) + damping * v, 0.0)
     if x < x_min:
         return max(stiffness * (x_min - x) - damping * v, 0.0)
+    return 0.0
+
+
+# --------------------------------------------------------------------------- real hardware
+# (docs/components.md: the gas accumulator, relief valves, lines, valve imperfections and the
+# effective bulk modulus of oil with entrained air)
+
+
+@njit(**_JIT)
+def air_volume_ratio(p: float, air_fraction: float, n: float, p_ambient: float) -> float:
+    """Free-air volume over liquid volume at pressure ``p``: ``x/(1-x) (p_a/p)^(1/n)``.
+
+    Parameters
+    ----------
+    p : float
+        Absolute pressure [Pa], > 0.
+    air_fraction : float
+        Volume fraction ``x`` of free air at ``p_ambient`` [-], 0 <= x < 1.
+    n : float
+        Polytropic exponent of the air [-], 1 (isothermal) .. 1.4 (adiabatic).
+    p_ambient : float
+        Pressure at which ``air_fraction`` is given [Pa].
+
+    Returns
+    -------
+    float
+        Volume ratio [-].
+    """
+    return air_fraction / (1.0 - air_fraction) * (p_ambient / p) ** (1.0 / n)
+
+
+@njit(**_JIT)
+def effective_bulk_modulus(p: float, beta: float, air_fraction: float, n: float, p_ambient: float,
+                           p_floor: float) -> float:
+    """Bulk modulus of oil with entrained free air (Merritt 1967, sec. 2.5).
+
+    A liquid volume ``V_l`` of modulus ``beta`` with free air ``V_a`` compressed
+    polytropically, ``V_a ~ p^(-1/n)``, has ``-V dp/dV = (V_l + V_a) / (V_l/beta + V_a/(n p))``::
+
+        r = x/(1-x) (p_a/p)^(1/n),     beta_e = beta (1 + r) / (1 + r beta / (n p))
+
+    It equals ``beta`` without air and falls steeply at low pressure (1 % of air at
+    ambient pressure, n = 1.4, in a 1.2 GPa oil: 0.45 GPa at 1 MPa, 1.18 GPa at 16 MPa).
+
+    Parameters
+    ----------
+    p : float
+        Absolute pressure [Pa]; read as at least ``p_floor``.
+    beta : float
+        Bulk modulus of the air-free liquid [Pa].
+    air_fraction : float
+        Volume fraction of free air at ``p_ambient`` [-], 0 <= x < 1.
+    n : float
+        Polytropic exponent of the air [-].
+    p_ambient : float
+        Reference pressure of ``air_fraction`` [Pa].
+    p_floor : float
+        Lowest pressure the law is evaluated at [Pa] (the vapour pressure), > 0.
+
+    Returns
+    -------
+    float
+        Effective bulk modulus [Pa].
+
+    Examples
+    --------
+    >>> round(effective_bulk_modulus(16e6, 1.2e9, 0.01, 1.4, 101325.0, 3e3) / 1e9, 2)
+    1.18
+    """
+    if air_fraction <= 0.0:
+        return beta
+    pe = max(p, p_floor)
+    r = air_volume_ratio(pe, air_fraction, n, p_ambient)
+    return beta * (1.0 + r) / (1.0 + r * beta / (n * pe))
+
+
+@njit(**_JIT)
+def gas_pressure(fluid_volume: float, gas_volume: float, precharge: float, n: float, theta: float,
+                 thermal: bool) -> float:
+    """Gas pressure of a gas-charged accumulator holding ``fluid_volume`` of liquid.
+
+    Polytropic: ``p0 (V0 / (V0 - Vf))^n``; with the thermal model (a gas temperature
+    state ``theta = T / T_wall``): the ideal gas law ``p0 (V0 / (V0 - Vf)) theta``.
+
+    Parameters
+    ----------
+    fluid_volume : float
+        Liquid in the accumulator [m^3] (0 at precharge).
+    gas_volume : float
+        Gas volume at precharge ``V0`` [m^3].
+    precharge : float
+        Precharge pressure ``p0`` [Pa] (absolute).
+    n : float
+        Polytropic exponent [-] (unused with the thermal model).
+    theta : float
+        Gas temperature over the wall temperature [-] (thermal model only).
+    thermal : bool
+        Whether the thermal model is used.
+
+    Returns
+    -------
+    float
+        Gas pressure [Pa] (absolute).
+    """
+    ratio = gas_volume / (gas_volume - fluid_volume)
+    if thermal:
+        return precharge * ratio * theta
+    return precharge * ratio ** n
+
+
+@njit(**_JIT)
+def gas_temperature_rate(theta: float, inflow: float, gas_volume_now: float, gamma: float, tau: float) -> float:
+    """Rate of the gas temperature ratio ``theta`` of the thermal-time-constant model.
+
+    Energy balance of an ideal gas exchanging heat with a wall at ``T_wall``
+    (Pourmovahed & Otis 1990): ``dtheta/dt = (1 - theta)/tau - (gamma - 1) theta (dVg/dt)/Vg``,
+    with ``dVg/dt = -inflow``. Fast motions are adiabatic, slow ones isothermal.
+
+    Parameters
+    ----------
+    theta : float
+        T / T_wall [-].
+    inflow : float
+        Liquid inflow into the accumulator [m^3/s] (compresses the gas).
+    gas_volume_now : float
+        Present gas volume [m^3], > 0.
+    gamma : float
+        Heat capacity ratio of the gas [-] (1.4 for nitrogen).
+    tau : float
+        Thermal time constant [s], > 0.
+
+    Returns
+    -------
+    float
+        d theta / dt [1/s].
+    """
+    return (1.0 - theta) / tau + (gamma - 1.0) * theta * inflow / gas_volume_now
+
+
+@njit(**_JIT)
+def relief_opening_rate(p: float, s: float, cracking: float, full_flow: float, hysteresis: float,
+                        tau: float) -> float:
+    """Opening rate of a relief valve: a first-order lag with a play of ``hysteresis``.
+
+    The valve opens along ``s_up = clip((p - p_c)/(p_f - p_c), 0, 1)`` as pressure rises
+    and closes along ``s_dn`` (the same line ``hysteresis`` lower) as it falls; between
+    the two the poppet stays put::
+
+        ds/dt = (max(s_up - s, 0) + min(s_dn - s, 0)) / tau
+
+    The rate is continuous in ``p`` and ``s`` (no chattering at the cracking pressure).
+
+    Parameters
+    ----------
+    p : float
+        Pressure at the valve inlet [Pa].
+    s : float
+        Opening [-], 0 closed .. 1 at full flow.
+    cracking : float
+        Cracking pressure ``p_c`` [Pa].
+    full_flow : float
+        Pressure of full opening ``p_f`` [Pa], > ``p_c``.
+    hysteresis : float
+        Pressure band between opening and closing [Pa], >= 0.
+    tau : float
+        Time constant of the opening [s], > 0.
+
+    Returns
+    -------
+    float
+        ds/dt [1/s].
+    """
+    span = full_flow - cracking
+    s_up = min(max((p - cracking) / span, 0.0), 1.0)
+    s_dn = min(max((p - cracking + hysteresis) / span, 0.0), 1.0)
+    return (max(s_up - s, 0.0) + min(s_dn - s, 0.0)) / tau
+
+
+@njit(**_JIT)
+def dead_band(u: float, width: float) -> float:
+    """Valve command after a dead band of full ``width`` (fractions of the full command).
+
+    Zero for ``|u| <= width/2``; beyond it the command is shifted and rescaled so
+    that a full command still opens fully: ``sign(u) (|u| - w/2) / (1 - w/2)``.
+
+    Parameters
+    ----------
+    u : float
+        Normalised command [-], -1 .. 1.
+    width : float
+        Full width of the dead band [-], 0 <= width < 1.
+
+    Returns
+    -------
+    float
+        Command after the dead band [-].
+    """
+    half = 0.5 * width
+    if u > half:
+        return (u - half) / (1.0 - half)
+    if u < -half:
+        return (u + half) / (1.0 - half)
+    return 0.0
+
+
+@njit(**_JIT)
+def play_engagement(gap: float, rate: float, width: float) -> float:
+    """How far a play operator of full ``width`` is engaged: 0 (free) .. 1 (dragging its output).
+
+    A play (backlash) element's output ``y`` follows its input ``u`` only once ``u``
+    has moved ``width/2`` away from it, in the direction of motion. As an ODE,
+    ``dy/dt = engagement * du/dt``; the engagement ramps over the last 1 % of the
+    half-band (``eps = width/100``) so that the rate is continuous (no chattering) and
+    the loop it draws is ``width`` wide to within ``eps``.
+
+    Parameters
+    ----------
+    gap : float
+        ``u - y`` [any unit].
+    rate : float
+        ``du/dt`` [unit/s].
+    width : float
+        Full width of the play [same unit], > 0.
+
+    Returns
+    -------
+    float
+        Engagement in [0, 1] [-].
+    """
+    eps = 0.01 * width
+    edge = 0.5 * width - eps
+    if rate > 0.0:
+        return min(max((gap - edge) / eps, 0.0), 1.0)
+    if rate < 0.0:
+        return min(max((-gap - edge) / eps, 0.0), 1.0)
     return 0.0

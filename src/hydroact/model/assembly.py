@@ -15,31 +15,15 @@ import numpy as np
 
 from .. import aot
 from ..actuator import Actuator
-from ..components import Accumulator
 from ..errors import SteadyStateError
 from ..experiments import Experiment
+from . import blocks
 from . import layout as L
 from .equilibrium import RestState, given_state, rest_state
 
-__all__ = ["Assembled", "assemble", "pack", "SteadyStateError"]
+__all__ = ["Assembled", "SteadyStateError", "assemble", "pack"]
 
 _laws = aot.lazy("model.control_laws")  # its constants without numba when the ahead-of-time core runs
-
-
-def _pack_accumulator(p: np.ndarray, k: int, acc: Accumulator | None) -> None:
-    if acc is None:
-        p[k:k + 10] = [0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -np.inf, np.inf, 0.0, 0.0]
-        return
-    p[k + L.A_PRESENT] = 1.0
-    p[k + L.A_AREA] = acc.area
-    p[k + L.A_MASS] = acc.mass
-    p[k + L.A_DAMP] = acc.damping
-    p[k + L.A_STIFF] = acc.stiffness
-    p[k + L.A_PRE] = acc.preload
-    p[k + L.A_MIN] = -np.inf if acc.travel_min is None else acc.travel_min
-    p[k + L.A_MAX] = np.inf if acc.travel_max is None else acc.travel_max
-    p[k + L.A_KSTOP] = acc.end_stop_stiffness
-    p[k + L.A_BSTOP] = acc.end_stop_damping
 
 
 def pack(act: Actuator, exp: Experiment | None = None) -> np.ndarray:
@@ -55,9 +39,11 @@ def pack(act: Actuator, exp: Experiment | None = None) -> np.ndarray:
     Returns
     -------
     ndarray
-        Vector of length :data:`hydroact.model.layout.N_PARAMS`.
+        The core vector (:data:`hydroact.model.layout.N_PARAMS` long), then the blocks of the
+        optional parts the actuator uses (:func:`hydroact.model.blocks.build`).
     """
-    p = np.zeros(L.N_PARAMS)
+    lay = layout_of(act)
+    p = np.zeros(L.N_PARAMS + lay.tail.size)
     f, s, pi = act.fluid, act.supply, act.piston
     p[L.K_PROBLEM] = 0.0
     p[L.K_RHO], p[L.K_BETA], p[L.K_PAMB] = f.density, f.bulk_modulus, f.ambient_pressure
@@ -71,8 +57,6 @@ def pack(act: Actuator, exp: Experiment | None = None) -> np.ndarray:
     p[L.K_V01], p[L.K_V02] = act.chamber_1.dead_volume, act.chamber_2.dead_volume
     p[L.K_CF1] = act.chamber_1.capacitance or 0.0
     p[L.K_CF2] = act.chamber_2.capacitance or 0.0
-    _pack_accumulator(p, L.K_ACC1, act.accumulator_1)
-    _pack_accumulator(p, L.K_ACC2, act.accumulator_2)
     v, sp = act.valves, act.spool
     p[L.K_CD], p[L.K_PLAM], p[L.K_ALEAK] = v.discharge_coefficient, v.laminar_pressure, v.leakage_area
     p[L.K_W1] = sp.area_gradient
@@ -86,12 +70,18 @@ def pack(act: Actuator, exp: Experiment | None = None) -> np.ndarray:
     p[L.K_ML], p[L.K_BL], p[L.K_KL] = act.load.mass, act.load.damping, act.load.stiffness
     p[L.K_CTRL_KIND] = act.controller.kind
     p[L.K_CTRL:L.K_CTRL + 16] = act.controller.pack()
+    for k, v in lay.slots.items():
+        p[k] = v
+    p[L.N_PARAMS:] = lay.tail
     if exp is not None and exp.prescribed_motion:
         p[L.K_PRESCRIBED] = 1.0
         p[L.K_DIST_T0] = exp.start_time  # type: ignore[attr-defined]
         p[L.K_DIST_T] = exp.pulse_duration  # type: ignore[attr-defined]
         p[L.K_DIST_V] = exp.peak_velocity  # type: ignore[attr-defined]
     return p
+
+
+layout_of = blocks.layout_of
 
 
 def implicit_states(act: Actuator) -> np.ndarray:
@@ -112,6 +102,8 @@ def implicit_states(act: Actuator) -> np.ndarray:
         idx += [L.UD0 + i for i in range(nch)]
     if act.controller.ki > 0.0:
         idx.append(L.Z)
+    lay = layout_of(act)
+    idx += lay.indices("synced") + lay.indices("implicit")
     idx += [L.X, L.V, L.P1, L.P2]
     return np.array(idx, dtype=np.int64)
 
@@ -122,7 +114,7 @@ def explicit_states(act: Actuator) -> np.ndarray:
     Every state in neither this set nor :func:`implicit_states` is unused by the
     configuration and stays constant.
     """
-    idx = list(range(L.N_DYNAMIC, L.N_STATES))
+    idx = list(range(L.N_DYNAMIC, L.N_STATES)) + layout_of(act).indices("quadrature")
     if act.controller.ki <= 0.0:
         idx.insert(0, L.Z)
     return np.array(idx, dtype=np.int64)
@@ -130,7 +122,9 @@ def explicit_states(act: Actuator) -> np.ndarray:
 
 def state_scales(act: Actuator) -> np.ndarray:
     """Typical magnitude of each state: sets finite-difference steps and absolute tolerances."""
-    sc = np.ones(L.N_STATES)
+    lay = layout_of(act)
+    sc = np.ones(lay.n_states)
+    sc[L.N_STATES:] = [spec.scale for spec in lay.extra]
     sc[L.X] = 0.01
     sc[L.V] = 0.1
     sc[L.P1] = sc[L.P2] = 1e6
@@ -139,6 +133,10 @@ def state_scales(act: Actuator) -> np.ndarray:
     ps = max(act.supply.supply_pressure_1, act.supply.supply_pressure_2) - act.fluid.ambient_pressure
     for acc, ix, iv in ((act.accumulator_1, L.XA1, L.VA1), (act.accumulator_2, L.XA2, L.VA2)):
         if acc is None:
+            continue
+        if blocks.is_gas(acc):  # its fluid volume and inflow
+            sc[ix] = blocks.gas_max_volume(acc)
+            sc[iv] = blocks.full_flow(act)
             continue
         xs = ps * acc.area / acc.stiffness
         sc[ix] = xs
@@ -151,7 +149,7 @@ def state_scales(act: Actuator) -> np.ndarray:
     sc[L.UD0:L.UD0 + 4] = u * 1e3
     sc[L.Z] = 1e-3
     sc[L.VOL_IN1:L.VOL_LEAK + 1] = 1e-6
-    sc[L.E_SUPPLY:] = 1.0
+    sc[L.E_SUPPLY:L.N_STATES] = 1.0
     return sc
 
 
@@ -174,7 +172,7 @@ class Assembled:
 #: experiment reuses the first one's search. Least recently used entries go first.
 _REST_CACHE: OrderedDict[bytes, RestState | SteadyStateError] = OrderedDict()
 #: What assembly derives from an actuator alone, for the actuators assembled last (by identity).
-_PARTS_CACHE: OrderedDict[int, "_Parts"] = OrderedDict()
+_PARTS_CACHE: OrderedDict[int, _Parts] = OrderedDict()
 _CACHE_SIZE = 2048
 _LOCK = threading.Lock()
 

@@ -12,7 +12,8 @@ import math
 
 from numba import njit
 
-from .layout import K_A1, K_A2, K_AMAX0, K_CTRL, K_PR1, K_PR2, K_PS1, K_PS2, K_XSMAX
+from ..physics import dead_band
+from .layout import K_A1, K_A2, K_AMAX0, K_CTRL, K_DEAD_BAND, K_PR1, K_PR2, K_PS1, K_PS2, K_XSMAX
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
@@ -104,15 +105,17 @@ def control_law(kind, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p):
     """Commands for controller ``kind``: ``(u, dz/dt, c_s1, c_r1, c_s2, c_r2)``.
 
     Channel commands are the spool position [m] (the same for all four channels)
-    under fixed-area control, and the four areas [m^2] under independent control.
+    under fixed-area control, and the four areas [m^2] under independent control; a
+    valve dead band (:func:`hydroact.physics.dead_band`) acts between ``u`` and them.
     """
     e = x_d - x
     p_load = f_hyd / p[K_A1]
     u, dz = feedback(p, K_CTRL, e, z, v, f_d - f_load, p_load)
+    ud = dead_band(u, p[K_DEAD_BAND]) if p[K_DEAD_BAND] > 0.0 else u  # the valve's, after the law
     if kind == KIND_FIXED_AREA:
-        xs = u * p[K_XSMAX]
+        xs = ud * p[K_XSMAX]
         return u, dz, xs, xs, xs, xs
     if kind == KIND_INDEPENDENT_AREA:
-        c0, c1, c2, c3 = independent_areas(u, p1, p2, p)
+        c0, c1, c2, c3 = independent_areas(ud, p1, p2, p)
         return u, dz, c0, c1, c2, c3
     return u, dz, math.nan, math.nan, math.nan, math.nan  # unknown controller: fail loudly

@@ -14,17 +14,80 @@ import math
 
 from numba import njit
 
-from ..physics import cavitation_factor, orifice_flow
+from ..physics import cavitation_factor, dead_band, orifice_flow
 from .control_laws import KIND_FIXED_AREA, independent_areas
+from .hardware import hardware_rates, node_pressures, play_openings, port_inflows, saturated
+from .hardware_jacobian import (
+    accumulator_partials,
+    chamber_extra_partials,
+    compliance_partials,
+    hardware_jacobian,
+    node_capacitance_at,
+    node_columns,
+    port_capacitance,
+)
 from .layout import (
-    A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRESENT, A_STIFF,
-    E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
-    K_BVISC, K_CD, K_CMD_MODE, K_DIST_T, K_DIST_T0, K_DIST_V, K_CF1, K_CF2, K_CLEAK, K_CTRL, K_CTRL_KIND,
-    K_FC, K_FS, K_KL, K_KSTOP,
-    K_ML, K_MP, K_PAMB, K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2,
-    K_PVAP, K_RHO, K_STROKE, K_SVORDER, K_SVTAU, K_SVWN, K_SVZETA, K_V01, K_V02, K_VFRIC,
-    K_VS, K_W1, K_W2, K_XSMAX, P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X,
-    XA1, XA2, Z,
+    A_PRESENT,
+    E_SUPPLY,
+    E_THR0,
+    K_A1,
+    K_A2,
+    K_ACC1,
+    K_ACC2,
+    K_ALEAK,
+    K_AMAX0,
+    K_BL,
+    K_BSTOP,
+    K_BVISC,
+    K_CD,
+    K_CF1,
+    K_CF2,
+    K_CLEAK,
+    K_CMD_MODE,
+    K_CTRL,
+    K_CTRL_KIND,
+    K_DIST_T,
+    K_DIST_T0,
+    K_DIST_V,
+    K_FC,
+    K_FS,
+    K_KL,
+    K_KSTOP,
+    K_ML,
+    K_MP,
+    K_PAMB,
+    K_PCAVW,
+    K_PLAM,
+    K_PRESCRIBED,
+    K_PVAP,
+    K_RHO,
+    K_STROKE,
+    K_SVORDER,
+    K_SVTAU,
+    K_SVWN,
+    K_SVZETA,
+    K_V01,
+    K_V02,
+    K_VFRIC,
+    K_VS,
+    K_W1,
+    K_W2,
+    K_XSMAX,
+    P1,
+    P2,
+    U0,
+    UD0,
+    VA1,
+    VA2,
+    VOL_IN1,
+    VOL_IN2,
+    VOL_LEAK,
+    XA1,
+    XA2,
+    V,
+    X,
+    Z,
+    K_DEAD_BAND, K_EXT, K_LINE1, K_LINE2, K_PLAY_STATE, K_PUMP, K_QMAX, K_TANK, PU_VS, TK_V,
 )
 from .rhs import accumulator_states, commands, mechanics, net_inflows, valve_areas, write_rates
 
@@ -106,6 +169,29 @@ def _mechanics_partials(x, v, p):
     return dacc_dx, dacc_dv, dacc_dp1, dacc_dp2, dfl_dx, dfl_dv, dfl_dp1, dfl_dp2
 
 
+@njit(inline="always", **_JIT)
+def _flow(jac, row, inv_c, sign, col_up, col_down, col_u, qp, qu):
+    """Add ``sign * d q / d y`` over ``C`` to ``jac[row]`` for a flow ``q(a(u), p_up - p_down)``
+    (``row`` or a column ``-1``: not a state, nothing added)."""
+    if row < 0:
+        return
+    f = sign * inv_c
+    if col_up >= 0:
+        jac[row, col_up] += f * qp
+    if col_down >= 0:
+        jac[row, col_down] -= f * qp
+    if col_u >= 0:
+        jac[row, col_u] += f * qu
+
+
+@njit(inline="always", **_JIT)
+def _saturation(q, qa, qp, p):
+    """Flow partials after the flow saturation: none while the flow is clipped."""
+    if p[K_EXT] > 0.5 and abs(q) > p[K_QMAX]:
+        return 0.0, 0.0
+    return qa, qp
+
+
 @njit(**_JIT)
 def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     """Fill ``jac[i, j] = d(dy_i/dt)/dy_j`` for all states, and ``dy`` with the derivative itself.
@@ -113,6 +199,8 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     ``dy`` is exactly what :func:`hydroact.model.rhs.rhs` gives at the same point
     (the same intermediate quantities feed :func:`hydroact.model.rhs.write_rates`),
     at a fraction of the cost of a separate evaluation. ``work`` is scratch of >= 25 floats.
+    The optional hardware's rows and the columns of its states come from
+    :func:`hydroact.model.hardware_jacobian.hardware_jacobian`.
     """
     n = y.size
     for i in range(n):
@@ -129,6 +217,7 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     cd = p[K_CD]
     rho = p[K_RHO]
     plam = p[K_PLAM]
+    ext = p[K_EXT] > 0.5
     has1 = p[K_ACC1 + A_PRESENT] > 0.5
     has2 = p[K_ACC2 + A_PRESENT] > 0.5
     xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
@@ -136,40 +225,55 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     fixed = kind == KIND_FIXED_AREA
     leak = p[K_ALEAK]
 
-    # areas (as in the RHS) and their slopes with respect to the valve channel states
+    # where the valves connect: supply, port and return of each side (state index or -1), and
+    # the columns of the valve openings (the play outputs where the valves have hysteresis)
+    ps1, ps2, pr1, pr2, pv1, pv2 = node_pressures(y, p)
+    cs1, cs2, cr1, cr2, cv1, cv2 = node_columns(p)
+    u0, u1, u2, u3 = y[U0], y[U0 + 1], y[U0 + 2], y[U0 + 3]
+    uc = U0
+    if ext:
+        u0, u1, u2, u3 = play_openings(y, p, u0, u1, u2, u3)
+        if int(p[K_PLAY_STATE]) >= 0:
+            uc = int(p[K_PLAY_STATE])
+
+    # areas (as in the RHS) and their slopes with respect to the valve openings
     a_s1, a_r1, a_s2, a_r2 = valve_areas(y, p)
-    da = work[:4]  # d area_i / d U_(channel of i)
+    da = work[:4]  # d area_i / d opening_(channel of i)
     if fixed:
-        us = y[U0]
         xm = p[K_XSMAX]
-        inside = -xm < us < xm
+        inside = -xm < u0 < xm
         da[0] = p[K_W1] if (inside and a_s1 > leak) else 0.0
         da[1] = -p[K_W1] if (inside and a_r1 > leak) else 0.0
         da[2] = -p[K_W2] if (inside and a_s2 > leak) else 0.0
         da[3] = p[K_W2] if (inside and a_r2 > leak) else 0.0
     else:
+        ui = (u0, u1, u2, u3)
         for i in range(4):
-            da[i] = 1.0 if 0.0 < y[U0 + i] < p[K_AMAX0 + i] else 0.0
+            da[i] = 1.0 if 0.0 < ui[i] < p[K_AMAX0 + i] else 0.0
 
-    dp_s1 = p[K_PS1] - p1
-    dp_r1 = p1 - p[K_PR1]
-    dp_s2 = p[K_PS2] - p2
-    dp_r2 = p2 - p[K_PR2]
+    dp_s1 = ps1 - pv1
+    dp_r1 = pv1 - pr1
+    dp_s2 = ps2 - pv2
+    dp_r2 = pv2 - pr2
     q_s1, qa_s1, qp_s1 = _orifice_partials(a_s1, dp_s1, cd, rho, plam)
     q_r1, qa_r1, qp_r1 = _orifice_partials(a_r1, dp_r1, cd, rho, plam)
     q_s2, qa_s2, qp_s2 = _orifice_partials(a_s2, dp_s2, cd, rho, plam)
     q_r2, qa_r2, qp_r2 = _orifice_partials(a_r2, dp_r2, cd, rho, plam)
+    qin1 = q_s1 - q_r1
+    qin2 = q_s2 - q_r2
+    if ext:
+        qa_s1, qp_s1 = _saturation(q_s1, qa_s1, qp_s1, p)
+        qa_r1, qp_r1 = _saturation(q_r1, qa_r1, qp_r1, p)
+        qa_s2, qp_s2 = _saturation(q_s2, qa_s2, qp_s2, p)
+        qa_r2, qp_r2 = _saturation(q_r2, qa_r2, qp_r2, p)
+        q_s1, q_r1, q_s2, q_r2 = saturated(q_s1, q_r1, q_s2, q_r2, p)
+        qin1, qin2 = port_inflows(q_s1, q_r1, q_s2, q_r2, pr1, pr2, y, p)
     cl = p[K_CLEAK]
     ch = (0, 0, 0, 0) if fixed else (0, 1, 2, 3)  # channel driving each valve
-    # flow partials: d q_i / d p_own  (dp_s = Ps - p: -1; dp_r = p - Pr: +1)
-    dqs1_p1 = -qp_s1
-    dqr1_p1 = qp_r1
-    dqs2_p2 = -qp_s2
-    dqr2_p2 = qp_r2
-    dqs1_u = qa_s1 * da[0]
-    dqr1_u = qa_r1 * da[1]
-    dqs2_u = qa_s2 * da[2]
-    dqr2_u = qa_r2 * da[3]
+    qu_s1 = qa_s1 * da[0]
+    qu_r1 = qa_r1 * da[1]
+    qu_s2 = qa_s2 * da[2]
+    qu_r2 = qa_r2 * da[3]
 
     # mechanics
     dacc_dx, dacc_dv, dacc_dp1, dacc_dp2, dfl_dx, dfl_dv, dfl_dp1, dfl_dp2 = _mechanics_partials(x, v, p)
@@ -179,55 +283,70 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     jac[V, P1] = dacc_dp1
     jac[V, P2] = dacc_dp2
 
-    # chambers
+    # chambers: C dp/dt = n with C = (V g(p) + extras) / f(p), g = 1/beta_e
     f1, df1 = _cavitation_partials(p1, p[K_PVAP], p[K_PCAVW])
     f2, df2 = _cavitation_partials(p2, p[K_PVAP], p[K_PCAVW])
-    beta = p[K_BETA]
+    g1, dg1 = compliance_partials(p1, p)
+    g2, dg2 = compliance_partials(p2, p)
     phys1 = not p[K_CF1] > 0.0
     phys2 = not p[K_CF2] > 0.0
     vol1 = p[K_V01] + a1 * (half + x) + aa1 * xa1
     vol2 = p[K_V02] + a2 * (half - x) + aa2 * xa2
-    cb1 = vol1 / beta if phys1 else p[K_CF1]
-    cb2 = vol2 / beta if phys2 else p[K_CF2]
+    cb1 = vol1 * g1 if phys1 else p[K_CF1]
+    cb2 = vol2 * g2 if phys2 else p[K_CF2]
+    dcb1 = vol1 * dg1 if phys1 else 0.0
+    dcb2 = vol2 * dg2 if phys2 else 0.0
+    if ext:
+        e1, de1, e2, de2 = chamber_extra_partials(p1, p2, p)
+        cb1 += e1
+        cb2 += e2
+        dcb1 += de1
+        dcb2 += de2
     c1 = cb1 / f1
     c2 = cb2 / f2
     q_leak = cl * (p1 - p2)
-    n1, n2 = net_inflows(q_s1, q_r1, q_s2, q_r2, q_leak, v, va1, va2, aa1, aa2, p)
+    n1, n2 = net_inflows(qin1, qin2, q_leak, v, va1, va2, aa1, aa2, p)
     r1 = n1 / (c1 * c1)  # d(n/c)/dc = -n/c^2
     r2 = n2 / (c2 * c2)
-    dc1_dp1 = -cb1 * df1 / (f1 * f1)
-    dc2_dp2 = -cb2 * df2 / (f2 * f2)
+    dc1_dp1 = dcb1 / f1 - cb1 * df1 / (f1 * f1)
+    dc2_dp2 = dcb2 / f2 - cb2 * df2 / (f2 * f2)
     # chamber 1
-    jac[P1, P1] = (dqs1_p1 - dqr1_p1 - cl) / c1 - r1 * dc1_dp1
+    jac[P1, P1] = -cl / c1 - r1 * dc1_dp1
     jac[P1, P2] = cl / c1
     jac[P1, V] = -a1 / c1
     jac[P1, VA1] = -aa1 / c1
     if phys1:
-        jac[P1, X] = -r1 * a1 / (beta * f1)
-        jac[P1, XA1] = -r1 * aa1 / (beta * f1)
+        jac[P1, X] = -r1 * a1 * g1 / f1
+        jac[P1, XA1] = -r1 * aa1 * g1 / f1
     # chamber 2
-    jac[P2, P2] = (dqs2_p2 - dqr2_p2 - cl) / c2 - r2 * dc2_dp2
+    jac[P2, P2] = -cl / c2 - r2 * dc2_dp2
     jac[P2, P1] = cl / c2
     jac[P2, V] = a2 / c2
     jac[P2, VA2] = -aa2 / c2
     if phys2:
-        jac[P2, X] = r2 * a2 / (beta * f2)
-        jac[P2, XA2] = -r2 * aa2 / (beta * f2)
-    # valve channels into the chambers
-    jac[P1, U0 + ch[0]] += dqs1_u / c1
-    jac[P1, U0 + ch[1]] -= dqr1_u / c1
-    jac[P2, U0 + ch[2]] += dqs2_u / c2
-    jac[P2, U0 + ch[3]] -= dqr2_u / c2
+        jac[P2, X] = r2 * a2 * g2 / f2
+        jac[P2, XA2] = -r2 * aa2 * g2 / f2
+    # the valve flows into and out of the nodes they join (the chamber, or the line's first node)
+    rv1, iv1 = (P1, 1.0 / c1) if cv1 == P1 else (cv1, 1.0 / port_capacitance(K_LINE1, y, p))
+    rv2, iv2 = (P2, 1.0 / c2) if cv2 == P2 else (cv2, 1.0 / port_capacitance(K_LINE2, y, p))
+    is1 = 1.0 / node_capacitance_at(cs1, K_PUMP, PU_VS, y, p) if cs1 >= 0 else 0.0
+    is2 = 1.0 / node_capacitance_at(cs2, K_PUMP, PU_VS, y, p) if cs2 >= 0 else 0.0
+    ir1 = 1.0 / node_capacitance_at(cr1, K_TANK, TK_V, y, p) if cr1 >= 0 else 0.0
+    ir2 = 1.0 / node_capacitance_at(cr2, K_TANK, TK_V, y, p) if cr2 >= 0 else 0.0
+    ucs1, ucr1, ucs2, ucr2 = uc + ch[0], uc + ch[1], uc + ch[2], uc + ch[3]
+    _flow(jac, rv1, iv1, 1.0, cs1, cv1, ucs1, qp_s1, qu_s1)
+    _flow(jac, cs1, is1, -1.0, cs1, cv1, ucs1, qp_s1, qu_s1)
+    _flow(jac, rv1, iv1, -1.0, cv1, cr1, ucr1, qp_r1, qu_r1)
+    _flow(jac, cr1, ir1, 1.0, cv1, cr1, ucr1, qp_r1, qu_r1)
+    _flow(jac, rv2, iv2, 1.0, cs2, cv2, ucs2, qp_s2, qu_s2)
+    _flow(jac, cs2, is2, -1.0, cs2, cv2, ucs2, qp_s2, qu_s2)
+    _flow(jac, rv2, iv2, -1.0, cv2, cr2, ucr2, qp_r2, qu_r2)
+    _flow(jac, cr2, ir2, 1.0, cv2, cr2, ucr2, qp_r2, qu_r2)
 
-    # accumulators
+    # accumulators (a gas one: its back pressure falls with the fluid volume it holds)
     for has, k, ix, iv, ip in ((has1, K_ACC1, XA1, VA1, P1), (has2, K_ACC2, XA2, VA2, P2)):
         if has:
-            m = p[k + A_MASS]
-            sx, sv = _stop_partials(y[ix], y[iv], p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
-            jac[ix, iv] = 1.0
-            jac[iv, ip] = p[k + A_AREA] / m
-            jac[iv, ix] = (-p[k + A_STIFF] + sx) / m
-            jac[iv, iv] = (-p[k + A_DAMP] + sv) / m
+            accumulator_partials(k, ix, iv, ip, y, p, jac)
 
     # controller: u_raw = kp e + ki z - kd v + kf (f_d - f_load) - kpp f_hyd / a1
     kp, ki, kd, kf, kpp = p[K_CTRL], p[K_CTRL + 1], p[K_CTRL + 2], p[K_CTRL + 3], p[K_CTRL + 4]
@@ -250,12 +369,19 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
             du[i] = 0.0
     if not held:
         jac[Z, X] = -1.0
+    u = min(max(u_raw, -1.0), 1.0)
+    db = p[K_DEAD_BAND]
+    ud = u
+    s_db = 1.0
+    if db > 0.0:  # the valve's dead band between u and the channel commands
+        ud = dead_band(u, db)
+        s_db = 1.0 / (1.0 - 0.5 * db) if abs(u) > 0.5 * db else 0.0
     cols = (X, V, P1, P2, Z)
     order2 = p[K_SVORDER] > 1.5
     if fixed:
         xm = p[K_XSMAX]
         for jj in range(5):
-            dcmd = xm * du[jj]
+            dcmd = xm * s_db * du[jj]
             if order2:
                 wn = p[K_SVWN]
                 jac[UD0, cols[jj]] += wn * wn * dcmd
@@ -264,18 +390,17 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
         nch = 1
     else:
         # d(area commands)/d(u, p1, p2) by finite differences of the law alone
-        u = min(max(u_raw, -1.0), 1.0)
-        base = independent_areas(u, p1, p2, p)
+        base = independent_areas(ud, p1, p2, p)
         dcmd = work[13:25]  # [channel, (u, p1, p2)]
         hu = 1e-7
         hp = 1.0e-7 * max(abs(p1), abs(p2), 1e5)
-        if u + hu > 1.0:
+        if ud + hu > 1.0:
             hu = -hu
-        pu = independent_areas(u + hu, p1, p2, p)
-        pp1 = independent_areas(u, p1 + hp, p2, p)
-        pp2 = independent_areas(u, p1, p2 + hp, p)
+        pu = independent_areas(ud + hu, p1, p2, p)
+        pp1 = independent_areas(ud, p1 + hp, p2, p)
+        pp2 = independent_areas(ud, p1, p2 + hp, p)
         for i in range(4):
-            dcmd[3 * i] = (pu[i] - base[i]) / hu
+            dcmd[3 * i] = (pu[i] - base[i]) / hu * s_db
             dcmd[3 * i + 1] = (pp1[i] - base[i]) / hp
             dcmd[3 * i + 2] = (pp2[i] - base[i]) / hp
         for i in range(4):
@@ -300,29 +425,39 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
         else:
             jac[U0 + i, U0 + i] += -1.0 / p[K_SVTAU]
 
-    # quadratures
-    qp = (dqs1_p1, dqr1_p1, dqs2_p2, dqr2_p2)
-    qu = (dqs1_u, dqr1_u, dqs2_u, dqr2_u)
-    prs = (P1, P1, P2, P2)
+    # quadratures: volumes, throttling energies (dp q), energy drawn from the supplies ((ps - pa) q_s)
+    ups = (cs1, cv1, cs2, cv2)
+    downs = (cv1, cr1, cv2, cr2)
+    qps = (qp_s1, qp_r1, qp_s2, qp_r2)
+    qus = (qu_s1, qu_r1, qu_s2, qu_r2)
+    ucols = (ucs1, ucr1, ucs2, ucr2)
     qs = (q_s1, q_r1, q_s2, q_r2)
     dps = (dp_s1, dp_r1, dp_s2, dp_r2)
-    ddp = (-1.0, 1.0, -1.0, 1.0)
     sign_in = (1.0, -1.0, 1.0, -1.0)
     vol_row = (VOL_IN1, VOL_IN1, VOL_IN2, VOL_IN2)
     for i in range(4):
-        jac[vol_row[i], prs[i]] += sign_in[i] * qp[i]
-        jac[vol_row[i], U0 + ch[i]] += sign_in[i] * qu[i]
-        jac[E_THR0 + i, prs[i]] += qs[i] * ddp[i] + dps[i] * qp[i]
-        jac[E_THR0 + i, U0 + ch[i]] += dps[i] * qu[i]
+        _flow(jac, vol_row[i], 1.0, sign_in[i], ups[i], downs[i], ucols[i], qps[i], qus[i])
+        # d(dp q) = q d(dp) + dp dq
+        _flow(jac, E_THR0 + i, 1.0, dps[i], ups[i], downs[i], ucols[i], qps[i], qus[i])
+        if ups[i] >= 0:
+            jac[E_THR0 + i, ups[i]] += qs[i]
+        if downs[i] >= 0:
+            jac[E_THR0 + i, downs[i]] -= qs[i]
     jac[VOL_LEAK, P1] = cl
     jac[VOL_LEAK, P2] = -cl
-    jac[E_SUPPLY, P1] += (p[K_PS1] - pamb) * dqs1_p1
-    jac[E_SUPPLY, P2] += (p[K_PS2] - pamb) * dqs2_p2
-    jac[E_SUPPLY, U0 + ch[0]] += (p[K_PS1] - pamb) * dqs1_u
-    jac[E_SUPPLY, U0 + ch[2]] += (p[K_PS2] - pamb) * dqs2_u
+    _flow(jac, E_SUPPLY, 1.0, ps1 - pamb, cs1, cv1, ucs1, qp_s1, qu_s1)
+    _flow(jac, E_SUPPLY, 1.0, ps2 - pamb, cs2, cv2, ucs2, qp_s2, qu_s2)
+    if cs1 >= 0:
+        jac[E_SUPPLY, cs1] += q_s1
+    if cs2 >= 0:
+        jac[E_SUPPLY, cs2] += q_s2
 
     write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, dy)
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy)
+    if ext:
+        hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2)
+        hardware_jacobian(y, p, jac, dy, c1, c2, pr1, pr2, cr1, q_s1, q_s2, cs1, cv1, cs2, cv2,
+                          qp_s1, qu_s1, qp_s2, qu_s2, ucs1, ucs2)
     return True
 
 

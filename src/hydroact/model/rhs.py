@@ -32,7 +32,6 @@ import numpy as np
 from numba import njit
 
 from ..physics import (
-    accumulator_force,
     cavitation_factor,
     chamber_pressure_rate,
     end_stop_force,
@@ -40,16 +39,94 @@ from ..physics import (
     orifice_flow,
     spool_edge_areas,
 )
+from .accumulator import accumulator_rate
 from .control_laws import KIND_FIXED_AREA, control_law
+from .hardware import (
+    chamber_extras,
+    fluid_modulus,
+    hardware_outputs,
+    hardware_rates,
+    node_pressures,
+    play_openings,
+    port_inflows,
+    saturated,
+)
 from .layout import (
-    A_AREA, A_BSTOP, A_DAMP, A_KSTOP, A_MASS, A_MAX, A_MIN, A_PRE, A_PRESENT, A_STIFF,
-    E_SUPPLY, E_THR0, K_A1, K_A2, K_ACC1, K_ACC2, K_ALEAK, K_AMAX0, K_BETA, K_BL, K_BSTOP,
-    K_BVISC, K_CD, K_CF1, K_CF2, K_CLEAK, K_CMD_MODE, K_CTRL_KIND, K_DIST_T,
-    K_DIST_T0, K_DIST_V, K_FC, K_FEXT, K_FS, K_KL, K_KSTOP, K_LAP0, K_ML, K_MP, K_PAMB,
-    K_PCAVW, K_PLAM, K_PR1, K_PR2, K_PRESCRIBED, K_PS1, K_PS2, K_PVAP, K_RHO, K_STROKE,
-    K_SVORDER, K_SVTAU, K_SVWN, K_SVZETA, K_V01, K_V02, K_VFRIC, K_VS, K_W1, K_W2, K_XSMAX,
-    O_A0, O_ACC, O_FD, O_FFRIC, O_FHYD, O_FLOAD, O_PLOAD, O_POWER, O_Q0, O_QLEAK, O_U, O_XD,
-    P1, P2, U0, UD0, V, VA1, VA2, VOL_IN1, VOL_IN2, VOL_LEAK, X, XA1, XA2, Z,
+    A_AREA,
+    A_PRESENT,
+    E_SUPPLY,
+    E_THR0,
+    K_A1,
+    K_A2,
+    K_ACC1,
+    K_ACC2,
+    K_ALEAK,
+    K_AMAX0,
+    K_BL,
+    K_BSTOP,
+    K_BVISC,
+    K_CD,
+    K_CF1,
+    K_CF2,
+    K_CLEAK,
+    K_CMD_MODE,
+    K_CTRL_KIND,
+    K_DIST_T,
+    K_DIST_T0,
+    K_DIST_V,
+    K_EXT,
+    K_FC,
+    K_FEXT,
+    K_FS,
+    K_KL,
+    K_KSTOP,
+    K_LAP0,
+    K_ML,
+    K_MP,
+    K_PAMB,
+    K_PCAVW,
+    K_PLAM,
+    K_PRESCRIBED,
+    K_PVAP,
+    K_RHO,
+    K_STROKE,
+    K_SVORDER,
+    K_SVTAU,
+    K_SVWN,
+    K_SVZETA,
+    K_V01,
+    K_V02,
+    K_VFRIC,
+    K_VS,
+    K_W1,
+    K_W2,
+    K_XSMAX,
+    O_A0,
+    O_ACC,
+    O_FD,
+    O_FFRIC,
+    O_FHYD,
+    O_FLOAD,
+    O_PLOAD,
+    O_POWER,
+    O_Q0,
+    O_QLEAK,
+    O_U,
+    O_XD,
+    P1,
+    P2,
+    U0,
+    UD0,
+    VA1,
+    VA2,
+    VOL_IN1,
+    VOL_IN2,
+    VOL_LEAK,
+    XA1,
+    XA2,
+    V,
+    X,
+    Z,
 )
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
@@ -94,19 +171,26 @@ def prescribed_acceleration(t, p):
 
 @njit(inline="always", **_JIT)
 def valve_areas(y, p):
-    """Open areas (s1, r1, s2, r2) from the valve channel states, leakage included."""
+    """Open areas (s1, r1, s2, r2) from the valve channel states, leakage included.
+
+    With valve hysteresis the areas follow the play outputs instead of the servovalve
+    outputs (:func:`hydroact.model.hardware.play_openings`).
+    """
     leak = p[K_ALEAK]
+    u0, u1, u2, u3 = y[U0], y[U0 + 1], y[U0 + 2], y[U0 + 3]
+    if p[K_EXT] > 0.5:
+        u0, u1, u2, u3 = play_openings(y, p, u0, u1, u2, u3)
     if int(p[K_CTRL_KIND]) == KIND_FIXED_AREA:
         a1, a2, a3, a4 = spool_edge_areas(
-            y[U0], p[K_XSMAX], p[K_W1], p[K_W2],
+            u0, p[K_XSMAX], p[K_W1], p[K_W2],
             p[K_LAP0], p[K_LAP0 + 1], p[K_LAP0 + 2], p[K_LAP0 + 3],
         )
         return a1 + leak, a2 + leak, a3 + leak, a4 + leak
     return (
-        min(max(y[U0], 0.0), p[K_AMAX0]) + leak,
-        min(max(y[U0 + 1], 0.0), p[K_AMAX0 + 1]) + leak,
-        min(max(y[U0 + 2], 0.0), p[K_AMAX0 + 2]) + leak,
-        min(max(y[U0 + 3], 0.0), p[K_AMAX0 + 3]) + leak,
+        min(max(u0, 0.0), p[K_AMAX0]) + leak,
+        min(max(u1, 0.0), p[K_AMAX0 + 1]) + leak,
+        min(max(u2, 0.0), p[K_AMAX0 + 2]) + leak,
+        min(max(u3, 0.0), p[K_AMAX0 + 3]) + leak,
     )
 
 
@@ -123,15 +207,6 @@ def accumulator_states(y, p):
         p[K_ACC1 + A_AREA] if has1 else 0.0,
         p[K_ACC2 + A_AREA] if has2 else 0.0,
     )
-
-
-@njit(inline="always", **_JIT)
-def _accumulator(k, pres, xa, va, p):
-    f = accumulator_force(
-        pres, p[K_PAMB], p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE]
-    )
-    f += end_stop_force(xa, va, p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
-    return f / p[k + A_MASS]
 
 
 @njit(inline="always", **_JIT)
@@ -156,28 +231,39 @@ def mechanics(t, x, v, p1, p2, p):
 
 @njit(inline="always", **_JIT)
 def capacitances(x, p1, p2, xa1, xa2, aa1, aa2, p):
-    """Fluid capacitances ``(c1, c2)`` of the two chambers, cavitation included [m^3/Pa]."""
+    """Fluid capacitances ``(c1, c2)`` of the two chambers, cavitation included [m^3/Pa].
+
+    With a line on a side the chamber also holds the line's last half segment.
+    """
     half = 0.5 * p[K_STROKE]
     vol1 = p[K_V01] + p[K_A1] * (half + x) + aa1 * xa1
     vol2 = p[K_V02] + p[K_A2] * (half - x) + aa2 * xa2
-    c1 = p[K_CF1] if p[K_CF1] > 0.0 else vol1 / p[K_BETA]
-    c2 = p[K_CF2] if p[K_CF2] > 0.0 else vol2 / p[K_BETA]
+    c1 = p[K_CF1] if p[K_CF1] > 0.0 else vol1 / fluid_modulus(p1, p)
+    c2 = p[K_CF2] if p[K_CF2] > 0.0 else vol2 / fluid_modulus(p2, p)
+    if p[K_EXT] > 0.5:
+        e1, e2 = chamber_extras(p1, p2, p)
+        c1 += e1
+        c2 += e2
     c1 /= cavitation_factor(p1, p[K_PVAP], p[K_PCAVW])
     c2 /= cavitation_factor(p2, p[K_PVAP], p[K_PCAVW])
     return c1, c2
 
 
 @njit(inline="always", **_JIT)
-def net_inflows(q_s1, q_r1, q_s2, q_r2, q_leak, v, va1, va2, aa1, aa2, p):
-    """Net inflow of each chamber: valve flows, leakage and volume growth [m^3/s]."""
-    n1 = q_s1 - q_r1 - q_leak - p[K_A1] * v - aa1 * va1
-    n2 = q_s2 - q_r2 + q_leak + p[K_A2] * v - aa2 * va2
+def net_inflows(qin1, qin2, q_leak, v, va1, va2, aa1, aa2, p):
+    """Net inflow of each chamber: what its port delivers, leakage and volume growth [m^3/s].
+
+    ``qin`` is the valves' net flow into the side, or with a line what the line's last
+    segment delivers, less any relief flow (:func:`hydroact.model.hardware.port_inflows`).
+    """
+    n1 = qin1 - q_leak - p[K_A1] * v - aa1 * va1
+    n2 = qin2 + q_leak + p[K_A2] * v - aa2 * va2
     return n1, n2
 
 
 @njit(inline="always", **_JIT)
 def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, dy):
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy):
     """Every state derivative into ``dy`` from the model's intermediate quantities.
 
     Shared by :func:`evaluate` and the analytic Jacobian (which computes the same
@@ -194,13 +280,13 @@ def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
     dy[P2] = chamber_pressure_rate(n2, c2)
     if p[K_ACC1 + A_PRESENT] > 0.5:
         dy[XA1] = va1
-        dy[VA1] = _accumulator(K_ACC1, p1, xa1, va1, p)
+        dy[VA1] = accumulator_rate(K_ACC1, p1, xa1, va1, y, p)
     else:
         dy[XA1] = 0.0
         dy[VA1] = 0.0
     if p[K_ACC2 + A_PRESENT] > 0.5:
         dy[XA2] = va2
-        dy[VA2] = _accumulator(K_ACC2, p2, xa2, va2, p)
+        dy[VA2] = accumulator_rate(K_ACC2, p2, xa2, va2, y, p)
     else:
         dy[XA2] = 0.0
         dy[VA2] = 0.0
@@ -230,7 +316,7 @@ def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
     dy[VOL_IN1] = q_s1 - q_r1
     dy[VOL_IN2] = q_s2 - q_r2
     dy[VOL_LEAK] = q_leak
-    power = (p[K_PS1] - pamb) * q_s1 + (p[K_PS2] - pamb) * q_s2
+    power = (ps1 - pamb) * q_s1 + (ps2 - pamb) * q_s2
     dy[E_SUPPLY] = power
     dy[E_THR0] = dp_s1 * q_s1
     dy[E_THR0 + 1] = dp_r1 * q_r1
@@ -251,23 +337,33 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     plam = p[K_PLAM]
     xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
 
-    # valves
+    ext = p[K_EXT] > 0.5
+
+    # valves, between the supply, the valve port of each side and the return
     ar_s1, ar_r1, ar_s2, ar_r2 = valve_areas(y, p)
-    dp_s1 = p[K_PS1] - p1
-    dp_r1 = p1 - p[K_PR1]
-    dp_s2 = p[K_PS2] - p2
-    dp_r2 = p2 - p[K_PR2]
+    ps1, ps2, pr1, pr2, pv1, pv2 = node_pressures(y, p)
+    dp_s1 = ps1 - pv1
+    dp_r1 = pv1 - pr1
+    dp_s2 = ps2 - pv2
+    dp_r2 = pv2 - pr2
     q_s1 = orifice_flow(ar_s1, dp_s1, cd, rho, plam)
     q_r1 = orifice_flow(ar_r1, dp_r1, cd, rho, plam)
     q_s2 = orifice_flow(ar_s2, dp_s2, cd, rho, plam)
     q_r2 = orifice_flow(ar_r2, dp_r2, cd, rho, plam)
+    qin1 = q_s1 - q_r1
+    qin2 = q_s2 - q_r2
+    if ext:
+        q_s1, q_r1, q_s2, q_r2 = saturated(q_s1, q_r1, q_s2, q_r2, p)
+        qin1, qin2 = port_inflows(q_s1, q_r1, q_s2, q_r2, pr1, pr2, y, p)
     q_leak = p[K_CLEAK] * (p1 - p2)
 
     f_hyd, f_fric, _, acc, f_load = mechanics(t, x, v, p1, p2, p)
     c1, c2 = capacitances(x, p1, p2, xa1, xa2, aa1, aa2, p)
-    n1, n2 = net_inflows(q_s1, q_r1, q_s2, q_r2, q_leak, v, va1, va2, aa1, aa2, p)
+    n1, n2 = net_inflows(qin1, qin2, q_leak, v, va1, va2, aa1, aa2, p)
     x_d, f_d, u, power = write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                                     q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, dy)
+                                     q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy)
+    if ext:
+        hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2)
 
     if want_out:
         out[O_XD] = x_d
@@ -288,6 +384,8 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
         out[O_ACC] = acc
         out[O_PLOAD] = f_hyd / p[K_A1]
         out[O_POWER] = power
+        if ext:
+            hardware_outputs(y, p, out, pr1, pr2)
 
 
 @njit(**_JIT)

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from ..linalg import lu_factor, lu_solve
+from .hardware import rest_sync
 from .jacobian import actuator_jacobian
 from .layout import (
     K_ML,
@@ -36,9 +37,7 @@ from .layout import (
     K_SVORDER,
     K_SVTAU,
     K_SVWN,
-    N_OUTPUTS,
-    O_Q0,
-    O_QLEAK,
+    N_OUTPUTS_MAX,
     P1,
     P2,
     U0,
@@ -68,6 +67,7 @@ def rest_residual(y, p, tab, free, row, dy, r):
     residual; chamber rows are first multiplied by the chamber's capacitance at
     ``y``, so they measure net flow whatever the cavitation factor.
     """
+    rest_sync(y, p)
     rhs(-1.0, y, p, tab, -1.0, dy)
     c1, c2 = chamber_capacitances(y, p)
     worst = 0.0
@@ -108,6 +108,7 @@ def _jacobian(y, p, tab, free, row, scale, jac, work, dy, js):
     Chamber rows carry the capacitance factor of :func:`rest_residual`; the term from
     the capacitance's own change, ``dC/dy dp/dt``, vanishes at the root and is left out.
     """
+    rest_sync(y, p)
     actuator_jacobian(-1.0, y, p, tab, -1.0, jac, work, dy)
     c1, c2 = chamber_capacitances(y, p)
     m = free.size
@@ -205,7 +206,7 @@ def solve_rest(p, tab, guess, free, row, scale, lo, hi, tol):
     y = guess.copy()
     _project(y, free, lo, hi)
     # valve channels at their commands (a body at rest has reached them)
-    _at_rest(y, p, tab, np.empty(y.size), np.empty(N_OUTPUTS))
+    _at_rest(y, p, tab, np.empty(y.size), np.empty(N_OUTPUTS_MAX))
     guess = y.copy()
     status, worst, _ = newton(y, p, tab, free, row, scale, lo, hi, zero, 0.0, tol, 60)
     if status == CONVERGED:
@@ -265,10 +266,11 @@ def _at_rest(y, p, tab, dy, out):
     else:
         for i in range(4):
             y[U0 + i] = dy[U0 + i] * p[K_SVTAU]
-    evaluate(-1.0, y, p, tab, -1.0, dy, out, True)
-    n1 = out[O_Q0] - out[O_Q0 + 1] - out[O_QLEAK]
-    n2 = out[O_Q0 + 2] - out[O_Q0 + 3] + out[O_QLEAK]
-    return n1, n2, dy[V] * (p[K_MP] + p[K_ML])
+    rest_sync(y, p)
+    evaluate(-1.0, y, p, tab, -1.0, dy, out, False)
+    c1, c2 = chamber_capacitances(y, p)
+    # at rest (v = 0, accumulators still) each chamber's capacitance times its rate is its net inflow
+    return c1 * dy[P1], c2 * dy[P2], dy[V] * (p[K_MP] + p[K_ML])
 
 
 @njit(inline="always", **_JIT)
@@ -359,7 +361,7 @@ def bracket_rest(p, tab, guess, outer, lo, hi):
     y = guess.copy()
     y[V] = 0.0
     dy = np.empty(y.size)
-    out = np.empty(N_OUTPUTS)
+    out = np.empty(N_OUTPUTS_MAX)
     ptol = 1e-7
     # the net force falls as x rises (the controller opens the valve the other way) and
     # rises with the integrator state

@@ -1,0 +1,54 @@
+"""The compiled accumulator law, spring-loaded or gas-charged (one law for both).
+
+A gas accumulator is packed (:mod:`hydroact.model.blocks`) as area 1, mass = the port's
+inertance ``L``, damping = the inlet resistance ``R`` and no spring, with its stops in
+volume units, so that its states are the fluid volume ``Vf`` and the inflow ``q`` and the
+spring law's back pressure is the gas's::
+
+    spring:  M dv/dt = (p - p_a) A - K x - B v - F_pre + F_stop
+    gas:     L dq/dt =  p - p_gas(Vf) - R q + p_stop
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ..physics import accumulator_force, end_stop_force, gas_pressure
+from .layout import (
+    A_AREA,
+    A_BSTOP,
+    A_DAMP,
+    A_GAS,
+    A_KSTOP,
+    A_MASS,
+    A_MAX,
+    A_MIN,
+    A_N,
+    A_P0,
+    A_PRE,
+    A_STIFF,
+    A_THETA,
+    A_V0,
+    K_PAMB,
+)
+
+_JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
+
+
+@njit(inline="always", **_JIT)
+def back_pressure(k, xa, y, p):
+    """Pressure behind accumulator ``k``'s piston: ambient for a spring, the gas for a gas charge."""
+    if p[k + A_GAS] > 0.5:
+        it = int(p[k + A_THETA])
+        return gas_pressure(xa, p[k + A_V0], p[k + A_P0], p[k + A_N], y[it] if it >= 0 else 1.0, it >= 0)
+    return p[K_PAMB]
+
+
+@njit(inline="always", **_JIT)
+def accumulator_rate(k, pres, xa, va, y, p):
+    """``dv/dt`` of accumulator block ``k`` (a gas accumulator: ``dq/dt``) at node pressure ``pres``."""
+    f = accumulator_force(
+        pres, back_pressure(k, xa, y, p), p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE]
+    )
+    f += end_stop_force(xa, va, p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
+    return f / p[k + A_MASS]
