@@ -80,8 +80,14 @@ CASES = {
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_analytic_jacobian_matches_differences(name: str) -> None:
-    act, exp = CASES[name]
+    check_jacobian(*CASES[name])
+
+
+def check_jacobian(act: h.Actuator, exp: h.Experiment, min_small: int = 5) -> None:
+    """The analytic Jacobian of ``act`` against Richardson differences at ten points of a run of ``exp``."""
     asm = assemble(act, exp)
+    names = asm.layout.state_names
+    n = asm.y0.size
     res = h.simulate(act, exp)
     mids = 0.5 * (asm.bounds[:-1] + asm.bounds[1:])
     checked = {"nonzero": 0, "tight": 0, "small": 0}
@@ -90,12 +96,12 @@ def test_analytic_jacobian_matches_differences(name: str) -> None:
         t = res.t[k]
         tseg = mids[min(np.searchsorted(asm.bounds, t, side="right") - 1, mids.size - 1)]
         y = res.states[k].copy()
-        jac = np.zeros((L.N_STATES, L.N_STATES))
-        dy = np.full(L.N_STATES, np.nan)
+        jac = np.zeros((n, n))
+        dy = np.full(n, np.nan)
         assert actuator_jacobian(t, y, asm.params, asm.table, tseg, jac, np.zeros(32), dy)
         # the derivative it returns alongside is the RHS itself, to the last bit (the
         # integrator uses it as the first stage of the next step)
-        dy_rhs = np.empty(L.N_STATES)
+        dy_rhs = np.empty(n)
         rhs(t, y, asm.params, asm.table, tseg, dy_rhs)
         np.testing.assert_array_equal(dy, dy_rhs)
         (est, err), sided, noise = _richardson(asm, y, t, tseg)
@@ -106,19 +112,19 @@ def test_analytic_jacobian_matches_differences(name: str) -> None:
         for one, one_err in sided:  # exactly on a kink: one branch's derivative
             bad &= np.abs(jac - one) > 1e-6 * np.abs(one) + 4 * one_err + noise
         assert not bad.any(), (f"t = {t}: " + "; ".join(
-            f"d{L.STATE_NAMES[i]}/d{L.STATE_NAMES[j]} analytic {jac[i, j]:.6g} vs {est[i, j]:.6g} +- {bound[i, j]:.2g}"
+            f"d{names[i]}/d{names[j]} analytic {jac[i, j]:.6g} vs {est[i, j]:.6g} +- {bound[i, j]:.2g}"
             for i, j in zip(*np.nonzero(bad))))
         # and not vacuously: nearly every non-zero entry is checked to 1e-5 of itself or better
         nonzero = np.abs(est) > noise
         tight = nonzero & (bound <= 1e-5 * np.abs(est))
         checked["nonzero"] += int(nonzero.sum())
         checked["tight"] += int(tight.sum())
-        loose.update((L.STATE_NAMES[i], L.STATE_NAMES[j]) for i, j in zip(*np.nonzero(nonzero & ~tight)))
+        loose.update((names[i], names[j]) for i, j in zip(*np.nonzero(nonzero & ~tight)))
         for i, j in SMALL_ENTRIES:
             if act.accumulator_1 is not None or j != L.XA1:
                 checked["small"] += int(tight[i, j])
     assert checked["tight"] >= 0.9 * checked["nonzero"], (checked, loose)
-    assert checked["small"] >= 5, checked
+    assert checked["small"] >= min_small, checked
 
 
 def test_analytic_time_derivative_matches_differences() -> None:

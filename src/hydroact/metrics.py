@@ -139,7 +139,8 @@ def noise_floors(result: Signals) -> np.ndarray:
         from .solver.tolerances import SIMULATION_RTOL
 
         atol = np.array([SIMULATION_RTOL * state_scales(a) for a in _actuators(result, n)])
-    return NOISE_FACTOR * np.broadcast_to(np.atleast_2d(np.asarray(atol, dtype=float)), (n, L.N_STATES))
+    atol = np.atleast_2d(np.asarray(atol, dtype=float))
+    return NOISE_FACTOR * np.broadcast_to(atol, (n, atol.shape[1]))
 
 
 def _rows(result: Signals, name: str) -> np.ndarray:

@@ -30,7 +30,7 @@ from numba import njit, prange
 from .experiments import Disturbance, Experiment, SquareWave, Step
 from .metrics import _BAND, _HIGH, _LOW, CAVITATION_MARGIN, NOISE_FACTOR, SETTLING_BAND, SETTLING_DECAY, SETTLING_WINDOW
 from .model import layout as L
-from .model.layout import E_SUPPLY, N_STATES, P1, P2, U0, XA1, XA2, V, X
+from .model.layout import E_SUPPLY, P1, P2, U0, XA1, XA2, V, X
 from .model.rhs import commands, mechanics
 from .solver import rodas
 
@@ -445,7 +445,7 @@ def integrate_and_measure(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl,
         if keep:
             y_out = y_outs[b]
         else:
-            y_out = np.empty((t_out.size, N_STATES))
+            y_out = np.empty((t_out.size, y0s.shape[1]))
         st, tl, yl, sts = rodas.integrate(
             ps[b], tab, y0s[b], t_out, bounds, imps[b, : n_imp[b]], exls[b, : n_exl[b]], rtol, atols[b], scales[b],
             h_init, h_max, max_steps, y_out, True, method,
@@ -455,7 +455,7 @@ def integrate_and_measure(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl,
         y_lasts[b, :] = yl
         stats[b, :] = sts
         if st == rodas.SUCCESS:
-            ym = np.empty((metric_rows.size, N_STATES))
+            ym = np.empty((metric_rows.size, y0s.shape[1]))
             for i in range(metric_rows.size):
                 ym[i, :] = y_out[metric_rows[i], :]
             measure_run(ym, ps[b], tab, t_metric, mids, spool[b], g, floors[b], metrics[b])

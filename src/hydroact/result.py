@@ -16,6 +16,7 @@ if TYPE_CHECKING:
 
     from .actuator import Actuator
     from .experiments import Experiment
+    from .model.blocks import Layout
 
 __all__ = ["Result", "SolverStats", "SimulationError"]
 
@@ -112,25 +113,35 @@ class Result:
                 f"{self._stats.accepted_steps} steps, {self._stats.termination!r})")
 
     @property
+    def layout(self) -> "Layout":
+        """Where each state and output of this actuator's model lives (:mod:`hydroact.model.blocks`)."""
+        from .model.blocks import layout_of
+
+        return layout_of(self._actuator)
+
+    @property
     def names(self) -> tuple[str, ...]:
         """All signal names: states, then outputs."""
-        return L.STATE_NAMES + L.OUTPUT_NAMES
+        lay = self.layout
+        return lay.state_names + lay.output_names
 
     @property
     def units(self) -> dict[str, str]:
         """SI unit of each signal."""
-        return dict(zip(self.names, L.STATE_UNITS + L.OUTPUT_UNITS))
+        lay = self.layout
+        return dict(zip(self.names, lay.state_units + lay.output_units))
 
     def __getitem__(self, name: str) -> np.ndarray:
-        if name in L.STATE_NAMES:
-            return self.states[:, L.STATE_NAMES.index(name)]
-        if name in L.OUTPUT_NAMES:
+        lay = self.layout
+        if name in lay.state_names:
+            return self.states[:, lay.state_names.index(name)]
+        if name in lay.output_names:
             if self._outputs is None and self._light_fn is not None:
                 if self._light is None:
                     self._light = self._light_fn()
                 if name in self._light:
                     return self._light[name]
-            return self.outputs[:, L.OUTPUT_NAMES.index(name)]
+            return self.outputs[:, lay.output_names.index(name)]
         raise KeyError(f"unknown signal {name!r}; known: {', '.join(self.names)}")
 
     def to_dataframe(self) -> "pd.DataFrame":

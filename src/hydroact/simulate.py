@@ -271,7 +271,7 @@ def _segment_mid(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
 
 def outputs_of(asm: Assembled, states: np.ndarray, times: np.ndarray | None = None) -> np.ndarray:
     """Outputs at every output time (``times``, default the output grid) from the states there."""
-    out = np.empty((states.shape[0], L.N_OUTPUTS))
+    out = np.empty((states.shape[0], asm.layout.n_outputs))
     times = asm.times[: states.shape[0]] if times is None else times
     _rhs.evaluate_outputs(times, np.ascontiguousarray(states), asm.params, asm.table, _segment_mid(times, asm.bounds),
                           out)
@@ -320,8 +320,9 @@ def _result(asm: Assembled, states: np.ndarray, stats: SolverStats, act: Actuato
                   actuator=act, experiment=exp, light=lambda: light_outputs_of(asm, ys), metric=metric, atol=atol)
 
 
-def _named(y: np.ndarray) -> dict[str, float]:
-    return {n: float(v) for n, v in zip(L.STATE_NAMES, y)}
+def _named(y: np.ndarray, asm: Assembled | None = None) -> dict[str, float]:
+    names = L.STATE_NAMES if asm is None else asm.layout.state_names
+    return {n: float(v) for n, v in zip(names, y)}
 
 
 def _solver_stats(st: np.ndarray, wall: float) -> SolverStats:
@@ -332,7 +333,7 @@ def _solver_stats(st: np.ndarray, wall: float) -> SolverStats:
 
 def _run_rodas(asm: Assembled, opt: Rodas4, times: np.ndarray) -> tuple[np.ndarray, SolverStats]:
     # uninitialised: the run either writes every row or raises below
-    y_out = np.empty((times.size, L.N_STATES))
+    y_out = np.empty((times.size, asm.y0.size))
     atol = opt.rtol * opt.atol_factor * asm.scale
     t0 = time.perf_counter()
     if isinstance(opt, Ros34PW2):
@@ -352,10 +353,10 @@ def _run_rodas(asm: Assembled, opt: Rodas4, times: np.ndarray) -> tuple[np.ndarr
         )
     wall = time.perf_counter() - t0
     if status != rodas.SUCCESS:
-        raise SimulationError(rodas.STATUS_TEXT[status], float(t_last), _named(y_last))
+        raise SimulationError(rodas.STATUS_TEXT[status], float(t_last), _named(y_last, asm))
     if int(st[4]) != times.size:
         raise SimulationError(f"only {int(st[4])} of {times.size} output times were reached",
-                              float(t_last), _named(y_last))
+                              float(t_last), _named(y_last, asm))
     return y_out, _solver_stats(st, wall)
 
 
@@ -369,7 +370,7 @@ def _run_scipy(asm: Assembled, opt: ScipyReference, times: np.ndarray) -> tuple[
     t0 = time.perf_counter()
     for a, b in zip(asm.bounds[:-1], asm.bounds[1:]):
         mid = 0.5 * (a + b)
-        dy = np.empty(L.N_STATES)
+        dy = np.empty(asm.y0.size)
 
         def f(t: float, yy: np.ndarray, mid: float = mid, dy: np.ndarray = dy) -> np.ndarray:
             _rhs.rhs(t, yy, asm.params, asm.table, mid, dy)
@@ -478,6 +479,13 @@ class _Prepared:
     arrays: dict[str, np.ndarray]
 
 
+def _padded(v: np.ndarray, n: int, fill: float) -> np.ndarray:
+    """``v`` extended to length ``n`` with ``fill``."""
+    if v.size == n:
+        return v
+    return np.concatenate([v, np.full(n - v.size, fill)])
+
+
 def _prepare_batch(actuators: list[Actuator], experiment: Experiment, solver: Rodas4 | None) -> _Prepared:
     """Check the arguments, assemble every run (a failing one fails alone) and stack the solver inputs."""
     solver = Rodas4() if solver is None else solver
@@ -507,13 +515,17 @@ def _prepare_batch(actuators: list[Actuator], experiment: Experiment, solver: Ro
         m = len(ok)
         n_imp = np.array([a.implicit.size for a in good], dtype=np.int64)
         n_exl = np.array([a.explicit.size for a in good], dtype=np.int64)
-        imps = np.zeros((m, L.N_STATES), dtype=np.int64)
-        exls = np.zeros((m, L.N_STATES), dtype=np.int64)
+        # runs whose parts differ (a line of more segments, a pump on one of them) have vectors of
+        # different lengths: padded at the end, where a run's model never reads or integrates
+        n = max(a.y0.size for a in good)
+        imps = np.zeros((m, n), dtype=np.int64)
+        exls = np.zeros((m, n), dtype=np.int64)
         for r, a in enumerate(good):
             imps[r, : n_imp[r]] = a.implicit
             exls[r, : n_exl[r]] = a.explicit
-        scales = np.stack([a.scale for a in good])
-        arrays = dict(ps=np.stack([a.params for a in good]), y0s=np.stack([a.y0 for a in good]), scales=scales,
+        scales = np.stack([_padded(a.scale, n, 1.0) for a in good])
+        arrays = dict(ps=np.stack([_padded(a.params, max(b.params.size for b in good), 0.0) for a in good]),
+                      y0s=np.stack([_padded(a.y0, n, 0.0) for a in good]), scales=scales,
                       atols=solver.rtol * solver.atol_factor * scales, imps=imps, n_imp=n_imp, exls=exls,
                       n_exl=n_exl)
     return _Prepared(list(actuators), experiment, solver, asms, errors, ok, arrays)
@@ -547,10 +559,11 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results", metri
     rows = grids.metric if keep else np.arange(times.size)
     # uninitialised on purpose: every row of a successful run is written, and a failed
     # run's rows are never exposed (its result is None); filling 1000 x 1500 x 25 costs 0.4 s
-    y_outs = np.empty((m, times.size, L.N_STATES) if keep else (1, 1, L.N_STATES))
+    n = arr["y0s"].shape[1]
+    y_outs = np.empty((m, times.size, n) if keep else (1, 1, n))
     statuses = np.zeros(m, dtype=np.int64)
     t_lasts = np.zeros(m)
-    y_lasts = np.zeros((m, L.N_STATES))
+    y_lasts = np.zeros((m, n))
     stats = np.zeros((m, rodas.N_STATS), dtype=np.int64)
     table = np.full((m, metrics_batch.N_COLUMNS), math.nan)
     order = np.random.default_rng(seed).permutation(m).astype(np.int64)
@@ -577,11 +590,14 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results", metri
     numba.set_parallel_chunksize(old_chunk)
     for r, i in enumerate(ok):
         if statuses[r] != rodas.SUCCESS:
+            asm_i = prep.asms[i]
             errors[i] = str(SimulationError(rodas.STATUS_TEXT[int(statuses[r])], float(t_lasts[r]),
-                                            _named(y_lasts[r])))
+                                            _named(y_lasts[r], asm_i)))
         elif keep:
-            results[i] = _result(prep.asms[i], y_outs[r], _solver_stats(stats[r], math.nan),  # type: ignore[arg-type]
-                                 prep.actuators[i], experiment, grids, arr["atols"][r])
+            asm_i = prep.asms[i]
+            k = asm_i.y0.size  # type: ignore[union-attr]
+            results[i] = _result(asm_i, y_outs[r][:, :k], _solver_stats(stats[r], math.nan),  # type: ignore[arg-type]
+                                 prep.actuators[i], experiment, grids, arr["atols"][r][:k])
     per_run: dict[str, np.ndarray] | None = None
     if output != "results":
         if fused:

@@ -248,7 +248,7 @@ def _valve_targets(act: Actuator, exp: Experiment) -> InitialState:
     asm = assemble(act, exp)
     y = asm.y0.copy()
     dy = np.zeros_like(y)
-    evaluate(0.0, y, asm.params, asm.table, 0.0, dy, np.zeros(L.N_OUTPUTS), False)
+    evaluate(0.0, y, asm.params, asm.table, 0.0, dy, np.zeros(L.N_OUTPUTS_MAX), False)
     sv = act.servovalve
     # first order: dy = (target - y) / tau; second order at zero rate: dy' = wn^2 (target - y)
     if sv.order == 1:

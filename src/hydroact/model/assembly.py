@@ -165,6 +165,7 @@ class Assembled:
     implicit: np.ndarray
     explicit: np.ndarray
     scale: np.ndarray
+    layout: blocks.Layout = blocks.CORE
 
 
 #: Rest states found recently (or the reason there is none), keyed by everything they depend on:
@@ -334,4 +335,4 @@ def assemble(act: Actuator, exp: Experiment) -> Assembled:
     except TypeError:  # an unhashable experiment (e.g. lists in a CommandSeries)
         times, bounds = _grid(exp)
     return Assembled(params=p, table=tab, y0=y0, times=times, bounds=bounds, implicit=imp,
-                     explicit=parts.explicit.copy(), scale=scale)
+                     explicit=parts.explicit.copy(), scale=scale, layout=layout_of(act))

@@ -221,6 +221,11 @@ def _accumulator_block(acc: object, act: Actuator, ix: int, theta: int) -> list[
     return blk
 
 
+def accumulator_block(acc: object) -> list[float]:
+    """The packed block of an accumulator component alone (no state indices)."""
+    return _accumulator_block(acc, None, -1, -1)  # type: ignore[arg-type]
+
+
 def gas_max_volume(acc: object) -> float:
     """Largest fluid volume of a gas accumulator [m^3] (default three quarters of the gas volume)."""
     vmax = getattr(acc, "max_fluid_volume", None)

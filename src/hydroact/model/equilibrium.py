@@ -17,6 +17,7 @@ import numpy as np
 from .. import aot
 from ..actuator import Actuator
 from ..errors import SteadyStateError
+from . import blocks
 from . import layout as L
 
 __all__ = ["SteadyStateError", "RestState", "rest_state", "given_state", "rest_eigenvalues", "holding_range",
@@ -118,7 +119,10 @@ def holding_range(act: Actuator) -> tuple[float, float]:
 
 
 def _static_accumulator(acc: object, pres: float, pamb: float) -> float:
-    """Accumulator displacement at rest under chamber pressure ``pres`` (stops included)."""
+    """Accumulator displacement at rest under chamber pressure ``pres`` (stops included);
+    for a gas accumulator the fluid volume it holds."""
+    if blocks.is_gas(acc):
+        return _static_gas(acc, pres)
     f = (pres - pamb) * acc.area - acc.preload  # type: ignore[attr-defined]
     k = acc.stiffness  # type: ignore[attr-defined]
     x = f / k
@@ -130,6 +134,26 @@ def _static_accumulator(acc: object, pres: float, pamb: float) -> float:
     elif x < lo:
         x = (f + ks * lo) / (k + ks)
     return x
+
+
+def _static_gas(acc: object, pres: float) -> float:
+    """Fluid volume of a gas accumulator at rest at ``pres``: the gas law (isothermal at rest for the
+    thermal model), on its seat below the precharge, against its upper stop past its largest volume."""
+    blk = blocks.accumulator_block(acc)
+    p0, v0 = blk[L.A_P0], blk[L.A_V0]
+    n = 1.0 if blk[L.A_TAU] > 0.0 else blk[L.A_N]
+    ks, vmax = blk[L.A_KSTOP], blk[L.A_MAX]
+    if pres <= p0:
+        return (pres - p0) / ks  # pressed onto the seat: the stop's deflection
+    vf = v0 * (1.0 - (p0 / pres) ** (1.0 / n))
+    if vf <= vmax:
+        return vf
+    from scipy.optimize import brentq
+
+    def net(x: float) -> float:  # chamber pressure against the gas and the upper stop
+        return pres - p0 * (v0 / (v0 - x)) ** n - ks * (x - vmax)
+
+    return float(brentq(net, vmax, min(vf, 0.5 * (vmax + v0)), xtol=1e-18, rtol=1e-15))
 
 
 def start_point(act: Actuator, p: np.ndarray, tab: np.ndarray, x0: float, split: float = 0.5) -> np.ndarray:
@@ -156,7 +180,7 @@ def start_point(act: Actuator, p: np.ndarray, tab: np.ndarray, x0: float, split:
     ndarray
         Full state vector.
     """
-    y = np.zeros(L.N_STATES)
+    y = np.zeros(blocks.layout_of(act).n_states)
     s, pi, pamb = act.supply, act.piston, act.fluid.ambient_pressure
     y[L.X] = x0
     pm1 = s.return_pressure_1 + split * (s.supply_pressure_1 - s.return_pressure_1)
@@ -171,7 +195,36 @@ def start_point(act: Actuator, p: np.ndarray, tab: np.ndarray, x0: float, split:
     for acc, k, pres in ((act.accumulator_1, L.XA1, y[L.P1]), (act.accumulator_2, L.XA2, y[L.P2])):
         if acc is not None:
             y[k] = _static_accumulator(acc, pres, pamb)
+    _hardware_start(act, y)
     return y
+
+
+def _hardware_start(act: Actuator, y: np.ndarray) -> None:
+    """Start values of the optional hardware's states beside the core's in ``y``: line nodes at their
+    chamber's pressure with no flow, the pump's nodes at the supply's nominal pressure (or the relief's
+    cracking pressure), the tank line at the tank's, gas temperatures at the wall's, and the supply
+    accumulator where its gas balances the supply node (openings and play follow at rest)."""
+    lay = blocks.layout_of(act)
+    if not lay.extra:
+        return
+    names = lay.state_names
+    s = act.supply
+    p_sup = max(s.supply_pressure_1, s.supply_pressure_2)
+    relief = getattr(act, "supply_relief", None)
+    if relief is not None:
+        p_sup = min(p_sup, float(relief.cracking_pressure))
+    for k in range(L.N_STATES, lay.n_states):
+        name = names[k]
+        if name.startswith("line_") and "_p" in name:
+            y[k] = y[L.P1] if name.startswith("line_1") else y[L.P2]
+        elif name in ("p_pump", "p_supply"):
+            y[k] = p_sup
+        elif name == "p_return":
+            y[k] = float(act.tank.pressure)  # type: ignore[attr-defined]
+        elif name.startswith("theta_"):
+            y[k] = 1.0
+        elif name == "volume_supply_accumulator":
+            y[k] = _static_gas(act.supply_accumulator, p_sup)  # type: ignore[attr-defined]
 
 
 def residual_scales(act: Actuator, p: np.ndarray, free: np.ndarray, scale: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -201,9 +254,13 @@ def residual_scales(act: Actuator, p: np.ndarray, free: np.ndarray, scale: np.nd
         act.spool.max_areas())
     q_full = act.valves.discharge_coefficient * amax * math.sqrt(2.0 * dp / f.density)
     f_full = dp * max(pi.area_1, pi.area_2)
-    row = np.ones(L.N_STATES)
-    lo = np.full(L.N_STATES, -np.inf)
-    hi = np.full(L.N_STATES, np.inf)
+    lay = blocks.layout_of(act)
+    ps_max = max(ps_max, blocks.pressure_ceiling(act))
+    row = np.ones(lay.n_states)
+    lo = np.full(lay.n_states, -np.inf)
+    hi = np.full(lay.n_states, np.inf)
+    for k, spec in enumerate(lay.extra, start=L.N_STATES):
+        row[k], lo[k], hi[k] = spec.rest_row, spec.lo, spec.hi
     row[L.X] = 1.0 / scale[L.V]
     # a piston may rest on an end stop, pressed into the contact spring
     reach = 0.5 * pi.stroke + (2.0 * f_full / pi.end_stop_stiffness if pi.end_stop_stiffness > 0 else math.inf)
@@ -213,8 +270,12 @@ def residual_scales(act: Actuator, p: np.ndarray, free: np.ndarray, scale: np.nd
     lo[L.P1] = lo[L.P2] = pr_min
     hi[L.P1] = hi[L.P2] = ps_max
     for acc, ix in ((act.accumulator_1, L.XA1), (act.accumulator_2, L.XA2)):
-        if acc is not None:
-            row[ix] = 1.0 / scale[ix + 1]
+        if acc is None:
+            continue
+        row[ix] = 1.0 / scale[ix + 1]
+        if blocks.is_gas(acc):  # L dq/dt over the full pressure
+            row[ix + 1] = float(acc.inlet_inertance) / ps_max  # type: ignore[attr-defined]
+        else:
             row[ix + 1] = acc.mass / max((ps_max - f.ambient_pressure) * acc.area, 1e-300)
     u = slice(L.U0, L.U0 + 4)
     # (command - opening) / range, from the first- or second-order rate
@@ -237,8 +298,8 @@ def _check(act: Actuator, p: np.ndarray, tab: np.ndarray, y: np.ndarray) -> None
                 f"no physical steady state: {name} would be {y[k] / 1e6:.4g} MPa, at the cavitation floor "
                 f"({f.vapour_pressure:.4g} Pa + 3 transition widths)"
             )
-    dy = np.empty(L.N_STATES)
-    out = np.empty(L.N_OUTPUTS)
+    dy = np.empty(y.size)
+    out = np.empty(blocks.layout_of(act).n_outputs)
     _rhs.evaluate(-1.0, y, p, tab, -1.0, dy, out, True)
     if abs(out[L.O_U]) >= 1.0:
         need = act.load.stiffness * out[L.O_XD] - act.piston.external_force
@@ -268,8 +329,8 @@ def rest_eigenvalues(p: np.ndarray, tab: np.ndarray, y: np.ndarray, imp: np.ndar
     """
     from .jacobian import actuator_jacobian
 
-    jac = np.zeros((L.N_STATES, L.N_STATES))
-    actuator_jacobian(-1.0, y, p, tab, -1.0, jac, np.zeros(64), np.empty(L.N_STATES))
+    jac = np.zeros((y.size, y.size))
+    actuator_jacobian(-1.0, y, p, tab, -1.0, jac, np.zeros(64), np.empty(y.size))
     return np.linalg.eigvals(jac[np.ix_(imp, imp)])
 
 
@@ -292,8 +353,8 @@ def _settled(p: np.ndarray, tab: np.ndarray, y0: np.ndarray, imp: np.ndarray, sc
              duration: float) -> np.ndarray | None:
     """State after ``duration`` seconds of holding the initial commands (``None`` if that fails)."""
     bounds = np.array([-duration, 0.0])
-    y_out = np.zeros((1, L.N_STATES))
-    expl = np.array([i for i in range(L.N_STATES) if i not in set(imp.tolist()) and i >= L.Z], dtype=np.int64)
+    y_out = np.zeros((1, y0.size))
+    expl = np.array([i for i in range(y0.size) if i not in set(imp.tolist()) and i >= L.Z], dtype=np.int64)
     status, _, y_last, _ = _rodas.integrate(p, tab, y0, np.array([0.0]), bounds, imp, expl, 1e-7,
                                            1e-9 * scale, scale, 1e-6, np.inf, 500_000, y_out)
     return np.asarray(y_last) if status == _rodas.SUCCESS else None
@@ -374,7 +435,7 @@ def _bracketed(act: Actuator, p: np.ndarray, tab: np.ndarray, start: np.ndarray,
         if status == _steady.CONVERGED:
             return RestState(np.asarray(y_pol), float(worst), "bracketing")
         r = np.empty(free.size)
-        worst = _steady.rest_residual(y, p, tab, free, row, np.empty(L.N_STATES), r)
+        worst = _steady.rest_residual(y, p, tab, free, row, np.empty(y.size), r)
         if worst <= BRACKET_TOLERANCE:
             return RestState(y, float(worst), "bracketing")
     return None
@@ -401,17 +462,21 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
     RestState
     """
     x0 = act.piston.initial_position
+    implicit = free
+    free = blocks.rest_free(act, free)
     row, lo, hi = residual_scales(act, p, free, scale)
     last = "no start point converged"
     start = start_point(act, p, tab, x0, 0.5)
-    if _steady.rest_residual(start, p, tab, free, row, np.empty(L.N_STATES), np.empty(free.size)) == np.inf:
+    if _steady.rest_residual(start, p, tab, free, row, np.empty(start.size), np.empty(free.size)) == np.inf:
         raise SteadyStateError("no steady state: the model's rates overflow (are not finite) at the start point; "
                                "check for extreme parameter values")
     status, y, worst, _ = _steady.solve_rest(p, tab, start, free, row, scale, lo, hi, TOLERANCE)
     if status == _steady.CONVERGED:
         _check(act, p, tab, y)
         return RestState(np.asarray(y), float(worst), "newton")
-    found = _bracketed(act, p, tab, start, free, row, scale, lo, hi)
+    # the nested brackets solve the core's balances; lines, a pump or a tank line add nodes they do not
+    found = _bracketed(act, p, tab, start, free, row, scale, lo, hi) if not blocks.layout_of(act).indices(
+        "implicit") else None
     if found is not None:
         _check(act, p, tab, found.y)
         return found
@@ -428,13 +493,13 @@ def rest_state(act: Actuator, p: np.ndarray, tab: np.ndarray, free: np.ndarray, 
         last = f"largest scaled residual {worst:.3g}"
     # last resort: let the actuator settle under its commands, then polish to a root;
     # a settled state that is not a root (a drift, a limit cycle) is never returned
-    y_set = _settled(p, tab, start_point(act, p, tab, x0, 0.5), free, scale, 2.0)
+    y_set = _settled(p, tab, start_point(act, p, tab, x0, 0.5), implicit, scale, 2.0)
     if y_set is not None:
         status, y, worst, _ = _steady.solve_rest(p, tab, y_set, free, row, scale, lo, hi, TOLERANCE)
         if status == _steady.CONVERGED:
             _check(act, p, tab, y)
             return RestState(np.asarray(y), float(worst), "settle")
-        dy = np.empty(L.N_STATES)
+        dy = np.empty(y_set.size)
         r = np.empty(free.size)
         drift = _steady.rest_residual(y_set, p, tab, free, row, dy, r)
         last += f"; after 2 s of settling the state still moves (largest scaled residual {drift:.3g})"
@@ -459,7 +524,7 @@ def given_state(act: Actuator) -> np.ndarray:
         Full state vector (quadratures zero).
     """
     ini, s = act.initial, act.supply
-    y = np.zeros(L.N_STATES)
+    y = np.zeros(blocks.layout_of(act).n_states)
     y[L.X] = act.start_position
     y[L.V] = ini.velocity
     y[L.P1] = s.return_pressure_1 if ini.p1 is None else ini.p1
@@ -475,4 +540,5 @@ def given_state(act: Actuator) -> np.ndarray:
     else:
         y[L.U0:L.U0 + 4] = (ini.area_s1, ini.area_r1, ini.area_s2, ini.area_r2)
     y[L.Z] = ini.integral_error
+    _hardware_start(act, y)
     return y

@@ -42,6 +42,7 @@ from .layout import (
     K_AIR_X,
     K_CD,
     K_CTRL_KIND,
+    K_EXT,
     K_LINE1,
     K_LINE2,
     K_PAMB,
@@ -236,11 +237,12 @@ def _relief_partials(k, pres, col, inv_c, drain, col_d, inv_cd, y, p, jac):
     s_up = min(max(zu, 0.0), 1.0)
     s_dn = min(max(zd, 0.0), 1.0)
     tau = p[k + R_TAU]
-    if s_up > s:
+    # on the rising or the falling line (or at either, one-sided): a first-order lag towards it
+    if s_up >= s:
         jac[i, i] = -1.0 / tau
         if 0.0 < zu < 1.0:
             jac[i, col] += 1.0 / (span * tau)
-    elif s_dn < s:
+    elif s_dn <= s:
         jac[i, i] = -1.0 / tau
         if 0.0 < zd < 1.0:
             jac[i, col] += 1.0 / (span * tau)
@@ -380,3 +382,30 @@ def _play_rows(y, p, jac, dy):
                 jac[h, j] += e * jac[U0 + i, j]
         jac[h, U0 + i] += r * de
         jac[h, h] -= r * de
+
+
+@njit(**_JIT)
+def rest_chain(y, p, jac):
+    """Fold the states a rest fixes by the others (:func:`hydroact.model.hardware.rest_sync`) into
+    the columns of what fixes them, so that the rest-state search's Jacobian sees them move:
+    a play output with its servovalve output, a relief opening with its node's pressure."""
+    if p[K_EXT] < 0.5:
+        return
+    n = y.size
+    kp = int(p[K_PLAY_STATE])
+    if kp >= 0:
+        nch = 1 if int(p[K_CTRL_KIND]) == KIND_FIXED_AREA else 4
+        for i in range(nch):
+            for r in range(n):
+                jac[r, U0 + i] += jac[r, kp + i]
+    for slot, node in ((K_RELIEF1, P1), (K_RELIEF2, P2), (K_RELIEFS, -1)):
+        k = int(p[slot])
+        if k < 0:
+            continue
+        col = node if node >= 0 else int(p[int(p[K_PUMP]) + PU_STATE])
+        span = p[k + R_PF] - p[k + R_PC]
+        z = (y[col] - p[k + R_PC]) / span
+        if 0.0 < z < 1.0:
+            i = int(p[k + R_STATE])
+            for r in range(n):
+                jac[r, col] += jac[r, i] / span

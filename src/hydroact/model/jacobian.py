@@ -16,7 +16,7 @@ from numba import njit
 
 from ..physics import cavitation_factor, dead_band, orifice_flow
 from .control_laws import KIND_FIXED_AREA, independent_areas
-from .hardware import hardware_rates, node_pressures, play_openings, port_inflows, saturated
+from .hardware import fluid_modulus, hardware_rates, node_pressures, play_openings, port_inflows, saturated
 from .hardware_jacobian import (
     accumulator_partials,
     chamber_extra_partials,
@@ -292,8 +292,8 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     phys2 = not p[K_CF2] > 0.0
     vol1 = p[K_V01] + a1 * (half + x) + aa1 * xa1
     vol2 = p[K_V02] + a2 * (half - x) + aa2 * xa2
-    cb1 = vol1 * g1 if phys1 else p[K_CF1]
-    cb2 = vol2 * g2 if phys2 else p[K_CF2]
+    cb1 = vol1 / fluid_modulus(p1, p) if phys1 else p[K_CF1]  # as the RHS writes it, to the last bit
+    cb2 = vol2 / fluid_modulus(p2, p) if phys2 else p[K_CF2]
     dcb1 = vol1 * dg1 if phys1 else 0.0
     dcb2 = vol2 * dg2 if phys2 else 0.0
     if ext:

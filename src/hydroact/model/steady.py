@@ -26,6 +26,7 @@ from numba import njit
 
 from ..linalg import lu_factor, lu_solve
 from .hardware import rest_sync
+from .hardware_jacobian import rest_chain
 from .jacobian import actuator_jacobian
 from .layout import (
     K_ML,
@@ -110,6 +111,7 @@ def _jacobian(y, p, tab, free, row, scale, jac, work, dy, js):
     """
     rest_sync(y, p)
     actuator_jacobian(-1.0, y, p, tab, -1.0, jac, work, dy)
+    rest_chain(y, p, jac)
     c1, c2 = chamber_capacitances(y, p)
     m = free.size
     for a in range(m):

@@ -17,6 +17,8 @@ The domain (``y`` finite everywhere is checked separately by the error test):
   whose derivative the method only samples), an accepted state not at all: at or
   below the floor the chamber is a frozen vapour cavity in the model, from which no
   error estimate brings it back;
+- the optional hardware's node pressures (line nodes, the pump's nodes, the tank line)
+  likewise stay above the floor;
 - the piston may be past an end stop by at most ``max(STOP_FORCE_FACTOR *
   F_max / K_stop, STOP_TRAVEL_FRACTION * stroke)``, with ``F_max`` the largest
   hydraulic force the supplies can produce (both chambers between the vapour
@@ -46,8 +48,10 @@ from ..model.layout import (
     K_ACC1,
     K_ACC2,
     K_KSTOP,
+    K_N_PRESS,
     K_PAMB,
     K_PCAVW,
+    K_PRESS_STATES,
     K_PS1,
     K_PS2,
     K_PVAP,
@@ -125,6 +129,21 @@ def within_limits(y, lim, stage):
 
 
 @njit(inline="always", **_JIT)
+def hardware_within(y, p, lim, stage):
+    """Whether the optional hardware's node pressures (lines, pump, tank line) lie above the floor
+    of :func:`within_limits` (a NaN does not)."""
+    n = int(p[K_N_PRESS])
+    if n == 0:
+        return True
+    floor = lim[0] if stage else lim[1]
+    k0 = int(p[K_PRESS_STATES])
+    for j in range(n):
+        if not y[int(p[k0 + j])] > floor:
+            return False
+    return True
+
+
+@njit(inline="always", **_JIT)
 def near_floor(y, lim):
     """Whether a chamber pressure of ``y`` lies in the near-floor zone of :func:`actuator_limits`.
 
@@ -158,7 +177,7 @@ def actuator_in_domain(y, p, stage):
     """
     lim = np.empty(N_LIMITS)
     actuator_limits(p, lim)
-    return within_limits(y, lim, stage)
+    return within_limits(y, lim, stage) and hardware_within(y, p, lim, stage)
 
 
 @njit(**_JIT)

@@ -14,7 +14,7 @@ from numba import njit
 
 from ..model.jacobian import actuator_jacobian, actuator_time_derivative
 from ..model.rhs import rhs as actuator_rhs
-from .domain import actuator_atol, actuator_limits, near_floor, within_limits
+from .domain import actuator_atol, actuator_limits, hardware_within, near_floor, within_limits
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
@@ -85,7 +85,7 @@ def problem_in_domain(y, p, lim, stage):
     """Whether ``y`` lies in the physical domain of problem ``int(p[0])`` (a trial stage if
     ``stage``, else a step's result), ``lim`` from :func:`problem_limits`."""
     if int(p[0]) == ACTUATOR:
-        return within_limits(y, lim, stage)
+        return within_limits(y, lim, stage) and hardware_within(y, p, lim, stage)
     return True
 
 
