@@ -49,6 +49,9 @@ def test_default_preset_lists_every_parameter() -> None:
     act = h.Actuator()
     for sec in h.actuator.SECTIONS:
         comp = getattr(act, sec)
+        if comp is None:  # optional hardware, absent by default: only a comment names it
+            assert sec in h.actuator.OPTIONAL_SECTIONS and f"# [{sec}] not fitted" in preset_path("default").read_text()
+            continue
         for f in dataclasses.fields(comp):
             if f.init and getattr(comp, f.name) is not None:
                 assert f.name in doc[sec], f"{sec}.{f.name} missing from default.toml"

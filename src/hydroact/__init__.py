@@ -20,6 +20,8 @@ _EXPORTS = {
     "Accumulator": "components", "Chamber": "components", "Fluid": "components", "IndependentValves": "components",
     "Load": "components", "Piston": "components", "Servovalve": "components", "Spool": "components",
     "Supply": "components", "Valves": "components", "InitialState": "components",
+    "GasAccumulator": "components", "ReliefValve": "components", "Pump": "components", "Tank": "components",
+    "Line": "components",
     "FixedAreaController": "controllers", "IndependentAreaController": "controllers", "IndependentLaw": "controllers",
     "CommandSeries": "experiments", "Disturbance": "experiments", "SquareWave": "experiments", "Step": "experiments",
     "Result": "result", "SolverStats": "result",
@@ -34,10 +36,11 @@ _EXPORTS = {
 
 __all__ = [
     "Accumulator", "Actuator", "BatchResult", "Chamber", "CommandSeries", "ConfigError", "Convergence",
-    "Disturbance", "FixedAreaController", "Fluid", "IndependentAreaController", "IndependentLaw",
-    "IndependentValves", "InitialState", "Load", "ParameterError", "Piston", "Result", "Rodas4", "Rodas5P", "Ros34PW2",
-    "RunError", "ScipyReference", "Servovalve", "SimulationError", "SolverStats", "Spool", "SquareWave",
-    "SteadyStateError", "Step", "Supply", "SweepError", "Tsit5Rodas4", "UnitError", "UserError", "Valves",
+    "Disturbance", "FixedAreaController", "Fluid", "GasAccumulator", "IndependentAreaController", "IndependentLaw",
+    "IndependentValves", "InitialState", "Line", "Load", "ParameterError", "Piston", "Pump", "ReliefValve", "Result",
+    "Rodas4", "Rodas5P", "Ros34PW2", "RunError", "ScipyReference", "Servovalve", "SimulationError", "SolverStats",
+    "Spool", "SquareWave", "SteadyStateError", "Step", "Supply", "SweepError", "Tank", "Tsit5Rodas4", "UnitError",
+    "UserError", "Valves",
     "check_convergence", "closed_loop_stability", "linearize", "load_config", "simulate", "simulate_batch",
     "__version__",
 ]
@@ -48,13 +51,18 @@ if TYPE_CHECKING:
         Accumulator,
         Chamber,
         Fluid,
+        GasAccumulator,
         IndependentValves,
         InitialState,
+        Line,
         Load,
         Piston,
+        Pump,
+        ReliefValve,
         Servovalve,
         Spool,
         Supply,
+        Tank,
         Valves,
     )
     from .config import load_config

@@ -10,25 +10,41 @@ from .components import (
     Accumulator,
     Chamber,
     Fluid,
+    GasAccumulator,
     IndependentValves,
     InitialState,
+    Line,
     Load,
     ParameterError,
     Piston,
+    Pump,
+    ReliefValve,
     Servovalve,
     Spool,
     Supply,
+    Tank,
     Valves,
 )
+from . import hardware_checks
 from .controllers import Controller, FixedAreaController
 
-__all__ = ["Actuator", "SECTIONS"]
+__all__ = ["Actuator", "SECTIONS", "OPTIONAL_SECTIONS"]
 
 #: Component sections of an :class:`Actuator`, in the order a config file lists them.
 SECTIONS = (
-    "fluid", "supply", "piston", "chamber_1", "chamber_2", "accumulator_1", "accumulator_2",
+    "fluid", "supply", "pump", "supply_relief", "supply_accumulator", "tank", "piston", "chamber_1", "chamber_2",
+    "accumulator_1", "accumulator_2", "relief_1", "relief_2", "line_1", "line_2",
     "valves", "spool", "independent_valves", "servovalve", "load", "controller", "initial",
 )
+
+#: The hardware sections that are absent (``None``) unless given, with their component class.
+OPTIONAL_SECTIONS: dict[str, type] = {
+    "pump": Pump, "supply_relief": ReliefValve, "supply_accumulator": GasAccumulator, "tank": Tank,
+    "relief_1": ReliefValve, "relief_2": ReliefValve, "line_1": Line, "line_2": Line,
+}
+
+#: What a given start (``[initial] mode = "given"``) does not cover: it sets no state of these.
+_NOT_GIVEN = ("pump", "tank", "line_1", "line_2")
 
 
 @dataclass(frozen=True)
@@ -41,8 +57,21 @@ class Actuator:
         Fluid properties, supply/return pressures, the piston.
     chamber_1, chamber_2 : Chamber
         Fluid capacitance of each side.
-    accumulator_1, accumulator_2 : Accumulator or None
-        The intrinsic compliance on each chamber; ``None`` is a rigid wall.
+    accumulator_1, accumulator_2 : Accumulator, GasAccumulator or None
+        The intrinsic compliance on each chamber: a spring accumulator, a gas-charged one,
+        or ``None`` for a rigid wall.
+    relief_1, relief_2 : ReliefValve or None
+        Relief valve from each chamber to the return (absent by default).
+    line_1, line_2 : Line or None
+        Hose between each side's valves and its chamber (absent: the valves sit on the chamber).
+    pump : Pump or None
+        A pump-fed supply in place of the ideal supply pressures of the side(s) it feeds.
+    supply_relief : ReliefValve or None
+        Relief valve on the pump's outlet (needs ``pump``).
+    supply_accumulator : GasAccumulator or None
+        Gas accumulator on the pump-fed supply node (needs ``pump``).
+    tank : Tank or None
+        A return line into a tank, in place of the ideal return pressures.
     valves : Valves
         Orifice properties shared by the four valves.
     spool : Spool
@@ -67,8 +96,16 @@ class Actuator:
     piston: Piston = field(default_factory=Piston)
     chamber_1: Chamber = field(default_factory=Chamber)
     chamber_2: Chamber = field(default_factory=Chamber)
-    accumulator_1: Accumulator | None = field(default_factory=Accumulator)
-    accumulator_2: Accumulator | None = field(default_factory=Accumulator)
+    accumulator_1: Accumulator | GasAccumulator | None = field(default_factory=Accumulator)
+    accumulator_2: Accumulator | GasAccumulator | None = field(default_factory=Accumulator)
+    relief_1: ReliefValve | None = None
+    relief_2: ReliefValve | None = None
+    line_1: Line | None = None
+    line_2: Line | None = None
+    pump: Pump | None = None
+    supply_relief: ReliefValve | None = None
+    supply_accumulator: GasAccumulator | None = None
+    tank: Tank | None = None
     valves: Valves = field(default_factory=Valves)
     spool: Spool = field(default_factory=Spool)
     independent_valves: IndependentValves = field(default_factory=IndependentValves)
@@ -90,8 +127,12 @@ class Actuator:
                 raise ParameterError(key, f"must be a {cls.__name__}, got {type(getattr(self, key)).__name__}")
         for key in ("accumulator_1", "accumulator_2"):
             acc = getattr(self, key)
-            if acc is not None and not isinstance(acc, Accumulator):
-                raise ParameterError(key, f"must be an Accumulator or None, got {type(acc).__name__}")
+            if acc is not None and not isinstance(acc, (Accumulator, GasAccumulator)):
+                raise ParameterError(key, f"must be an Accumulator, a GasAccumulator or None, got {type(acc).__name__}")
+        for key, cls in OPTIONAL_SECTIONS.items():
+            comp = getattr(self, key)
+            if comp is not None and not isinstance(comp, cls):
+                raise ParameterError(key, f"must be a {cls.__name__} or None, got {type(comp).__name__}")
         if not isinstance(self.name, str):
             raise ParameterError("name", f"must be a string, got {type(self.name).__name__}")
         p_amb = self.fluid.ambient_pressure
@@ -100,6 +141,7 @@ class Actuator:
             if not p_amb < p_s:  # the supply could not push the rod out against the atmosphere
                 raise ParameterError("fluid.ambient_pressure", f"must be below the supply pressure "
                                      f"(supply.{side} = {p_s:g} Pa), got {p_amb:g} Pa")
+        hardware_checks.check(self)
         self._check_initial()
 
     def _check_initial(self) -> None:
@@ -119,6 +161,15 @@ class Actuator:
             given = getattr(ini, f"accumulator_{i}_position") is not None or getattr(ini, f"accumulator_{i}_velocity")
             if acc is None and given:
                 raise ParameterError(f"initial.accumulator_{i}_position", f"accumulator_{i} is absent (rigid wall)")
+            if isinstance(acc, GasAccumulator) and given:
+                raise ParameterError(f"initial.accumulator_{i}_position", f"accumulator_{i} is a gas accumulator: "
+                                     "a given start puts it at rest at the chamber's pressure (leave this unset)")
+        uncovered = [k for k in _NOT_GIVEN if getattr(self, k) is not None]
+        if self.servovalve.hysteresis > 0.0:
+            uncovered.append("servovalve.hysteresis")
+        if uncovered:
+            raise ParameterError("initial.mode", f"a given start does not cover {', '.join(uncovered)} "
+                                 "(their states have no given values): use mode = 'steady'")
 
     def replace(self, **changes: Any) -> "Actuator":
         """A copy with whole components replaced, e.g. ``replace(accumulator_1=None)``."""
@@ -139,7 +190,8 @@ class Actuator:
                     raise ParameterError(key, f"unknown section {sec!r}")
                 comp = comps.get(sec, getattr(self, sec))
                 if comp is None:
-                    raise ParameterError(key, f"{sec} is absent (rigid wall); add it first")
+                    what = "absent (rigid wall)" if sec.startswith("accumulator_") else "absent"
+                    raise ParameterError(key, f"{sec} is {what}; add it first (Actuator.replace)")
                 if not name or name not in {f.name for f in dataclasses.fields(comp) if f.init}:
                     raise ParameterError(key, f"unknown parameter {name!r} of {sec}")
                 comps[sec] = dataclasses.replace(comp, **{name: value})
@@ -152,6 +204,19 @@ class Actuator:
         amplitude), so that the commanded move is the move that starts from the actual position."""
         ini = self.initial
         return ini.position if ini.mode == "given" and ini.position is not None else self.piston.initial_position
+
+    def drain_pressure(self, relief: str) -> float:
+        """Nominal absolute pressure a relief valve drains to, ``p_t0`` [Pa].
+
+        ``tank.pressure`` with a [tank]; else the return pressure of its side
+        (``supply.return_pressure_1`` for ``supply_relief``).
+
+        Parameters
+        ----------
+        relief : str
+            ``"relief_1"``, ``"relief_2"`` or ``"supply_relief"``.
+        """
+        return hardware_checks.drain_pressure(self, relief)
 
     @property
     def stall_force(self) -> float:

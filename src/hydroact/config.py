@@ -14,6 +14,13 @@ A configuration has one table per component, named exactly like the
     [accumulator_2]
     present = false                   # no accumulator: a rigid chamber wall
 
+    [accumulator_1]
+    type = "gas"                      # a gas-charged accumulator ("spring", the default, otherwise)
+    precharge_pressure = "40 bar"
+
+    [relief_1]                        # optional hardware: absent unless its table is written
+    cracking_pressure = "210 bar"
+
     [controller]
     type = "independent_area"         # or "fixed_area" (the default)
     law = "flow_matched"
@@ -27,7 +34,10 @@ tables and keys (with a did-you-mean), wrong dimensions, non-physical values
 all raise :class:`ConfigError`, whose message is one line naming the key.
 
 Overrides use the same dotted keys, e.g. ``"accumulator_1.stiffness=2e5 N/m"``
-or ``"experiment.step.amplitude=2 mm"``.
+or ``"experiment.step.amplitude=2 mm"``. An override of an optional table the file does not
+have (``"relief_1.cracking_pressure=20 MPa"``) adds that component with its defaults for the
+other keys; ``"relief_1.present=false"`` removes it, ``"accumulator_1.type=gas"`` swaps the
+accumulator for a gas one with its defaults (give the type before its other keys).
 """
 
 from __future__ import annotations
@@ -42,11 +52,12 @@ from typing import Any, Iterable, Mapping
 
 import tomli_w
 
-from .actuator import SECTIONS, Actuator
+from .actuator import OPTIONAL_SECTIONS, SECTIONS, Actuator
 from .components import (
     Accumulator,
     Chamber,
     Fluid,
+    GasAccumulator,
     IndependentValves,
     InitialState,
     Load,
@@ -76,6 +87,7 @@ __all__ = [
     "preset_path",
     "preset_source",
     "CONFIG_EXPERIMENTS",
+    "ACCUMULATOR_TYPES",
 ]
 
 #: Component class of each section (controllers are chosen by ``type``).
@@ -83,7 +95,11 @@ COMPONENTS: dict[str, type] = {
     "fluid": Fluid, "supply": Supply, "piston": Piston, "chamber_1": Chamber, "chamber_2": Chamber,
     "accumulator_1": Accumulator, "accumulator_2": Accumulator, "valves": Valves, "spool": Spool,
     "independent_valves": IndependentValves, "servovalve": Servovalve, "load": Load, "initial": InitialState,
+    **OPTIONAL_SECTIONS,
 }
+
+#: ``[accumulator_i] type``: the component class of each kind of chamber accumulator (the first is the default).
+ACCUMULATOR_TYPES: dict[str, type] = {"spring": Accumulator, "gas": GasAccumulator}
 
 #: Experiments that a configuration file can parametrise, by table name.
 CONFIG_EXPERIMENTS: dict[str, type[Experiment]] = {"step": Step, "disturbance": Disturbance, "square": SquareWave}
@@ -168,6 +184,8 @@ def _is_int(f: dataclasses.Field) -> bool:  # type: ignore[type-arg]
 def _convert_field(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:  # type: ignore[type-arg]
     unit = f.metadata.get("unit")
     if unit is None:  # a choice, e.g. the independent law
+        if type(value) is int and str(value) in f.metadata.get("choices", ()):
+            return str(value)  # pump.feeds = 1
         if not isinstance(value, str):
             raise ConfigError(f"{key}: expected a string, got {type(value).__name__} {value!r}")
         return value
@@ -248,17 +266,31 @@ def _build_controller(table: Mapping[str, Any]) -> Controller:
     return _build(CONTROLLER_KINDS[kind], "controller", table)  # type: ignore[no-any-return]
 
 
-def _build_accumulator(section: str, table: Mapping[str, Any]) -> Accumulator | None:
-    table = dict(table)
+def _present(section: str, table: dict[str, Any]) -> bool:
+    """Pop and check ``present`` (true unless written false); ``present = false`` allows no other key."""
     present = table.pop("present", True)
     if not isinstance(present, bool):
         raise ConfigError(f"{section}.present: must be true or false, got {present!r}")
-    if not present:
-        if table:
-            extra = ", ".join(sorted(table))
-            raise ConfigError(f"{section}: present = false takes no other keys (got {extra})")
+    if not present and table:
+        raise ConfigError(f"{section}: present = false takes no other keys (got {', '.join(sorted(table))})")
+    return present
+
+
+def _build_accumulator(section: str, table: Mapping[str, Any]) -> Accumulator | GasAccumulator | None:
+    table = dict(table)
+    if not _present(section, table):
         return None
-    return _build(Accumulator, section, table)  # type: ignore[no-any-return]
+    kind = table.pop("type", next(iter(ACCUMULATOR_TYPES)))
+    if not isinstance(kind, str) or kind not in ACCUMULATOR_TYPES:
+        hint = _suggest(kind, ACCUMULATOR_TYPES) if isinstance(kind, str) else ""
+        raise ConfigError(f"{section}.type: unknown accumulator type {shorten(repr(kind))}{hint} "
+                          f"(choose one of {', '.join(ACCUMULATOR_TYPES)})")
+    return _build(ACCUMULATOR_TYPES[kind], section, table)  # type: ignore[no-any-return]
+
+
+def _build_optional(section: str, table: Mapping[str, Any]) -> Any:
+    table = dict(table)
+    return _build(OPTIONAL_SECTIONS[section], section, table) if _present(section, table) else None
 
 
 # --------------------------------------------------------------------------- reading
@@ -288,12 +320,16 @@ def config_from_dict(doc: Mapping[str, Any], origin: str = "") -> Config:
             comps[sec] = _build_controller(table)
         elif sec.startswith("accumulator_"):
             comps[sec] = _build_accumulator(sec, table)
+        elif sec in OPTIONAL_SECTIONS:
+            comps[sec] = _build_optional(sec, table)
         else:
             comps[sec] = _build(COMPONENTS[sec], sec, table)
     try:
         actuator = Actuator(name=name, **comps)
-    except ParameterError as exc:
-        raise ConfigError(str(exc)) from None
+    except ParameterError as exc:  # between components: the key at fault first, the key of its limit second
+        err = ConfigError(str(exc))
+        err.keys = (exc.key, *exc.others)
+        raise err from None
     exp_doc = _table(doc.get("experiment", {}), "experiment")
     experiments: dict[str, Experiment] = {}
     for k in exp_doc:
@@ -401,12 +437,14 @@ def apply_overrides(doc: Mapping[str, Any], overrides: Iterable[str] | Mapping[s
         sec, name = parts
         if sec not in SECTIONS:
             raise ConfigError(f"{key}: unknown section {sec!r}{_suggest(sec, SECTIONS)}")
-        tab = _table(out.setdefault(sec, {}), sec)
-        if sec.startswith("accumulator_"):
+        tab = _table(out.setdefault(sec, {}), sec)  # an optional table the file lacks: added, with defaults
+        if sec.startswith("accumulator_") or sec in OPTIONAL_SECTIONS:
             if name == "present" and isinstance(value, bool) and value != tab.get("present", True):
-                tab.clear()  # switching an accumulator off drops its keys; on gives the defaults
+                tab.clear()  # switching a component off drops its keys; on gives the defaults
             elif name != "present" and tab.get("present", True) is False:
                 raise ConfigError(f"{key}: {sec} is absent (present = false); set {sec}.present=true first")
+            elif name == "type" and value != tab.get("type", next(iter(ACCUMULATOR_TYPES))):
+                tab.clear()  # another kind of accumulator: its own keys and defaults
         tab[name] = value
     return out
 
@@ -560,6 +598,9 @@ def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = N
     for sec in SECTIONS:
         comp = getattr(actuator, sec)
         out.append("")
+        if comp is None and sec in OPTIONAL_SECTIONS:  # absent hardware: a hint, no table
+            out.append(f"# [{sec}] not fitted: {_doc_line(OPTIONAL_SECTIONS[sec])} Write the table to add one.")
+            continue
         out.append(f"[{sec}]")
         if comp is None:
             out.append("# " + _doc_line(Accumulator))
@@ -569,6 +610,9 @@ def to_toml(actuator: Actuator, experiments: Mapping[str, Experiment] | None = N
         if sec == "controller":
             kind = next(k for k, c in CONTROLLER_KINDS.items() if type(comp) is c)
             out.append(f"type = {_toml_value(kind)}  # {', '.join(CONTROLLER_KINDS)}")
+        elif sec.startswith("accumulator_"):
+            kind = next(k for k, c in ACCUMULATOR_TYPES.items() if type(comp) is c)
+            out.append(f"type = {_toml_value(kind)}  # {', '.join(ACCUMULATOR_TYPES)}")
         out.extend(_field_lines(comp, sec, spelled))
     for name, exp in (experiments or {}).items():
         if name not in CONFIG_EXPERIMENTS:
@@ -593,7 +637,9 @@ def _source_note(cls: type) -> str:
         if i >= 0:
             note = p[i:].split(":", 1)[1].strip() if p[i:].split(" ")[0].endswith(":") else p[i:]
             return _plain(note)
-    return _plain(paras[-1]) if len(paras) > 1 else "the defaults of hydroact.experiments"
+    if issubclass(cls, Experiment) or len(paras) < 2:
+        return "the defaults of hydroact.experiments"
+    return _plain(paras[-1])
 
 
 def _plain(text: str) -> str:
@@ -630,6 +676,9 @@ def default_preset_text() -> str:
     ]
     header = None
     for line in lines[1:]:
+        if line.startswith("# [") and " not fitted: " in line:  # absent optional hardware: wrapped like the rest
+            out.extend(_wrap_comment(line[2:]))
+            continue
         out.append(line)
         if line.startswith("[") and line.endswith("]"):
             header = line
@@ -643,7 +692,8 @@ def default_preset_text() -> str:
                 cls = type(comp) if comp is not None else Accumulator
             out.extend(_wrap_comment("Source of the values: " + _source_note(cls)))
             if sec.startswith("accumulator_"):
-                out.append("# Write present = false (and nothing else) for a rigid chamber wall.")
+                out.append('# Write present = false (and nothing else) for a rigid chamber wall, type = "gas" for a')
+                out.append("# gas-charged accumulator (its keys: see docs/configuration.md).")
     return "\n".join(out) + "\n"
 
 

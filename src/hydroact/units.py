@@ -365,6 +365,7 @@ _DISPLAY: dict[str, list[tuple[float, str]]] = {
     "s": [(1.0, "s"), (0.0, "ms")],
     "rad/s": [(0.0, "Hz")],
     "m^3/s": [(0.0, "L/min")],
+    "m^2/s": [(0.0, "mm^2/s")],
     "m/s": [(0.0, "m/s")],
 }
 

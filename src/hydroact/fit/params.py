@@ -6,7 +6,7 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
-from ..actuator import SECTIONS, Actuator
+from ..actuator import OPTIONAL_SECTIONS, SECTIONS, Actuator
 from ..components import Accumulator, ParameterError
 from ..errors import UserError
 from ..units import UnitError, parse_value
@@ -102,7 +102,9 @@ def _component_class(actuator: Actuator, section: str, key: str) -> type:
     if section not in SECTIONS:
         raise FitError(f"--free {key}: unknown section {section!r} (known: {', '.join(SECTIONS)}, accumulators)")
     comp = getattr(actuator, section)
-    return Accumulator if comp is None else type(comp)
+    if comp is None:  # absent: a rigid wall (spring accumulator keys) or optional hardware not fitted
+        return OPTIONAL_SECTIONS.get(section, Accumulator)
+    return type(comp)
 
 
 def parameter_unit(actuator: Actuator, key: str) -> str:
