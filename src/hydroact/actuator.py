@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
+from . import hardware_checks
 from .components import (
     Accumulator,
     Chamber,
@@ -25,7 +26,6 @@ from .components import (
     Tank,
     Valves,
 )
-from . import hardware_checks
 from .controllers import Controller, FixedAreaController
 
 __all__ = ["Actuator", "SECTIONS", "OPTIONAL_SECTIONS"]

@@ -168,7 +168,8 @@ class Fluid(_Checked):
         self._positive("density", "bulk_modulus", "cavitation_width", "kinematic_viscosity")
         self._nonnegative("ambient_pressure", "vapour_pressure", "air_fraction")
         if not self.air_fraction < 1.0:
-            raise ParameterError(self._key("air_fraction"), f"must be < 1 (a volume fraction), got {self.air_fraction!r}")
+            raise ParameterError(self._key("air_fraction"),
+                                 f"must be < 1 (a volume fraction), got {self.air_fraction!r}")
         self._within("air_polytropic_exponent", 1.0, 1.4)
 
     @property
@@ -348,7 +349,7 @@ class GasAccumulator(_Checked):
             self._positive("max_fluid_volume")
             if not self.max_fluid_volume < self.gas_volume:
                 raise ParameterError(self._key("max_fluid_volume"), f"must be below gas_volume "
-                                     f"({self.gas_volume:g} m^3), got {self.max_fluid_volume!r}",
+                                     f"({self.gas_volume:g} m^3), got {self.max_fluid_volume:g} m^3",
                                      (self._key("gas_volume"),))
 
     @property

@@ -184,8 +184,11 @@ def _is_int(f: dataclasses.Field) -> bool:  # type: ignore[type-arg]
 def _convert_field(cls: type, f: dataclasses.Field, value: Any, key: str) -> Any:  # type: ignore[type-arg]
     unit = f.metadata.get("unit")
     if unit is None:  # a choice, e.g. the independent law
-        if type(value) is int and str(value) in f.metadata.get("choices", ()):
-            return str(value)  # pump.feeds = 1
+        choices = f.metadata.get("choices", ())
+        if choices and type(value) is int:  # pump.feeds = 1
+            if str(value) in choices:
+                return str(value)
+            raise ConfigError(f"{key}: must be one of {', '.join(choices)}, got {value!r}")
         if not isinstance(value, str):
             raise ConfigError(f"{key}: expected a string, got {type(value).__name__} {value!r}")
         return value
