@@ -73,7 +73,8 @@ def test_components_document_every_field_with_a_unit() -> None:
     comps = [hydroact.Fluid, hydroact.Supply, hydroact.Piston, hydroact.Chamber, hydroact.Accumulator,
              hydroact.Valves, hydroact.Spool, hydroact.IndependentValves, hydroact.Servovalve, hydroact.Load,
              hydroact.FixedAreaController, hydroact.IndependentAreaController, hydroact.Step,
-             hydroact.Disturbance, hydroact.SquareWave]
+             hydroact.Disturbance, hydroact.SquareWave, hydroact.GasAccumulator, hydroact.ReliefValve,
+             hydroact.Pump, hydroact.Tank, hydroact.Line]
     for cls in comps:
         for f in dataclasses.fields(cls):
             if not f.init:

@@ -467,3 +467,30 @@ def test_command_line_refuses_bad_hardware_with_exit_2(setting: str, fragments: 
     assert err.startswith("error: ") and "\n" not in err and "Traceback" not in err
     for fragment in fragments:
         assert fragment in err
+
+
+def test_the_configuration_page_lists_every_key_of_the_hardware() -> None:
+    """docs/configuration.md: each component's table names exactly the keys of its class."""
+    import re
+    from pathlib import Path
+
+    page = (Path(__file__).resolve().parents[1] / "docs" / "configuration.md").read_text(encoding="utf-8")
+    parts = re.split(r"^### ", page, flags=re.M)
+    tables = {part.split("\n", 1)[0]: set(re.findall(r"^\| `([\w.]+)` \|", part, flags=re.M)) for part in parts}
+
+    def keys(cls: type, prefix: str = "") -> set[str]:
+        return {prefix + f.name for f in dataclasses.fields(cls) if f.init}
+
+    def table(word: str) -> set[str]:
+        (found,) = [v for k, v in tables.items() if word in k]
+        return found
+
+    assert table('type = "gas"') == keys(GasAccumulator)
+    assert table("[relief_1]") == keys(ReliefValve)
+    assert table("[pump]") == keys(Pump)
+    assert table("[tank]") == keys(Tank)
+    assert table("[line_1]") == keys(Line)
+    new = keys(h.Fluid, "fluid.") - {f"fluid.{k}" for k in (
+        "density", "bulk_modulus", "ambient_pressure", "vapour_pressure", "cavitation_width")}
+    new |= {"servovalve.dead_band", "servovalve.hysteresis", "valves.max_flow"}
+    assert table("New keys") == new
