@@ -65,6 +65,7 @@ PA = 101325.0
         (h.Servovalve, {"dead_band": 1.0}, "dead_band: must lie in [0, 1)"),
         (h.Servovalve, {"hysteresis": -0.1}, "hysteresis: must lie in [0, 1)"),
         (h.Valves, {"max_flow": 0.0}, "max_flow: must be > 0"),
+        (h.Accumulator, {"preload": -1.0}, "preload: must be >= 0 with a seat (travel_min set)"),
     ],
 )
 def test_component_refuses_with_the_key_and_the_limit(cls: type, kwargs: dict, fragment: str) -> None:
@@ -256,6 +257,7 @@ def test_equivalent_spring_has_the_same_linearised_dynamics() -> None:
         assert ds == pytest.approx(dg, rel=1e-6), i
     # at a high pressure ratio the spring needs tension at x = 0 to rest at the same volume
     assert gas.equivalent_spring(area, 16e6, PA).preload < 0.0 < gas.equivalent_spring(area, 6e6, PA).preload
+    assert h.Accumulator(preload=-5.0, travel_min=None).preload == -5.0
 
 
 def test_line_reynolds_number_of_a_known_case() -> None:

@@ -191,7 +191,8 @@ class Actuator:
                 comp = comps.get(sec, getattr(self, sec))
                 if comp is None:
                     what = "absent (rigid wall)" if sec.startswith("accumulator_") else "absent"
-                    raise ParameterError(key, f"{sec} is {what}; add it first (Actuator.replace)")
+                    raise ParameterError(key, f"{sec} is {what}; add it first (a [{sec}] table, "
+                                              f"--set {sec}.present=true, or Actuator.replace)")
                 if not name or name not in {f.name for f in dataclasses.fields(comp) if f.init}:
                     raise ParameterError(key, f"unknown parameter {name!r} of {sec}")
                 comps[sec] = dataclasses.replace(comp, **{name: value})

@@ -286,7 +286,7 @@ class Accumulator(_Checked):
     mass: float = _f(0.02, "kg", "accumulator piston mass")
     damping: float = _f(1000.0, "N*s/m", "accumulator viscous damping")
     stiffness: float = _f(2.0e5, "N/m", "accumulator spring stiffness")
-    preload: float = _f(0.0, "N", "spring force at zero displacement (negative: a spring in tension there)")
+    preload: float = _f(0.0, "N", "spring force at zero displacement (< 0, tension: only without a seat)")
     travel_min: float | None = _f(0.0, "m", "lower travel limit: the seat (unset = none)")
     travel_max: float | None = _f(0.02, "m", "upper travel limit (unset = none)")
     end_stop_stiffness: float = _f(1.0e8, "N/m", "contact stiffness at the travel limits")
@@ -297,6 +297,10 @@ class Accumulator(_Checked):
         self._check_all_finite()
         self._positive("area", "mass", "stiffness")
         self._nonnegative("damping", "end_stop_stiffness", "end_stop_damping")
+        if self.preload < 0.0 and self.travel_min is not None:  # tension at x = 0 would pull it off its seat
+            raise ParameterError(self._key("preload"), f"must be >= 0 with a seat (travel_min set), got "
+                                 f"{self.preload!r}; a spring in tension needs travel_min unset",
+                                 (self._key("travel_min"),))
         if self.travel_min is not None and self.travel_max is not None:
             if not self.travel_max > self.travel_min:
                 raise ParameterError(self._key("travel_max"), "must be above travel_min")
@@ -317,11 +321,11 @@ class GasAccumulator(_Checked):
     All pressures are absolute.
 
     Defaults: a 0.075 L diaphragm accumulator (catalogue sizes 0.075-0.16 L) precharged with
-    nitrogen to 4 MPa, a quarter of the 16 MPa supply (within the usual 25-90 % of the
-    working pressure), compressing adiabatically (n = 1.4, the conservative choice for fast
-    actuator motions), up to 75 % of the gas volume in fluid (the manufacturers' limit for
-    the compression ratio); a 1e9 Pa s/m^3 inlet restrictor and 5e5 kg/m^4 of port inertance
-    (870 kg/m^3 over 3 mm of 5.3 mm^2 bore).
+    nitrogen to 4 MPa, a quarter of the 16 MPa supply (the 4:1 ratio of highest working
+    pressure to precharge that makers allow), compressing adiabatically (n = 1.4, the
+    conservative choice for fast actuator motions), up to 75 % of the gas volume in fluid
+    (that 4:1 ratio, isothermally); a 1e9 Pa s/m^3 inlet restrictor and 5e5 kg/m^4 of port
+    inertance (870 kg/m^3 over 3 mm of 5.3 mm^2 bore).
     """
 
     precharge_pressure: float = _f(4.0e6, "Pa", "gas precharge pressure p0, absolute (at zero fluid)")
@@ -920,9 +924,12 @@ class InitialState(_Checked):
     ``piston.initial_position`` at rest, each chamber at its side's return pressure,
     each accumulator at rest where its spring balances that pressure (seat and stops
     included), the spool at null / every independent valve closed, the valve rates and
-    the integrator state zero. The experiments command from the given position: a step
-    of amplitude A goes from ``position`` to ``position + A`` (the position command holds
-    ``position`` until the step), so the move reported is the move commanded.
+    the integrator state zero; a gas accumulator at rest at its chamber's pressure (no
+    flow, gas at wall temperature) and every relief valve closed. A given start refuses
+    hoses, a pump, a tank and valve hysteresis (their states have no given values). The
+    experiments command from the given position: a step of amplitude A goes from
+    ``position`` to ``position + A`` (the position command holds ``position`` until the
+    step), so the move reported is the move commanded.
     """
 
     mode: str = field(default="steady", metadata={"unit": None, "doc": "steady (rest state) or given"})
