@@ -149,6 +149,12 @@ def _variants() -> list[h.Actuator]:
                             "accumulator_2.travel_max": 0.0021, "independent_valves.max_area_supply_1": 2.2e-6,
                             "fluid.ambient_pressure": 101325.0, "supply.supply_pressure_2": 20684271.879505083,
                             "piston.area_1": 1 / 3 * 1e-3, "servovalve.natural_frequency": 1234.5678}),
+        base.replace(accumulator_1=h.GasAccumulator(thermal_time_constant=2.0, max_fluid_volume=1 / 3 * 1e-4),
+                     relief_2=h.ReliefValve(hysteresis=1.25e5, full_flow_pressure=22.5e6),
+                     line_1=h.Line(segments=3, wall_bulk_modulus=5e8, length=0.123), pump=h.Pump(feeds="1"),
+                     supply_relief=h.ReliefValve(cracking_pressure=18e6), tank=h.Tank(pressure=2e5),
+                     supply_accumulator=h.GasAccumulator(precharge_pressure=9e6, gas_volume=3.3e-4),
+                     servovalve=h.Servovalve(dead_band=0.01, hysteresis=0.002), name="hardware"),
     ]
 
 

@@ -182,8 +182,12 @@ class Fluid(_Checked):
 class Supply(_Checked):
     """Constant supply and return pressures for each side (Table 1: Ps1, Ps2, PR1, PR2).
 
-    All pressures are absolute. Defaults: 16 MPa supply (robot actuators run at
-    7-21 MPa) and 0.3 MPa return (0.1-0.5 MPa typical).
+    All pressures are absolute. With a [pump] the supply pressures of the side(s) it
+    feeds, and with a [tank] the return pressures, are nominal values (the start guess of
+    the rest state and the control laws' value); the pump and tank nodes have their own.
+
+    Defaults: 16 MPa supply (robot actuators run at 7-21 MPa) and 0.3 MPa return
+    (0.1-0.5 MPa typical).
     """
 
     supply_pressure_1: float = _f(16.0e6, "Pa", "supply pressure feeding chamber 1 (absolute)")
@@ -448,7 +452,7 @@ class GasAccumulator(_Checked):
         port inertance, so the poppet closes without bouncing."""
         return 2.0 * math.sqrt(self.seat_stiffness() * self.inlet_inertance)
 
-    def equivalent_spring(self, area: float, pressure: float, ambient_pressure: float) -> "Accumulator":
+    def equivalent_spring(self, area: float, pressure: float, ambient_pressure: float = 101325.0) -> "Accumulator":
         """The spring accumulator of piston ``area`` whose dynamics linearised at ``pressure`` equal this one's.
 
         In volume units a spring accumulator (displacement ``x``, fluid ``A x``) obeys
@@ -469,7 +473,8 @@ class GasAccumulator(_Checked):
         pressure : float
             Absolute rest pressure [Pa], at or above the precharge.
         ambient_pressure : float
-            Absolute ambient pressure behind the spring's piston [Pa] (``fluid.ambient_pressure``).
+            Absolute ambient pressure behind the spring's piston [Pa]: pass ``fluid.ambient_pressure``
+            (the default is :class:`Fluid`'s). It sets only the preload, not the linearised dynamics.
 
         Returns
         -------
