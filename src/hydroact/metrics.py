@@ -16,6 +16,7 @@ function :func:`summaries` go through the same code and give the same numbers.
 from __future__ import annotations
 
 import math
+from typing import Any
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -535,6 +536,14 @@ def accumulator_travel(result: Signals) -> dict[str, float]:
     return {k: float(v[0]) for k, v in _travel_arrays(on_metric_grid(result)).items()}
 
 
+def travel_limits(acc: Any) -> tuple[float | None, float | None]:
+    """Travel limits of an accumulator in the units of its state ``xa``: a spring one's
+    ``(travel_min, travel_max)`` [m], a gas one's fluid volume from its seat to its largest [m^3]."""
+    if hasattr(acc, "precharge_pressure"):
+        return 0.0, acc.resolved_max_fluid_volume()
+    return acc.travel_min, acc.travel_max
+
+
 def _travel_arrays(result: Signals) -> dict[str, np.ndarray]:
     n = _rows(result, "x").shape[0]
     acts = _actuators(result, n)
@@ -548,9 +557,10 @@ def _travel_arrays(result: Signals) -> dict[str, np.ndarray]:
             for r, acc in enumerate(accs):
                 if acc is None:
                     continue
-                used[r] = peak[r] - (0.0 if acc.travel_min is None else acc.travel_min)
-                if acc.travel_min is not None and acc.travel_max is not None:
-                    frac[r] = used[r] / (acc.travel_max - acc.travel_min)
+                lo, hi = travel_limits(acc)
+                used[r] = peak[r] - (0.0 if lo is None else lo)
+                if lo is not None and hi is not None:
+                    frac[r] = used[r] / (hi - lo)
         out[f"accumulator_travel_{i}"] = used
         out[f"accumulator_travel_fraction_{i}"] = frac
     return out
@@ -621,7 +631,8 @@ def _stop_arrays(result: Signals) -> dict[str, np.ndarray]:
         if all(acc is None for acc in accs):
             out[f"accumulator_stop_time_{i}"] = np.full(n, math.nan)
             continue
-        top = np.array([math.inf if acc is None or acc.travel_max is None else acc.travel_max for acc in accs])
+        tops = [None if acc is None else travel_limits(acc)[1] for acc in accs]
+        top = np.array([math.inf if t is None else t for t in tops])
         on = time_above(result.t, _rows(result, f"xa{i}"), top)
         out[f"accumulator_stop_time_{i}"] = np.where([acc is None for acc in accs], math.nan, on)
     half = np.array([0.5 * a.piston.stroke for a in acts])

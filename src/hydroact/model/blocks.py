@@ -144,8 +144,11 @@ def pressure_ceiling(act: Actuator) -> float:
     top = max(s.supply_pressure_1, s.supply_pressure_2)
     pump, relief = getattr(act, "pump", None), getattr(act, "supply_relief", None)
     if pump is not None:
-        if relief is not None:
-            top = max(top, relief_full_flow(relief, act))
+        if relief is not None:  # fully open, the relief passes the whole pump flow above its full-flow pressure
+            pf = relief_full_flow(relief, act)
+            drain = act.supply.return_pressure_1 if getattr(act, "tank", None) is None else float(act.tank.pressure)
+            over = max(1.0, float(pump.flow) / float(relief.rated_flow)) ** 2
+            top = max(top, 1.05 * (drain + (pf - drain) * over))
         else:  # a pump without relief: the pressure its leakage alone balances
             top = max(top, act.fluid.ambient_pressure + pump.flow / max(pump.leakage_coefficient, 1e-300))
     return top
