@@ -35,20 +35,33 @@ from .layout import (
 _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 
+@njit(inline="never", **_JIT)
+def gas_back_pressure(k, xa, y, p):
+    """Gas pressure of gas accumulator block ``k`` holding ``xa`` of fluid.
+
+    Never inlined: LLVM would otherwise speculate its power function into every spring
+    accumulator's rate (measured: 57 ns of a 140 ns right-hand side).
+    """
+    it = int(p[k + A_THETA])
+    return gas_pressure(xa, p[k + A_V0], p[k + A_P0], p[k + A_N], y[it] if it >= 0 else 1.0, it >= 0)
+
+
 @njit(inline="always", **_JIT)
 def back_pressure(k, xa, y, p):
     """Pressure behind accumulator ``k``'s piston: ambient for a spring, the gas for a gas charge."""
     if p[k + A_GAS] > 0.5:
-        it = int(p[k + A_THETA])
-        return gas_pressure(xa, p[k + A_V0], p[k + A_P0], p[k + A_N], y[it] if it >= 0 else 1.0, it >= 0)
+        return gas_back_pressure(k, xa, y, p)
     return p[K_PAMB]
 
 
 @njit(inline="always", **_JIT)
-def accumulator_rate(k, pres, xa, va, y, p):
-    """``dv/dt`` of accumulator block ``k`` (a gas accumulator: ``dq/dt``) at node pressure ``pres``."""
-    f = accumulator_force(
-        pres, back_pressure(k, xa, y, p), p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE]
-    )
+def accumulator_rate(k, pres, xa, va, y, p, gas_possible):
+    """``dv/dt`` of accumulator block ``k`` (a gas accumulator: ``dq/dt``) at node pressure ``pres``.
+
+    ``gas_possible`` (a constant where inlined) is False in the core's specialisation, where every
+    accumulator is a spring one.
+    """
+    back = back_pressure(k, xa, y, p) if gas_possible else p[K_PAMB]
+    f = accumulator_force(pres, back, p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE])
     f += end_stop_force(xa, va, p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
     return f / p[k + A_MASS]

@@ -6,6 +6,9 @@ oil with entrained air, and the temperature of a thermal gas accumulator. Each p
 states and parameters are laid out by :mod:`hydroact.model.blocks`, which writes where
 its block starts into a slot of the core parameter vector (``-1``: absent); a
 configuration without any of them has ``p[K_EXT] = 0`` and takes none of these branches.
+The entry points the core calls are never inlined into it: LLVM would speculate their
+power functions and loads into every configuration's right-hand side (measured: a 140 ns
+right-hand side took 260 ns with them inlined behind untaken branches).
 
 The hydraulic nodes the valves connect: supply ``ps`` (a constant, or the pump's supply
 node), the valve port ``pv`` of each side (the chamber, or the line's first node) and
@@ -97,12 +100,16 @@ from .layout import (
 _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 
+@njit(inline="never", **_JIT)
+def _aerated_modulus(pres, p):
+    return effective_bulk_modulus(pres, p[K_BETA], p[K_AIR_X], p[K_AIR_N], p[K_PAMB], p[K_PVAP])
+
+
 @njit(inline="always", **_JIT)
 def fluid_modulus(pres, p):
     """Bulk modulus of the fluid at ``pres``: the oil's, or with entrained air Merritt's mixture [Pa]."""
-    x = p[K_AIR_X]
-    if x > 0.0:
-        return effective_bulk_modulus(pres, p[K_BETA], x, p[K_AIR_N], p[K_PAMB], p[K_PVAP])
+    if p[K_AIR_X] > 0.0:
+        return _aerated_modulus(pres, p)
     return p[K_BETA]
 
 
@@ -112,7 +119,7 @@ def node_capacitance(vol, inv_wall, pres, p):
     return vol * (1.0 / fluid_modulus(pres, p) + inv_wall) / cavitation_factor(pres, p[K_PVAP], p[K_PCAVW])
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="never", **_JIT)
 def node_pressures(y, p):
     """Pressures the valves see: ``(ps1, ps2, pr1, pr2, pv1, pv2)``."""
     ps1 = p[K_PS1]
@@ -140,7 +147,7 @@ def node_pressures(y, p):
     return ps1, ps2, pr1, pr2, pv1, pv2
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="never", **_JIT)
 def play_openings(y, p, u0, u1, u2, u3):
     """The valve openings that set the areas: the play outputs where the valves have hysteresis."""
     k = int(p[K_PLAY_STATE])
@@ -156,7 +163,7 @@ def _clip(q, qm):
     return min(max(q, -qm), qm)
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="never", **_JIT)
 def saturated(q_s1, q_r1, q_s2, q_r2, p):
     """Valve flows limited to the rated flow (flow saturation), if one is set."""
     qm = p[K_QMAX]
@@ -178,7 +185,7 @@ def line_last_flow(k, y, p):
     return int(p[k + LN_STATE]) + 2 * int(p[k + LN_N]) - 1
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="never", **_JIT)
 def port_inflows(q_s1, q_r1, q_s2, q_r2, pr1, pr2, y, p):
     """What each chamber's port delivers: the valves' net flow or the line's, less the relief flow."""
     qin1 = q_s1 - q_r1
@@ -198,7 +205,7 @@ def port_inflows(q_s1, q_r1, q_s2, q_r2, pr1, pr2, y, p):
     return qin1, qin2
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="never", **_JIT)
 def chamber_extras(p1, p2, p):
     """Capacitance each chamber holds of its line (the last half segment), before cavitation [m^3/Pa]."""
     e1 = 0.0
@@ -279,7 +286,7 @@ def _pump(k, q_s1, q_s2, drain, y, p, dy):
         ix = int(p[ka + A_IX])
         q_acc = y[ix + 1]
         dy[ix] = q_acc
-        dy[ix + 1] = accumulator_rate(ka, psup, y[ix], q_acc, y, p)
+        dy[ix + 1] = accumulator_rate(ka, psup, y[ix], q_acc, y, p, True)
         _thermal(ka, y, p, dy)
     dy[ipp] = (pump_delivery(k, y, p) - q_rel - q_line) / node_capacitance(p[k + PU_VP], 0.0, pp, p)
     dy[ips] = (q_line - draw - q_acc) / node_capacitance(p[k + PU_VS], 0.0, psup, p)
@@ -287,7 +294,7 @@ def _pump(k, q_s1, q_s2, drain, y, p, dy):
     return q_rel
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="never", **_JIT)
 def hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2):
     """Rates of every optional-hardware state into ``dy`` (after the core's, whose valve rates it reads)."""
     _thermal(K_ACC1, y, p, dy)
@@ -321,7 +328,7 @@ def hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2):
         dy[i] = (q_r1 + q_r2 + drained - out) / node_capacitance(p[k + TK_V], 0.0, y[i], p)
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="never", **_JIT)
 def hardware_outputs(y, p, out, pr1, pr2):
     """The optional hardware's outputs after the core's, in the order :mod:`hydroact.model.blocks` names them."""
     j = N_OUTPUTS

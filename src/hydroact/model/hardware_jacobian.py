@@ -184,7 +184,7 @@ def node_capacitance_at(col, slot, off, y, p):
 
 
 @njit(inline="always", **_JIT)
-def accumulator_partials(k, ix, iv, ip, y, p, jac):
+def accumulator_partials(k, ix, iv, ip, y, p, jac, gas_possible):
     """Rows ``ix`` (position / fluid volume) and ``iv`` of accumulator block ``k`` on the node in ``ip``."""
     m = p[k + A_MASS]
     xa = y[ix]
@@ -195,7 +195,7 @@ def accumulator_partials(k, ix, iv, ip, y, p, jac):
         sx, sv = -ks, -bs
     area = p[k + A_AREA]
     dback = 0.0
-    if p[k + A_GAS] > 0.5:
+    if gas_possible and p[k + A_GAS] > 0.5:
         pg = back_pressure(k, xa, y, p)
         vg = p[k + A_V0] - xa
         it = int(p[k + A_THETA])
@@ -344,7 +344,7 @@ def hardware_jacobian(y, p, jac, dy, c1, c2, pr1, pr2, cr1, q_s1, q_s2, cs1, cv1
         if ka >= 0:
             ix = int(p[ka + A_IX])
             jac[ips, ix + 1] -= 1.0 / csup
-            accumulator_partials(ka, ix, ix + 1, ips, y, p, jac)
+            accumulator_partials(ka, ix, ix + 1, ips, y, p, jac, True)
             _thermal_partials(ka, y, p, jac)
 
 

@@ -36,6 +36,7 @@ from .layout import (
     K_ACC2,
     K_ALEAK,
     K_AMAX0,
+    K_BETA,
     K_BL,
     K_BSTOP,
     K_BVISC,
@@ -46,26 +47,38 @@ from .layout import (
     K_CMD_MODE,
     K_CTRL,
     K_CTRL_KIND,
+    K_DEAD_BAND,
     K_DIST_T,
     K_DIST_T0,
     K_DIST_V,
+    K_EXT,
     K_FC,
     K_FS,
     K_KL,
     K_KSTOP,
+    K_LINE1,
+    K_LINE2,
     K_ML,
     K_MP,
     K_PAMB,
     K_PCAVW,
     K_PLAM,
+    K_PLAY_STATE,
+    K_PR1,
+    K_PR2,
     K_PRESCRIBED,
+    K_PS1,
+    K_PS2,
+    K_PUMP,
     K_PVAP,
+    K_QMAX,
     K_RHO,
     K_STROKE,
     K_SVORDER,
     K_SVTAU,
     K_SVWN,
     K_SVZETA,
+    K_TANK,
     K_V01,
     K_V02,
     K_VFRIC,
@@ -75,6 +88,8 @@ from .layout import (
     K_XSMAX,
     P1,
     P2,
+    PU_VS,
+    TK_V,
     U0,
     UD0,
     VA1,
@@ -87,9 +102,8 @@ from .layout import (
     V,
     X,
     Z,
-    K_DEAD_BAND, K_EXT, K_LINE1, K_LINE2, K_PLAY_STATE, K_PUMP, K_QMAX, K_TANK, PU_VS, TK_V,
 )
-from .rhs import accumulator_states, commands, mechanics, net_inflows, valve_areas, write_rates
+from .rhs import accumulator_states, areas_of, commands, mechanics, net_inflows, write_rates
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
@@ -192,7 +206,7 @@ def _saturation(q, qa, qp, p):
     return qa, qp
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     """Fill ``jac[i, j] = d(dy_i/dt)/dy_j`` for all states, and ``dy`` with the derivative itself.
 
@@ -200,8 +214,28 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     (the same intermediate quantities feed :func:`hydroact.model.rhs.write_rates`),
     at a fraction of the cost of a separate evaluation. ``work`` is scratch of >= 25 floats.
     The optional hardware's rows and the columns of its states come from
-    :func:`hydroact.model.hardware_jacobian.hardware_jacobian`.
+    :func:`hydroact.model.hardware_jacobian.hardware_jacobian`. Two compiled specialisations of
+    one body, as :func:`hydroact.model.rhs.evaluate` (and, like it, inlined where it is called):
+    without and with the optional hardware.
     """
+    if p[K_EXT] > 0.5:
+        return _jacobian_hardware(t, y, p, tab, t_seg, jac, work, dy)
+    return _jacobian_core(t, y, p, tab, t_seg, jac, work, dy)
+
+
+@njit(**_JIT)
+def _jacobian_core(t, y, p, tab, t_seg, jac, work, dy):
+    return _jacobian(t, y, p, tab, t_seg, jac, work, dy, False)
+
+
+@njit(**_JIT)
+def _jacobian_hardware(t, y, p, tab, t_seg, jac, work, dy):
+    return _jacobian(t, y, p, tab, t_seg, jac, work, dy, True)
+
+
+@njit(inline="always", **_JIT)
+def _jacobian(t, y, p, tab, t_seg, jac, work, dy, ext):
+    """The body of :func:`actuator_jacobian`; ``ext`` is a constant in each specialisation."""
     n = y.size
     for i in range(n):
         for j in range(n):
@@ -217,7 +251,6 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     cd = p[K_CD]
     rho = p[K_RHO]
     plam = p[K_PLAM]
-    ext = p[K_EXT] > 0.5
     has1 = p[K_ACC1 + A_PRESENT] > 0.5
     has2 = p[K_ACC2 + A_PRESENT] > 0.5
     xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
@@ -227,17 +260,19 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
 
     # where the valves connect: supply, port and return of each side (state index or -1), and
     # the columns of the valve openings (the play outputs where the valves have hysteresis)
-    ps1, ps2, pr1, pr2, pv1, pv2 = node_pressures(y, p)
-    cs1, cs2, cr1, cr2, cv1, cv2 = node_columns(p)
+    ps1, ps2, pr1, pr2, pv1, pv2 = p[K_PS1], p[K_PS2], p[K_PR1], p[K_PR2], p1, p2
+    cs1, cs2, cr1, cr2, cv1, cv2 = -1, -1, -1, -1, P1, P2
     u0, u1, u2, u3 = y[U0], y[U0 + 1], y[U0 + 2], y[U0 + 3]
     uc = U0
     if ext:
+        ps1, ps2, pr1, pr2, pv1, pv2 = node_pressures(y, p)
+        cs1, cs2, cr1, cr2, cv1, cv2 = node_columns(p)
         u0, u1, u2, u3 = play_openings(y, p, u0, u1, u2, u3)
         if int(p[K_PLAY_STATE]) >= 0:
             uc = int(p[K_PLAY_STATE])
 
     # areas (as in the RHS) and their slopes with respect to the valve openings
-    a_s1, a_r1, a_s2, a_r2 = valve_areas(y, p)
+    a_s1, a_r1, a_s2, a_r2 = areas_of(y, p, ext)
     da = work[:4]  # d area_i / d opening_(channel of i)
     if fixed:
         xm = p[K_XSMAX]
@@ -286,14 +321,16 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     # chambers: C dp/dt = n with C = (V g(p) + extras) / f(p), g = 1/beta_e
     f1, df1 = _cavitation_partials(p1, p[K_PVAP], p[K_PCAVW])
     f2, df2 = _cavitation_partials(p2, p[K_PVAP], p[K_PCAVW])
-    g1, dg1 = compliance_partials(p1, p)
-    g2, dg2 = compliance_partials(p2, p)
+    g1, dg1 = compliance_partials(p1, p) if ext else (1.0 / p[K_BETA], 0.0)
+    g2, dg2 = compliance_partials(p2, p) if ext else (1.0 / p[K_BETA], 0.0)
     phys1 = not p[K_CF1] > 0.0
     phys2 = not p[K_CF2] > 0.0
     vol1 = p[K_V01] + a1 * (half + x) + aa1 * xa1
     vol2 = p[K_V02] + a2 * (half - x) + aa2 * xa2
-    cb1 = vol1 / fluid_modulus(p1, p) if phys1 else p[K_CF1]  # as the RHS writes it, to the last bit
-    cb2 = vol2 / fluid_modulus(p2, p) if phys2 else p[K_CF2]
+    b1 = fluid_modulus(p1, p) if ext else p[K_BETA]  # as the RHS writes it, to the last bit
+    b2 = fluid_modulus(p2, p) if ext else p[K_BETA]
+    cb1 = vol1 / b1 if phys1 else p[K_CF1]
+    cb2 = vol2 / b2 if phys2 else p[K_CF2]
     dcb1 = vol1 * dg1 if phys1 else 0.0
     dcb2 = vol2 * dg2 if phys2 else 0.0
     if ext:
@@ -327,12 +364,17 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
         jac[P2, X] = r2 * a2 * g2 / f2
         jac[P2, XA2] = -r2 * aa2 * g2 / f2
     # the valve flows into and out of the nodes they join (the chamber, or the line's first node)
-    rv1, iv1 = (P1, 1.0 / c1) if cv1 == P1 else (cv1, 1.0 / port_capacitance(K_LINE1, y, p))
-    rv2, iv2 = (P2, 1.0 / c2) if cv2 == P2 else (cv2, 1.0 / port_capacitance(K_LINE2, y, p))
-    is1 = 1.0 / node_capacitance_at(cs1, K_PUMP, PU_VS, y, p) if cs1 >= 0 else 0.0
-    is2 = 1.0 / node_capacitance_at(cs2, K_PUMP, PU_VS, y, p) if cs2 >= 0 else 0.0
-    ir1 = 1.0 / node_capacitance_at(cr1, K_TANK, TK_V, y, p) if cr1 >= 0 else 0.0
-    ir2 = 1.0 / node_capacitance_at(cr2, K_TANK, TK_V, y, p) if cr2 >= 0 else 0.0
+    rv1, iv1, rv2, iv2 = P1, 1.0 / c1, P2, 1.0 / c2
+    is1 = is2 = ir1 = ir2 = 0.0
+    if ext:
+        if cv1 != P1:
+            rv1, iv1 = cv1, 1.0 / port_capacitance(K_LINE1, y, p)
+        if cv2 != P2:
+            rv2, iv2 = cv2, 1.0 / port_capacitance(K_LINE2, y, p)
+        is1 = 1.0 / node_capacitance_at(cs1, K_PUMP, PU_VS, y, p) if cs1 >= 0 else 0.0
+        is2 = 1.0 / node_capacitance_at(cs2, K_PUMP, PU_VS, y, p) if cs2 >= 0 else 0.0
+        ir1 = 1.0 / node_capacitance_at(cr1, K_TANK, TK_V, y, p) if cr1 >= 0 else 0.0
+        ir2 = 1.0 / node_capacitance_at(cr2, K_TANK, TK_V, y, p) if cr2 >= 0 else 0.0
     ucs1, ucr1, ucs2, ucr2 = uc + ch[0], uc + ch[1], uc + ch[2], uc + ch[3]
     _flow(jac, rv1, iv1, 1.0, cs1, cv1, ucs1, qp_s1, qu_s1)
     _flow(jac, cs1, is1, -1.0, cs1, cv1, ucs1, qp_s1, qu_s1)
@@ -346,7 +388,7 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     # accumulators (a gas one: its back pressure falls with the fluid volume it holds)
     for has, k, ix, iv, ip in ((has1, K_ACC1, XA1, VA1, P1), (has2, K_ACC2, XA2, VA2, P2)):
         if has:
-            accumulator_partials(k, ix, iv, ip, y, p, jac)
+            accumulator_partials(k, ix, iv, ip, y, p, jac, ext)
 
     # controller: u_raw = kp e + ki z - kd v + kf (f_d - f_load) - kpp f_hyd / a1
     kp, ki, kd, kf, kpp = p[K_CTRL], p[K_CTRL + 1], p[K_CTRL + 2], p[K_CTRL + 3], p[K_CTRL + 4]
@@ -453,7 +495,7 @@ def actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy):
         jac[E_SUPPLY, cs2] += q_s2
 
     write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy)
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy, ext)
     if ext:
         hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2)
         hardware_jacobian(y, p, jac, dy, c1, c2, pr1, pr2, cr1, q_s1, q_s2, cs1, cv1, cs2, cv2,

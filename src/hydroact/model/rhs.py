@@ -62,6 +62,7 @@ from .layout import (
     K_ACC2,
     K_ALEAK,
     K_AMAX0,
+    K_BETA,
     K_BL,
     K_BSTOP,
     K_BVISC,
@@ -86,7 +87,11 @@ from .layout import (
     K_PAMB,
     K_PCAVW,
     K_PLAM,
+    K_PR1,
+    K_PR2,
     K_PRESCRIBED,
+    K_PS1,
+    K_PS2,
     K_PVAP,
     K_RHO,
     K_STROKE,
@@ -176,9 +181,15 @@ def valve_areas(y, p):
     With valve hysteresis the areas follow the play outputs instead of the servovalve
     outputs (:func:`hydroact.model.hardware.play_openings`).
     """
+    return areas_of(y, p, p[K_EXT] > 0.5)
+
+
+@njit(inline="always", **_JIT)
+def areas_of(y, p, ext):
+    """:func:`valve_areas`; ``ext`` (a constant where it is inlined) says whether optional hardware may be present."""
     leak = p[K_ALEAK]
     u0, u1, u2, u3 = y[U0], y[U0 + 1], y[U0 + 2], y[U0 + 3]
-    if p[K_EXT] > 0.5:
+    if ext:
         u0, u1, u2, u3 = play_openings(y, p, u0, u1, u2, u3)
     if int(p[K_CTRL_KIND]) == KIND_FIXED_AREA:
         a1, a2, a3, a4 = spool_edge_areas(
@@ -231,6 +242,12 @@ def mechanics(t, x, v, p1, p2, p):
 
 @njit(inline="always", **_JIT)
 def capacitances(x, p1, p2, xa1, xa2, aa1, aa2, p):
+    """Fluid capacitances ``(c1, c2)`` of the two chambers, cavitation included [m^3/Pa] (:func:`capacitances_of`)."""
+    return capacitances_of(x, p1, p2, xa1, xa2, aa1, aa2, p, p[K_EXT] > 0.5)
+
+
+@njit(inline="always", **_JIT)
+def capacitances_of(x, p1, p2, xa1, xa2, aa1, aa2, p, ext):
     """Fluid capacitances ``(c1, c2)`` of the two chambers, cavitation included [m^3/Pa].
 
     With a line on a side the chamber also holds the line's last half segment.
@@ -238,9 +255,11 @@ def capacitances(x, p1, p2, xa1, xa2, aa1, aa2, p):
     half = 0.5 * p[K_STROKE]
     vol1 = p[K_V01] + p[K_A1] * (half + x) + aa1 * xa1
     vol2 = p[K_V02] + p[K_A2] * (half - x) + aa2 * xa2
-    c1 = p[K_CF1] if p[K_CF1] > 0.0 else vol1 / fluid_modulus(p1, p)
-    c2 = p[K_CF2] if p[K_CF2] > 0.0 else vol2 / fluid_modulus(p2, p)
-    if p[K_EXT] > 0.5:
+    b1 = fluid_modulus(p1, p) if ext else p[K_BETA]
+    b2 = fluid_modulus(p2, p) if ext else p[K_BETA]
+    c1 = p[K_CF1] if p[K_CF1] > 0.0 else vol1 / b1
+    c2 = p[K_CF2] if p[K_CF2] > 0.0 else vol2 / b2
+    if ext:
         e1, e2 = chamber_extras(p1, p2, p)
         c1 += e1
         c2 += e2
@@ -263,7 +282,7 @@ def net_inflows(qin1, qin2, q_leak, v, va1, va2, aa1, aa2, p):
 
 @njit(inline="always", **_JIT)
 def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy):
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy, ext):
     """Every state derivative into ``dy`` from the model's intermediate quantities.
 
     Shared by :func:`evaluate` and the analytic Jacobian (which computes the same
@@ -280,13 +299,13 @@ def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
     dy[P2] = chamber_pressure_rate(n2, c2)
     if p[K_ACC1 + A_PRESENT] > 0.5:
         dy[XA1] = va1
-        dy[VA1] = accumulator_rate(K_ACC1, p1, xa1, va1, y, p)
+        dy[VA1] = accumulator_rate(K_ACC1, p1, xa1, va1, y, p, ext)
     else:
         dy[XA1] = 0.0
         dy[VA1] = 0.0
     if p[K_ACC2 + A_PRESENT] > 0.5:
         dy[XA2] = va2
-        dy[VA2] = accumulator_rate(K_ACC2, p2, xa2, va2, y, p)
+        dy[VA2] = accumulator_rate(K_ACC2, p2, xa2, va2, y, p, ext)
     else:
         dy[XA2] = 0.0
         dy[VA2] = 0.0
@@ -325,9 +344,36 @@ def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
     return x_d, f_d, u, power
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
-    """State derivative ``dy`` and, if ``want_out``, the outputs ``out``, at ``(t, y)``."""
+    """State derivative ``dy`` and, if ``want_out``, the outputs ``out``, at ``(t, y)``.
+
+    Two compiled specialisations of one body (:func:`_evaluate`): the core alone, and the core
+    with the optional hardware of :mod:`hydroact.model.hardware`; a configuration without any
+    takes the first, which contains none of the hardware's code (even behind an untaken branch it
+    cost 25-120 ns of a 140 ns evaluation: LLVM speculates loads and power functions across it
+    and the calls keep arrays alive). Inlined where it is called, so that the choice costs no
+    call of its own (a call passing five arrays: about 45 ns).
+    """
+    if p[K_EXT] > 0.5:
+        _evaluate_hardware(t, y, p, tab, t_seg, dy, out, want_out)
+    else:
+        _evaluate_core(t, y, p, tab, t_seg, dy, out, want_out)
+
+
+@njit(**_JIT)
+def _evaluate_core(t, y, p, tab, t_seg, dy, out, want_out):
+    _evaluate(t, y, p, tab, t_seg, dy, out, want_out, False)
+
+
+@njit(**_JIT)
+def _evaluate_hardware(t, y, p, tab, t_seg, dy, out, want_out):
+    _evaluate(t, y, p, tab, t_seg, dy, out, want_out, True)
+
+
+@njit(inline="always", **_JIT)
+def _evaluate(t, y, p, tab, t_seg, dy, out, want_out, ext):
+    """The body of :func:`evaluate`; ``ext`` is a constant in each specialisation."""
     x = y[X]
     v = y[V]
     p1 = y[P1]
@@ -337,11 +383,12 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     plam = p[K_PLAM]
     xa1, va1, xa2, va2, aa1, aa2 = accumulator_states(y, p)
 
-    ext = p[K_EXT] > 0.5
-
     # valves, between the supply, the valve port of each side and the return
-    ar_s1, ar_r1, ar_s2, ar_r2 = valve_areas(y, p)
-    ps1, ps2, pr1, pr2, pv1, pv2 = node_pressures(y, p)
+    ar_s1, ar_r1, ar_s2, ar_r2 = areas_of(y, p, ext)
+    if ext:
+        ps1, ps2, pr1, pr2, pv1, pv2 = node_pressures(y, p)
+    else:
+        ps1, ps2, pr1, pr2, pv1, pv2 = p[K_PS1], p[K_PS2], p[K_PR1], p[K_PR2], p1, p2
     dp_s1 = ps1 - pv1
     dp_r1 = pv1 - pr1
     dp_s2 = ps2 - pv2
@@ -358,10 +405,10 @@ def evaluate(t, y, p, tab, t_seg, dy, out, want_out):
     q_leak = p[K_CLEAK] * (p1 - p2)
 
     f_hyd, f_fric, _, acc, f_load = mechanics(t, x, v, p1, p2, p)
-    c1, c2 = capacitances(x, p1, p2, xa1, xa2, aa1, aa2, p)
+    c1, c2 = capacitances_of(x, p1, p2, xa1, xa2, aa1, aa2, p, ext)
     n1, n2 = net_inflows(qin1, qin2, q_leak, v, va1, va2, aa1, aa2, p)
     x_d, f_d, u, power = write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                                     q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy)
+                                     q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy, ext)
     if ext:
         hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2)
 
