@@ -9,6 +9,7 @@ says which physical limit is violated, with the numbers.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -16,7 +17,7 @@ import numpy as np
 
 from .. import aot
 from ..actuator import Actuator
-from ..errors import SteadyStateError
+from ..errors import ParameterError, SteadyStateError
 from . import blocks
 from . import layout as L
 
@@ -337,6 +338,9 @@ def rest_eigenvalues(p: np.ndarray, tab: np.ndarray, y: np.ndarray, imp: np.ndar
 def _no_rest_state(act: Actuator, x0: float, detail: str) -> SteadyStateError:
     """The error for a failed search: the violated limit when one is, else what the search saw."""
     need = act.load.stiffness * x0 - act.piston.external_force
+    pump_short = _pump_short(act, need)
+    if pump_short:
+        return SteadyStateError(pump_short)
     lo_f, hi_f = holding_range(act)
     if not lo_f < need < hi_f:
         side = "extending" if need > 0 else "retracting"
@@ -347,6 +351,36 @@ def _no_rest_state(act: Actuator, x0: float, detail: str) -> SteadyStateError:
         )
     return SteadyStateError(f"no steady state found ({detail}); the load ({need:.5g} N) is within the holding "
                             f"range {lo_f:.5g} .. {hi_f:.5g} N")
+
+
+def _pump_short(act: Actuator, need: float) -> str:
+    """Why a pump-fed supply cannot hold the load at rest, or ``""``.
+
+    The pump's outlet can rise at most to its dead-head pressure ``p_a + flow / leakage``,
+    where its leakage takes the whole displacement flow (the valves' draw only lowers it):
+    below the return pressure nothing flows to the piston; else the holding force with the fed
+    supplies at that pressure bounds what the actuator can hold.
+    """
+    pump = getattr(act, "pump", None)
+    if pump is None or not pump.leakage_coefficient > 0.0:
+        return ""
+    pa = act.fluid.ambient_pressure
+    top = pump.deadhead_pressure(pa)
+    what = (f"the pump ({pump.flow:.4g} m^3/s, leakage {pump.leakage_coefficient:.4g} m^3/(s*Pa)) raises its "
+            f"supply to at most {top / 1e6:.3g} MPa, where its leakage takes its whole flow")
+    s = act.supply
+    fed = pump.fed_sides()
+    if any(top <= getattr(s, f"return_pressure_{i}") for i in fed):
+        return f"no steady state: {what}, not above the return pressure: it cannot drive the piston"
+    try:  # the fed supplies at the dead head (an upper bound: a supply relief or the valves hold them lower)
+        capped = act.replace(supply=dataclasses.replace(s, **{f"supply_pressure_{i}": top for i in fed}))
+    except ParameterError:  # e.g. a precharge above the dead head: no bound from here
+        return ""
+    lo_f, hi_f = holding_range(capped)
+    if lo_f < need < hi_f:
+        return ""
+    return (f"no steady state: {what}; there the actuator holds {lo_f:.5g} .. {hi_f:.5g} N, and the load needs "
+            f"{need:.5g} N")
 
 
 def _settled(p: np.ndarray, tab: np.ndarray, y0: np.ndarray, imp: np.ndarray, scale: np.ndarray,
