@@ -22,8 +22,8 @@ from hydroact.model.equilibrium import rest_eigenvalues
 from hydroact.model.jacobian import actuator_jacobian
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the tests' helpers, under --import-mode=importlib
-from hw_closed_forms import gas_fluid_volume, merritt_modulus, relief_static_flow  # noqa: E402
-from test_jacobian import check_jacobian  # noqa: E402
+from hw_closed_forms import gas_fluid_volume, merritt_modulus, relief_static_flow
+from test_jacobian import check_jacobian
 
 PA = 101325.0
 G = h.GasAccumulator
