@@ -18,6 +18,7 @@ import pytest
 import hydroact as h
 from hydroact.model.assembly import assemble
 from hydroact.model.jacobian import actuator_jacobian
+from hydroact.model.rhs import rhs
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the tests' helpers, under --import-mode=importlib
 from hw_closed_forms import dead_band, turbulent_flow
@@ -27,16 +28,26 @@ AT_REST = h.Step(amplitude=1e-3, start_time=2e-3, duration=3e-3, sample_time=1e-
 
 
 # --------------------------------------------------------------------------- 5. lines
-def line_block_frequency(act: h.Actuator, side: int) -> float:
+def line_block_frequency(act: h.Actuator, side: int) -> tuple[float, float]:
     """Lowest natural frequency [Hz] of line ``side``'s own states, the chamber end held at its rest
-    pressure (the line block of the analytic Jacobian at rest)."""
+    pressure: from the analytic Jacobian's line block at rest, and from central differences of the RHS."""
     asm = assemble(act, AT_REST)
     y = asm.y0.copy()
     jac = np.zeros((y.size, y.size))
     actuator_jacobian(-1.0, y, asm.params, asm.table, -1.0, jac, np.zeros(64), np.empty(y.size))
     idx = [i for i, n in enumerate(asm.layout.state_names) if n.startswith(f"line_{side}_")]
-    lam = np.linalg.eigvals(jac[np.ix_(idx, idx)])
-    return float(np.min(np.abs(lam))) / (2 * math.pi)
+    dif = np.zeros((len(idx), len(idx)))
+    fp, fm = np.empty(y.size), np.empty(y.size)
+    for c, j in enumerate(idx):
+        step = 10.0 if asm.layout.state_names[j].startswith(f"line_{side}_p") else 1e-9  # Pa, m^3/s
+        yp, ym = y.copy(), y.copy()
+        yp[j] += step
+        ym[j] -= step
+        rhs(-1.0, yp, asm.params, asm.table, -1.0, fp)
+        rhs(-1.0, ym, asm.params, asm.table, -1.0, fm)
+        dif[:, c] = ((fp - fm) / (2 * step))[idx]
+    return tuple(float(np.min(np.abs(np.linalg.eigvals(m)))) / (2 * math.pi)  # type: ignore[return-value]
+                 for m in (jac[np.ix_(idx, idx)], dif))
 
 
 def test_long_line_quarter_wave_and_its_convergence() -> None:
@@ -51,14 +62,15 @@ def test_long_line_quarter_wave_and_its_convergence() -> None:
     errors = []
     for n in (2, 4, 8, 16, 32):
         act = h.Actuator(spool=zero_lap, line_1=h.Line(length=length, inner_diameter=d, segments=n))
-        f = line_block_frequency(act, 1)
+        f, f_rhs = line_block_frequency(act, 1)
         ls = length / n
         f_ladder = 2 / math.sqrt((RHO * ls / area) * (area * ls / BETA)) * math.sin(math.pi / (4 * n)) / (2 * math.pi)
-        assert f == pytest.approx(f_ladder, rel=1e-3), n
+        assert f == pytest.approx(f_ladder, rel=1e-3, abs=0.0), n
+        assert f_rhs == pytest.approx(f_ladder, rel=1e-3, abs=0.0), n
         errors.append(abs(f / f_wave - 1))
     assert errors[2] < 5e-3 and errors[-1] < 3e-4  # N = 8: within 0.5 %; N = 32: within 0.03 %
     for coarse, fine in pairwise(errors):
-        assert fine == pytest.approx(coarse / 4, rel=0.05)  # second order in 1/N
+        assert fine == pytest.approx(coarse / 4, rel=0.05, abs=0.0)  # second order in 1/N
 
 
 def test_a_wall_modulus_lowers_the_wave_speed() -> None:
@@ -67,8 +79,8 @@ def test_a_wall_modulus_lowers_the_wave_speed() -> None:
     beta_l = 1 / (1 / BETA + 1 / wall)
     act = h.Actuator(line_2=h.Line(length=length, segments=n, wall_bulk_modulus=wall))
     f_wave = math.sqrt(beta_l / RHO) / (4 * length)
-    assert line_block_frequency(act, 2) == pytest.approx(f_wave * math.sin(math.pi / (4 * n)) * 4 * n / math.pi,
-                                                         rel=1e-3)
+    for f in line_block_frequency(act, 2):
+        assert f == pytest.approx(f_wave * math.sin(math.pi / (4 * n)) * 4 * n / math.pi, rel=1e-3, abs=0.0)
 
 
 @pytest.mark.parametrize("exp", [h.Step(), h.Disturbance()], ids=["step", "disturbance"])
@@ -81,7 +93,7 @@ def test_a_short_stiff_line_reduces_to_no_line(exp: h.Experiment) -> None:
             "accumulator_travel_1", "accumulator_travel_2"]
     keys += ["rise_time", "settling_time"] if isinstance(exp, h.Step) else []
     for k in keys:
-        assert m1[k] == pytest.approx(m0[k], rel=2e-3), k
+        assert m1[k] == pytest.approx(m0[k], rel=2e-3, abs=0.0), k
 
 
 # --------------------------------------------------------------------------- 6. valve imperfections

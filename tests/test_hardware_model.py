@@ -20,6 +20,7 @@ from hydroact.model import layout as L
 from hydroact.model.assembly import assemble
 from hydroact.model.equilibrium import rest_eigenvalues
 from hydroact.model.jacobian import actuator_jacobian
+from hydroact.model.rhs import rhs
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # the tests' helpers, under --import-mode=importlib
 from hw_closed_forms import gas_fluid_volume, merritt_modulus, relief_static_flow
@@ -40,6 +41,23 @@ def rest_jacobian(act: h.Actuator) -> tuple[np.ndarray, np.ndarray, object]:
     return y, jac, asm
 
 
+def rest_differences(act: h.Actuator, step: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(rest state, central differences of the RHS at rest by the states ``step`` names, one column each):
+    the right-hand side itself, independently of the analytic Jacobian."""
+    asm = assemble(act, AT_REST)
+    y = asm.y0.copy()
+    cols = np.zeros((y.size, y.size))
+    fp, fm = np.empty(y.size), np.empty(y.size)
+    for j, dj in step.items():
+        yp, ym = y.copy(), y.copy()
+        yp[j] += dj
+        ym[j] -= dj
+        rhs(-1.0, yp, asm.params, asm.table, -1.0, fp)
+        rhs(-1.0, ym, asm.params, asm.table, -1.0, fm)
+        cols[:, j] = (fp - fm) / (2 * dj)
+    return y, cols
+
+
 def rest_eigs(act: h.Actuator) -> np.ndarray:
     asm = assemble(act, AT_REST)
     return rest_eigenvalues(asm.params, asm.table, asm.y0, asm.implicit)
@@ -56,7 +74,8 @@ RELIEFS = {"relief_1": h.ReliefValve(cracking_pressure=9.0e6, hysteresis=3e5),
 #: wider underlap: no return edge closes in the small step (a closed edge's tiny flow into the tank node is
 #: a difference of large flows there, below the differences' roundoff)
 WIDE = h.Spool(lap_supply_1=-2e-5, lap_return_1=-2e-5, lap_supply_2=-2e-5, lap_return_2=-2e-5)
-PUMPED = {"spool": WIDE, "pump": h.Pump(flow=2.5e-4), "supply_relief": h.ReliefValve(cracking_pressure=16e6, rated_flow=4e-4),
+PUMPED = {"spool": WIDE, "pump": h.Pump(flow=2.5e-4),
+          "supply_relief": h.ReliefValve(cracking_pressure=16e6, rated_flow=4e-4),
           "supply_accumulator": G(precharge_pressure=8e6, gas_volume=3e-4), "tank": h.Tank()}
 IMPERFECT = {"servovalve": h.Servovalve(dead_band=0.05, hysteresis=0.04), "valves": h.Valves(max_flow=1e-4)}
 JACOBIAN_CASES = {
@@ -90,7 +109,7 @@ def test_hardware_jacobian_matches_differences(name: str) -> None:
     for key, least in active.items():
         assert np.max(np.abs(res[key])) > least, (key, np.max(np.abs(res[key])))
     if "max_flow" in name or "saturation" in name:
-        assert np.max(np.abs(res["flow_s1"])) == pytest.approx(1e-4, rel=1e-12)  # the saturation is reached
+        assert np.max(np.abs(res["flow_s1"])) == pytest.approx(1e-4, rel=1e-12, abs=0.0)  # the saturation is reached
 
 
 # --------------------------------------------------------------------------- 2. the gas accumulator
@@ -106,7 +125,7 @@ def test_gas_accumulator_rest_volume_is_on_the_charge_curve(n: float, thermal: b
         y = assemble(act, AT_REST).y0
         for p, vf in ((y[L.P1], y[L.XA1]), (y[L.P2], y[L.XA2])):
             assert p > 1.2 * p0
-            assert vf == pytest.approx(gas_fluid_volume(p, p0, v0, 1.0 if thermal else n), rel=1e-9)
+            assert vf == pytest.approx(gas_fluid_volume(p, p0, v0, 1.0 if thermal else n), rel=1e-9, abs=0.0)
             seen.append(p)
     assert max(seen) - min(seen) > 4e6
 
@@ -127,7 +146,7 @@ def test_gas_accumulator_below_its_precharge_rests_on_its_seat() -> None:
         df = -n * p0 * v0 ** n / (v0 - vf) ** (n + 1) - ks
         vf -= f / df
     assert y[L.XA1] < 0.0 and y[L.VA1] == 0.0
-    assert y[L.XA1] == pytest.approx(vf, rel=1e-6)
+    assert y[L.XA1] == pytest.approx(vf, rel=1e-6, abs=0.0)
     assert abs(y[L.XA1]) < 1e-3 * v0  # no fluid to speak of has left the chamber
 
 
@@ -137,16 +156,18 @@ def test_gas_accumulator_stiffness_and_equivalent_spring() -> None:
     acc = G(precharge_pressure=4.0e6, gas_volume=7.5e-5, polytropic_exponent=1.3)
     gas = h.Actuator(accumulator_1=acc, accumulator_2=acc).with_values(**{"piston.external_force": 1500.0})
     y, jac, _ = rest_jacobian(gas)
+    _, dif = rest_differences(gas, {L.XA1: 1e-11, L.XA2: 1e-11})
     for ix, iq, ip in ((L.XA1, L.VA1, L.P1), (L.XA2, L.VA2, L.P2)):
         p = y[ip]
         vg = 7.5e-5 * (4.0e6 / p) ** (1.0 / 1.3)
-        k_model = -acc.inlet_inertance * jac[iq, ix]  # L dq/dt = p - p_g(Vf) - R q
-        assert k_model == pytest.approx(1.3 * p / vg, rel=1e-6)  # (the issue asks 0.5 %)
+        for d in (jac, dif):  # L dq/dt = p - p_g(Vf) - R q: the analytic Jacobian and the RHS's differences
+            k_model = -acc.inlet_inertance * d[iq, ix]
+            assert k_model == pytest.approx(1.3 * p / vg, rel=1e-6, abs=0.0)  # (the issue asks 0.5 %)
     area = 1.0e-4
     spring = gas.replace(accumulator_1=acc.equivalent_spring(area, y[L.P1], PA),
                          accumulator_2=acc.equivalent_spring(area, y[L.P2], PA))
     ys = assemble(spring, AT_REST).y0
-    assert area * ys[L.XA1] == pytest.approx(y[L.XA1], rel=1e-6)  # the same fluid volume at rest
+    assert area * ys[L.XA1] == pytest.approx(y[L.XA1], rel=1e-6, abs=0.0)  # the same fluid volume at rest
     e_gas, e_spring = rest_eigs(gas), rest_eigs(spring)
     assert e_gas.size == e_spring.size
     assert max(matched(e_gas, e_spring), matched(e_spring, e_gas)) < 1e-6
@@ -175,7 +196,7 @@ def test_thermal_gas_accumulator_is_isothermal_slow_and_adiabatic_fast(slow: boo
     else:
         ref = G(precharge_pressure=p * (p0 / p) ** gamma, gas_volume=v0, polytropic_exponent=gamma)
     ref_act = h.Actuator(accumulator_1=ref, accumulator_2=ref)
-    assert assemble(ref_act, AT_REST).y0[L.XA1] == pytest.approx(assemble(act, AT_REST).y0[L.XA1], rel=1e-8)
+    assert assemble(ref_act, AT_REST).y0[L.XA1] == pytest.approx(assemble(act, AT_REST).y0[L.XA1], rel=1e-8, abs=0.0)
     e_ref, e_th = rest_eigs(ref_act), rest_eigs(act)
     assert e_th.size == e_ref.size + 2  # the two gas temperatures
     assert matched(e_ref, e_th) < 2e-3
@@ -188,17 +209,18 @@ def test_thermal_gas_accumulator_is_isothermal_slow_and_adiabatic_fast(slow: boo
 # --------------------------------------------------------------------------- 7. entrained air
 @pytest.mark.parametrize(("x", "n"), [(0.0, 1.4), (0.005, 1.4), (0.02, 1.0), (0.02, 1.4)])
 def test_chamber_capacitance_with_air_is_merritts(x: float, n: float) -> None:
-    """C = V / beta_e(p) at rest, from the Jacobian's dp/dt by piston velocity (-A / C)."""
+    """C = V / beta_e(p) at rest, from dp/dt by piston velocity (-A / C): the analytic Jacobian's and the RHS's."""
     act = h.Actuator(fluid=h.Fluid(air_fraction=x, air_polytropic_exponent=n)).with_values(
         **{"piston.external_force": 3000.0})  # chamber 2 high, chamber 1 near 3 MPa
     y, jac, _ = rest_jacobian(act)
+    _, dif = rest_differences(act, {L.V: 1e-3})  # dp/dt is linear in v: exact differences
     pi, acc = act.piston, act.accumulator_1
     volumes = (act.chamber_1.dead_volume + pi.area_1 * (pi.stroke / 2 + y[L.X]) + acc.area * y[L.XA1],
                act.chamber_2.dead_volume + pi.area_2 * (pi.stroke / 2 - y[L.X]) + acc.area * y[L.XA2])
     for ip, vol, area, sign in ((L.P1, volumes[0], pi.area_1, -1.0), (L.P2, volumes[1], pi.area_2, 1.0)):
-        c_model = sign * area / jac[ip, L.V]
         beta = act.fluid.bulk_modulus if x == 0.0 else merritt_modulus(y[ip], 1.2e9, x, n, PA)
-        assert c_model == pytest.approx(vol / beta, rel=1e-9)
+        assert sign * area / jac[ip, L.V] == pytest.approx(vol / beta, rel=1e-9, abs=0.0)
+        assert sign * area / dif[ip, L.V] == pytest.approx(vol / beta, rel=1e-9, abs=0.0)
     if x == 0.02 and n == 1.4:  # the air matters here: 17 % softer at 5.1 MPa
         assert merritt_modulus(y[L.P1], 1.2e9, x, n, PA) < 1.0e9
 
@@ -212,12 +234,12 @@ def test_rest_state_with_a_chamber_relief_open() -> None:
     p1 = res["p1"][0]
     pf = pc + 0.1 * (pc - PA)
     assert pc < p1 < pf
-    assert res["relief_1"][0] == pytest.approx((p1 - pc) / (pf - pc), rel=1e-9)
+    assert res["relief_1"][0] == pytest.approx((p1 - pc) / (pf - pc), rel=1e-9, abs=0.0)
     q = relief_static_flow(p1, pc, pf, rated, 0.3e6, 0.3e6)
     assert q > 1e-7
-    assert res["flow_relief_1"][0] == pytest.approx(q, rel=1e-6)  # turbulent: the p_lam term is 1e-7 here
+    assert res["flow_relief_1"][0] == pytest.approx(q, rel=1e-6, abs=0.0)  # turbulent: the p_lam term is 1e-7 here
     # chamber 1 at rest: what the valves deliver leaves through the relief
-    assert res["flow_s1"][0] - res["flow_r1"][0] == pytest.approx(q, rel=1e-6)
+    assert res["flow_s1"][0] - res["flow_r1"][0] == pytest.approx(q, rel=1e-6, abs=0.0)
 
 
 def test_rest_refused_when_the_relief_is_below_what_the_load_needs() -> None:
@@ -258,7 +280,8 @@ def test_rest_refused_when_the_pump_is_too_small_for_the_leakage(flow: float) ->
         ("accumulator_2.gas_volume=0 L", "accumulator_2.gas_volume", "> 0"),
     ],
 )
-def test_simulate_refuses_bad_hardware_in_one_line(cli, setting: str, key: str, limit: str) -> None:  # type: ignore[no-untyped-def]
+def test_simulate_refuses_bad_hardware_in_one_line(cli, setting: str, key: str,  # type: ignore[no-untyped-def]
+                                                   limit: str) -> None:
     extra = ["--set", "accumulator_1.type=gas"] if setting.startswith("accumulator_1") else []
     extra += ["--set", "accumulator_2.type=gas"] if setting.startswith("accumulator_2") else []
     code, out, err = cli(["simulate", *extra, "--set", setting])

@@ -48,14 +48,15 @@ def test_pump_and_supply_relief_rest_on_the_flow_balance(flow: float) -> None:
 
     p_expected = brentq(balance, pc, 4 * pc, xtol=1e-6)
     p_pump = res["p_pump"][0]
-    assert p_pump == pytest.approx(p_expected, rel=1e-7)
-    assert res["flow_pump"][0] == pytest.approx(flow - kl * (p_pump - PA), rel=1e-12)
-    assert res["flow_relief_supply"][0] == pytest.approx(relief_static_flow(p_pump, pc, pf, rated, PR, PR), rel=1e-6)
-    assert res["relief_supply"][0] == pytest.approx(min((p_pump - pc) / (pf - pc), 1.0), rel=1e-9)
+    assert p_pump == pytest.approx(p_expected, rel=1e-7, abs=0.0)
+    assert res["flow_pump"][0] == pytest.approx(flow - kl * (p_pump - PA), rel=1e-12, abs=0.0)
+    q_relief = relief_static_flow(p_pump, pc, pf, rated, PR, PR)
+    assert res["flow_relief_supply"][0] == pytest.approx(q_relief, rel=1e-6, abs=0.0)
+    assert res["relief_supply"][0] == pytest.approx(min((p_pump - pc) / (pf - pc), 1.0), rel=1e-9, abs=0.0)
     # the supply node sits one line drop below, passing just the draw
-    assert res["p_supply"][0] == pytest.approx(p_pump - r_line * draw, rel=1e-9)
+    assert res["p_supply"][0] == pytest.approx(p_pump - r_line * draw, rel=1e-9, abs=0.0)
     # delivered = relief + draw (the leakage is inside the delivery)
-    assert res["flow_pump"][0] == pytest.approx(res["flow_relief_supply"][0] + draw, rel=1e-7)
+    assert res["flow_pump"][0] == pytest.approx(res["flow_relief_supply"][0] + draw, rel=1e-7, abs=0.0)
     if flow > rated:
         assert p_pump > pf and res["relief_supply"][0] == 1.0
 
@@ -80,7 +81,7 @@ def test_relief_opens_at_cracking_and_closes_hysteresis_lower() -> None:
     top = int(np.argmax(p))
     band = (np.arange(s.size) > top) & (p > p[top] - hys + 0.05 * span)
     assert band.sum() > 10 and np.ptp(s[band]) < 0.02 * s[top]
-    assert s[top] == pytest.approx((p[top] - pc) / span, rel=1e-2)  # at the peak: on the rising line
+    assert s[top] == pytest.approx((p[top] - pc) / span, rel=1e-2, abs=0.0)  # at the peak: on the rising line
     # and its flow is the static characteristic of its opening, throughout
     q_static = rated * s * np.sqrt(np.maximum(p - PR, 0.0) / (pc + span - PR))
     np.testing.assert_allclose(res["flow_relief_1"], q_static, rtol=1e-6, atol=1e-12)
@@ -137,9 +138,9 @@ def test_energy_account_over_a_run_from_rest_to_rest() -> None:
     line = trapezoid((pp - ps) ** 2 / pump.line_resistance, t)
     v_relief = trapezoid(res["flow_relief_supply"], t)
     pump_side = leakage + end["energy_relief_supply"] + (PR - PA) * v_relief + line + end["energy_supply"]
-    assert end["energy_pump"] == pytest.approx(pump_side, rel=2e-3)
+    assert end["energy_pump"] == pytest.approx(pump_side, rel=2e-3, abs=0.0)
     throttle = sum(end[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
     returned = (PR - PA) * trapezoid(res["flow_r1"] + res["flow_r2"] + res["flow_relief_1"], t)
     work = trapezoid(res["force_actuator"] * res["v"], t)
     actuator_side = throttle + end["energy_relief_1"] + returned + work
-    assert end["energy_supply"] == pytest.approx(actuator_side, rel=2e-3)
+    assert end["energy_supply"] == pytest.approx(actuator_side, rel=2e-3, abs=0.0)
