@@ -25,6 +25,9 @@ from hw_closed_forms import dead_band, turbulent_flow
 
 RHO, BETA = 870.0, 1.2e9
 AT_REST = h.Step(amplitude=1e-3, start_time=2e-3, duration=3e-3, sample_time=1e-3)
+#: a zero-lap spool: at null only the leakage area, so the valve end of a line is closed (an underlapped
+#: spool's conductance there moves the line's frequency by 4e-4)
+ZERO_LAP = h.Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0)
 
 
 # --------------------------------------------------------------------------- 5. lines
@@ -54,21 +57,21 @@ def test_long_line_quarter_wave_and_its_convergence() -> None:
     """A 10 m, 6 mm line, closed at the valve end (spool at null, zero lap: only the leakage area) and held at
     the chamber: c / (4 length) with c = sqrt(beta / rho). N lumped segments (half a segment's capacitance at
     each end) give the ladder's 2 / sqrt(L_s C_s) sin(pi / (4 N)) / (2 pi) (|lambda|: R_s / L_s is the same in
-    every segment, so the damping does not move it), within 0.1 %; the error to c / (4 length) falls as 1/N^2."""
+    every segment, so the damping does not move it), within 1e-5; the error to c / (4 length), 0.16 % at N = 8
+    and 0.01 % at N = 32, falls as 1/N^2."""
     length, d = 10.0, 6e-3
     area = math.pi * d * d / 4
     f_wave = math.sqrt(BETA / RHO) / (4 * length)
-    zero_lap = h.Spool(lap_supply_1=0.0, lap_return_1=0.0, lap_supply_2=0.0, lap_return_2=0.0)
     errors = []
     for n in (2, 4, 8, 16, 32):
-        act = h.Actuator(spool=zero_lap, line_1=h.Line(length=length, inner_diameter=d, segments=n))
+        act = h.Actuator(spool=ZERO_LAP, line_1=h.Line(length=length, inner_diameter=d, segments=n))
         f, f_rhs = line_block_frequency(act, 1)
         ls = length / n
         f_ladder = 2 / math.sqrt((RHO * ls / area) * (area * ls / BETA)) * math.sin(math.pi / (4 * n)) / (2 * math.pi)
-        assert f == pytest.approx(f_ladder, rel=1e-3, abs=0.0), n
-        assert f_rhs == pytest.approx(f_ladder, rel=1e-3, abs=0.0), n
+        assert f == pytest.approx(f_ladder, rel=1e-5, abs=0.0), n
+        assert f_rhs == pytest.approx(f_ladder, rel=1e-5, abs=0.0), n
         errors.append(abs(f / f_wave - 1))
-    assert errors[2] < 5e-3 and errors[-1] < 3e-4  # N = 8: within 0.5 %; N = 32: within 0.03 %
+    assert errors[2] < 2e-3 and errors[-1] < 1.5e-4  # N = 8: within 0.2 %; N = 32: within 0.015 %
     for coarse, fine in pairwise(errors):
         assert fine == pytest.approx(coarse / 4, rel=0.05, abs=0.0)  # second order in 1/N
 
@@ -77,23 +80,24 @@ def test_a_wall_modulus_lowers_the_wave_speed() -> None:
     """1/beta_l = 1/beta + 1/wall: a 0.5 GPa hose wall at N = 16 gives the ladder of the softer modulus."""
     wall, n, length = 5e8, 16, 10.0
     beta_l = 1 / (1 / BETA + 1 / wall)
-    act = h.Actuator(line_2=h.Line(length=length, segments=n, wall_bulk_modulus=wall))
+    act = h.Actuator(spool=ZERO_LAP, line_2=h.Line(length=length, segments=n, wall_bulk_modulus=wall))
     f_wave = math.sqrt(beta_l / RHO) / (4 * length)
     for f in line_block_frequency(act, 2):
-        assert f == pytest.approx(f_wave * math.sin(math.pi / (4 * n)) * 4 * n / math.pi, rel=1e-3, abs=0.0)
+        assert f == pytest.approx(f_wave * math.sin(math.pi / (4 * n)) * 4 * n / math.pi, rel=1e-5, abs=0.0)
 
 
 @pytest.mark.parametrize("exp", [h.Step(), h.Disturbance()], ids=["step", "disturbance"])
 def test_a_short_stiff_line_reduces_to_no_line(exp: h.Experiment) -> None:
-    """1 mm of 6 mm bore on both sides (C_s 2e-17 m^3/Pa, R_s 1e4 Pa s/m^3): the same metrics as without."""
+    """1 mm of 6 mm bore on both sides (C_s 2e-17 m^3/Pa, R_s 1e4 Pa s/m^3): the same metrics as without,
+    within 1e-3 (measured: 3e-5 on the step, 3e-4 on the disturbance's supply energy)."""
     base = h.Actuator()
     short = base.replace(line_1=h.Line(length=1e-3, segments=1), line_2=h.Line(length=1e-3, segments=1))
     m0, m1 = h.simulate(base, exp).metrics(), h.simulate(short, exp).metrics()
     keys = ["peak_pressure_1", "peak_pressure_2", "min_pressure_1", "min_pressure_2", "energy_supply",
             "accumulator_travel_1", "accumulator_travel_2"]
-    keys += ["rise_time", "settling_time"] if isinstance(exp, h.Step) else []
+    keys += ["rise_time", "settling_time"] if isinstance(exp, h.Step) else ["max_disturbance_force"]
     for k in keys:
-        assert m1[k] == pytest.approx(m0[k], rel=2e-3, abs=0.0), k
+        assert m1[k] == pytest.approx(m0[k], rel=1e-3, abs=0.0), k
 
 
 # --------------------------------------------------------------------------- 6. valve imperfections

@@ -173,12 +173,15 @@ def test_gas_accumulator_stiffness_and_equivalent_spring() -> None:
     assert max(matched(e_gas, e_spring), matched(e_spring, e_gas)) < 1e-6
     osc = e_gas[np.abs(e_gas.imag) > 10.0]
     assert osc.size >= 2  # the hydraulic mode is among them
-    step = h.Step(amplitude=1e-4, duration=0.1)
-    r_gas, r_spring = h.simulate(gas, step), h.simulate(spring, step)
-    dx = np.max(np.abs(r_gas["x"] - r_spring["x"]))
-    dp = np.max(np.abs(r_gas["p1"] - r_spring["p1"]))
-    assert dx < 0.01 * 1e-4, dx  # within 1 % of the step
-    assert dp < 0.01 * np.ptp(r_gas["p1"]), (dp, np.ptp(r_gas["p1"]))
+    # small steps: the same motion; what differs is the gas law's curvature, (n+1)/(2n) dp/p of the pressure
+    # swing (a second-order term: it halves with the step)
+    rel = []
+    for amp in (5e-5, 1e-4):
+        step = h.Step(amplitude=amp, duration=0.1)
+        r_gas, r_spring = h.simulate(gas, step), h.simulate(spring, step)
+        assert np.max(np.abs(r_gas["x"] - r_spring["x"])) < 0.005 * amp
+        rel.append(np.max(np.abs(r_gas["p1"] - r_spring["p1"])) / np.ptp(r_gas["p1"]))
+    assert rel[1] < 0.01 and 1.5 < rel[1] / rel[0] < 2.2, rel
 
 
 @pytest.mark.parametrize("slow", [True, False])
