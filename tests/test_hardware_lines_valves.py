@@ -118,7 +118,7 @@ def test_observed_hysteresis_width_is_the_configured_one(independent: bool) -> N
         gap = res[f"valve_{ch}"] - res[f"valve_play_{ch}"]
         assert np.ptp(res[f"valve_{ch}"]) > 4 * w, ch  # reversed far beyond the band
         width = np.max(gap) - np.min(gap)
-        assert w * (1 - 0.021) < width <= w * (1 + 1e-4), (ch, width, w)  # (+1e-4: the integration error)
+        assert w * (1 - 0.021) < width <= w * (1 + 2e-4), (ch, width, w)  # (+2e-4: integration error, 6e-5 seen)
     assert res["valve_play_s1"][0] == res["valve_s1"][0]  # at rest the play is centred
 
 

@@ -108,8 +108,9 @@ def test_supply_sag_follows_the_gas_law_volume_balance() -> None:
     assert sag > 1e6  # a real sag, and a recovery
     assert ps[-1] > ps.min() + 0.5 * sag
     dv = np.ptp(vf)
-    assert np.max(np.abs(vf - res["volume_supply_accumulator"])) < 2e-3 * dv  # the model keeps the volume
-    assert np.max(np.abs(gas_law_pressure(vf, p0, v0, n) - ps)) < 0.02 * sag  # and the gas law
+    # measured: 1.5e-5 of the volume swing, 0.18 % of the 1.0 MPa sag (the inlet's R q and L dq/dt)
+    assert np.max(np.abs(vf - res["volume_supply_accumulator"])) < 2e-4 * dv  # the model keeps the volume
+    assert np.max(np.abs(gas_law_pressure(vf, p0, v0, n) - ps)) < 0.01 * sag  # and the gas law
 
 
 # --------------------------------------------------------------------------- 9. the energy account
@@ -121,7 +122,8 @@ def test_energy_account_over_a_run_from_rest_to_rest() -> None:
 
     with the leakage k_l integral (p_pump - pa)^2, the line loss integral (p_pump - p_s)^2 / R_line, the
     piston's work integral F_actuator v and the return volumes from the run's flows (trapezoid on a 0.1 ms
-    grid); the energy stored in the fluid returns with the rest state. Each within 0.2 % of its largest term.
+    grid); the energy stored in the fluid returns with the rest state. Pump side within 1e-5 (measured 5e-9),
+    actuator side within 5e-4 (measured 8e-5: the chambers' compression over a cycle, the trapezoid).
     """
     pump = h.Pump(flow=2.5e-4)
     act = h.Actuator(accumulator_1=None, accumulator_2=None, pump=pump,
@@ -138,9 +140,9 @@ def test_energy_account_over_a_run_from_rest_to_rest() -> None:
     line = trapezoid((pp - ps) ** 2 / pump.line_resistance, t)
     v_relief = trapezoid(res["flow_relief_supply"], t)
     pump_side = leakage + end["energy_relief_supply"] + (PR - PA) * v_relief + line + end["energy_supply"]
-    assert end["energy_pump"] == pytest.approx(pump_side, rel=2e-3, abs=0.0)
+    assert end["energy_pump"] == pytest.approx(pump_side, rel=1e-5, abs=0.0)
     throttle = sum(end[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
     returned = (PR - PA) * trapezoid(res["flow_r1"] + res["flow_r2"] + res["flow_relief_1"], t)
     work = trapezoid(res["force_actuator"] * res["v"], t)
     actuator_side = throttle + end["energy_relief_1"] + returned + work
-    assert end["energy_supply"] == pytest.approx(actuator_side, rel=2e-3, abs=0.0)
+    assert end["energy_supply"] == pytest.approx(actuator_side, rel=5e-4, abs=0.0)
