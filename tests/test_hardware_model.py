@@ -254,23 +254,24 @@ def test_rest_refused_when_the_relief_is_below_what_the_load_needs() -> None:
     assert "needs -3000 N" in str(info.value)
 
 
-@pytest.mark.parametrize("flow", [1e-7, 3e-6])
-def test_rest_refused_when_the_pump_is_too_small_for_the_leakage(flow: float) -> None:
+@pytest.mark.parametrize(("flow", "tank"), [(1e-7, False), (3e-6, False), (3e-6, True)])
+def test_rest_refused_when_the_pump_is_too_small_for_the_leakage(flow: float, tank: bool) -> None:
     """The pump's leakage takes its whole flow at the dead head pa + flow / leakage: 0.26 MPa (below the
-    return) or 4.9 MPa, where the stall force (pr - pa) A1 - (p_dead - pa) A2 is short of the 3 kN load.
-    The refusal names the pump and the pressure it reaches."""
+    return) or 4.9 MPa, where the stall force (p_r - pa) A1 - (p_dead - pa) A2 is short of the 3 kN load
+    (p_r the return pressure, or the tank's). The refusal names the pump and the pressure it reaches."""
     pump = h.Pump(flow=flow)
     dead_head = PA + flow / pump.leakage_coefficient
-    act = h.Actuator(pump=pump).with_values(**{"piston.external_force": 3000.0, "load.stiffness": 0.0})
+    act = h.Actuator(pump=pump, tank=h.Tank() if tank else None).with_values(
+        **{"piston.external_force": 3000.0, "load.stiffness": 0.0})
     with pytest.raises(h.SteadyStateError) as info:
         h.simulate(act, AT_REST)
     msg = str(info.value)
     assert msg.startswith("no steady state: the pump") and f"at most {dead_head / 1e6:.3g} MPa" in msg, msg
     if dead_head < 0.3e6:
-        assert "not above the return pressure" in msg
+        assert "not above the return pressure (supply.return_pressure_1 = 0.3 MPa)" in msg
     else:
         a = act.piston.area_1
-        stall = (0.3e6 - PA) * a - (dead_head - PA) * a
+        stall = ((PA if tank else 0.3e6) - PA) * a - (dead_head - PA) * a
         assert f"holds {stall:.5g} .. {-stall:.5g} N" in msg and "needs -3000 N" in msg, msg
 
 

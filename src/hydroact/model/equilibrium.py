@@ -370,10 +370,18 @@ def _pump_short(act: Actuator, need: float) -> str:
             f"supply to at most {top / 1e6:.3g} MPa, where its leakage takes its whole flow")
     s = act.supply
     fed = pump.fed_sides()
-    if any(top <= getattr(s, f"return_pressure_{i}") for i in fed):
-        return f"no steady state: {what}, not above the return pressure: it cannot drive the piston"
+    tank = getattr(act, "tank", None)
+    for i in fed:
+        pr, key = ((tank.pressure, "tank.pressure") if tank is not None
+                   else (getattr(s, f"return_pressure_{i}"), f"supply.return_pressure_{i}"))
+        if top <= pr:
+            return (f"no steady state: {what}, not above the return pressure ({key} = {pr / 1e6:.3g} MPa): "
+                    "the supply valves cannot feed the chambers")
+    bound = {f"supply_pressure_{i}": top for i in fed}
+    if tank is not None:  # the return node sits at or above the tank's pressure
+        bound.update(return_pressure_1=tank.pressure, return_pressure_2=tank.pressure)
     try:  # the fed supplies at the dead head (an upper bound: a supply relief or the valves hold them lower)
-        capped = act.replace(supply=dataclasses.replace(s, **{f"supply_pressure_{i}": top for i in fed}))
+        capped = act.replace(supply=dataclasses.replace(s, **bound))
     except ParameterError:  # e.g. a precharge above the dead head: no bound from here
         return ""
     lo_f, hi_f = holding_range(capped)
