@@ -86,8 +86,10 @@ JACOBIAN_CASES = {
     "gas accumulators: polytropic and thermal": (
         h.Actuator(accumulator_1=G(), accumulator_2=G(thermal_time_constant=0.05)), h.Step(),
         {"va1": 1e-5, "va2": 1e-5}),
-    "chamber reliefs with hysteresis, pushed open": (
+    "chamber reliefs with hysteresis, relief 2 pushed open": (
         h.Actuator(**RELIEFS), h.Disturbance(), {"relief_2": 0.1, "flow_relief_2": 1e-5}),
+    "chamber reliefs with hysteresis, relief 1 pushed open": (
+        h.Actuator(**RELIEFS), h.Disturbance(peak_velocity=-0.1), {"relief_1": 0.1, "flow_relief_1": 1e-5}),
     "pump, supply relief, supply gas accumulator, tank": (
         h.Actuator(**PUMPED), h.Step(amplitude=5e-4), {"flow_relief_supply": 1e-4, "flow_supply_accumulator": 1e-6}),
     "entrained air": (h.Actuator(fluid=h.Fluid(air_fraction=0.01)), h.Step(), {"flow_s1": 1e-4}),
