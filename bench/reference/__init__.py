@@ -25,8 +25,15 @@ definitions it implements). It imports nothing from ``hydroact.model``,
 ``hydroact.solver`` (a test runs it with those modules made unimportable). The
 equations are written from docs/model.md and the documented component laws.
 
+The hardware components (gas accumulators, relief valves, a pump-fed supply, a tank
+line, hoses in segments, valve dead band / hysteresis / flow saturation, entrained air)
+are read from the actuator's fields by name where present (:mod:`reference.hardware`);
+their states and outputs follow the paper's 25 states and 18 outputs under the names a
+hydroact result gives them (:func:`state_names`, :func:`output_names`).
+
 Absolute tolerances are ``rtol`` times each state's typical magnitude (1 cm, 0.1 m/s,
-1 MPa, an accumulator's deflection range, a valve's maximum opening, ...).
+1 MPa, an accumulator's deflection range, a valve's maximum opening, a valve's full
+flow, ...).
 """
 
 from __future__ import annotations
@@ -34,19 +41,19 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from hydroact.actuator import Actuator
 from hydroact.experiments import Experiment
 
 from .metrics import metrics as _metrics
-from .model import IX, OUTPUT_NAMES, STATE_NAMES, ReferenceModel
+from .model import OUTPUT_NAMES, STATE_NAMES, ReferenceModel, output_names, state_names
 from .steady import ReferenceSteadyStateError, steady_state
 
 __all__ = ["ReferenceRun", "ReferenceStats", "ReferenceModel", "ReferenceSteadyStateError", "ReferenceError",
-           "simulate_reference", "STATE_NAMES", "OUTPUT_NAMES"]
+           "simulate_reference", "STATE_NAMES", "OUTPUT_NAMES", "state_names", "output_names"]
 
 
 class ReferenceError(RuntimeError):
@@ -67,14 +74,15 @@ class ReferenceStats:
 class ReferenceRun:
     """One reference simulation: states and outputs by hydroact name on the experiment's grid.
 
-    ``states`` holds every state name (those the configuration does not use stay at
-    their initial value; :attr:`active` lists the evolving ones); ``outputs`` are
-    computed from the states when first asked for.
+    ``states`` holds every state name of the configuration (the paper's 25, then those of
+    its hardware components; the ones it does not use stay at their initial value:
+    :attr:`active` lists the evolving ones); ``outputs`` are computed from the states
+    when first asked for.
     """
 
     t: np.ndarray
     states: dict[str, np.ndarray]
-    actuator: Actuator
+    actuator: Any
     experiment: Experiment
     stats: ReferenceStats
     active: tuple[str, ...]
@@ -90,13 +98,13 @@ class ReferenceRun:
 
     @property
     def names(self) -> tuple[str, ...]:
-        """Every signal name: states, then outputs."""
-        return STATE_NAMES + OUTPUT_NAMES
+        """Every signal name: states, then outputs (the configuration's own)."""
+        return tuple(self.states) + output_names(self.actuator)
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in self.states:
             return self.states[name]
-        if name in OUTPUT_NAMES:
+        if name in output_names(self.actuator):
             return self.outputs[name]
         raise KeyError(f"unknown signal {name!r}")
 
@@ -105,14 +113,15 @@ class ReferenceRun:
         return _metrics(self)
 
 
-def simulate_reference(actuator: Actuator, experiment: Experiment, rtol: float = 1e-6,
+def simulate_reference(actuator: Any, experiment: Experiment, rtol: float = 1e-6,
                        method: str = "LSODA") -> ReferenceRun:
     """Simulate ``actuator`` under ``experiment`` from its steady state, independently of hydroact's core.
 
     Parameters
     ----------
     actuator : hydroact.Actuator
-        What to simulate (fixed-area or independent-area controller).
+        What to simulate (fixed-area or independent-area controller), with any of the
+        hardware components; any object with an actuator's fields will do.
     experiment : hydroact experiment
         ``Step``, ``SquareWave``, ``Disturbance`` or ``CommandSeries``.
     rtol : float
@@ -128,7 +137,7 @@ def simulate_reference(actuator: Actuator, experiment: Experiment, rtol: float =
     model = ReferenceModel(actuator, experiment)
     t0 = time.perf_counter()
     y0 = steady_state(model)
-    act_ix = [IX[n] for n in model.active]
+    act_ix = [model.ix[n] for n in model.active]
     sc = model.scales()
     atol = rtol * np.array([sc[n] for n in model.active])
     times = experiment.times()
@@ -157,16 +166,16 @@ def simulate_reference(actuator: Actuator, experiment: Experiment, rtol: float =
         nfev += sol.nfev
         njev += sol.njev
     wall = time.perf_counter() - t0
-    states = {n: np.full(times.size, y0[i]) for i, n in enumerate(STATE_NAMES)}
+    states = {n: np.full(times.size, y0[i]) for i, n in enumerate(model.names)}
     for j, n in enumerate(model.active):
         states[n] = out[:, j].copy()
 
     def outputs() -> dict[str, np.ndarray]:
-        cols: dict[str, list[float]] = {n: [] for n in OUTPUT_NAMES}
+        cols: dict[str, list[float]] = {n: [] for n in model.output_names}
         for r, t in enumerate(times):
-            yy = [float(states[n][r]) for n in STATE_NAMES]
+            yy = [float(states[n][r]) for n in model.names]
             _, o = model.evaluate(float(t), yy, model.inputs.segment(float(t)), model.inputs.prescribed)
-            for n in OUTPUT_NAMES:
+            for n in model.output_names:
                 cols[n].append(o[n])
         return {n: np.array(v) for n, v in cols.items()}
 

@@ -20,9 +20,11 @@ Definitions, as documented by hydroact (``hydroact.metrics`` docstrings, README)
 - **energies**: gauge supply pressure times supply flow, and each valve's drop times
   its flow, integrated over the run (final minus initial value of the quadrature).
 - **accumulator travel**: the largest displacement from the lower travel limit (0 without
-  one), and that over the full travel (NaN without both limits); NaN when absent.
+  one), and that over the full travel (NaN without both limits); NaN when absent. A gas
+  accumulator: the largest fluid volume taken in (from its seat, m^3) and that over its
+  fluid volume limit.
 - **stops**: the time each accumulator spends above its upper travel limit (NaN when
-  absent, 0 without the limit) and the piston beyond either end of its stroke; each
+  absent, 0 without the limit; a gas accumulator's: its fluid volume limit) and the piston beyond either end of its stroke; each
   output interval counts up to the crossing, located by linear interpolation.
 - **low pressures**: the lowest pressure in each chamber, and the time the chambers
   spend below the vapour pressure + 0.1 MPa (both chambers' times added), as above.
@@ -39,6 +41,8 @@ import math
 import numpy as np
 
 from hydroact.experiments import Disturbance, SquareWave, Step
+
+from .hardware import gas, is_gas
 
 
 def first_crossing(t: np.ndarray, y: np.ndarray, level: float, k0: int) -> float:
@@ -112,6 +116,11 @@ def travel(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
         if acc is None:
             out[f"accumulator_travel_{i}"] = out[f"accumulator_travel_fraction_{i}"] = math.nan
             continue
+        if is_gas(acc):  # fluid volume taken in from the seat [m^3], and over the fluid volume limit
+            used = float(np.max(run[f"xa{i}"]))
+            out[f"accumulator_travel_{i}"] = used
+            out[f"accumulator_travel_fraction_{i}"] = used / gas(acc).v_max
+            continue
         lo = 0.0 if acc.travel_min is None else acc.travel_min
         used = float(np.max(run[f"xa{i}"])) - lo
         out[f"accumulator_travel_{i}"] = used
@@ -139,8 +148,9 @@ def limits(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
     out = {}
     for i in (1, 2):
         acc = getattr(act, f"accumulator_{i}")
-        out[f"accumulator_stop_time_{i}"] = (math.nan if acc is None else 0.0 if acc.travel_max is None
-                                             else time_beyond(t, run[f"xa{i}"], acc.travel_max))
+        top = None if acc is None else gas(acc).v_max if is_gas(acc) else acc.travel_max
+        out[f"accumulator_stop_time_{i}"] = (math.nan if acc is None else 0.0 if top is None
+                                             else time_beyond(t, run[f"xa{i}"], top))
     half = act.piston.stroke / 2
     out["piston_stop_time"] = time_beyond(t, run["x"], half) + time_beyond(t, -run["x"], half)
     out["min_pressure_1"] = float(np.min(run["p1"]))
