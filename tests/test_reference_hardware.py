@@ -197,3 +197,435 @@ def test_state_names_follow_the_documented_order() -> None:
     spool = HwActuator(h.Actuator(), servovalve=Extended(h.Servovalve(), hysteresis=0.05),
                        accumulator_1=GasAccumulator())
     assert state_names(spool)[25:] == ("valve_play_s1",)
+
+
+# ------------------------------------------------------------------------------ gas accumulator
+
+#: chamber 1 sealed: an overlapped spool at null (kp = 0) with a leakage area of 1e-14 m^2, no accumulator 2
+SEALED = h.Actuator(controller=h.FixedAreaController(kp=0.0), accumulator_2=None,
+                    spool=h.Spool(lap_supply_1=1e-5, lap_return_1=1e-5, lap_supply_2=1e-5, lap_return_2=1e-5),
+                    valves=h.Valves(leakage_area=1e-14))
+#: the piston pushed 10.2 mm into chamber 1 over 0.2 s (quasi-static for the accumulator's ~200 Hz port mode)
+PUSH = h.Disturbance(peak_velocity=-0.102, pulse_duration=0.2, start_time=0.01, duration=0.22, sample_time=2e-3)
+
+
+def _charge(acc: GasAccumulator) -> tuple[Any, np.ndarray, np.ndarray]:
+    """Gas pressure seen at the port (chamber pressure less the inlet drop) and the fluid volume from the
+    chamber's own mass balance: with the valves shut, V dp/beta = -dV, so the chamber's whole volume (its
+    share of the accumulator's fluid included) is V(0) exp(-(p - p(0))/beta)."""
+    run = simulate_reference(HwActuator(SEALED, accumulator_1=acc), PUSH, rtol=1e-9)
+    pi, beta = SEALED.piston, SEALED.fluid.bulk_modulus
+    p1 = run["p1"]
+    v_total = (SEALED.chamber_1.dead_volume + pi.area_1 * (pi.stroke / 2 + run["x"]) + run["xa1"])
+    v_chamber0 = float(v_total[0])
+    vf = v_chamber0 * np.exp(-(p1 - p1[0]) / beta) - SEALED.chamber_1.dead_volume - pi.area_1 * (pi.stroke / 2 + run["x"])
+    return run, p1 - acc.inlet_resistance * run["va1"], vf
+
+
+@pytest.mark.parametrize("n", [1.4, 1.0])
+def test_gas_accumulator_charge_curve_is_the_polytropic_law(n: float) -> None:
+    acc = GasAccumulator(precharge_pressure=4e6, gas_volume=2e-5, polytropic_exponent=n, inlet_resistance=1e7)
+    run, p_gas, vf = _charge(acc)
+    p0, v0 = acc.precharge_pressure, acc.gas_volume
+    assert vf[-1] - vf[0] > 0.2 * v0 and p_gas[-1] > 1.8 * p_gas[0]  # a real charge, still below the full stop
+    assert float(np.max(vf)) < 0.75 * v0
+    assert np.max(np.abs(p_gas * (v0 - vf) ** n / (p0 * v0**n) - 1.0)) < 2e-4  # p V^n = p0 V0^n
+
+
+@pytest.mark.parametrize("tau, n", [(1e-4, 1.0), (1e3, 1.4)], ids=["fast exchange: isothermal", "none: adiabatic"])
+def test_thermal_gas_accumulator_limits(tau: float, n: float) -> None:
+    """Heat exchange much faster than the charge: p V = const; much slower: p V^gamma = const."""
+    acc = GasAccumulator(precharge_pressure=4e6, gas_volume=2e-5, thermal_time_constant=tau, heat_capacity_ratio=1.4,
+                         inlet_resistance=1e7)
+    _, p_gas, vf = _charge(acc)
+    p0, v0 = acc.precharge_pressure, acc.gas_volume
+    # the rest state is isothermal (theta = 1): the curve starts on p V = p0 V0 in both cases
+    assert p_gas[0] * (v0 - vf[0]) / (p0 * v0) == pytest.approx(1.0, rel=1e-6)
+    const = p_gas[0] * (v0 - vf[0]) ** n
+    assert np.max(np.abs(p_gas * (v0 - vf) ** n / const - 1.0)) < 1e-3
+
+
+def test_gas_accumulator_rests_at_its_gas_law_balance() -> None:
+    acc = GasAccumulator(precharge_pressure=4e6, gas_volume=2e-5, polytropic_exponent=1.3)
+    _, y = rest(HwActuator(h.Actuator(), accumulator_1=acc))
+    p = y["p1"]
+    assert y["xa1"] == pytest.approx(acc.gas_volume * (1.0 - (acc.precharge_pressure / p) ** (1 / 1.3)), rel=1e-9)
+    assert abs(y["va1"]) < 1e-15
+
+
+def test_gas_accumulator_below_precharge_sits_on_its_seat() -> None:
+    """Precharge above the chamber's rest pressure: the poppet is shut, the fluid volume is the seat's small
+    deflection, (p0 - p)/(k_s + n p0/V0) with k_s = 1000 n p0/V0, and no fluid leaves when the pressure falls."""
+    acc = GasAccumulator(precharge_pressure=12e6, gas_volume=2e-5, polytropic_exponent=1.4)
+    model, y = rest(HwActuator(h.Actuator(), accumulator_1=acc))
+    p0, v0, n = acc.precharge_pressure, acc.gas_volume, 1.4
+    k = 1001.0 * n * p0 / v0
+    assert y["p1"] < p0
+    assert y["xa1"] == pytest.approx(-(p0 - y["p1"]) / k, rel=1e-3)
+    run = simulate_reference(HwActuator(h.Actuator(), accumulator_1=acc), h.Disturbance(duration=0.1))
+    assert float(np.min(run["p1"])) < y["p1"] - 2e6  # the disturbance draws chamber 1 down
+    assert float(np.min(run["xa1"])) > -(p0 - float(np.min(run["p1"]))) / k * 1.05  # only the seat gives
+
+
+def test_gas_accumulator_small_signal_equals_its_equivalent_spring() -> None:
+    """Linearised at rest, a gas accumulator and a spring accumulator of area A, stiffness A^2 k_h (k_h =
+    n p / Vg(p)), mass A^2 L and damping A^2 R holding the same fluid volume give the same eigenvalues."""
+    acc = GasAccumulator(precharge_pressure=4e6, gas_volume=2e-5, polytropic_exponent=1.4)
+    base = h.Actuator(accumulator_2=None)
+    m_gas, y_gas = rest(HwActuator(base, accumulator_1=acc))
+    p, vf = y_gas["p1"], y_gas["xa1"]
+    vg = acc.gas_volume * (acc.precharge_pressure / p) ** (1 / 1.4)
+    k_h = 1.4 * p / vg
+    area = 1e-4
+    spring = h.Accumulator(area=area, stiffness=area**2 * k_h, mass=area**2 * acc.inlet_inertance,
+                           damping=area**2 * acc.inlet_resistance, preload=(p - PA) * area - area * k_h * vf,
+                           travel_min=None, travel_max=None)
+    m_spr, y_spr = rest(base.replace(accumulator_1=spring))
+    assert y_spr["p1"] == pytest.approx(p, rel=1e-9) and y_spr["xa1"] * area == pytest.approx(vf, rel=1e-9)
+    names = ["x", "v", "p1", "p2", "xa1", "va1", "valve_s1"]
+    ev_gas = np.linalg.eigvals(jacobian(m_gas, [y_gas[n] for n in m_gas.names], names))
+    ev_spr = np.linalg.eigvals(jacobian(m_spr, [y_spr[n] for n in m_spr.names], names))
+    key = lambda z: (round(z.real, 3), z.imag)  # noqa: E731
+    ev_gas, ev_spr = sorted(ev_gas, key=key), sorted(ev_spr, key=key)
+    assert np.max(np.abs(np.array(ev_gas) - np.array(ev_spr)) / np.abs(ev_spr)) < 1e-6
+    assert any(abs(z.imag) > 100.0 for z in ev_gas)  # the accumulator's port mode is among them
+
+
+# ------------------------------------------------------------------------------ relief valves
+
+
+def _relief_flow(p: float, p_t: float, p_c: float, p_f: float, rated: float, p_t0: float) -> float:
+    """The documented static characteristic (away from the laminar region)."""
+    return rated * min(max((p - p_c) / (p_f - p_c), 0.0), 1.0) * math.sqrt((p - p_t) / (p_f - p_t0))
+
+
+@pytest.mark.parametrize("tank", [None, Tank(pressure=0.2e6)], ids=["to return", "to tank line"])
+def test_relief_static_characteristic(tank: Tank | None) -> None:
+    rv = ReliefValve(cracking_pressure=12e6, rated_flow=1.5e-4)
+    act = HwActuator(h.Actuator(), relief_1=rv, tank=tank)
+    model = ReferenceModel(act, h.Step())
+    p_c, p_f = 12e6, 12e6 + 0.1 * (12e6 - PA)  # the documented default full-flow pressure
+    p_t0 = act.supply.return_pressure_1
+    p_t = 0.35e6 if tank is not None else p_t0  # a tank line node away from nominal
+    for p in np.linspace(11e6, 14e6, 31):
+        y = [0.0] * len(model.names)
+        y[model.ix["p1"]], y[model.ix["p2"]] = p, 8e6
+        s = min(max((p - p_c) / (p_f - p_c), 0.0), 1.0)
+        y[model.ix["relief_1"]] = s
+        if tank is not None:
+            y[model.ix["p_return"]] = p_t
+        dy, out = model.evaluate(0.0, y, 0, False, (0.0, 0.0))
+        q = _relief_flow(p, p_t, p_c, p_f, rv.rated_flow, p_t0)
+        assert out["flow_relief_1"] == pytest.approx(q, rel=1e-6, abs=1e-15), p
+        assert dy[model.ix["relief_1"]] == pytest.approx(0.0, abs=1e-9)  # the static opening holds
+        assert dy[model.ix["energy_relief_1"]] == pytest.approx((p - p_t) * q, rel=1e-6, abs=1e-12)
+    assert q == pytest.approx(rv.rated_flow * math.sqrt((14e6 - p_t) / (p_f - p_t0)), rel=1e-6)
+
+
+def test_relief_lag_and_hysteresis() -> None:
+    """First-order opening towards the static opening; with hysteresis h it closes only along the ramp
+    moved h lower, and holds in between."""
+    rv = ReliefValve(cracking_pressure=12e6, full_flow_pressure=13e6, hysteresis=0.4e6, time_constant=2e-3)
+    model = ReferenceModel(HwActuator(h.Actuator(), relief_1=rv), h.Step())
+    j = model.ix["relief_1"]
+
+    def rate(p: float, s: float) -> float:
+        y = [0.0] * len(model.names)
+        y[2], y[3], y[j] = p, 8e6, s
+        return model.evaluate(0.0, y, 0, False, (0.0, 0.0))[0][j]
+
+    assert rate(12.5e6, 0.2) == pytest.approx((0.5 - 0.2) / 2e-3)          # opening
+    assert rate(12.5e6, 0.7) == pytest.approx(0.0)                         # inside the band (0.5 .. 0.9): holds
+    assert rate(12.5e6, 0.95) == pytest.approx((0.9 - 0.95) / 2e-3)        # closing along the lower ramp
+    assert rate(11.7e6, 0.1) == pytest.approx(0.0)                         # below cracking, above p_c - h
+    assert rate(11.5e6, 0.1) == pytest.approx(-0.1 / 2e-3)                 # shuts below p_c - h
+
+
+def test_relief_open_at_rest() -> None:
+    """A chamber relief cracking below the chamber's rest pressure: at rest it passes, at its static
+    opening, what the valves feed the chamber."""
+    rv = ReliefValve(cracking_pressure=7.5e6, rated_flow=2e-5)
+    model, y = rest(HwActuator(h.Actuator(), relief_1=rv))
+    p = y["p1"]
+    p_f = 7.5e6 + 0.1 * (7.5e6 - PA)
+    assert 7.5e6 < p < p_f
+    assert y["relief_1"] == pytest.approx((p - 7.5e6) / (p_f - 7.5e6), rel=1e-9)
+    _, out = model.evaluate(-1.0, [y[n] for n in model.names], 0, False, model.inputs.initial())
+    q = _relief_flow(p, 0.3e6, 7.5e6, p_f, 2e-5, 0.3e6)
+    assert q > 1e-7
+    assert out["flow_relief_1"] == pytest.approx(q, rel=1e-6)
+    assert out["flow_s1"] - out["flow_r1"] == pytest.approx(q, rel=1e-6)
+
+
+# ------------------------------------------------------------------------------ pump-fed supply
+
+#: valves shut at rest (independent control with 1e-14 m^2 of leakage): the supply feeds nothing
+SHUT = h.Actuator(controller=h.IndependentAreaController(), valves=h.Valves(leakage_area=1e-14))
+
+
+@pytest.mark.parametrize("tank", [None, Tank(pressure=0.15e6, line_resistance=2e9)], ids=["to return", "to tank"])
+def test_pump_and_relief_rest_at_the_flow_balance(tank: Tank | None) -> None:
+    """The pump's delivered flow Q = flow - C_l (p - pa) all goes through the supply relief: solve
+    Q(p) = q_relief(p, p_t) (and, with a tank line, p_t = P + R_t q_relief) for the supply pressure."""
+    pump, rv = Pump(flow=2e-4, leakage_coefficient=6.25e-13), ReliefValve(cracking_pressure=15e6, rated_flow=2.5e-4)
+    _, y = rest(HwActuator(SHUT, pump=pump, supply_relief=rv, tank=tank))
+    p_c, p_f, p_t0 = 15e6, 15e6 + 0.1 * (15e6 - PA), SHUT.supply.return_pressure_1
+
+    def drain(q: float) -> float:
+        return p_t0 if tank is None else tank.pressure + tank.line_resistance * q
+
+    def balance(p: float) -> float:
+        q = pump.flow - pump.leakage_coefficient * (p - PA)
+        return q - _relief_flow(p, drain(q), p_c, p_f, rv.rated_flow, p_t0)
+
+    p = optimize.brentq(balance, p_c + 1.0, 2 * p_f, xtol=1e-6)
+    assert y["p_pump"] == pytest.approx(p, rel=1e-7)
+    assert y["p_supply"] == pytest.approx(p, rel=1e-7)  # nothing drawn: no drop in the supply line
+    assert y["relief_supply"] == pytest.approx((p - p_c) / (p_f - p_c), rel=1e-7)
+    if tank is not None:
+        assert y["p_return"] == pytest.approx(drain(pump.flow - pump.leakage_coefficient * (p - PA)), rel=1e-7)
+
+
+def test_pump_and_gas_accumulator_supply_sag_under_a_constant_draw() -> None:
+    """A constant draw above the pump's flow: the supply accumulator gives up fluid and its pressure sags
+    along the gas law. Quasi-static closed form (inertance neglected): with g = p0 (V0/(V0 - Vf))^n and
+    g' = n g/(V0 - Vf), the accumulator inflow q = dVf/dt follows from the pump's flow balance,
+    q [C_p g' + C_l R_a + (1 + C_l R_l)(1 + C_s g')] = F - C_l (g - pa) - (1 + C_l R_l) q_d,
+    C_p, C_s the pump and supply volumes' capacitances, R_a, R_l the inlet and line resistances."""
+    pump = Pump(feeds="1", flow=1e-4, leakage_coefficient=7e-12)
+    acc = GasAccumulator(precharge_pressure=6e6, gas_volume=1e-4, polytropic_exponent=1.4, inlet_resistance=2e8)
+    act = HwActuator(h.Actuator(), pump=pump, supply_accumulator=acc)
+    model = ReferenceModel(act, h.Step())
+    beta, q_d = act.fluid.bulk_modulus, 1.6e-4
+    p0, v0, n, cl = 6e6, 1e-4, 1.4, pump.leakage_coefficient
+    c_p, c_s = pump.pump_volume / beta, pump.supply_volume / beta
+    r_a, r_l = acc.inlet_resistance, pump.line_resistance
+    p_rest = PA + pump.flow / cl  # nothing drawn before t = 0: the pump's leakage takes its whole flow
+    names = ["p_pump", "p_supply", "volume_supply_accumulator", "flow_supply_accumulator"]
+    idx = [model.ix[k] for k in names]
+    y0 = [p_rest, p_rest, v0 * (1 - (p0 / p_rest) ** (1 / n)), 0.0]
+
+    def f(t: float, z: np.ndarray) -> np.ndarray:
+        y = [0.0] * len(model.names)
+        for i, v in zip(idx, z):
+            y[i] = v
+        dy = [0.0] * len(model.names)
+        model.supply_rates(y, [0.3e6, 0.3e6], (q_d, 0.0), dy, {})
+        return np.array([dy[i] for i in idx])
+
+    t = np.linspace(0.0, 0.3, 31)
+    ref = solve_ivp(f, (0.0, 0.3), y0, method="Radau", rtol=1e-9, atol=[1.0, 1.0, 1e-12, 1e-12], t_eval=t)
+
+    def closed(_t: float, vf: np.ndarray) -> list[float]:
+        g = p0 * (v0 / (v0 - vf[0])) ** n
+        dg = n * g / (v0 - vf[0])
+        q = (pump.flow - cl * (g - PA) - (1 + cl * r_l) * q_d) / (c_p * dg + cl * r_a + (1 + cl * r_l) * (1 + c_s * dg))
+        return [q]
+
+    cf = solve_ivp(closed, (0.0, 0.3), [y0[2]], rtol=1e-10, atol=1e-14, t_eval=t, dense_output=True)
+    vf = cf.y[0]
+    g = p0 * (v0 / (v0 - vf)) ** n
+    q = np.array([closed(0.0, np.array([v]))[0] for v in vf])
+    p_closed = g + r_a * q
+    late = t >= 0.02  # after the port's start transient (overdamped, a few ms)
+    assert p_rest - ref.y[1][-1] > 3e6  # a real sag
+    assert np.max(np.abs(ref.y[1][late] - p_closed[late]) / (p_rest - p_closed[late])) < 2e-3
+    assert np.max(np.abs(ref.y[2][late] - vf[late])) < 1e-3 * (vf[0] - vf[-1])
+
+
+# ------------------------------------------------------------------------------ lines
+
+#: chamber 1 closed: the piston at its end (no swept volume), a 1e-12 m^3 dead volume, no accumulators
+CLOSED_END = h.Actuator(accumulator_1=None, accumulator_2=None, chamber_1=h.Chamber(dead_volume=1e-12),
+                        piston=h.Piston(initial_position=-0.05))
+
+
+def _lowest_line_mode(line: Line, fluid: Any = None, p: float = 10e6) -> float:
+    """Lowest natural frequency [Hz] of line 1 closed at the chamber and held at ``p`` at the valve port:
+    the reference's right-hand side linearised over the line's other states and the chamber pressure."""
+    act = HwActuator(CLOSED_END, line_1=line, **({} if fluid is None else {"fluid": fluid}))
+    model = ReferenceModel(act, h.Step())
+    y = [0.0] * len(model.names)
+    y[model.ix["x"]] = -0.05
+    y[model.ix["p1"]] = y[model.ix["p2"]] = p
+    for j in range(line.segments):
+        y[model.ix[f"line_1_p{j}"]] = p
+    names = [f"line_1_p{j}" for j in range(1, line.segments)] + [f"line_1_q{j}" for j in range(line.segments)]
+    ev = np.linalg.eigvals(jacobian(model, y, names + ["p1"]))
+    osc = ev[np.abs(ev.imag) > 1.0]
+    # each segment has the same R/L, so every mode is s^2 + (R/L) s + w^2: |s| is its undamped frequency
+    return float(np.min(np.abs(osc))) / (2 * math.pi)
+
+
+def test_long_closed_line_quarter_wave_resonance_and_its_convergence() -> None:
+    length = 2.0
+    c = math.sqrt(1.2e9 / 870.0)
+    f_exact = c / (4 * length)
+    errors = {}
+    for n in (4, 8, 16, 32):
+        errors[n] = _lowest_line_mode(Line(length=length, inner_diameter=6e-3, segments=n)) / f_exact - 1.0
+    # the lumped line is low by 0.103/N^2: 0.64 % at N = 4, 0.04 % at 16
+    assert abs(errors[4]) < 7e-3 and abs(errors[8]) < 2e-3 and abs(errors[16]) < 5e-4 and abs(errors[32]) < 1.2e-4
+    assert all(e < 0.0 for e in errors.values())
+    for n in (4, 8, 16):  # second order in the segment length
+        assert 3.5 < errors[n] / errors[2 * n] < 4.5
+
+
+def test_line_wave_speed_with_entrained_air_and_a_compliant_wall() -> None:
+    """c^2 = beta_l / rho, 1/beta_l = 1/beta_e + 1/E_wall, beta_e of oil with free air: the mixture's
+    compliance is the volume-weighted sum of the liquid's (1/beta) and the air's (1/(n p)), the air's
+    volume shrinking from x/(1-x) of the liquid's at ambient as (pa/p)^(1/n)."""
+    x_air, n_air, p, beta, wall = 0.01, 1.4, 4e6, 1.2e9, 2e9
+    fluid = Extended(h.Fluid(), air_fraction=x_air, air_polytropic_exponent=n_air)
+    v_air = x_air / (1 - x_air) * (PA / p) ** (1 / n_air)  # per unit liquid volume
+    compliance = (1.0 / beta + v_air / (n_air * p)) / (1.0 + v_air)
+    beta_l = 1.0 / (compliance + 1.0 / wall)
+    assert beta_l < 0.7 * beta  # the air and the wall matter
+    f = _lowest_line_mode(Line(length=2.0, segments=32, wall_bulk_modulus=wall), fluid=fluid, p=p)
+    assert f == pytest.approx(math.sqrt(beta_l / 870.0) / 8.0, rel=3e-4)
+
+
+def test_short_line_reduces_to_no_line() -> None:
+    """As a hose shrinks, the step response converges to that without one (the change ~ its volume)."""
+    exp = h.Step(duration=0.08, sample_time=1e-3)
+    base = simulate_reference(h.Actuator(), exp, rtol=1e-9).metrics()
+    change = {}
+    for length in (0.04, 0.01):
+        m = simulate_reference(HwActuator(h.Actuator(), line_1=Line(length=length, segments=1),
+                                          line_2=Line(length=length, segments=1)), exp, rtol=1e-9).metrics()
+        change[length] = max(abs(m[k] / base[k] - 1.0) for k in ("rise_time", "peak_pressure_1", "energy_supply"))
+    assert change[0.01] < 5e-4
+    assert 3.5 < change[0.04] / change[0.01] < 4.5
+
+
+# ------------------------------------------------------------------------------ valve imperfections
+
+#: the piston held by a 1e12 N/m load spring (it moves < 0.01 um), so the valve command follows kp x_d alone
+HELD = h.Actuator(load=h.Load(stiffness=1e12), servovalve=h.Servovalve(time_constant=1e-5))
+
+
+def _triangle(amplitude: float, period: float, cycles: int = 2) -> h.CommandSeries:
+    k = 4 * cycles
+    t = tuple(period / 4 * i for i in range(k + 1))
+    x = tuple(amplitude * (0.0, 1.0, 0.0, -1.0)[i % 4] for i in range(k + 1))
+    return h.CommandSeries(time=t, position=x, interpolation="linear", duration=t[-1], sample_time=2e-4)
+
+
+def _crossings(u: np.ndarray, y: np.ndarray, level: float, rising: bool) -> list[float]:
+    """Values of ``u`` where ``y`` crosses ``level`` upwards (or downwards), interpolated."""
+    out = []
+    for i in range(len(y) - 1):
+        a, b = y[i] - level, y[i + 1] - level
+        if (a < 0.0 <= b) if rising else (a > 0.0 >= b):
+            out.append(float(u[i] + (u[i + 1] - u[i]) * a / (a - b)))
+    return out
+
+
+def test_hysteresis_width_seen_in_a_slow_triangle() -> None:
+    """A play operator of width w = h x_smax between the spool's servo position and its effective
+    position: going up the spool opens w/2 late, going down w/2 early, so the loop is w wide; and the
+    effective position never reverses on a ramp (no chattering)."""
+    hyst, xs = 0.08, HELD.spool.max_stroke
+    act = HwActuator(HELD, servovalve=Extended(HELD.servovalve, hysteresis=hyst))
+    # u = kp x_d: +-0.5 of full command (Radau: LSODA crawls on the 1e12 N/m load spring's stiff mode)
+    run = simulate_reference(act, _triangle(0.5 / 200.0, 0.4), rtol=1e-8, method="Radau")
+    u, y = run["valve_s1"], run["valve_play_s1"]
+    up, down = _crossings(u, y, 0.0, True), _crossings(u, y, 0.0, False)
+    assert len(up) >= 1 and len(down) >= 2  # (the first rise starts from the centred rest, on zero)
+    w = hyst * xs
+    for a in up:
+        assert a == pytest.approx(w / 2, rel=2e-3)
+    for b in down:
+        assert b == pytest.approx(-w / 2, rel=2e-3)
+    def reversals(z: np.ndarray) -> int:
+        d = np.diff(z)
+        sign = np.sign(d[np.abs(d) > 1e-9 * xs])
+        return int(np.count_nonzero(sign[1:] != sign[:-1]))
+
+    assert reversals(u) == 4 and reversals(y) == 4  # y turns only where the command turns (twice a cycle)
+    assert np.max(np.abs(u - y)) < w / 2 * (1 + 1e-3)
+
+
+def test_dead_band_seen_in_a_slow_triangle() -> None:
+    """Commands inside |u| <= d/2 leave the spool at null; outside it opens as (|u| - d/2)/(1 - d/2). The
+    band's edges, found by extrapolating the opening's crossings of two levels to zero, are at +-d/2."""
+    band = 0.1
+    act = HwActuator(HELD, servovalve=Extended(HELD.servovalve, dead_band=band))
+    run = simulate_reference(act, _triangle(0.5 / 200.0, 0.4), rtol=1e-8, method="Radau")
+    u, xs = run["valve_command"], HELD.spool.max_stroke
+    s = run["valve_s1"] / xs
+    lo, hi = 0.02, 0.1  # opening levels: u = d/2 + level (1 - d/2) on the way out of the band
+    for sign in (1.0, -1.0):  # leaving the band upwards, then downwards
+        a, b = _crossings(u, sign * s, lo, True), _crossings(u, sign * s, hi, True)
+        assert len(a) == len(b) >= 1
+        edge = [ua - (ub - ua) * lo / (hi - lo) for ua, ub in zip(a, b)]
+        for e in edge:
+            assert e == pytest.approx(sign * band / 2, abs=2e-3 * band)
+    inside = np.abs(u) < band / 2 * 0.9
+    assert np.max(np.abs(s[inside])) < 1e-3
+
+
+def test_flow_saturation_clips_every_valve() -> None:
+    q_max = 1e-4
+    act = HwActuator(h.Actuator(), valves=Extended(h.Valves(), max_flow=q_max))
+    model = ReferenceModel(act, h.Step())
+    y = [0.0] * len(model.names)
+    y[2], y[3] = 2e6, 14e6
+    y[8] = act.spool.max_stroke  # fully open towards chamber 1: supply -> 1 and 2 -> return at 14 MPa drops
+    _, out = model.evaluate(0.0, y, 0, False, (0.0, 0.0))
+    unclipped = 0.67 * (act.spool.area_gradient * (act.spool.max_stroke + 2e-6) + 1e-11) * math.sqrt(2 * 14e6 / 870)
+    assert unclipped > 2 * q_max
+    assert out["flow_s1"] == pytest.approx(q_max) and out["flow_r2"] == pytest.approx(q_max)
+    assert abs(out["flow_r1"]) < q_max and abs(out["flow_s2"]) < q_max
+
+
+# ------------------------------------------------------------------------------ rest states and the sample
+
+
+def test_rest_state_of_every_component() -> None:
+    """At rest a line that carries no flow sits at its chamber's pressure; one feeding a chamber whose
+    relief is open at rest carries the relief's flow with the laminar drop N R_s q (Hagen-Poiseuille,
+    R_s = 128 mu l_s / (pi d^4)); a valve's play is centred on it, a thermal gas is at wall temperature;
+    and the rest state is a root of the full right-hand side."""
+    base = h.Actuator(piston=h.Piston(external_force=400.0))
+    line_2 = Line(length=1.0, inner_diameter=4e-3, segments=2, wall_bulk_modulus=1e9)
+    act = HwActuator(base, servovalve=Extended(base.servovalve, hysteresis=0.05),
+                     accumulator_1=GasAccumulator(precharge_pressure=5e6, gas_volume=1e-5, thermal_time_constant=0.1),
+                     line_1=Line(segments=3), line_2=line_2,
+                     relief_2=ReliefValve(cracking_pressure=7.0e6, rated_flow=1e-4), tank=Tank(),
+                     pump=Pump(), supply_relief=ReliefValve(cracking_pressure=15e6))
+    model, y = rest(act)
+    for j in range(3):
+        assert y[f"line_1_p{j}"] == pytest.approx(y["p1"], rel=1e-9)
+        assert abs(y[f"line_1_q{j}"]) < 1e-12
+    _, out = model.evaluate(-1.0, [y[n] for n in model.names], 0, False, model.inputs.initial())
+    q = out["flow_relief_2"]
+    assert y["p2"] > 7.0e6 and q > 1e-7  # relief 2 open at rest, fed through line 2
+    r_s = 128 * 870.0 * 32e-6 * 0.5 / (math.pi * 4e-3**4)
+    for j in range(2):
+        assert y[f"line_2_q{j}"] == pytest.approx(q, rel=1e-7)
+    assert y["line_2_p0"] - y["p2"] == pytest.approx(2 * r_s * q, rel=1e-6)
+    assert out["pressure_port_2"] == y["line_2_p0"] and out["flow_line_2"] == y["line_2_q1"]
+    assert y["valve_play_s1"] == pytest.approx(y["valve_s1"], rel=1e-9)
+    assert y["theta_accumulator_1"] == pytest.approx(1.0, rel=1e-12)
+    assert y["p_pump"] > 15e6 and y["relief_supply"] > 0.0
+    dy, _ = model.evaluate(-1.0, [y[n] for n in model.names], 0, False, model.inputs.initial())
+    sc = model.scales()
+    for n in model.active:
+        if n not in model.quadratures and n != "integral_error":
+            assert abs(dy[model.ix[n]]) * 1e-3 / sc[n] < 1e-9, n
+
+
+@pytest.mark.parametrize("label, act, exp", [pytest.param(*c, id=c[0]) for c in cases(PARTS)])
+def test_hardware_sample_runs_from_its_rest_state(label: str, act: Any, exp: Any) -> None:
+    """Every mixed configuration of bench/reference_hardware_sample.py has a rest state, stays there until
+    its experiment starts (the rest state is a root) and then moves."""
+    model, _ = rest(act, exp)
+    t0 = exp.start_time
+    end = t0 + (exp.pulse_duration if isinstance(exp, h.Disturbance) else 0.01)
+    run = simulate_reference(act, dataclasses.replace(exp, duration=end, sample_time=5e-4), rtol=1e-7)
+    assert set(run.names) == set(model.names) | set(model.output_names)
+    quiet = run.t <= t0
+    for n in ("x", "p1", "p2"):
+        assert np.ptp(run[n][quiet]) <= 1e-6 * model.scales()[n], n
+    assert np.all(np.isfinite(run["p1"])) and np.ptp(run["x"]) > 1e-5  # the experiment moves it
