@@ -463,12 +463,36 @@ def test_long_closed_line_quarter_wave_resonance_and_its_convergence() -> None:
     f_exact = c / (4 * length)
     errors = {}
     for n in (4, 8, 16, 32):
-        errors[n] = _lowest_line_mode(Line(length=length, inner_diameter=6e-3, segments=n)) / f_exact - 1.0
+        f = _lowest_line_mode(Line(length=length, inner_diameter=6e-3, segments=n))
+        k = math.pi / (4 * n)  # the lumped chain (held end, half a segment at the closed end): f_exact sin(k)/k
+        assert f == pytest.approx(f_exact * math.sin(k) / k, rel=1e-6)
+        errors[n] = f / f_exact - 1.0
     # the lumped line is low by 0.103/N^2: 0.64 % at N = 4, 0.04 % at 16
     assert abs(errors[4]) < 7e-3 and abs(errors[8]) < 2e-3 and abs(errors[16]) < 5e-4 and abs(errors[32]) < 1.2e-4
     assert all(e < 0.0 for e in errors.values())
     for n in (4, 8, 16):  # second order in the segment length
         assert 3.5 < errors[n] / errors[2 * n] < 4.5
+
+
+def test_line_closed_at_both_ends_half_wave() -> None:
+    """Valves shut (no leakage) and the chamber closed: the line's lowest mode is the half wave c/(2 L), which
+    needs half a segment's capacitance at each end."""
+    shut = CLOSED_END.replace(valves=h.Valves(leakage_area=0.0), spool=h.Spool(
+        lap_supply_1=1e-5, lap_return_1=1e-5, lap_supply_2=1e-5, lap_return_2=1e-5))
+    length, n, p = 2.0, 16, 10e6
+    act = HwActuator(shut, line_1=Line(length=length, segments=n))
+    model = ReferenceModel(act, h.Step())
+    y = [0.0] * len(model.names)
+    y[model.ix["x"]] = -0.05
+    y[model.ix["p1"]] = y[model.ix["p2"]] = p
+    for j in range(n):
+        y[model.ix[f"line_1_p{j}"]] = p
+    names = [f"line_1_p{j}" for j in range(n)] + [f"line_1_q{j}" for j in range(n)] + ["p1"]
+    ev = np.linalg.eigvals(jacobian(model, y, names))
+    f = float(np.min(np.abs(ev[np.abs(ev.imag) > 1.0]))) / (2 * math.pi)
+    f_exact = math.sqrt(1.2e9 / 870.0) / (2 * length)
+    k = math.pi / (2 * n)  # the lumped chain's own lowest mode is f_exact sin(k)/k
+    assert f == pytest.approx(f_exact * math.sin(k) / k, rel=1e-6)
 
 
 def test_line_wave_speed_with_entrained_air_and_a_compliant_wall() -> None:
@@ -543,6 +567,15 @@ def test_hysteresis_width_seen_in_a_slow_triangle() -> None:
         return int(np.count_nonzero(sign[1:] != sign[:-1]))
 
     assert reversals(u) == 4 and reversals(y) == 4  # y turns only where the command turns (twice a cycle)
+    # the switch from holding to following is complete within eps = w/100 of the play's edge
+    model = ReferenceModel(act, h.Step())
+    j = model.ix["valve_play_s1"]
+    for gap, share in ((w / 2, 1.0), (w / 2 - w / 200, 0.5), (w / 2 - w / 100, 0.0)):
+        yy = [0.0] * len(model.names)
+        yy[2] = yy[3] = 8e6
+        yy[j] = -gap  # the servo position (0) is gap above the effective position, and rising
+        dy = model.evaluate(0.0, yy, 0, False, (1e-3, 0.0))[0]
+        assert dy[j] == pytest.approx(share * dy[8], rel=1e-9, abs=1e-12 * abs(dy[8])), gap
     assert np.max(np.abs(u - y)) < w / 2 * (1 + 1e-3)
 
 
@@ -558,9 +591,9 @@ def test_dead_band_seen_in_a_slow_triangle() -> None:
     for sign in (1.0, -1.0):  # leaving the band upwards, then downwards
         a, b = _crossings(u, sign * s, lo, True), _crossings(u, sign * s, hi, True)
         assert len(a) == len(b) >= 1
-        edge = [ua - (ub - ua) * lo / (hi - lo) for ua, ub in zip(a, b)]
-        for e in edge:
-            assert e == pytest.approx(sign * band / 2, abs=2e-3 * band)
+        for ua, ub in zip(a, b):
+            assert ua - (ub - ua) * lo / (hi - lo) == pytest.approx(sign * band / 2, abs=2e-3 * band)
+            assert (hi - lo) / (ub - ua) == pytest.approx(sign / (1 - band / 2), rel=1e-4)  # full command opens fully
     inside = np.abs(u) < band / 2 * 0.9
     assert np.max(np.abs(s[inside])) < 1e-3
 
