@@ -36,11 +36,11 @@ from scipy.integrate import solve_ivp
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 sys.path.insert(0, str(BENCH))
 
-from reference import ReferenceModel, simulate_reference, state_names  # noqa: E402
-from reference.steady import steady_state  # noqa: E402
-from reference_hardware_sample import cases  # noqa: E402
+from reference import ReferenceModel, simulate_reference, state_names
+from reference.steady import steady_state
+from reference_hardware_sample import cases
 
-import hydroact as h  # noqa: E402
+import hydroact as h
 
 PA = 101325.0
 
@@ -95,8 +95,8 @@ class Line:
 
 
 #: the new fields of existing components, with their documented defaults
-NEW_FIELDS = {"Fluid": dict(kinematic_viscosity=32e-6, air_fraction=0.0, air_polytropic_exponent=1.4),
-              "Servovalve": dict(dead_band=0.0, hysteresis=0.0), "Valves": dict(max_flow=None)}
+NEW_FIELDS = {"Fluid": {"kinematic_viscosity": 32e-6, "air_fraction": 0.0, "air_polytropic_exponent": 1.4},
+              "Servovalve": {"dead_band": 0.0, "hysteresis": 0.0}, "Valves": {"max_flow": None}}
 OPTIONAL = ("relief_1", "relief_2", "pump", "supply_relief", "supply_accumulator", "tank", "line_1", "line_2")
 
 
@@ -225,7 +225,7 @@ def _charge(acc: GasAccumulator) -> tuple[Any, np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("n", [1.4, 1.0])
 def test_gas_accumulator_charge_curve_is_the_polytropic_law(n: float) -> None:
     acc = GasAccumulator(precharge_pressure=4e6, gas_volume=2e-5, polytropic_exponent=n, inlet_resistance=1e7)
-    run, p_gas, vf = _charge(acc)
+    _, p_gas, vf = _charge(acc)
     p0, v0 = acc.precharge_pressure, acc.gas_volume
     assert vf[-1] - vf[0] > 0.2 * v0 and p_gas[-1] > 1.8 * p_gas[0]  # a real charge, still below the full stop
     assert float(np.max(vf)) < 0.75 * v0
@@ -257,7 +257,7 @@ def test_gas_accumulator_below_precharge_sits_on_its_seat() -> None:
     """Precharge above the chamber's rest pressure: the poppet is shut, the fluid volume is the seat's small
     deflection, (p0 - p)/(k_s + n p0/V0) with k_s = 1000 n p0/V0, and no fluid leaves when the pressure falls."""
     acc = GasAccumulator(precharge_pressure=12e6, gas_volume=2e-5, polytropic_exponent=1.4)
-    model, y = rest(HwActuator(h.Actuator(), accumulator_1=acc))
+    _, y = rest(HwActuator(h.Actuator(), accumulator_1=acc))
     p0, v0, n = acc.precharge_pressure, acc.gas_volume, 1.4
     k = 1001.0 * n * p0 / v0
     assert y["p1"] < p0
@@ -285,9 +285,8 @@ def test_gas_accumulator_small_signal_equals_its_equivalent_spring() -> None:
     names = ["x", "v", "p1", "p2", "xa1", "va1", "valve_s1"]
     ev_gas = np.linalg.eigvals(jacobian(m_gas, [y_gas[n] for n in m_gas.names], names))
     ev_spr = np.linalg.eigvals(jacobian(m_spr, [y_spr[n] for n in m_spr.names], names))
-    key = lambda z: (round(z.real, 3), z.imag)  # noqa: E731
-    ev_gas, ev_spr = sorted(ev_gas, key=key), sorted(ev_spr, key=key)
-    assert np.max(np.abs(np.array(ev_gas) - np.array(ev_spr)) / np.abs(ev_spr)) < 1e-6
+    for a, b in ((ev_gas, ev_spr), (ev_spr, ev_gas)):  # each eigenvalue of one has its twin in the other
+        assert max(float(np.min(np.abs(b - z))) / abs(z) for z in a) < 1e-6
     assert any(abs(z.imag) > 100.0 for z in ev_gas)  # the accumulator's port mode is among them
 
 
