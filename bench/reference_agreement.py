@@ -1,11 +1,12 @@
 """Agreement table: hydroact (compiled Rodas4) against the independent reference (SciPy).
 
-Run:  python bench/reference_agreement.py [--hy-rtol 1e-9] [--ref-rtol 1e-10] [--method LSODA]
+Run:  python bench/reference_agreement.py [--hy-rtol 1e-9] [--ref-rtol 1e-10] [--method LSODA] [--hardware]
 
-For every case of bench/reference_sample.py prints the largest relative difference of
+For every case of bench/reference_sample.py (``--hardware``: of
+bench/reference_hardware_sample.py, the mixed hardware configurations) prints the largest relative difference of
 the metrics and the largest difference of the trajectories in units of each state's
 typical size (1 cm, 0.1 m/s, 1 MPa, an accumulator's range, a valve's maximum
-opening), and, as the yardstick, hydroact's own change from ``--hy-rtol`` to 100x
+opening; with ``--hardware`` every state of the configuration), and, as the yardstick, hydroact's own change from ``--hy-rtol`` to 100x
 tighter.
 """
 
@@ -20,8 +21,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
+import reference_hardware_sample
+import reference_sample
 from reference import ReferenceModel, simulate_reference
-from reference_sample import cases
 
 import hydroact as h
 
@@ -33,6 +35,8 @@ def metric_diff(a: dict[str, float], b: dict[str, float], dt: float) -> tuple[fl
     """Largest relative difference over the metrics (times quantised to the grid: at most one sample off)."""
     worst, key = 0.0, ""
     for k, va in a.items():
+        if k not in b:  # a metric the reference does not define
+            return math.inf, f"{k} (no reference)"
         vb = b[k]
         if math.isnan(va) and math.isnan(vb):
             continue
@@ -47,9 +51,9 @@ def metric_diff(a: dict[str, float], b: dict[str, float], dt: float) -> tuple[fl
     return worst, key
 
 
-def traj_diff(a, b, scales: dict[str, float]) -> tuple[float, str]:  # type: ignore[no-untyped-def]
+def traj_diff(a, b, scales: dict[str, float], signals: tuple[str, ...] = SIGNALS) -> tuple[float, str]:  # type: ignore[no-untyped-def]
     worst, key = 0.0, ""
-    for n in SIGNALS:
+    for n in signals:
         d = float(np.max(np.abs(a[n] - b[n]))) / scales[n]
         if d > worst:
             worst, key = d, n
@@ -61,12 +65,14 @@ def main() -> None:
     ap.add_argument("--hy-rtol", type=float, default=1e-9)
     ap.add_argument("--ref-rtol", type=float, default=1e-10)
     ap.add_argument("--method", default="LSODA")
+    ap.add_argument("--hardware", action="store_true", help="the mixed hardware configurations")
     args = ap.parse_args()
+    sample = reference_hardware_sample if args.hardware else reference_sample
     print(f"hydroact Rodas4 rtol {args.hy_rtol:g} vs reference {args.method} rtol {args.ref_rtol:g}; "
           f"trajectories in units of each state's typical size")
     print(f"{'case':96s} | {'metrics (worst, rel)':>34s} | {'trajectories (worst)':>26s} | "
           f"{'hydroact self':>13s} | ref s")
-    for label, act, exp in cases():
+    for label, act, exp in sample.cases():
         hy = h.simulate(act, exp, h.Rodas4(rtol=args.hy_rtol))
         try:  # the yardstick: hydroact against itself at a hundredth of the tolerance
             hy_fine = h.simulate(act, exp, h.Rodas4(rtol=args.hy_rtol / 100))
@@ -76,9 +82,10 @@ def main() -> None:
         rf = simulate_reference(act, exp, rtol=args.ref_rtol, method=args.method)
         wall = time.perf_counter() - t0
         scales = ReferenceModel(act, exp).scales()
+        signals = tuple(rf.active) if args.hardware else SIGNALS
         dm, km = metric_diff(hy.metrics(), rf.metrics(), exp.sample_time)
-        dt, kt = traj_diff(hy, rf, scales)
-        self_txt = f"{traj_diff(hy, hy_fine, scales)[0]:13.2e}" if hy_fine is not None else f"{'n/a':>13s}"
+        dt, kt = traj_diff(hy, rf, scales, signals)
+        self_txt = f"{traj_diff(hy, hy_fine, scales, signals)[0]:13.2e}" if hy_fine is not None else f"{'n/a':>13s}"
         print(f"{label[:96]:96s} | {dm:10.2e} {km:>23s} | {dt:10.2e} {kt:>15s} | {self_txt} | {wall:5.2f}")
 
 
