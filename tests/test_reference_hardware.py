@@ -661,3 +661,75 @@ def test_hardware_sample_runs_from_its_rest_state(label: str, act: Any, exp: Any
     for n in ("x", "p1", "p2"):
         assert np.ptp(run[n][quiet]) <= 1e-6 * model.scales()[n], n
     assert np.all(np.isfinite(run["p1"])) and np.ptp(run["x"]) > 1e-5  # the experiment moves it
+
+
+# ------------------------------------------------------------------------------ wiring of the nodes
+
+
+def _orifice(area: float, dp: float) -> float:
+    """The documented regularised orifice with the default valves (Cd 0.67, p_lam 1e4 Pa, rho 870)."""
+    return 0.67 * area * math.sqrt(2 / 870.0) * dp / (dp * dp + 1e8) ** 0.25
+
+
+def test_pump_feeding_one_side_and_the_tank_line_wiring() -> None:
+    """With a pump feeding side 1 only and a tank line: the side-1 supply valve draws from p_supply, the
+    side-2 one from its nominal supply pressure; both return valves and the reliefs drain into p_return;
+    the supply node loses only side 1's supply flow; energy_supply counts each valve's own supply node,
+    energy_pump the displacement's work (p_pump - pa) flow."""
+    act = HwActuator(h.Actuator(controller=h.IndependentAreaController()), pump=Pump(feeds="1"), tank=Tank(),
+                     relief_1=ReliefValve(cracking_pressure=9e6), supply_relief=ReliefValve(cracking_pressure=15e6))
+    model = ReferenceModel(act, h.Step())
+    ix = model.ix
+    y = [0.0] * len(model.names)
+    p1, p2, p_pump, p_s, p_r = 9.5e6, 7e6, 15.5e6, 15e6, 0.4e6
+    for n, v in (("p1", p1), ("p2", p2), ("p_pump", p_pump), ("p_supply", p_s), ("p_return", p_r),
+                 ("relief_1", 0.3), ("relief_supply", 0.2)):
+        y[ix[n]] = v
+    a = (2e-6, 1e-6, 1.5e-6, 0.5e-6)  # openings of s1, r1, s2, r2
+    for i, v in enumerate(a):
+        y[ix["valve_s1"] + i] = v
+    dy, out = model.evaluate(0.0, y, 0, False, (0.0, 0.0))
+    leak = act.valves.leakage_area
+    q_s1, q_r1 = _orifice(a[0] + leak, p_s - p1), _orifice(a[1] + leak, p1 - p_r)
+    q_s2, q_r2 = _orifice(a[2] + leak, 16e6 - p2), _orifice(a[3] + leak, p2 - p_r)
+    for n, q in (("flow_s1", q_s1), ("flow_r1", q_r1), ("flow_s2", q_s2), ("flow_r2", q_r2)):
+        assert out[n] == pytest.approx(q, rel=1e-12), n
+    q_rel, q_srel = out["flow_relief_1"], out["flow_relief_supply"]
+    assert q_rel > 0.0 and q_srel > 0.0
+    c_s = Pump().supply_volume / 1.2e9
+    q_line = (p_pump - p_s) / Pump().line_resistance
+    assert dy[ix["p_supply"]] == pytest.approx((q_line - q_s1) / c_s, rel=1e-9)
+    c_r = Tank().line_volume / 1.2e9
+    assert dy[ix["p_return"]] == pytest.approx((q_r1 + q_r2 + q_rel + q_srel - (p_r - PA) / 1e9) / c_r, rel=1e-9)
+    q_pump = 2e-4 - 6.25e-13 * (p_pump - PA)
+    assert out["flow_pump"] == pytest.approx(q_pump, rel=1e-12)
+    assert dy[ix["p_pump"]] == pytest.approx((q_pump - q_srel - q_line) / (Pump().pump_volume / 1.2e9), rel=1e-9)
+    assert dy[ix["energy_supply"]] == pytest.approx((p_s - PA) * q_s1 + (16e6 - PA) * q_s2, rel=1e-12)
+    assert dy[ix["energy_pump"]] == pytest.approx((p_pump - PA) * 2e-4, rel=1e-12)
+    assert dy[ix["energy_relief_supply"]] == pytest.approx((p_pump - p_r) * q_srel, rel=1e-12)
+    assert dy[ix["energy_throttle_s1"]] == pytest.approx((p_s - p1) * q_s1, rel=1e-12)
+
+
+def test_play_width_of_each_independent_valve() -> None:
+    """Under independent control each valve's play is h times that valve's maximum area."""
+    hyst = 0.1
+    base = h.Actuator(controller=h.IndependentAreaController(),
+                      independent_valves=h.IndependentValves(max_area_supply_1=3e-6, max_area_return_2=1.5e-6))
+    act = HwActuator(base, servovalve=Extended(base.servovalve, hysteresis=hyst))
+    model = ReferenceModel(act, h.Step())
+    amax = (3e-6, *base.spool.max_areas()[1:3], 1.5e-6)
+    for i, ch in enumerate(("s1", "r1", "s2", "r2")):
+        w, j = hyst * amax[i], model.ix[f"valve_play_{ch}"]
+        for gap, share in ((w / 2, 1.0), (w / 2 - w / 100, 0.0)):
+            y = [0.0] * len(model.names)
+            y[2] = y[3] = 8e6
+            y[model.ix[f"valve_{ch}"]] = 1e-6
+            y[j] = 1e-6 - gap  # the valve gap above its effective opening; its command (0) pulls it down
+            dy = model.evaluate(0.0, y, 0, False, (0.0, 0.0))[0]
+            rate = dy[model.ix[f"valve_{ch}"]]
+            assert rate < 0.0
+            # moving down, the play engages when the valve is w/2 below y; here it is above: y holds
+            assert dy[j] == 0.0
+            y[j] = 1e-6 + gap
+            dy = model.evaluate(0.0, y, 0, False, (0.0, 0.0))[0]
+            assert dy[j] == pytest.approx(share * rate, rel=1e-9, abs=1e-12 * abs(rate)), (ch, gap)
