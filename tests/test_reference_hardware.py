@@ -733,3 +733,16 @@ def test_play_width_of_each_independent_valve() -> None:
             y[j] = 1e-6 + gap
             dy = model.evaluate(0.0, y, 0, False, (0.0, 0.0))[0]
             assert dy[j] == pytest.approx(share * rate, rel=1e-9, abs=1e-12 * abs(rate)), (ch, gap)
+
+
+def test_pump_too_small_for_the_leakage_is_refused() -> None:
+    """A 0.18 L/min pump cannot keep up with what the underlapped spool passes at rest and still hold the
+    load 10 mm out against its spring: the only rest has the valve saturated, which is refused."""
+    from reference import ReferenceSteadyStateError
+
+    act = HwActuator(h.Actuator(piston=h.Piston(initial_position=0.01)), pump=Pump(flow=3e-6),
+                     supply_relief=ReliefValve(cracking_pressure=16e6))
+    with pytest.raises(ReferenceSteadyStateError, match="cannot hold its initial command"):
+        rest(act)
+    _, y = rest(HwActuator(act._base, pump=Pump(flow=2e-4), supply_relief=ReliefValve(cracking_pressure=16e6)))
+    assert y["x"] == pytest.approx(0.01, abs=1e-5)  # a pump of the valve's size holds it

@@ -113,7 +113,9 @@ def steady_state(model: ReferenceModel, tol: float = 1e-10) -> list[float]:
     MINPACK's hybrid method on the scaled free states; if it does not converge from
     the guess, the actuator is first let settle for a second (SciPy Radau) and the
     result polished. Raises :class:`ReferenceSteadyStateError` when no physical
-    equilibrium (pressures above the vapour pressure) exists.
+    equilibrium (pressures above the vapour pressure) exists, or only one with the valve
+    command saturated (the actuator cannot hold its initial command, e.g. a pump too small
+    for what the valves leak).
     """
     free = _free(model)
     sc = model.scales()
@@ -137,6 +139,11 @@ def steady_state(model: ReferenceModel, tol: float = 1e-10) -> list[float]:
         y = _solve(resid_at(base), base, free, scale, tol)
     if y is None:
         raise ReferenceSteadyStateError("reference: no steady initial state found")
+    _, out = model.evaluate(-1.0, y, 0, prescribed=False, commands=cmd)
+    if abs(out["valve_command"]) >= 1.0:
+        raise ReferenceSteadyStateError(
+            f"reference: the rest state would need the valve command saturated (u = {out['valve_command']:+g}, "
+            f"piston at {y[IX['x']]:.6g} m for {cmd[0]:.6g} m): the actuator cannot hold its initial command")
     pressures = [n for n in model.names if n in ("p1", "p2", "p_pump", "p_supply", "p_return")
                  or (n.startswith("line_") and "_p" in n)]
     for name in pressures:
