@@ -661,6 +661,11 @@ def test_hardware_sample_runs_from_its_rest_state(label: str, act: Any, exp: Any
     for n in ("x", "p1", "p2"):
         assert np.ptp(run[n][quiet]) <= 1e-6 * model.scales()[n], n
     assert np.all(np.isfinite(run["p1"])) and np.ptp(run["x"]) > 1e-5  # the experiment moves it
+    m = run.metrics()
+    assert m["peak_pressure_1"] >= float(np.max(run["p1"])) and math.isfinite(m["energy_supply"])
+    for i in (1, 2):
+        if getattr(act, f"accumulator_{i}") is not None:
+            assert math.isfinite(m[f"accumulator_travel_{i}"])
 
 
 # ------------------------------------------------------------------------------ wiring of the nodes
@@ -746,3 +751,25 @@ def test_pump_too_small_for_the_leakage_is_refused() -> None:
         rest(act)
     _, y = rest(HwActuator(act._base, pump=Pump(flow=2e-4), supply_relief=ReliefValve(cracking_pressure=16e6)))
     assert y["x"] == pytest.approx(0.01, abs=1e-5)  # a pump of the valve's size holds it
+
+
+def test_gas_accumulator_small_motions_equal_its_equivalent_spring() -> None:
+    """A small disturbance gives the same force history with the gas accumulator as with its equivalent
+    spring (to second order in the motion); a large one does not (the gas law stiffens)."""
+    acc = GasAccumulator(precharge_pressure=4e6, gas_volume=2e-5, polytropic_exponent=1.4)
+    base = h.Actuator(accumulator_2=None)
+    _, y = rest(HwActuator(base, accumulator_1=acc))
+    p, vf = y["p1"], y["xa1"]
+    k_h = 1.4 * p / (acc.gas_volume * (acc.precharge_pressure / p) ** (1 / 1.4))
+    area = 1e-4
+    spring = h.Accumulator(area=area, stiffness=area**2 * k_h, mass=area**2 * acc.inlet_inertance,
+                           damping=area**2 * acc.inlet_resistance, preload=(p - PA) * area - area * k_h * vf,
+                           travel_min=None, travel_max=None)
+    diff = {}
+    for v in (0.002, 0.1):
+        exp = h.Disturbance(peak_velocity=v, duration=0.08, sample_time=2e-4)
+        f_gas = simulate_reference(HwActuator(base, accumulator_1=acc), exp, rtol=1e-9)["force_actuator"]
+        f_spr = simulate_reference(base.replace(accumulator_1=spring), exp, rtol=1e-9)["force_actuator"]
+        diff[v] = float(np.max(np.abs(f_gas - f_spr)) / np.max(np.abs(f_spr - f_spr[0])))
+    assert diff[0.002] < 2e-3
+    assert diff[0.1] > 10 * diff[0.002]
