@@ -13,9 +13,9 @@ the wave speed), a short line reducing to no line, and the dead band and hystere
 seen in a slow triangle command. These also check the equations the components are
 specified by.
 
-Until hydroact has the component classes, they are stood in for by frozen dataclasses
-carrying exactly the documented field names and defaults, on an actuator wrapper that
-adds the new sections to a default hydroact.Actuator.
+The components are hydroact's own classes on its Actuator where hydroact has them; else
+they are stood in for by frozen dataclasses carrying exactly the documented field names
+and defaults, on an actuator wrapper that adds the new sections to a hydroact.Actuator.
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ PA = 101325.0
 
 
 @dataclass(frozen=True)
-class GasAccumulator:
+class _GasAccumulator:
     precharge_pressure: float = 4.0e6
     gas_volume: float = 7.5e-5
     polytropic_exponent: float = 1.4
@@ -61,7 +61,7 @@ class GasAccumulator:
 
 
 @dataclass(frozen=True)
-class ReliefValve:
+class _ReliefValve:
     cracking_pressure: float = 20.0e6
     full_flow_pressure: float | None = None
     rated_flow: float = 2.0e-4
@@ -70,7 +70,7 @@ class ReliefValve:
 
 
 @dataclass(frozen=True)
-class Pump:
+class _Pump:
     feeds: str = "both"
     flow: float = 2.0e-4
     leakage_coefficient: float = 6.25e-13
@@ -80,14 +80,14 @@ class Pump:
 
 
 @dataclass(frozen=True)
-class Tank:
+class _Tank:
     pressure: float = 0.101325e6
     line_resistance: float = 1.0e9
     line_volume: float = 1.0e-4
 
 
 @dataclass(frozen=True)
-class Line:
+class _Line:
     length: float = 0.5
     inner_diameter: float = 6e-3
     segments: int = 4
@@ -100,7 +100,7 @@ NEW_FIELDS = {"Fluid": {"kinematic_viscosity": 32e-6, "air_fraction": 0.0, "air_
 OPTIONAL = ("relief_1", "relief_2", "pump", "supply_relief", "supply_accumulator", "tank", "line_1", "line_2")
 
 
-class Extended:
+class _Extended:
     """An existing component with the new fields (documented defaults unless given)."""
 
     def __init__(self, base: Any, **fields: Any) -> None:
@@ -115,7 +115,7 @@ class Extended:
         return getattr(self._base, name)
 
 
-class HwActuator:
+class _HwActuator:
     """A hydroact.Actuator with the hardware sections (absent unless given)."""
 
     def __init__(self, base: h.Actuator, **parts: Any) -> None:
@@ -128,21 +128,42 @@ class HwActuator:
         if name in self._parts:
             return self._parts[name]
         value = getattr(self._base, name)
-        return Extended(value) if type(value).__name__ in NEW_FIELDS else value
+        return _Extended(value) if type(value).__name__ in NEW_FIELDS else value
 
 
-def _build(act: Any, **parts: Any) -> HwActuator:
-    base = act._base if isinstance(act, HwActuator) else act
-    own = act._parts if isinstance(act, HwActuator) else {}
-    return HwActuator(base, **{**own, **parts})
+def _build(act: Any, **parts: Any) -> _HwActuator:
+    base = act._base if isinstance(act, _HwActuator) else act
+    own = act._parts if isinstance(act, _HwActuator) else {}
+    return _HwActuator(base, **{**own, **parts})
 
 
-def _extend(comp: Any, **fields: Any) -> Extended:
-    return Extended(comp, **fields)
+def _extend(comp: Any, **fields: Any) -> _Extended:
+    return _Extended(comp, **fields)
 
 
-PARTS = SimpleNamespace(GasAccumulator=GasAccumulator, ReliefValve=ReliefValve, Pump=Pump, Tank=Tank, Line=Line,
-                        build=_build, extend=_extend)
+def _hydroact_has_the_components() -> bool:
+    from hydroact import components
+
+    names = ("GasAccumulator", "ReliefValve", "Pump", "Tank", "Line")
+    return all(hasattr(components, n) for n in names) and "relief_1" in {f.name for f in dataclasses.fields(h.Actuator)}
+
+
+if _hydroact_has_the_components():  # hydroact's own classes, on its own Actuator
+    from reference_hardware_sample import hydroact_parts
+
+    PARTS = hydroact_parts()
+
+    def HwActuator(base: h.Actuator, **parts: Any) -> h.Actuator:  # noqa: N802
+        return base.replace(**parts)
+
+    def Extended(comp: Any, **fields: Any) -> Any:  # noqa: N802
+        return dataclasses.replace(comp, **fields)
+else:
+    PARTS = SimpleNamespace(GasAccumulator=_GasAccumulator, ReliefValve=_ReliefValve, Pump=_Pump, Tank=_Tank,
+                            Line=_Line, build=_build, extend=_extend)
+    HwActuator, Extended = _HwActuator, _Extended  # type: ignore[assignment, misc]
+GasAccumulator, ReliefValve, Pump, Tank, Line = (PARTS.GasAccumulator, PARTS.ReliefValve, PARTS.Pump, PARTS.Tank,
+                                                 PARTS.Line)
 
 
 def rest(act: Any, exp: Any = None) -> tuple[ReferenceModel, dict[str, float]]:
@@ -749,7 +770,8 @@ def test_pump_too_small_for_the_leakage_is_refused() -> None:
                      supply_relief=ReliefValve(cracking_pressure=16e6))
     with pytest.raises(ReferenceSteadyStateError, match="cannot hold its initial command"):
         rest(act)
-    _, y = rest(HwActuator(act._base, pump=Pump(flow=2e-4), supply_relief=ReliefValve(cracking_pressure=16e6)))
+    _, y = rest(HwActuator(h.Actuator(piston=h.Piston(initial_position=0.01)), pump=Pump(flow=2e-4),
+                           supply_relief=ReliefValve(cracking_pressure=16e6)))
     assert y["x"] == pytest.approx(0.01, abs=1e-5)  # a pump of the valve's size holds it
 
 
