@@ -153,10 +153,10 @@ if _hydroact_has_the_components():  # hydroact's own classes, on its own Actuato
 
     PARTS = hydroact_parts()
 
-    def HwActuator(base: h.Actuator, **parts: Any) -> h.Actuator:  # noqa: N802
+    def HwActuator(base: h.Actuator, **parts: Any) -> h.Actuator:
         return base.replace(**parts)
 
-    def Extended(comp: Any, **fields: Any) -> Any:  # noqa: N802
+    def Extended(comp: Any, **fields: Any) -> Any:
         return dataclasses.replace(comp, **fields)
 else:
     PARTS = SimpleNamespace(GasAccumulator=_GasAccumulator, ReliefValve=_ReliefValve, Pump=_Pump, Tank=_Tank,
