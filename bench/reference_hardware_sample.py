@@ -6,7 +6,10 @@ a pump-fed supply (shared or one side) with its relief and gas accumulator, a ta
 a servovalve dead band and hysteresis, valve flow saturation and entrained air; under
 fixed and independent area control, first- and second-order servovalves, with a step and
 a disturbance each. Sizes are catalogue-like (a 10 cm^3 diaphragm accumulator precharged
-to 5 MPa, a 0.5 m, 6 mm hose, a 12 L/min pump relieved at 16 MPa).
+to 5 MPa, a 0.5 m, 6 mm hose, a 12 L/min pump relieved at 16 MPa). Each component acts in
+at least one run: the gas accumulators reach their seats in the disturbances, every
+chamber relief opens, the supply reliefs pass the pump's flow at rest and the supplies sag
+by 0.5-2 MPa in the steps, the flow limit is reached in its step.
 
 ``cases()`` has the interface of ``reference_sample.cases()``. The component classes are
 hydroact's (:mod:`hydroact.components`); ``cases(parts)`` builds the same configurations
@@ -53,19 +56,20 @@ def configs(parts: Any = None) -> dict[str, Any]:
             base, accumulator_1=gas, accumulator_2=gas_thermal, line_1=p.Line(), line_2=p.Line()),
         "fixed, shared pump + supply relief + supply gas accumulator + tank, spring accumulators": p.build(
             base, pump=p.Pump(), supply_relief=supply_relief, supply_accumulator=supply_gas, tank=p.Tank()),
-        "independent pressure-compensated, single rod, gas acc 1, relief 1, hose 1 (3 segments, wall), "
+        "independent pressure-compensated, single rod, gas acc 1, reliefs, hose 1 (3 segments, wall), "
         "pump feeds 1, 0.5 % air": p.build(
             base.replace(piston=h.Piston(**SINGLE_ROD, initial_position=0.005), spool=MATCHED,
                          controller=h.IndependentAreaController(law="pressure_compensated", kp=250.0)),
             fluid=air, accumulator_1=gas, accumulator_2=None,
-            relief_1=p.ReliefValve(cracking_pressure=13.0e6, hysteresis=0.3e6),
+            relief_1=p.ReliefValve(cracking_pressure=8.8e6, hysteresis=0.2e6),
+            relief_2=p.ReliefValve(cracking_pressure=14.0e6, rated_flow=1.0e-4),
             line_1=p.Line(length=1.0, inner_diameter=8e-3, segments=3, wall_bulk_modulus=1.5e9),
             pump=p.Pump(feeds="1", flow=2.5e-4), supply_relief=supply_relief),
         "fixed, chamber reliefs with hysteresis, dead band + hysteresis, flow saturation, tank": p.build(
             base.replace(piston=h.Piston(external_force=300.0)),
             servovalve=p.extend(base.servovalve, dead_band=0.02, hysteresis=0.03),
-            valves=p.extend(base.valves, max_flow=2.2e-4), relief_1=p.ReliefValve(cracking_pressure=12.0e6, hysteresis=0.5e6),
-            relief_2=p.ReliefValve(cracking_pressure=12.5e6, full_flow_pressure=14.0e6),
+            valves=p.extend(base.valves, max_flow=1.6e-4), relief_1=p.ReliefValve(cracking_pressure=12.0e6, hysteresis=0.5e6),
+            relief_2=p.ReliefValve(cracking_pressure=8.5e6, full_flow_pressure=9.5e6),
             tank=p.Tank(pressure=0.2e6)),
         "independent flow-matched, 2nd-order valve with dead band, shared pump + thermal supply accumulator, "
         "hose 2, gas acc 2": p.build(
@@ -79,12 +83,13 @@ def configs(parts: Any = None) -> dict[str, Any]:
     }
 
 
-#: a step and a disturbance per configuration: both signs, start times 0 and > 0
+#: a step and a disturbance per configuration: both signs, start times 0 and > 0; the disturbances keep the
+#: chambers above 0.2 MPa but the last (which cavitates, as the default actuator's does)
 EXPERIMENTS: list[tuple[h.Step, h.Disturbance]] = [
     (h.Step(amplitude=0.01), h.Disturbance(peak_velocity=0.05)),
-    (h.Step(amplitude=-0.008, start_time=0.01), h.Disturbance(peak_velocity=-0.06)),
-    (h.Step(amplitude=0.006, start_time=0.005), h.Disturbance(peak_velocity=0.12, start_time=0.01)),
-    (h.Step(amplitude=0.01, start_time=0.01), h.Disturbance(peak_velocity=-0.1, pulse_duration=0.03)),
+    (h.Step(amplitude=-0.008, start_time=0.01), h.Disturbance(peak_velocity=-0.04)),
+    (h.Step(amplitude=0.006, start_time=0.005), h.Disturbance(peak_velocity=0.08, start_time=0.01)),
+    (h.Step(amplitude=0.01, start_time=0.01), h.Disturbance(peak_velocity=-0.05, pulse_duration=0.03)),
     (h.Step(amplitude=-0.01, start_time=0.003), h.Disturbance(peak_velocity=0.1, start_time=0.005)),
 ]
 
