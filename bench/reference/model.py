@@ -170,6 +170,7 @@ class ReferenceModel:
         """The hardware components' parameters (None where absent)."""
         vl, sv = act.valves, act.servovalve
         cd, rho, pa = vl.discharge_coefficient, self.rho, self.pa
+        self.cd, self.p_lam = cd, vl.laminar_pressure
         self.dead_band = getattr(sv, "dead_band", 0.0)
         self.play = hw.hysteresis_channels(act, self.spool)
         h = getattr(sv, "hysteresis", 0.0)
@@ -217,8 +218,7 @@ class ReferenceModel:
         return ln.capacitance(beta) / cavitation(p, self.p_vap, self.cav_w)
 
     def _orifice(self, area: float, dp: float) -> float:
-        vl = self.act.valves
-        return orifice(area, dp, vl.discharge_coefficient, self.rho, vl.laminar_pressure)
+        return orifice(area, dp, self.cd, self.rho, self.p_lam)
 
     def _gas_rates(self, g: hw.Gas, p_node: float, vf: float, q: float, theta: float | None
                    ) -> tuple[float, float, float, float]:
@@ -403,7 +403,7 @@ class ReferenceModel:
             dy[2 + i] = ((q_chamber[i] + q_lk - sign * side.piston_area * v - acc_in[i] - q_rel[i])
                          / (cap + cap_extra[i]))
 
-        q_srel = self.supply_rates(y, p_ret, (q_s1, q_s2), dy, out)
+        q_srel = 0.0 if self.pump is None else self.supply_rates(y, p_ret, (q_s1, q_s2), dy, out)
         if self.tank is not None:
             tk, pr = self.tank, y[ix["p_return"]]
             dy[ix["p_return"]] = ((q_r1 + q_r2 + q_rel[0] + q_rel[1] + q_srel - (pr - tk.pressure) / tk.resistance)
