@@ -795,3 +795,21 @@ def test_gas_accumulator_small_motions_equal_its_equivalent_spring() -> None:
         diff[v] = float(np.max(np.abs(f_gas - f_spr)) / np.max(np.abs(f_spr - f_spr[0])))
     assert diff[0.002] < 2e-3
     assert diff[0.1] > 10 * diff[0.002]
+
+
+@pytest.mark.parametrize("p", [0.5e6, 4e6, 16e6])
+def test_chamber_compliance_with_entrained_air(p: float) -> None:
+    """A sealed chamber compressed by the piston: dp/dt = A v / C with C = V / beta_e(p), beta_e the
+    liquid-plus-free-air modulus (compliances added by volume)."""
+    x_air, n_air, beta = 0.02, 1.2, 1.2e9
+    act = HwActuator(SEALED, fluid=Extended(h.Fluid(), air_fraction=x_air, air_polytropic_exponent=n_air))
+    model = ReferenceModel(act, h.Step())
+    y = [0.0] * len(model.names)
+    y[model.ix["p1"]], y[model.ix["p2"]], y[model.ix["v"]] = p, p, -0.01
+    dy, _ = model.evaluate(0.0, y, 0, False, (0.0, 0.0))
+    v_air = x_air / (1 - x_air) * (PA / p) ** (1 / n_air)
+    beta_e = (1.0 + v_air) / (1.0 / beta + v_air / (n_air * p))
+    volume = SEALED.chamber_1.dead_volume + SEALED.piston.area_1 * SEALED.piston.stroke / 2
+    leak = sum(_orifice(1e-14, d) for d in (16e6 - p, -(p - 0.3e6)))  # the shut valves' leakage paths
+    assert dy[model.ix["p1"]] == pytest.approx((SEALED.piston.area_1 * 0.01 + leak) * beta_e / volume, rel=1e-9)
+    assert beta_e < (0.5 if p < 1e6 else 0.99) * beta  # the air matters, most at low pressure
