@@ -19,7 +19,13 @@ Readings of the hardware equations where the written contract leaves a choice:
 - ``valve_command`` stays the control law's saturated command ``u`` (before the dead band);
 - a relief valve's nominal drain pressure (which sizes its flow area) is its side's
   ``supply.return_pressure_i`` (side 1 for the supply relief), also with a tank;
-- the half line segment at a chamber has its capacitance at the chamber's pressure.
+- the half line segment at a chamber has its capacitance at the chamber's pressure;
+- the supply relief drains to side 1's return (or the tank line) whichever side the pump feeds;
+- a thermal gas accumulator rests at wall temperature, so on the isothermal curve
+  ``Vf = V0 (1 - p0/p)``; a relief valve with hysteresis rests at the opening it reached
+  opening from below (any opening inside its band would hold);
+- ``valve_play_*`` states exist only with ``servovalve.hysteresis > 0``; ``pressure_port_i``
+  and ``flow_line_i`` only with ``line_i``.
 """
 
 from __future__ import annotations
