@@ -183,9 +183,12 @@ class ReferenceModel:
         self.play_width = tuple(h * (act.spool.max_stroke if self.spool else a) for a in self.amax)
         self.max_flow = getattr(vl, "max_flow", None)
         self.gas = tuple(hw.gas(a) if hw.is_gas(a) else None for a in (act.accumulator_1, act.accumulator_2))
+        # the nominal drain that sizes a relief's full-open area: the tank line's pressure, else the side's return
+        tk = getattr(act, "tank", None)
+        drains = (self.s1.ret, self.s2.ret) if tk is None else (tk.pressure, tk.pressure)
         self.relief = tuple(None if getattr(act, f"relief_{i}", None) is None else
-                            hw.relief(getattr(act, f"relief_{i}"), side.ret, pa, cd, rho)
-                            for i, side in ((1, self.s1), (2, self.s2)))
+                            hw.relief(getattr(act, f"relief_{i}"), drains[i - 1], pa, cd, rho)
+                            for i in (1, 2))
         nu = getattr(act.fluid, "kinematic_viscosity", 32e-6)
         self.line = tuple(None if getattr(act, f"line_{i}", None) is None else hw.line(getattr(act, f"line_{i}"), rho, nu)
                           for i in (1, 2))
@@ -194,7 +197,7 @@ class ReferenceModel:
         if pm is None and (sr is not None or sa is not None):
             raise ValueError("the reference needs a pump for a supply relief or a supply accumulator")
         self.pump = None if pm is None else hw.pump(pm)
-        self.supply_relief = None if sr is None else hw.relief(sr, self.s1.ret, pa, cd, rho)
+        self.supply_relief = None if sr is None else hw.relief(sr, drains[0], pa, cd, rho)
         self.supply_gas = None if sa is None else hw.gas(sa)
         tk = getattr(act, "tank", None)
         self.tank = None if tk is None else hw.tank(tk)
