@@ -431,32 +431,28 @@ def _jacobian(t, y, p, tab, t_seg, jac, work, dy, ext):
                 jac[U0, cols[jj]] += dcmd / p[K_SVTAU]
         nch = 1
     else:
-        # d(area commands)/d(u, p1, p2) by finite differences of the law alone
-        base = independent_areas(ud, p1, p2, p)
-        dcmd = work[13:25]  # [channel, (u, p1, p2)]
+        # d(area commands)/d(u, pv1, pv2) by finite differences of the law alone (it meters on the
+        # valves' port pressures: the chambers', or a line's first nodes)
+        base = independent_areas(ud, pv1, pv2, p)
+        dcmd = work[13:25]  # [channel, (u, pv1, pv2)]
         hu = 1e-7
-        hp = 1.0e-7 * max(abs(p1), abs(p2), 1e5)
+        hp = 1.0e-7 * max(abs(pv1), abs(pv2), 1e5)
         if ud + hu > 1.0:
             hu = -hu
-        pu = independent_areas(ud + hu, p1, p2, p)
-        pp1 = independent_areas(ud, p1 + hp, p2, p)
-        pp2 = independent_areas(ud, p1, p2 + hp, p)
+        pu = independent_areas(ud + hu, pv1, pv2, p)
+        pp1 = independent_areas(ud, pv1 + hp, pv2, p)
+        pp2 = independent_areas(ud, pv1, pv2 + hp, p)
         for i in range(4):
             dcmd[3 * i] = (pu[i] - base[i]) / hu * s_db
             dcmd[3 * i + 1] = (pp1[i] - base[i]) / hp
             dcmd[3 * i + 2] = (pp2[i] - base[i]) / hp
+        f = p[K_SVWN] * p[K_SVWN] if order2 else 1.0 / p[K_SVTAU]
         for i in range(4):
+            row = UD0 + i if order2 else U0 + i
             for jj in range(5):
-                dci = dcmd[3 * i] * du[jj]
-                if cols[jj] == P1:
-                    dci += dcmd[3 * i + 1]
-                elif cols[jj] == P2:
-                    dci += dcmd[3 * i + 2]
-                if order2:
-                    wn = p[K_SVWN]
-                    jac[UD0 + i, cols[jj]] += wn * wn * dci
-                else:
-                    jac[U0 + i, cols[jj]] += dci / p[K_SVTAU]
+                jac[row, cols[jj]] += f * dcmd[3 * i] * du[jj]
+            jac[row, cv1] += f * dcmd[3 * i + 1]
+            jac[row, cv2] += f * dcmd[3 * i + 2]
         nch = 4
     for i in range(nch):
         if order2:
@@ -495,7 +491,7 @@ def _jacobian(t, y, p, tab, t_seg, jac, work, dy, ext):
         jac[E_SUPPLY, cs2] += q_s2
 
     write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy, ext)
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, pv1, pv2, dy, ext)
     if ext:
         hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2)
         hardware_jacobian(y, p, jac, dy, c1, c2, pr1, pr2, cr1, q_s1, q_s2, cs1, cv1, cs2, cv2,

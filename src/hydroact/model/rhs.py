@@ -282,7 +282,7 @@ def net_inflows(qin1, qin2, q_leak, v, va1, va2, aa1, aa2, p):
 
 @njit(inline="always", **_JIT)
 def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy, ext):
+                q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, pv1, pv2, dy, ext):
     """Every state derivative into ``dy`` from the model's intermediate quantities.
 
     Shared by :func:`evaluate` and the analytic Jacobian (which computes the same
@@ -313,7 +313,8 @@ def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
     # controller and servovalves
     x_d, f_d = commands(t, t_seg, p, tab)
     kind = int(p[K_CTRL_KIND])
-    u, dz, c0, c1, c2, c3 = control_law(kind, x_d, f_d, y[X], v, p1, p2, f_load, f_hyd, y[Z], p)
+    # the independent-area law meters on the drops the valves see: at their ports (a line's first node)
+    u, dz, c0, c1, c2, c3 = control_law(kind, x_d, f_d, y[X], v, pv1, pv2, f_load, f_hyd, y[Z], p)
     dy[Z] = dz
     nch = 1 if kind == KIND_FIXED_AREA else 4
     order2 = p[K_SVORDER] > 1.5
@@ -408,7 +409,8 @@ def _evaluate(t, y, p, tab, t_seg, dy, out, want_out, ext):
     c1, c2 = capacitances_of(x, p1, p2, xa1, xa2, aa1, aa2, p, ext)
     n1, n2 = net_inflows(qin1, qin2, q_leak, v, va1, va2, aa1, aa2, p)
     x_d, f_d, u, power = write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
-                                     q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, dy, ext)
+                                     q_s1, q_r1, q_s2, q_r2, q_leak, dp_s1, dp_r1, dp_s2, dp_r2, ps1, ps2, pv1, pv2,
+                                     dy, ext)
     if ext:
         hardware_rates(y, p, dy, q_s1, q_r1, q_s2, q_r2, ps1, ps2, pr1, pr2)
 
