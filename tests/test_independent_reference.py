@@ -40,6 +40,7 @@ sys.path.insert(0, str(BENCH))
 from reference import ReferenceModel, simulate_reference
 from reference.steady import steady_state
 from reference_sample import CONFIGS, cases
+import reference_hardware_sample
 
 import hydroact as h
 from hydroact.metrics import METRIC_SPACING
@@ -55,9 +56,13 @@ FORBIDDEN = ("hydroact.model", "hydroact.physics", "hydroact.metrics", "hydroact
 
 CASES = cases()
 IDS = [c[0] for c in CASES]
+#: the catalogue hardware (gas accumulators, lines, reliefs, pump-fed supplies, tank lines, valve
+#: imperfections, entrained air) mixed in five configurations, a step and a disturbance each
+HARDWARE = reference_hardware_sample.configs()
+HW_CASES = reference_hardware_sample.cases()
 
 
-PARAMS = [pytest.param(*c, id=c[0]) for c in CASES]
+PARAMS = [pytest.param(*c, id=c[0]) for c in CASES + HW_CASES]
 
 
 # ------------------------------------------------------------------------------ independence
@@ -128,7 +133,7 @@ def _scaled_rhs_difference(act: h.Actuator, exp, states: np.ndarray, times: np.n
     mids = 0.5 * (asm.bounds[1:] + asm.bounds[:-1])
     floor = asm.scale / 1e-3 * 1e-6
     worst = 0.0
-    d_hy = np.empty(L.N_STATES)
+    d_hy = np.empty(asm.y0.size)
     for t, y in zip(times, states):
         k = model.inputs.segment(float(t))  # the reference also splits a linear series at its kinks
         k_hy = min(max(int(np.searchsorted(asm.bounds, t, side="right")) - 1, 0), mids.size - 1)
@@ -138,21 +143,34 @@ def _scaled_rhs_difference(act: h.Actuator, exp, states: np.ndarray, times: np.n
     return worst
 
 
-@pytest.mark.parametrize("name", list(CONFIGS))
+@pytest.mark.parametrize("name", list(CONFIGS) + list(HARDWARE))
 def test_rhs_agrees_pointwise_at_random_states(name: str) -> None:
     """Both right-hand sides at random states around the initial one (every branch: end
     stops, saturated and reversed valves, both signs of the command), to rounding."""
     rng = np.random.default_rng(zlib.crc32(name.encode()))
-    act = CONFIGS[name]
+    act = CONFIGS[name] if name in CONFIGS else HARDWARE[name]
     x0 = act.piston.initial_position
     series = h.CommandSeries(time=(0.0, 0.0123, 0.0257, 0.0401), position=tuple(x0 + d for d in (0.0, 4e-3, -3e-3, 6e-3)),
                              force=(0.0, 1500.0, -800.0, 2400.0), duration=0.05)  # linear: read at t, not t_seg
     for exp in (h.Step(start_time=0.01), h.Disturbance(), series):
         asm = assemble(act, exp)
         n = 150
-        ys = asm.y0 + rng.normal(size=(n, L.N_STATES)) * asm.scale * rng.choice([0.1, 1.0, 5.0], size=(n, 1))
+        ys = asm.y0 + rng.normal(size=(n, asm.y0.size)) * asm.scale * rng.choice([0.1, 1.0, 5.0], size=(n, 1))
         ys[::4, L.X] = rng.choice([-1.0, 1.0], size=ys[::4].shape[0]) * 0.0502  # on an end stop
-        ys[:, [L.P1, L.P2]] = np.abs(ys[:, [L.P1, L.P2]])
+        press = [L.P1, L.P2] + [i for i, u in enumerate(asm.layout.state_units) if u == "Pa" and i >= L.N_STATES]
+        ys[:, press] = np.abs(ys[:, press])
+        names = asm.layout.state_names
+        thetas = [i for i, name in enumerate(names) if name.startswith("theta_")]
+        ys[:, thetas] = np.abs(ys[:, thetas])  # a temperature ratio is positive
+        # a gas accumulator's fluid volume (scale: its largest) stays short of its whole gas volume
+        gas = [i for i, name in enumerate(names) if name == "volume_supply_accumulator"] + [
+            k for k, acc in ((L.XA1, act.accumulator_1), (L.XA2, act.accumulator_2))
+            if acc is not None and hasattr(acc, "precharge_pressure")]
+        ys[:, gas] = np.clip(ys[:, gas], -0.1 * asm.scale[gas], 1.2 * asm.scale[gas])
+        # a relief valve's opening never leaves [0, 1] (a lag towards a clipped target; the models
+        # differ below 0, where one takes the area as zero and the other as it is written)
+        reliefs = [i for i, name in enumerate(names) if name.startswith("relief_")]
+        ys[:, reliefs] = np.clip(ys[:, reliefs], 0.0, 1.0)
         times = rng.uniform(0.0, exp.duration, n)
         assert _scaled_rhs_difference(act, exp, ys, times) < 1e-9
 
@@ -163,9 +181,9 @@ def test_same_state_names() -> None:
     assert STATE_NAMES == L.STATE_NAMES and OUTPUT_NAMES == L.OUTPUT_NAMES
 
 
-@pytest.mark.parametrize("name", list(CONFIGS))
+@pytest.mark.parametrize("name", list(CONFIGS) + list(HARDWARE))
 def test_steady_states_agree(name: str) -> None:
-    act = CONFIGS[name]
+    act = CONFIGS[name] if name in CONFIGS else HARDWARE[name]
     exp = h.Step()
     asm = assemble(act, exp)
     y_ref = np.array(steady_state(ReferenceModel(act, exp)))

@@ -325,7 +325,7 @@ def test_relief_static_characteristic(tank: Tank | None) -> None:
     act = HwActuator(h.Actuator(), relief_1=rv, tank=tank)
     model = ReferenceModel(act, h.Step())
     p_c, p_f = 12e6, 12e6 + 0.1 * (12e6 - PA)  # the documented default full-flow pressure
-    p_t0 = act.supply.return_pressure_1
+    p_t0 = act.supply.return_pressure_1 if tank is None else tank.pressure  # the nominal drain sizes the area
     p_t = 0.35e6 if tank is not None else p_t0  # a tank line node away from nominal
     for p in np.linspace(11e6, 14e6, 31):
         y = [0.0] * len(model.names)
@@ -389,7 +389,8 @@ def test_pump_and_relief_rest_at_the_flow_balance(tank: Tank | None) -> None:
     Q(p) = q_relief(p, p_t) (and, with a tank line, p_t = P + R_t q_relief) for the supply pressure."""
     pump, rv = Pump(flow=2e-4, leakage_coefficient=6.25e-13), ReliefValve(cracking_pressure=15e6, rated_flow=2.5e-4)
     _, y = rest(HwActuator(SHUT, pump=pump, supply_relief=rv, tank=tank))
-    p_c, p_f, p_t0 = 15e6, 15e6 + 0.1 * (15e6 - PA), SHUT.supply.return_pressure_1
+    p_c, p_f = 15e6, 15e6 + 0.1 * (15e6 - PA)
+    p_t0 = SHUT.supply.return_pressure_1 if tank is None else tank.pressure  # the nominal drain sizes the area
 
     def drain(q: float) -> float:
         return p_t0 if tank is None else tank.pressure + tank.line_resistance * q

@@ -45,7 +45,7 @@ class Gas:
     inertance: float
     v_max: float
     k_stop: float            # seat / full stop stiffness [Pa/m^3]
-    b_stop: float            # critically damped on the port inertance [Pa s/m^3]
+    alpha_stop: float        # Hunt-Crossley factor: critical damping at the precharge's penetration [s/m^3]
 
     @property
     def thermal(self) -> bool:
@@ -67,7 +67,7 @@ def gas(acc: Any) -> Gas:
     k_stop = 1000.0 * n * p0 / v0
     return Gas(p0=p0, v0=v0, n=n, tau=tau, gamma=gamma, resistance=acc.inlet_resistance,
                inertance=acc.inlet_inertance, v_max=0.75 * v0 if vmax is None else vmax, k_stop=k_stop,
-               b_stop=2.0 * math.sqrt(k_stop * acc.inlet_inertance))
+               alpha_stop=2.0 * math.sqrt(k_stop * acc.inlet_inertance) / p0)
 
 
 @dataclass(frozen=True)

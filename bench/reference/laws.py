@@ -52,6 +52,15 @@ def end_stop(x: float, v: float, lo: float, hi: float, k: float, b: float) -> fl
     return 0.0
 
 
+def seat(x: float, v: float, lo: float, hi: float, k: float, alpha: float) -> float:
+    """Hunt-Crossley contact beyond ``[lo, hi]``: ``k pen (1 + alpha d(pen)/dt)``, pushing only (no jump at contact)."""
+    if x > hi:
+        return -max(k * (x - hi) * (1.0 + alpha * v), 0.0)
+    if x < lo:
+        return max(k * (lo - x) * (1.0 - alpha * v), 0.0)
+    return 0.0
+
+
 def modulation(num: float, den: float, limit: float) -> float:
     """Gain factor ``g(num/den) = min(sqrt(num/den), limit)`` of the independent-area laws.
 

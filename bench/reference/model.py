@@ -45,6 +45,7 @@ from .laws import (
     dead_band,
     effective_bulk_modulus,
     end_stop,
+    seat,
     friction,
     gas_pressure,
     modulation,
@@ -233,7 +234,7 @@ class ReferenceModel:
                    ) -> tuple[float, float, float, float]:
         """(dVf/dt, dq/dt, dtheta/dt, p_gas) of a gas accumulator on a node at ``p_node``."""
         p_gas = gas_pressure(vf, g.p0, g.v0, g.n, theta)
-        stop = end_stop(vf, q, 0.0, g.v_max, g.k_stop, g.b_stop)
+        stop = seat(vf, q, 0.0, g.v_max, g.k_stop, g.alpha_stop)
         dq = (p_node - p_gas - g.resistance * q + stop) / g.inertance
         dtheta = 0.0
         if theta is not None:

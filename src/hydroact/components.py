@@ -448,9 +448,14 @@ class GasAccumulator(_Checked):
         return self.SEAT_STIFFNESS_RATIO * n * self.precharge_pressure / self.gas_volume
 
     def seat_damping(self) -> float:
-        """Damping ``b_s = 2 sqrt(k_s L)`` of the seat and the upper stop [Pa s/m^3]: critical on the
-        port inertance, so the poppet closes without bouncing."""
-        return 2.0 * math.sqrt(self.seat_stiffness() * self.inlet_inertance)
+        """Damping factor ``alpha = 2 sqrt(k_s L) / p0`` of the seat and the upper stop [s/m^3].
+
+        The seat is a Hunt-Crossley contact, ``k_s pen (1 + alpha d(pen)/dt)`` (no force jump at
+        contact); at the penetration the precharge alone presses in (``p0 / k_s``) its damping
+        ``k_s pen alpha`` is ``2 sqrt(k_s L)``, critical on the port inertance, so the poppet closes
+        without bouncing.
+        """
+        return 2.0 * math.sqrt(self.seat_stiffness() * self.inlet_inertance) / self.precharge_pressure
 
     def equivalent_spring(self, area: float, pressure: float, ambient_pressure: float = 101325.0) -> "Accumulator":
         """The spring accumulator of piston ``area`` whose dynamics linearised at ``pressure`` equal this one's.

@@ -34,6 +34,7 @@ __all__ = [
     "orifice_flow",
     "play_engagement",
     "relief_opening_rate",
+    "seat_force",
     "smooth_sign",
     "spool_edge_areas",
 ]
@@ -572,4 +573,38 @@ def play_engagement(gap: float, rate: float, width: float) -> float:
         return min(max((gap - edge) / eps, 0.0), 1.0)
     if rate < 0.0:
         return min(max((-gap - edge) / eps, 0.0), 1.0)
+    return 0.0
+
+
+@njit(**_JIT)
+def seat_force(x: float, v: float, x_min: float, x_max: float, stiffness: float, alpha: float) -> float:
+    """Contact force of a seat without a force jump at contact (Hunt & Crossley 1975), pushing only.
+
+    Beyond a limit by ``pen``: ``k pen (1 + alpha v_pen)``, with ``v_pen`` the rate of
+    penetration, limited to push back. Unlike the Kelvin-Voigt stop of
+    :func:`end_stop_force` (``k pen + b v_pen``, which jumps by ``b v`` at the instant of
+    contact), its damping grows with the penetration from zero, so the force is continuous
+    at contact: an error-controlled integrator steps onto the seat at any tolerance (with the
+    jump, a gas accumulator closing at 1e-4 m^3/s needed steps below 1e-15 s at rtol 1e-10).
+
+    Parameters
+    ----------
+    x, v : float
+        Position and rate [any unit, unit/s] (a gas accumulator: fluid volume and inflow).
+    x_min, x_max : float
+        Limits (``-inf``/``inf`` for none).
+    stiffness : float
+        Contact stiffness [force unit per unit].
+    alpha : float
+        Hunt-Crossley damping factor [s per unit], >= 0.
+
+    Returns
+    -------
+    float
+        Force on the body, positive in +x.
+    """
+    if x > x_max:
+        return -max(stiffness * (x - x_max) * (1.0 + alpha * v), 0.0)
+    if x < x_min:
+        return max(stiffness * (x_min - x) * (1.0 - alpha * v), 0.0)
     return 0.0

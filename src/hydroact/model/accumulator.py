@@ -6,14 +6,18 @@ volume units, so that its states are the fluid volume ``Vf`` and the inflow ``q`
 spring law's back pressure is the gas's::
 
     spring:  M dv/dt = (p - p_a) A - K x - B v - F_pre + F_stop
-    gas:     L dq/dt =  p - p_gas(Vf) - R q + p_stop
+    gas:     L dq/dt =  p - p_gas(Vf) - R q + p_seat
+
+A spring accumulator's stops are Kelvin-Voigt (:func:`hydroact.physics.end_stop_force`); a gas
+accumulator's seat and upper stop Hunt-Crossley (:func:`hydroact.physics.seat_force`, no force
+jump at contact), with the block's ``A_BSTOP`` holding its damping factor.
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from ..physics import accumulator_force, end_stop_force, gas_pressure
+from ..physics import accumulator_force, end_stop_force, gas_pressure, seat_force
 from .layout import (
     A_AREA,
     A_BSTOP,
@@ -63,5 +67,8 @@ def accumulator_rate(k, pres, xa, va, y, p, gas_possible):
     """
     back = back_pressure(k, xa, y, p) if gas_possible else p[K_PAMB]
     f = accumulator_force(pres, back, p[k + A_AREA], xa, va, p[k + A_STIFF], p[k + A_DAMP], p[k + A_PRE])
-    f += end_stop_force(xa, va, p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
+    if gas_possible and p[k + A_GAS] > 0.5:  # a poppet seat: no force jump at contact
+        f += seat_force(xa, va, p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
+    else:
+        f += end_stop_force(xa, va, p[k + A_MIN], p[k + A_MAX], p[k + A_KSTOP], p[k + A_BSTOP])
     return f / p[k + A_MASS]

@@ -217,7 +217,9 @@ def _accumulator_block(acc: object, act: Actuator, ix: int, theta: int) -> list[
     blk[L.A_DAMP] = float(acc.inlet_resistance)  # type: ignore[attr-defined]
     blk[L.A_MIN], blk[L.A_MAX] = 0.0, vmax
     blk[L.A_KSTOP] = k_seat
-    blk[L.A_BSTOP] = 2.0 * math.sqrt(k_seat * inertance)
+    # Hunt-Crossley factor: the critical damping 2 sqrt(k_s L) on the inertance at the penetration the
+    # precharge alone presses into the seat (p0 / k_s)
+    blk[L.A_BSTOP] = 2.0 * math.sqrt(k_seat * inertance) / p0
     blk[L.A_GAS] = 1.0
     blk[L.A_P0], blk[L.A_V0], blk[L.A_N] = p0, v0, n
     blk[L.A_TAU] = float(acc.thermal_time_constant) if thermal else 0.0  # type: ignore[attr-defined]
