@@ -35,7 +35,11 @@ regularisation slope: dry friction has none at rest (its effect is the "friction
 stable without friction, or stable only through friction up to an oscillation amplitude),
 and a point where the answer would follow a regularisation width (the piston on an end
 stop, an open orifice near zero drop, a chamber at the cavitation floor) is reported as
-undetermined. --out DIR writes
+undetermined, as is one inside a band of the hardware (a relief valve at its cracking
+pressure or in its hysteresis, a valve play or dead band the point sits in, a clipped
+valve flow, a gas accumulator exactly at its precharge). The notes say what the model
+holds of each part (a gas accumulator's stiffness, a line's quarter-wave frequency, ...).
+--out DIR writes
 bode.png, impedance.png, poles.csv, summary.json and the closed-loop and plant matrices
 (matrices.npz; A.csv, B.csv, C.csv, D.csv for the closed loop, with named rows and columns).
 """
@@ -113,6 +117,7 @@ def linear_report(model: Any) -> dict[str, Any]:
 
     from ..linear import frequency_analysis, modes, valve_coefficients
     from ..linear.stability import unstable_poles
+    from ..model.hardware import node_pressures
 
     op = model.point
     outs = op.outputs()
@@ -126,7 +131,8 @@ def linear_report(model: Any) -> dict[str, Any]:
                     "stability": {"stable": None, "max_real_part": None, "unstable_poles": None}})
         return rep
     fa = frequency_analysis(model)
-    vc = valve_coefficients(op.actuator, outs["valve_command"], float(op.state[2]), float(op.state[3]))
+    ps1, ps2, pr1, pr2, pv1, pv2 = node_pressures(op.state, op.params)  # where the valves work (a pump, lines, tank)
+    vc = valve_coefficients(op.actuator, outs["valve_command"], pv1, pv2, nodes=(ps1, ps2, pr1, pr2))
     ev = np.linalg.eigvals(model.matrices("closed")[0])
     mr = float(np.max(ev.real))
     freq = {k: _finite(v) for k, v in fa.summary().items()}

@@ -11,7 +11,7 @@ from .statespace import LinearModel
 #: Least participation of the piston (x, v) in a mode called the hydraulic resonance.
 PISTON_SHARE_MIN = 0.25
 
-__all__ = ["PISTON_SHARE_MIN", "STATE_GROUPS", "Mode", "hydraulic_mode", "modes"]
+__all__ = ["PISTON_SHARE_MIN", "STATE_GROUPS", "Mode", "hydraulic_mode", "modes", "state_group"]
 
 #: Which physical part each model state belongs to (mode labels).
 STATE_GROUPS = {
@@ -20,7 +20,23 @@ STATE_GROUPS = {
     "valve_s1": "servovalve", "valve_r1": "servovalve", "valve_s2": "servovalve", "valve_r2": "servovalve",
     "valve_rate_s1": "servovalve", "valve_rate_r1": "servovalve", "valve_rate_s2": "servovalve",
     "valve_rate_r2": "servovalve", "integral_error": "controller",
+    "theta_accumulator_1": "accumulator 1", "theta_accumulator_2": "accumulator 2",
+    "relief_1": "relief 1", "relief_2": "relief 2", "p_pump": "supply", "p_supply": "supply",
+    "relief_supply": "supply", "volume_supply_accumulator": "supply", "flow_supply_accumulator": "supply",
+    "theta_supply_accumulator": "supply", "p_return": "tank line",
 }
+
+
+def state_group(name: str) -> str:
+    """The physical part a state belongs to (:data:`STATE_GROUPS`; a line's nodes and flows: ``line 1``/``line 2``,
+    a valve play's output: ``servovalve``)."""
+    if name in STATE_GROUPS:
+        return STATE_GROUPS[name]
+    if name.startswith("line_"):
+        return f"line {name[5]}"
+    if name.startswith("valve_play_"):
+        return "servovalve"
+    raise KeyError(f"no part known for state {name!r}")
 
 
 @dataclass(frozen=True)
@@ -37,7 +53,8 @@ class Mode:
         ``-Re(lambda) / |lambda|`` (1 for a real stable pole, negative if unstable).
     label : str
         The moving part with the largest participation (``piston``, ``accumulator 1``,
-        ``accumulator 2``, ``servovalve``, ``controller``; two names joined by ``+``
+        ``accumulator 2``, ``servovalve``, ``controller``, ``line 1``, ``line 2``, ``relief 1``,
+        ``relief 2``, ``supply``, ``tank line``; two names joined by ``+``
         when the second takes at least half the share of the first), with ``/fluid``
         appended when the chamber pressures take part (> 20 %): the fluid is the spring
         of most modes, so it qualifies a label rather than making one.
@@ -96,14 +113,14 @@ def modes(model: LinearModel, loop: str = "closed") -> list[Mode]:
     """
     a = model.matrices(loop)[0]
     lam, pf = _participation(a)
-    groups = sorted({STATE_GROUPS[s] for s in model.state_names})
+    groups = sorted({state_group(s) for s in model.state_names})
     out = []
     for i, ev in enumerate(lam):
         if ev.imag < -1e-9 * max(abs(ev), 1.0):
             continue
         share = {g: 0.0 for g in groups}
         for k, s in enumerate(model.state_names):
-            share[STATE_GROUPS[s]] += float(pf[k, i])
+            share[state_group(s)] += float(pf[k, i])
         wn = float(abs(ev))
         zeta = float(-ev.real / wn) if wn > 0 else 1.0
         out.append(Mode(complex(ev), wn, zeta, _label(share), share,

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..actuator import Actuator
 from ..experiments import Experiment
-from ..model import assembly, equilibrium
+from ..model import assembly, blocks, equilibrium
 from ..model import layout as L
 from ..model.rhs import evaluate
 from ..result import Result
@@ -30,8 +30,8 @@ class OperatingPoint:
     ----------
     actuator : Actuator
         The actuator.
-    state : ndarray, shape (25,)
-        Full state vector (:data:`hydroact.model.layout.STATE_NAMES`).
+    state : ndarray
+        Full state vector (:attr:`state_names`: the 25 core states, then the hardware's).
     params : ndarray
         Packed parameters, free load motion (:func:`hydroact.model.assembly.pack`).
     table : ndarray
@@ -59,17 +59,23 @@ class OperatingPoint:
 
     def derivative(self) -> np.ndarray:
         """The state derivative at this point (zero at an equilibrium) [state units / s]."""
-        dy = np.empty(L.N_STATES)
-        out = np.empty(L.N_OUTPUTS)
+        dy = np.empty(self.state.size)
+        out = np.empty(L.N_OUTPUTS_MAX)
         evaluate(self.time, self.state, self.params, self.table, self.segment_time, dy, out, False)
         return dy
 
     def outputs(self) -> dict[str, float]:
-        """The model's named outputs at this point (SI units)."""
-        dy = np.empty(L.N_STATES)
-        out = np.empty(L.N_OUTPUTS)
+        """The model's named outputs at this point (SI units; the hardware's after the core's)."""
+        dy = np.empty(self.state.size)
+        out = np.empty(L.N_OUTPUTS_MAX)
         evaluate(self.time, self.state, self.params, self.table, self.segment_time, dy, out, True)
-        return dict(zip(L.OUTPUT_NAMES, out.tolist()))
+        names = blocks.layout_of(self.actuator).output_names
+        return dict(zip(names, out[:len(names)].tolist()))
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the full state (the core's, then the hardware's: :func:`hydroact.model.blocks.layout_of`)."""
+        return blocks.layout_of(self.actuator).state_names
 
     @property
     def equilibrium_residual(self) -> float:
@@ -155,10 +161,11 @@ def point_at(actuator: Actuator, values: Mapping[str, float]) -> OperatingPoint:
     p = assembly.pack(actuator)
     tab = np.array([[0.0], [x0], [0.0]])
     y = equilibrium.start_point(actuator, p, tab, float(values.get("x", x0)))
+    names = blocks.layout_of(actuator).state_names
     for name, v in values.items():
-        if name not in L.STATE_NAMES:
-            raise KeyError(f"unknown state {name!r}; known: {', '.join(L.STATE_NAMES)}")
-        y[L.STATE_NAMES.index(name)] = float(v)
+        if name not in names:
+            raise KeyError(f"unknown state {name!r}; known: {', '.join(names)}")
+        y[names.index(name)] = float(v)
     return OperatingPoint(actuator=actuator, state=y, params=p, table=tab, time=-1.0, segment_time=-1.0,
                           implicit=assembly.implicit_states(actuator), scale=assembly.state_scales(actuator),
                           source="chosen state")
@@ -193,7 +200,7 @@ def state_at(result: Result, t: float) -> OperatingPoint:
     if not times[0] <= t <= times[-1]:
         raise ValueError(f"t = {t:g} s lies outside the simulation ({times[0]:g} .. {times[-1]:g} s)")
     act, exp = result.actuator, result.experiment
-    y = np.array([np.interp(t, times, result.states[:, j]) for j in range(L.N_STATES)])
+    y = np.array([np.interp(t, times, result.states[:, j]) for j in range(result.states.shape[1])])
     p = assembly.pack(act, None)
     tab, linear = exp.command_table(act.start_position)  # the simulation's own command table
     p[L.K_CMD_MODE] = 1.0 if linear else 0.0
@@ -206,7 +213,7 @@ def state_at(result: Result, t: float) -> OperatingPoint:
 
 
 def steady_inputs(actuator: Actuator) -> tuple[np.ndarray, ...]:
-    """What the compiled rest-state search needs: ``(params, x0, guess, free, scale, row, lo, hi)``.
+    """What the compiled rest-state search needs: ``(params, x0, guess, free, scale, row, lo, hi, implicit)``.
 
     Used by the batched stability scan, which solves many steady states in one compiled
     loop; a point where that Newton fails falls back to :func:`operating_point`.
@@ -220,13 +227,16 @@ def steady_inputs(actuator: Actuator) -> tuple[np.ndarray, ...]:
     -------
     tuple
         Packed parameters (free load), initial position [m], initial guess, indices of
-        the free states, state scales, and the residual row factors and physical box of
-        the free states (:func:`hydroact.model.equilibrium.residual_scales`).
+        the free states (the implicit ones but those a rest fixes by the others:
+        :func:`hydroact.model.blocks.rest_free`), state scales, the residual row factors and
+        physical box of the free states (:func:`hydroact.model.equilibrium.residual_scales`),
+        and the implicit states (those of the linear model).
     """
     x0 = actuator.piston.initial_position
     p = assembly.pack(actuator)
     tab = np.array([[0.0], [x0], [0.0]])
-    free = assembly.implicit_states(actuator)
+    implicit = assembly.implicit_states(actuator)
+    free = blocks.rest_free(actuator, implicit)
     scale = assembly.state_scales(actuator)
     row, lo, hi = equilibrium.residual_scales(actuator, p, free, scale)
-    return p, x0, equilibrium.start_point(actuator, p, tab, x0), free, scale, row, lo, hi
+    return p, x0, equilibrium.start_point(actuator, p, tab, x0), free, scale, row, lo, hi, implicit

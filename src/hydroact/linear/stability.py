@@ -28,6 +28,7 @@ from ..components import ParameterError
 from ..controllers import FixedAreaController, IndependentAreaController, IndependentLaw
 from ..model import layout as L
 from ..model.assembly import SteadyStateError
+from ..simulate import _padded
 from . import kernels
 from .statespace import friction_code, linear_model, undetermined_reasons
 
@@ -188,8 +189,16 @@ def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True, 
     """
     code = friction_code(friction)
     m = len(actuators)
-    n = L.N_STATES
-    params = np.zeros((m, L.N_PARAMS))
+    from .operating import steady_inputs
+
+    inputs: list[tuple | None] = [None if act is None else steady_inputs(act) for act in actuators]
+    reason: list[str | None] = ["invalid parameters" if i is None else None for i in inputs]
+    # actuators of different parts have vectors of different lengths: padded at the end (as simulate_batch
+    # does), where a row's model never reads; the free and model states are listed up to their counts
+    sized = [i for i in inputs if i is not None]
+    n = max([i[2].size for i in sized], default=L.N_STATES)
+    n_par = max([i[0].size for i in sized], default=L.N_PARAMS)
+    params = np.zeros((m, n_par))
     x0s = np.zeros(m)
     guesses = np.zeros((m, n))
     frees = np.zeros((m, n), dtype=np.int64)
@@ -197,20 +206,19 @@ def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True, 
     scales = np.ones((m, n))
     rowf, los, his = np.ones((m, n)), np.full((m, n), -np.inf), np.full((m, n), np.inf)
     idxs = np.zeros((m, n), dtype=np.int64)
-    reason: list[str | None] = [None] * m
+    n_idx = np.zeros(m, dtype=np.int64)
     valid = np.zeros(m, dtype=bool)
-    from .operating import steady_inputs
-
-    for r, act in enumerate(actuators):
-        if act is None:
-            reason[r] = "invalid parameters"
+    for r, inp in enumerate(inputs):
+        if inp is None:
             continue
-        p, x0, g, free, sc, row, lo, hi = steady_inputs(act)
-        params[r], x0s[r], guesses[r], scales[r] = p, x0, g, sc
+        p, x0, g, free, sc, row, lo, hi, implicit = inp
+        params[r], x0s[r] = _padded(p, n_par, 0.0), x0
+        guesses[r], scales[r] = _padded(g, n, 0.0), _padded(sc, n, 1.0)
         frees[r, :free.size] = free
         rowf[r, :free.size], los[r, :free.size], his[r, :free.size] = row, lo, hi
         n_free[r] = free.size
-        idxs[r, :free.size] = np.sort(free)
+        idxs[r, :implicit.size] = np.sort(implicit)
+        n_idx[r] = implicit.size
         valid[r] = True
     status = np.full(m, -1, dtype=np.int64)
     states = np.zeros((m, n))
@@ -225,10 +233,13 @@ def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True, 
                                   np.zeros(rows.size, dtype=np.int64), np.zeros(rows.size, dtype=np.int64))
         kernel = kernels.stability_batch if parallel else kernels.stability_batch_serial
         kernel(params[rows], x0s[rows], guesses[rows], frees[rows], n_free[rows], scales[rows], rowf[rows], los[rows],
-               his[rows], idxs[rows], n_free[rows], code, st, sy, mr, mz, co, bd)
+               his[rows], idxs[rows], n_idx[rows], code, st, sy, mr, mz, co, bd)
         status[rows], states[rows], max_real[rows], min_zeta[rows], corner[rows], bands[rows] = st, sy, mr, mz, co, bd
     for r in np.nonzero(valid & (status == kernels.UNDETERMINED))[0]:
-        reason[r] = "undetermined: " + "; ".join(undetermined_reasons(states[r], params[r], int(bands[r])))
+        k = int(inputs[r][2].size)  # type: ignore[index]
+        tab = np.array([[0.0], [x0s[r]], [0.0]])
+        why = undetermined_reasons(states[r, :k], params[r, :inputs[r][0].size], int(bands[r]), tab)  # type: ignore[index]
+        reason[r] = "undetermined: " + "; ".join(why)
     for r in np.nonzero(valid & (status != kernels.OK) & (status != kernels.UNDETERMINED))[0]:
         act = actuators[r]
         assert act is not None

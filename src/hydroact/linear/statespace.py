@@ -48,9 +48,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..model import layout as L
+from ..model.blocks import layout_of
 from ..model.control_laws import KIND_FIXED_AREA
+from ..model.hardware import node_pressures
 from ..model.rhs import valve_areas
 from . import kernels as K
+from .hardware_notes import hardware_contents, hardware_reasons
 from .kernels import CORNER_INDEPENDENT, CORNER_SPOOL, NULL_BAND_LEAKS, corner_partials
 from .operating import OperatingPoint, operating_point
 
@@ -98,7 +101,7 @@ def friction_code(friction: str) -> int:
 
 @dataclass(frozen=True)
 class _Raw:
-    """Full-size (25-state) partials at one point, from :func:`~hydroact.linear.kernels.corner_partials`."""
+    """Full-size partials (every state of the layout) at one point, from :func:`~hydroact.linear.kernels.corner_partials`."""
 
     jac: np.ndarray
     bu: np.ndarray
@@ -117,7 +120,7 @@ def _partials(op: OperatingPoint, prescribed: bool, friction: int, extra_damping
     p[L.K_PRESCRIBED] = 1.0 if prescribed else 0.0
     p[L.K_DIST_V] = 0.0  # an imposed motion about the operating point: no pulse of its own
     p[L.K_BVISC] += extra_damping
-    n = L.N_STATES
+    n = op.state.size
     jac = np.zeros((n, n))
     bu, kfb, dfl, darea = np.empty(n), np.empty(n), np.empty(n), np.empty(4)
     dfe, dz, code = corner_partials(op.time, op.state, p, op.table, op.segment_time, jac, bu, kfb, dfl, darea)
@@ -218,7 +221,8 @@ class LinearModel:
         r = self._free if load == "free" else self._imposed
         p = self.point.params
         idx = np.array(self.state_index)
-        n = L.N_STATES
+        n = self.point.state.size
+        names = layout_of(self.point.actuator).state_names
         mp, mtot = p[L.K_MP], p[L.K_MP] + p[L.K_ML]
         kp = 0.0 if self.saturated else p[L.K_CTRL]
         kf = 0.0 if self.saturated else p[L.K_CTRL + 3]
@@ -249,7 +253,7 @@ class LinearModel:
         m = len(inputs)
         for name in ("x", "v", "p1", "p2"):
             c = np.zeros(n)
-            c[L.STATE_NAMES.index(name)] = 1.0
+            c[names.index(name)] = 1.0
             rows.append(c)
             drows.append(np.zeros(m))
         rows.append(r.dfl)
@@ -257,9 +261,10 @@ class LinearModel:
         d[-1] = dfl_last
         drows.append(d)
         ch = (0, 0, 0, 0) if int(p[L.K_CTRL_KIND]) == KIND_FIXED_AREA else (0, 1, 2, 3)
+        first = int(p[L.K_PLAY_STATE]) if int(p[L.K_PLAY_STATE]) >= 0 else L.U0  # the play outputs set the areas
         for i in range(4):
             c = np.zeros(n)
-            c[L.U0 + ch[i]] = r.darea[i]
+            c[first + ch[i]] = r.darea[i]
             rows.append(c)
             drows.append(np.zeros(m))
         outputs = OUTPUT_CHANNELS
@@ -333,9 +338,10 @@ def linear_model(actuator, at: OperatingPoint | None = None, *, friction: str = 
     imposed = _partials(op, True, code)
     out = op.outputs()
     saturated = abs(out["valve_command"]) >= 1.0
-    bands = int(K.regularisation_bands(op.state, op.params))
-    locked = [i for i in (1, 2) if K.accumulator_locked(op.state, op.params, i)]
+    bands = int(K.regularisation_bands(op.time, op.state, op.params, op.table, op.segment_time))
+    locked = [i for i in (1, 2, 0) if K.accumulator_locked(op.state, op.params, i)]
     notes = list(_contents(op, friction, bands, locked))
+    notes += hardware_contents(actuator, op.state, op.params, bands)
     if free.corner in _CORNER_NOTES:
         notes.append(_CORNER_NOTES[free.corner])
     if saturated:
@@ -346,15 +352,18 @@ def linear_model(actuator, at: OperatingPoint | None = None, *, friction: str = 
         if res > 1e-6:
             notes.append(f"not an equilibrium (largest scaled rate {res:.3g} per ms): "
                          "the model describes deviations along the trajectory")
-    drop = {L.XA1, L.VA1} if 1 in locked else set()
-    drop |= {L.XA2, L.VA2} if 2 in locked else set()
-    idx = tuple(sorted(int(i) for i in op.implicit if int(i) not in drop))
-    return LinearModel(point=op, state_index=idx, state_names=tuple(L.STATE_NAMES[i] for i in idx),
+    keep = np.ones(op.state.size, dtype=bool)
+    K.dropped_states(op.state, op.params, keep)
+    idx = tuple(sorted(int(i) for i in op.implicit if keep[int(i)]))
+    names = layout_of(actuator).state_names
+    why = undetermined_reasons(op.state, op.params, bands, op.table, op.time, op.segment_time)
+    return LinearModel(point=op, state_index=idx, state_names=tuple(names[i] for i in idx),
                        notes=tuple(notes), saturated=saturated, _free=free, _imposed=imposed, friction=friction,
-                       undetermined=tuple(undetermined_reasons(op.state, op.params, bands)))
+                       undetermined=tuple(why))
 
 
-def undetermined_reasons(y: np.ndarray, p: np.ndarray, bands: int) -> list[str]:
+def undetermined_reasons(y: np.ndarray, p: np.ndarray, bands: int, table: np.ndarray, t: float = -1.0,
+                         t_seg: float = -1.0) -> list[str]:
     """Why a point in the regularisation ``bands`` (:func:`~hydroact.linear.kernels.regularisation_bands`) has no
     linear verdict, one sentence per band; empty when it has one.
 
@@ -366,6 +375,10 @@ def undetermined_reasons(y: np.ndarray, p: np.ndarray, bands: int) -> list[str]:
         Packed parameters.
     bands : int
         Band flags.
+    table : ndarray
+        Command table (the commands at the point).
+    t, t_seg : float
+        Time of the point and its segment mid-time [s] (``-1``: at rest).
 
     Returns
     -------
@@ -381,18 +394,26 @@ def undetermined_reasons(y: np.ndarray, p: np.ndarray, bands: int) -> list[str]:
             out.append(f"{where}: small motions alternate between free travel and the stop's contact, which no "
                        "linear model describes")
     if bands & K.BAND_LAMINAR:
-        drops = (p[L.K_PS1] - y[L.P1], y[L.P1] - p[L.K_PR1], p[L.K_PS2] - y[L.P2], y[L.P2] - p[L.K_PR2])
+        drops = K.valve_drops(y, p)
         areas = valve_areas(y, p)
         names = ("supply->1", "1->return", "supply->2", "2->return")
         for name, a, d in zip(names, areas, drops):
             if a > NULL_BAND_LEAKS * p[L.K_ALEAK] and abs(d) < K.LAMINAR_BAND * p[L.K_PLAM]:
                 out.append(f"the open {name} orifice works at a {abs(d) / 1e3:.3g} kPa drop, within "
                            f"{K.LAMINAR_BAND:g} laminar pressures: the answer would follow valves.laminar_pressure")
+        nodes = node_pressures(y, p)
+        for slot, node in K.RELIEF_SLOTS:
+            k = int(p[slot])
+            if k >= 0 and y[int(p[k + L.R_STATE])] > 0.0:
+                d = y[K.relief_node(p, node)] - nodes[K.relief_drain(p, node)]
+                if abs(d) < K.LAMINAR_BAND * p[L.K_PLAM]:
+                    out.append(f"an open relief valve works at a {abs(d) / 1e3:.3g} kPa drop, within "
+                               f"{K.LAMINAR_BAND:g} laminar pressures: the answer would follow valves.laminar_pressure")
     if bands & K.BAND_CAVITATION:
-        pmin = min(y[L.P1], y[L.P2])
-        out.append(f"a chamber is at the cavitation floor ({pmin / 1e3:.4g} kPa, within {K.CAVITATION_BAND:g} "
+        pmin = K.lowest_pressure(y, p)
+        out.append(f"a fluid node is at the cavitation floor ({pmin / 1e3:.4g} kPa, within {K.CAVITATION_BAND:g} "
                    "widths of the vapour pressure): the answer would follow fluid.cavitation_width")
-    return out
+    return out + hardware_reasons(t, y, p, table, t_seg, bands)
 
 
 def _contents(op: OperatingPoint, friction: str, bands: int, locked: list[int]) -> list[str]:
@@ -417,11 +438,12 @@ def _contents(op: OperatingPoint, friction: str, bands: int, locked: list[int]) 
     if not bands & K.BAND_LAMINAR:
         out.append(f"every open orifice beyond {K.LAMINAR_BAND:g} laminar pressures (turbulent law within 1 %)")
     if not bands & K.BAND_CAVITATION:
-        out.append(f"both chambers liquid (more than {K.CAVITATION_BAND:g} cavitation widths above the vapour "
+        out.append(f"every fluid node liquid (more than {K.CAVITATION_BAND:g} cavitation widths above the vapour "
                    "pressure)")
     for i in locked:
-        out.append(f"accumulator {i} pressed against its travel limit: a rigid wall (the limit of a stiff contact), "
-                   "its states left out")
+        name = f"accumulator {i}" if i else "the supply accumulator"
+        out.append(f"{name} pressed against its travel limit (a gas accumulator: on its seat, below the precharge): "
+                   "a rigid wall (the limit of a stiff contact), its states left out")
     return out
 
 

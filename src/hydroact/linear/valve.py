@@ -59,7 +59,7 @@ def load_flow(actuator: Actuator, command: float, p1: float, p2: float) -> float
     return _load_flow(p, command, p1, p2)
 
 
-def _load_flow(p, u: float, p1: float, p2: float) -> float:
+def _load_flow(p, u: float, p1: float, p2: float, nodes: tuple[float, ...] | None = None) -> float:
     if int(p[L.K_CTRL_KIND]) == KIND_FIXED_AREA:
         areas = spool_edge_areas(u * p[L.K_XSMAX], p[L.K_XSMAX], p[L.K_W1], p[L.K_W2], p[L.K_LAP0],
                                  p[L.K_LAP0 + 1], p[L.K_LAP0 + 2], p[L.K_LAP0 + 3])
@@ -67,12 +67,14 @@ def _load_flow(p, u: float, p1: float, p2: float) -> float:
         c = independent_areas(u, p1, p2, p)
         areas = [min(max(c[i], 0.0), p[L.K_AMAX0 + i]) for i in range(4)]
     cd, rho, plam, leak = p[L.K_CD], p[L.K_RHO], p[L.K_PLAM], p[L.K_ALEAK]
-    drops = (p[L.K_PS1] - p1, p1 - p[L.K_PR1], p[L.K_PS2] - p2, p2 - p[L.K_PR2])
+    ps1, ps2, pr1, pr2 = (p[L.K_PS1], p[L.K_PS2], p[L.K_PR1], p[L.K_PR2]) if nodes is None else nodes
+    drops = (ps1 - p1, p1 - pr1, ps2 - p2, p2 - pr2)
     q = [orifice_flow(areas[i] + leak, drops[i], cd, rho, plam) for i in range(4)]
     return 0.5 * ((q[0] - q[1]) + (q[3] - q[2]))
 
 
-def valve_coefficients(actuator: Actuator, command: float, p1: float, p2: float) -> ValveCoefficients:
+def valve_coefficients(actuator: Actuator, command: float, p1: float, p2: float, *,
+                       nodes: tuple[float, float, float, float] | None = None) -> ValveCoefficients:
     """Kq, Kc and Kp of the valves at a valve command and chamber pressures.
 
     Central differences of the compiled flow function (steps 1e-6 of the full command
@@ -87,7 +89,11 @@ def valve_coefficients(actuator: Actuator, command: float, p1: float, p2: float)
     command : float
         Normalised valve command ``u`` in [-1, 1].
     p1, p2 : float
-        Absolute chamber pressures [Pa].
+        Absolute pressures at the valve ports [Pa]: the chambers' (a line's first node where
+        the actuator has lines).
+    nodes : tuple of float, optional
+        The supply and return pressures the valves work between ``(ps1, ps2, pr1, pr2)`` [Pa]
+        (a pump-fed supply node, a tank line's node); default the actuator's ``supply``.
 
     Returns
     -------
@@ -106,13 +112,16 @@ def valve_coefficients(actuator: Actuator, command: float, p1: float, p2: float)
     xm = p[L.K_XSMAX]
     hu = 1e-6 if abs(command) < 1.0 - 1e-6 else -1e-6
     hp = 1e-6 * (max(p[L.K_PS1], p[L.K_PS2]) - min(p[L.K_PR1], p[L.K_PR2]))
-    q0 = _load_flow(p, command, p1, p2)
+
+    def flow(u: float, a: float, b: float) -> float:
+        return _load_flow(p, u, a, b, nodes)
+
+    q0 = flow(command, p1, p2)
     if hu > 0:
-        kq = (_load_flow(p, command + hu, p1, p2) - _load_flow(p, command - hu, p1, p2)) / (2 * hu * xm)
+        kq = (flow(command + hu, p1, p2) - flow(command - hu, p1, p2)) / (2 * hu * xm)
     else:
-        kq = (q0 - _load_flow(p, command + hu, p1, p2)) / (-hu * xm)
+        kq = (q0 - flow(command + hu, p1, p2)) / (-hu * xm)
     # p_L = p1 - p2 moves by +-hp: p1 and p2 by half of it each, in opposite directions
-    kc = -(_load_flow(p, command, p1 + 0.5 * hp, p2 - 0.5 * hp)
-           - _load_flow(p, command, p1 - 0.5 * hp, p2 + 0.5 * hp)) / (2.0 * hp)
+    kc = -(flow(command, p1 + 0.5 * hp, p2 - 0.5 * hp) - flow(command, p1 - 0.5 * hp, p2 + 0.5 * hp)) / (2.0 * hp)
     return ValveCoefficients(kq=float(kq), kc=float(kc), kp=float(kq / kc) if kc != 0.0 else float("inf"),
                              load_flow=float(q0))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from ..physics import cavitation_factor, dead_band, orifice_flow
@@ -86,6 +87,8 @@ from .layout import (
     K_W1,
     K_W2,
     K_XSMAX,
+    N_OUTPUTS_MAX,
+    O_U,
     P1,
     P2,
     PU_VS,
@@ -103,7 +106,7 @@ from .layout import (
     X,
     Z,
 )
-from .rhs import accumulator_states, areas_of, commands, mechanics, net_inflows, write_rates
+from .rhs import accumulator_states, areas_of, commands, evaluate, mechanics, net_inflows, write_rates
 
 # error_model "numpy": a division by zero gives inf/nan, which the integrator's
 # finiteness checks turn into a reported failure, instead of a check on every division
@@ -534,7 +537,7 @@ def linear_partials(t, y, p, tab, t_seg, jac, work, dy, bu, kfb, dfl):
     Fills ``jac`` and ``dy`` exactly as :func:`actuator_jacobian`, and
 
     - ``bu[i] = d(dy_i/dt)/du``: how the normalised valve command ``u`` (after the
-      feedback law, before the servovalve dynamics) drives each state rate;
+      feedback law, before the dead band and the servovalve dynamics) drives each state rate;
     - ``kfb[j] = du/dy_j``: the gradient of the feedback law (zero while ``u`` is
       saturated), so that ``jac = J_plant + outer(bu, kfb)``;
     - ``dfl[j] = d f_load/dy_j``: the load force's state partials.
@@ -559,8 +562,14 @@ def linear_partials(t, y, p, tab, t_seg, jac, work, dy, bu, kfb, dfl):
     nch = 1 if fixed else 4
     order2 = p[K_SVORDER] > 1.5
     wn = p[K_SVWN]
+    # the spool's slope through the dead band (the independent-area slopes in work[13:] hold it already)
+    s_db = 1.0
+    if fixed and p[K_DEAD_BAND] > 0.0:
+        out = np.empty(N_OUTPUTS_MAX)
+        evaluate(t, y, p, tab, t_seg, np.empty(n), out, True)
+        s_db = 1.0 / (1.0 - 0.5 * p[K_DEAD_BAND]) if abs(out[O_U]) > 0.5 * p[K_DEAD_BAND] else 0.0
     for i in range(nch):
-        dc = p[K_XSMAX] if fixed else work[13 + 3 * i]
+        dc = p[K_XSMAX] * s_db if fixed else work[13 + 3 * i]
         if order2:
             bu[UD0 + i] = wn * wn * dc
         else:
