@@ -34,8 +34,16 @@ separately by :func:`hydroact.linear.friction.friction_verdict`), chambers far f
 vapour pressure are liquid, and an accumulator pressed against a stop is the rigid wall a
 stiff contact tends to (its states leave the model). Where the point lies inside a band
 whose limit is not meaningful (the piston on an end stop, an open orifice within a few
-laminar pressures, a chamber at the cavitation floor) the model says so in
+laminar pressures, a fluid node at the cavitation floor) the model says so in
 :attr:`LinearModel.undetermined`, and the verdicts refuse (:class:`UndeterminedError`).
+
+Hardware. The model has every state of the actuator's layout
+(:func:`hydroact.model.blocks.layout_of`). A gas accumulator pressed on its seat is a rigid
+wall as a spring accumulator on its stop; the points where a part's law has a corner or a
+play (a relief valve at its cracking pressure or inside its hysteresis band, a valve play not
+engaged, a command inside the dead band, a clipped valve flow, a gas accumulator exactly at its
+precharge) are undetermined too (:mod:`hydroact.linear.hardware_notes` says why, and what the
+model holds of each part).
 """
 
 from __future__ import annotations
