@@ -19,6 +19,7 @@ import pytest
 from scipy import optimize
 
 from hydroact.cli import main
+from hydroact.components import Accumulator
 from hydroact.config import read_config
 from hydroact.linear import (
     UndeterminedError,
@@ -81,6 +82,28 @@ def test_gas_accumulator_has_the_eigenvalues_of_its_equivalent_spring() -> None:
     assert np.max(np.abs(a - b) / np.abs(a)) < 1e-8
     assert closed_loop_stability(act).max_real_part == pytest.approx(closed_loop_stability(spring).max_real_part,
                                                                      rel=1e-8)
+
+
+@pytest.mark.parametrize(("tau", "fast"), [("1e4 s", True), ("1e-7 s", False)])
+def test_thermal_gas_accumulator_between_isothermal_and_adiabatic(tau: str, fast: bool) -> None:
+    """Slow heat exchange: the gas spring of motions faster than tau is adiabatic (n = gamma); quick
+    exchange: isothermal (n = 1). Either way the rest is isothermal, V_g = V0 p0/p."""
+    act = _act("accumulator_1.type=gas", f"accumulator_1.thermal_time_constant={tau}")
+    model = linear_model(act)
+    assert "theta_accumulator_1" in model.state_names
+    acc, p, pa = act.accumulator_1, float(model.point.state[2]), act.fluid.ambient_pressure
+    vg = acc.gas_volume * acc.precharge_pressure / p
+    n = acc.heat_capacity_ratio if fast else 1.0
+    area = 1.0e-4
+    k = area ** 2 * n * p / vg
+    spring = Accumulator(area=area, mass=area ** 2 * acc.inlet_inertance, damping=area ** 2 * acc.inlet_resistance,
+                         stiffness=k, preload=area * (p - pa) - k * (acc.gas_volume - vg) / area,
+                         travel_min=None, travel_max=None)
+    ref = linear_model(act.replace(accumulator_1=spring))
+    assert ref.point.state[2] == pytest.approx(p, rel=1e-9)
+    # the slowest mode (the accumulator charging through the valve's leakage, 0.07 1/s) is 700 times 1/tau
+    # in the slow case: it keeps a trace of the heat exchange, 4e-4 of its rate
+    _matched(_eig(ref), _eig(model), 1e-3 if fast else 1e-5)
 
 
 def test_gas_accumulator_on_its_seat_is_a_rigid_wall() -> None:
