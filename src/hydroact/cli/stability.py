@@ -38,7 +38,8 @@ units), e.g. --x controller.kp=lin:50:2000:100 --y "accumulators.stiffness=log:1
 summary.json. A point without a physical steady state is kept, with the reason, and
 drawn hatched; so is a point whose answer would follow a regularisation width
 ("undetermined": the piston on an end stop, an open orifice near zero drop, a chamber at
-the cavitation floor). Dry friction has no small-signal slope (the conservative map); the
+the cavitation floor, a relief valve at its cracking pressure or in its hysteresis, a valve
+play or dead band the rest sits in, a clipped valve flow, a gas accumulator at its precharge). Dry friction has no small-signal slope (the conservative map); the
 "friction" line says for the configuration itself whether it is stable without friction
 or only through it.
 """

@@ -99,8 +99,8 @@ def unstable_poles(eigenvalues: np.ndarray) -> list[dict[str, float]]:
 def closed_loop_stability(actuator: Actuator, *, friction: str = "exclude") -> Stability:
     """Is the actuator's steady operating point (its initial set point) stable in closed loop?
 
-    Cheap (a steady-state solve and one eigenvalue problem of at most 17 states, well under
-    a millisecond once compiled): fit for a constraint in design loops. For many
+    Cheap (a steady-state solve and one eigenvalue problem of at most 17 core states and those of
+    the hardware, well under a millisecond once compiled): fit for a constraint in design loops. For many
     actuators use :func:`stability_scan`, which runs them in parallel.
 
     Parameters
@@ -236,9 +236,9 @@ def stability_scan(actuators: Sequence[Actuator | None], parallel: bool = True, 
                his[rows], idxs[rows], n_idx[rows], code, st, sy, mr, mz, co, bd)
         status[rows], states[rows], max_real[rows], min_zeta[rows], corner[rows], bands[rows] = st, sy, mr, mz, co, bd
     for r in np.nonzero(valid & (status == kernels.UNDETERMINED))[0]:
-        k = int(inputs[r][2].size)  # type: ignore[index]
+        p_r, _, y_r = inputs[r][:3]  # type: ignore[index]
         tab = np.array([[0.0], [x0s[r]], [0.0]])
-        why = undetermined_reasons(states[r, :k], params[r, :inputs[r][0].size], int(bands[r]), tab)  # type: ignore[index]
+        why = undetermined_reasons(states[r, :y_r.size], params[r, :p_r.size], int(bands[r]), tab)
         reason[r] = "undetermined: " + "; ".join(why)
     for r in np.nonzero(valid & (status != kernels.OK) & (status != kernels.UNDETERMINED))[0]:
         act = actuators[r]
