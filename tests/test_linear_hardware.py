@@ -273,6 +273,39 @@ def test_pump_at_its_relief_setting_has_the_supply_network_poles() -> None:
     _matched(np.linalg.eigvals(a), _eig(model), 1e-3)
 
 
+def test_supply_accumulator_on_its_seat_is_a_rigid_wall() -> None:
+    # the supply node sagged below the 15.5 MPa precharge: the poppet shut, pressed on its seat
+    act = _act("pump.flow=12 L/min", "supply_relief.cracking_pressure=16 MPa",
+               "supply_accumulator.precharge_pressure=15.5 MPa")
+    point = point_at(act, {"p_pump": 15.2e6, "p_supply": 15e6, "volume_supply_accumulator": -1e-9,
+                           "flow_supply_accumulator": 0.0})
+    model = linear_model(act, point)
+    assert "volume_supply_accumulator" not in model.state_names and "flow_supply_accumulator" not in model.state_names
+    assert "p_supply" in model.state_names
+    assert any(n.startswith("the supply accumulator pressed against its travel limit") for n in model.notes)
+    # off the seat (the same point, 1e-9 m^3 of fluid in): its states are back
+    off = linear_model(act, point_at(act, {"p_pump": 15.2e6, "p_supply": 15e6, "volume_supply_accumulator": 1e-9,
+                                           "flow_supply_accumulator": 0.0}))
+    assert "volume_supply_accumulator" in off.state_names
+
+
+@pytest.mark.parametrize("key", ["valves.laminar_pressure", "fluid.cavitation_width", "piston.friction_velocity"])
+def test_hardware_verdicts_do_not_move_with_a_regularisation_width(key: str) -> None:
+    sets = ["accumulator_1.type=gas", "line_1.length=1 m", "pump.flow=12 L/min", "supply_relief.cracking_pressure=15 MPa",
+            "supply_accumulator.precharge_pressure=8 MPa", "tank.pressure=0.1 MPa"]
+    base = _act(*sets)
+    sec, _, fld = key.partition(".")
+    width = float(getattr(getattr(base, sec), fld))
+    ref = closed_loop_stability(base)
+    ref_h = frequency_analysis(linear_model(base)).omega_h
+    for scale in (0.1, 10.0):
+        act = _act(*sets, f"{key}={width * scale}")
+        s = closed_loop_stability(act)
+        assert s.stable == ref.stable
+        assert s.min_damping_ratio == pytest.approx(ref.min_damping_ratio, rel=1e-2)
+        assert frequency_analysis(linear_model(act)).omega_h == pytest.approx(ref_h, rel=1e-2)
+
+
 def test_tank_line_pole() -> None:
     act = _act("tank.pressure=0.1 MPa")
     tank = act.tank
