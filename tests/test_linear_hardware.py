@@ -342,6 +342,20 @@ def test_valve_play_at_rest_is_undetermined() -> None:
     assert any("valve_play_s1" in u and "no verdict" in u for u in model.undetermined)
 
 
+def test_engaged_valve_play_follows_the_servovalve() -> None:
+    # the servovalve opening (towards +4e-5 m at x = -0.4 mm), its output dragged at half the play behind
+    act = _act("servovalve.hysteresis=0.02")
+    half = 0.5 * 0.02 * act.spool.max_stroke
+    model = linear_model(act, point_at(act, {"x": -4e-4, "valve_s1": 0.0, "valve_play_s1": -half}))
+    assert not model.undetermined and "valve_play_s1" not in model.state_names
+    # the same as a valve without play whose spool sits where the play's output is
+    base = _act()
+    ref = linear_model(base, point_at(base, {"x": -4e-4, "valve_s1": -half}))
+    a, b = np.sort_complex(_eig(model)), np.sort_complex(_eig(ref))
+    assert np.max(np.abs(a - b) / np.abs(a)) < 1e-9
+    np.testing.assert_allclose(model.matrices()[2], ref.matrices()[2], rtol=1e-12, atol=0.0)
+
+
 def test_dead_band_inside_is_undetermined_outside_it_scales_the_valve() -> None:
     d = 0.1
     act = _act(f"servovalve.dead_band={d}")

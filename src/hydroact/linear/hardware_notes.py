@@ -86,7 +86,7 @@ def hardware_reasons(t: float, y: np.ndarray, p: np.ndarray, tab: np.ndarray, t_
         kp = int(p[L.K_PLAY_STATE])
         nch = 1 if int(p[L.K_CTRL_KIND]) == KIND_FIXED_AREA else 4
         free = [f"valve_play_{_CHANNELS[i]}" for i in range(nch)
-                if play_engagement(y[L.U0 + i] - y[kp + i], dy[L.U0 + i], p[L.K_PLAY_W0 + i]) < 1.0]
+                if play_engagement(y[L.U0 + i] - y[kp + i], dy[L.U0 + i], p[L.K_PLAY_W0 + i]) < 1.0 - K.CORNER_BAND]
         out.append(f"the valve play (servovalve.hysteresis) is not engaged ({', '.join(free)}): small motions of the "
                    "servovalve stay inside the play and move no valve area, so the loop is open for them; no "
                    "verdict on that open loop is given (motions beyond half the play width close it)")
@@ -218,7 +218,8 @@ def hardware_contents(act: object, y: np.ndarray, p: np.ndarray, bands: int) -> 
         out.append(f"valve command outside the dead band (+-{0.5 * d:.4g}): slope 1/(1 - d/2) = "
                    f"{1.0 / (1.0 - 0.5 * d):.4g} from command to valve")
     if int(p[L.K_PLAY_STATE]) >= 0 and not bands & K.BAND_PLAY:
-        out.append("valve play engaged (the servovalve moving beyond half the play): the openings follow it")
+        out.append("valve play engaged (the servovalve moving beyond half the play): the openings follow it, the "
+                   "play's states (their held offset, a neutral mode) left out")
     if p[L.K_QMAX] < 1e300 and not bands & K.BAND_CLIPPED:
         out.append(f"every valve flow below valves.max_flow ({p[L.K_QMAX] * 6e4:.4g} L/min): not clipped")
     return out

@@ -290,7 +290,7 @@ def hardware_bands(t, y, p, tab, t_seg, areas, drops):
     if kp >= 0:
         nch = 1 if int(p[K_CTRL_KIND]) == KIND_FIXED_AREA else 4
         for i in range(nch):
-            if play_engagement(y[U0 + i] - y[kp + i], dy[U0 + i], p[K_PLAY_W0 + i]) < 1.0:
+            if play_engagement(y[U0 + i] - y[kp + i], dy[U0 + i], p[K_PLAY_W0 + i]) < 1.0 - CORNER_BAND:
                 flags |= BAND_PLAY
     d = p[K_DEAD_BAND]
     if d > 0.0 and abs(out[O_U]) <= 0.5 * d * (1.0 + CORNER_BAND):

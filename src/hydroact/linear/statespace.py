@@ -132,7 +132,21 @@ def _partials(op: OperatingPoint, prescribed: bool, friction: int, extra_damping
     jac = np.zeros((n, n))
     bu, kfb, dfl, darea = np.empty(n), np.empty(n), np.empty(n), np.empty(4)
     dfe, dz, code = corner_partials(op.time, op.state, p, op.table, op.segment_time, jac, bu, kfb, dfl, darea)
+    for i, j in _engaged_play(op):  # an engaged play's output moves with its input: the areas follow the servovalve
+        jac[:, L.U0 + i] += jac[:, j]
+        jac[:, j] = 0.0
     return _Raw(jac, bu, kfb, dfl, darea, float(dfe), float(dz), int(code))
+
+
+def _engaged_play(op: OperatingPoint) -> list[tuple[int, int]]:
+    """``(channel, play state)`` of every valve play at ``op`` when all are engaged (the output dragged by the
+    servovalve, ``dy/dt = du/dt``: the play's offset is held and the openings follow the servovalve); empty
+    when there is no play or one is not engaged (then the point has no verdict)."""
+    kp = int(op.params[L.K_PLAY_STATE])
+    if kp < 0 or K.regularisation_bands(op.time, op.state, op.params, op.table, op.segment_time) & K.BAND_PLAY:
+        return []
+    nch = 1 if int(op.params[L.K_CTRL_KIND]) == KIND_FIXED_AREA else 4
+    return [(i, kp + i) for i in range(nch)]
 
 
 _CORNER_NOTES = {
@@ -269,7 +283,8 @@ class LinearModel:
         d[-1] = dfl_last
         drows.append(d)
         ch = (0, 0, 0, 0) if int(p[L.K_CTRL_KIND]) == KIND_FIXED_AREA else (0, 1, 2, 3)
-        first = int(p[L.K_PLAY_STATE]) if int(p[L.K_PLAY_STATE]) >= 0 else L.U0  # the play outputs set the areas
+        first = int(p[L.K_PLAY_STATE])  # the play outputs set the areas, unless engaged (folded onto the valves)
+        first = L.U0 if first < 0 or first not in self.state_index else first
         for i in range(4):
             c = np.zeros(n)
             c[first + ch[i]] = r.darea[i]
@@ -362,6 +377,8 @@ def linear_model(actuator, at: OperatingPoint | None = None, *, friction: str = 
                          "the model describes deviations along the trajectory")
     keep = np.ones(op.state.size, dtype=bool)
     K.dropped_states(op.state, op.params, keep)
+    for _, j in _engaged_play(op):
+        keep[j] = False
     idx = tuple(sorted(int(i) for i in op.implicit if keep[int(i)]))
     names = layout_of(actuator).state_names
     why = undetermined_reasons(op.state, op.params, bands, op.table, op.time, op.segment_time)
