@@ -180,6 +180,18 @@ def test_line_modes_are_labelled_and_noted() -> None:
     assert any("quarter-wave frequency c/(4 length)" in n for n in model.notes)
 
 
+def test_line_reynolds_warning() -> None:
+    act = _act("line_1.inner_diameter=2 mm")
+    f, s, sp = act.fluid, act.supply, act.spool
+    # the valve's full-open flow at the whole supply-return drop (the edge open by its stroke plus its 2 um underlap)
+    area = sp.area_gradient * (sp.max_stroke - sp.lap_supply_1)
+    q = act.valves.discharge_coefficient * area * math.sqrt(2 * (s.supply_pressure_1 - s.return_pressure_1) / f.density)
+    re = 4 * q / (math.pi * 2e-3 * f.kinematic_viscosity)
+    assert re > 2300
+    assert any(f"warning: Reynolds number {re:.4g}" in n for n in linear_model(act).notes)
+    assert not any("Reynolds" in n for n in linear_model(_act("line_1.inner_diameter=6 mm")).notes)  # 1/3 of it
+
+
 # --- relief valves -------------------------------------------------------------------------------------------------
 
 def test_closed_relief_adds_no_flow() -> None:
@@ -393,6 +405,16 @@ def test_stability_scan_mixes_layouts() -> None:
         assert scan.max_real_part[r] == pytest.approx(closed_loop_stability(acts[r]).max_real_part, rel=1e-6)
     assert scan.reason[4].startswith("undetermined: relief_1") and "hysteresis band" in scan.reason[4]
     assert scan.reason[5] == "invalid parameters"
+
+
+def test_parallel_scan_pads_rows_of_different_layouts() -> None:
+    acts = [_act("line_1.length=1 m", "line_1.segments=2"), _act("line_1.length=1 m", "line_1.segments=8"),
+            _act("pump.flow=12 L/min", "supply_relief.cracking_pressure=15 MPa", "tank.pressure=0.1 MPa"), _act()]
+    scan = stability_scan(acts)
+    for r, act in enumerate(acts):
+        assert scan.reason[r] is None
+        assert scan.max_real_part[r] == pytest.approx(closed_loop_stability(act).max_real_part, rel=1e-6)
+        assert scan.min_damping_ratio[r] == pytest.approx(closed_loop_stability(act).min_damping_ratio, rel=1e-6)
 
 
 def test_linearize_cli_with_hardware(capsys: pytest.CaptureFixture[str]) -> None:
