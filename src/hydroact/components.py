@@ -653,7 +653,7 @@ class Tank(_Checked):
 
 @dataclass(frozen=True)
 class Line(_Checked):
-    """Hose or tube between one side's valve port and its chamber, in ``segments`` lumped segments.
+    """Hose or tube between one side's valve port and its chamber, as N (``segments``) lumped segments.
 
     Each segment of length ``ls = length/segments`` has the laminar (Hagen-Poiseuille)
     resistance ``R_s = 128 mu ls / (pi d^4)``, the inertance ``L_s = rho ls / A`` and the

@@ -12,6 +12,7 @@ import math
 from typing import Any
 
 from .actuator import Actuator
+from .hardware_checks import supply_ceiling
 from .metrics import CAVITATION_MARGIN
 
 __all__ = ["PRESSURE_MARGIN", "default_max_pressure", "run_warnings"]
@@ -68,19 +69,26 @@ def run_warnings(metrics: dict[str, float], actuator: Actuator, *, max_pressure:
         if _finite(t) and t > 0.0:
             frac = metrics.get(f"accumulator_travel_fraction_{i}", math.nan)
             used = f" ({100 * frac:.0f} % of its travel)" if _finite(frac) else ""
-            out.append({"kind": "stop", "where": f"accumulator_{i}", "time": t,
-                        "message": f"accumulator {i} presses on its upper travel stop for {t * 1e3:.3g} ms{used}: "
-                                   f"its spring takes no part there"})
+            if hasattr(getattr(actuator, f"accumulator_{i}"), "precharge_pressure"):  # a fluid volume, not travel
+                used = f" ({100 * frac:.0f} % of it)" if _finite(frac) else ""
+                text = f"accumulator {i} is at its largest fluid volume for {t * 1e3:.3g} ms{used}: its gas takes " \
+                       f"no part there"
+            else:
+                text = f"accumulator {i} presses on its upper travel stop for {t * 1e3:.3g} ms{used}: its spring " \
+                       f"takes no part there"
+            out.append({"kind": "stop", "where": f"accumulator_{i}", "time": t, "message": text})
     t = metrics.get("piston_stop_time", math.nan)
     if _finite(t) and t > 0.0:
         out.append({"kind": "stop", "where": "piston", "time": t,
                     "message": f"the piston is on an end stop for {t * 1e3:.3g} ms"})
-    sup = actuator.supply
-    for i, ps in ((1, sup.supply_pressure_1), (2, sup.supply_pressure_2)):
+    for i in (1, 2):
+        # a pump with a supply relief feeding the side: its supply can rise to the relief's full-flow pressure
+        ps, by = supply_ceiling(actuator, i)
         limit = ps if max_pressure is None else max_pressure
         p = metrics.get(f"peak_pressure_{i}", math.nan)
         if _finite(p) and p > limit:
-            what = f"its supply ({ps / 1e6:.4g} MPa)" if max_pressure is None else f"{limit / 1e6:.4g} MPa"
+            whose = "its supply" if by.startswith("supply.") else "its supply relief's full-flow pressure"
+            what = f"{whose} ({ps / 1e6:.4g} MPa)" if max_pressure is None else f"{limit / 1e6:.4g} MPa"
             out.append({"kind": "pressure", "where": f"chamber_{i}", "peak_pressure": p, "limit": limit,
                         "message": f"chamber {i} reaches {p / 1e6:.4g} MPa, above {what} by "
                                    f"{100 * (p / limit - 1):.0f} %"})

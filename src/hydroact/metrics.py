@@ -16,7 +16,7 @@ function :func:`summaries` go through the same code and give the same numbers.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -32,6 +32,8 @@ __all__ = [
     "max_disturbance_force",
     "peak_pressures",
     "energy",
+    "HARDWARE_ENERGIES",
+    "hardware_energy_keys",
     "SettlingInfo",
     "settling",
     "accumulator_travel",
@@ -332,11 +334,37 @@ def _peak_arrays(result: Signals) -> tuple[np.ndarray, np.ndarray]:
     return np.max(_rows(result, "p1"), axis=1), np.max(_rows(result, "p2"), axis=1)
 
 
+#: Energy quadratures of the optional hardware, with the component each needs: the losses of the relief
+#: valves (pressure drop times relief flow, integrated) and the pump's hydraulic work ((p_pump - ambient) times
+#: its displacement flow, integrated) [J].
+HARDWARE_ENERGIES = (("energy_relief_1", "relief_1"), ("energy_relief_2", "relief_2"),
+                     ("energy_relief_supply", "supply_relief"), ("energy_pump", "pump"))
+
+
+def hardware_energy_keys(actuators: Sequence[Any]) -> tuple[str, ...]:
+    """The keys of :data:`HARDWARE_ENERGIES` whose component any of ``actuators`` has, in that order.
+
+    Parameters
+    ----------
+    actuators : sequence of Actuator
+        The runs' actuators.
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(k for k, part in HARDWARE_ENERGIES if any(getattr(a, part, None) is not None for a in actuators))
+
+
 def energy(result: Signals) -> dict[str, float]:
     """Energy drawn from the supplies and throttled in each valve over the run [J].
 
     Supply energy is the gauge supply pressure times supply flow, integrated; the
     throttled energy of a valve is its pressure drop times its flow, integrated.
+    With relief valves or a pump (:data:`HARDWARE_ENERGIES`) their energies follow
+    (``energy_relief_1``, ``_2``, ``_supply``: relief losses; ``energy_pump``: the
+    pump's hydraulic work), and ``energy_throttle_total`` includes the relief losses:
+    a relief valve throttles its flow as a metering valve does.
 
     Parameters
     ----------
@@ -346,7 +374,8 @@ def energy(result: Signals) -> dict[str, float]:
     Returns
     -------
     dict
-        ``energy_supply``, ``energy_throttle_s1`` .. ``_r2`` and ``energy_throttle_total`` [J].
+        ``energy_supply``, ``energy_throttle_s1`` .. ``_r2`` and ``energy_throttle_total`` [J],
+        then those of :data:`HARDWARE_ENERGIES` the actuator has.
     """
     return {k: float(v[0]) for k, v in _energy_arrays(on_metric_grid(result)).items()}
 
@@ -357,8 +386,27 @@ def _energy_arrays(result: Signals) -> dict[str, np.ndarray]:
                 "energy_throttle_r2"):
         e = _rows(result, key)
         out[key] = e[:, -1] - e[:, 0]
-    out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
+    total = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
+    acts = _actuators(result, out["energy_supply"].size)
+    extra = {}
+    for key in hardware_energy_keys(acts):
+        part = dict(HARDWARE_ENERGIES)[key]
+        has = np.array([getattr(a, part, None) is not None for a in acts])
+        e = _rows(result, key) if has.all() else _mixed_rows(result, key, has)
+        extra[key] = np.where(has, e[:, -1] - e[:, 0], math.nan)
+        if key.startswith("energy_relief_"):  # a run without this relief adds nothing
+            total = total + np.where(has, extra[key], 0.0)
+    out["energy_throttle_total"] = total
+    out.update(extra)
     return out
+
+
+def _mixed_rows(result: Signals, key: str, has: np.ndarray) -> np.ndarray:
+    """Rows of ``key`` in a batch where only the runs ``has`` carry it (NaN in the others)."""
+    try:
+        return _rows(result, key)
+    except KeyError:
+        return np.full((has.size, 2), math.nan)
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,17 @@ import numpy as np
 from numba import njit, prange
 
 from .experiments import Disturbance, Experiment, SquareWave, Step
-from .metrics import _BAND, _HIGH, _LOW, CAVITATION_MARGIN, NOISE_FACTOR, SETTLING_BAND, SETTLING_DECAY, SETTLING_WINDOW
+from .metrics import (
+    _BAND,
+    _HIGH,
+    _LOW,
+    CAVITATION_MARGIN,
+    HARDWARE_ENERGIES,
+    NOISE_FACTOR,
+    SETTLING_BAND,
+    SETTLING_DECAY,
+    SETTLING_WINDOW,
+)
 from .model import layout as L
 from .model.layout import E_SUPPLY, P1, P2, U0, XA1, XA2, V, X
 from .model.rhs import commands, mechanics
@@ -45,8 +55,14 @@ _COMMON_KEYS = ("peak_pressure_1", "peak_pressure_2", "energy_supply", "energy_t
                 "accumulator_stop_time_1", "accumulator_stop_time_2", "piston_stop_time", "min_pressure_1",
                 "min_pressure_2", "cavitation_time", "settled")
 _HEAD = len(_STEP_KEYS)
-#: Columns of the compiled metrics table: the experiment's own metrics (5 slots), then the common ones.
-N_COLUMNS = _HEAD + len(_COMMON_KEYS)
+#: The optional hardware's energies (:data:`hydroact.metrics.HARDWARE_ENERGIES`), in columns after the common ones
+_HW_KEYS = tuple(k for k, _ in HARDWARE_ENERGIES)
+_HW0 = _HEAD + len(_COMMON_KEYS)
+#: where each hardware energy's quadrature is found: (block slot, offset of the state index in the block)
+_HW_SLOTS = ((L.K_RELIEF1, L.R_E_STATE), (L.K_RELIEF2, L.R_E_STATE), (L.K_RELIEFS, L.R_E_STATE),
+             (L.K_PUMP, L.PU_E_STATE))
+#: Columns of the compiled metrics table: the experiment's own metrics (5 slots), the common ones, the hardware's.
+N_COLUMNS = _HW0 + len(_HW_KEYS)
 
 # the grid plan: constants of one time grid and experiment, shared by every run
 _G_KIND, _G_NKEEP, _G_K0, _G_TSTEP, _G_TAIL0, _G_J0, _G_TD, _G_EXACT0, _G_IA, _G_IB = range(10)
@@ -57,25 +73,33 @@ _KIND_STEP, _KIND_DISTURBANCE = 0.0, 1.0
 _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
 
-def metric_names(experiment: Experiment) -> tuple[str, ...]:
+def metric_names(experiment: Experiment, hardware: Sequence[str] = ()) -> tuple[str, ...]:
     """The keys of :func:`hydroact.metrics.summary` for ``experiment``, in its order.
 
     Parameters
     ----------
     experiment : Experiment
         The experiment of the runs.
+    hardware : sequence of str
+        The hardware energies the runs carry (:func:`hydroact.metrics.hardware_energy_keys`).
 
     Returns
     -------
     tuple of str
     """
+    return tuple(k for k, _ in _keyed_columns(experiment, hardware))
+
+
+def _keyed_columns(experiment: Experiment, hardware: Sequence[str]) -> list[tuple[str, int]]:
+    """(key, table column) in the order of :func:`hydroact.metrics.summary`: the hardware energies follow
+    ``energy_throttle_total``, as :func:`hydroact.metrics.energy` puts them."""
     head = _DISTURBANCE_KEYS if isinstance(experiment, Disturbance) else _STEP_KEYS
-    return head + _COMMON_KEYS
-
-
-def _columns(experiment: Experiment) -> list[int]:
-    head = len(_DISTURBANCE_KEYS) if isinstance(experiment, Disturbance) else _HEAD
-    return list(range(head)) + list(range(_HEAD, N_COLUMNS))
+    out = [(k, c) for c, k in enumerate(head)]
+    for c, k in enumerate(_COMMON_KEYS, start=_HEAD):
+        out.append((k, c))
+        if k == "energy_throttle_total":
+            out.extend((h, _HW0 + _HW_KEYS.index(h)) for h in _HW_KEYS if h in hardware)
+    return out
 
 
 def grid_plan(experiment: Experiment, times: np.ndarray) -> np.ndarray | None:
@@ -406,6 +430,14 @@ def measure_run(y, p, tab, t, mids, spool, g, floors, out):
         out[h + 2 + i] = e
         if i > 0:
             total += e
+    for j in range(len(_HW_SLOTS)):  # the hardware's energies; the relief losses are throttling too
+        k = p[_HW_SLOTS[j][0]]
+        if k >= 0.0:
+            c = int(p[int(k) + _HW_SLOTS[j][1]])
+            e = y[n - 1, c] - y[0, c]
+            out[_HW0 + j] = e
+            if j < 3:
+                total += e
     out[h + 7] = total
     _travel(y, p, L.K_ACC1, XA1, n, out, h + 8)
     _travel(y, p, L.K_ACC2, XA2, n, out, h + 10)
@@ -463,7 +495,7 @@ def integrate_and_measure(ps, tab, y0s, t_out, bounds, imps, n_imp, exls, n_exl,
             metrics[b, :] = math.nan
 
 
-def to_dict(table: np.ndarray, experiment: Experiment) -> dict[str, np.ndarray]:
+def to_dict(table: np.ndarray, experiment: Experiment, hardware: Sequence[str] = ()) -> dict[str, np.ndarray]:
     """The compiled metrics table as :func:`hydroact.metrics.summaries` returns it (same keys, same order).
 
     Parameters
@@ -472,12 +504,14 @@ def to_dict(table: np.ndarray, experiment: Experiment) -> dict[str, np.ndarray]:
         Rows written by :func:`measure_run`.
     experiment : Experiment
         The experiment of the runs.
+    hardware : sequence of str
+        The hardware energies to include (:func:`hydroact.metrics.hardware_energy_keys` of the runs).
 
     Returns
     -------
     dict of ndarray
     """
-    return {k: np.ascontiguousarray(table[:, c]) for k, c in zip(metric_names(experiment), _columns(experiment))}
+    return {k: np.ascontiguousarray(table[:, c]) for k, c in _keyed_columns(experiment, hardware)}
 
 
 def segment_midpoints(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
@@ -500,7 +534,7 @@ def segment_midpoints(times: np.ndarray, bounds: np.ndarray) -> np.ndarray:
 
 def batch_summaries(states: np.ndarray, params: np.ndarray, table: np.ndarray, times: np.ndarray,
                     bounds: np.ndarray, experiment: Experiment, uses_spool: Sequence[bool], atols: np.ndarray,
-                    rows: Sequence[int] | None = None) -> dict[str, np.ndarray]:
+                    rows: Sequence[int] | None = None, hardware: Sequence[str] = ()) -> dict[str, np.ndarray]:
     """:func:`hydroact.metrics.summaries` of runs given by their state arrays, in compiled code.
 
     Parameters
@@ -524,6 +558,8 @@ def batch_summaries(states: np.ndarray, params: np.ndarray, table: np.ndarray, t
         floors are :data:`hydroact.metrics.NOISE_FACTOR` times it.
     rows : sequence of int, optional
         Runs to measure (default all); the others get NaN.
+    hardware : sequence of str
+        The hardware energies to return (:func:`hydroact.metrics.hardware_energy_keys` of the runs' actuators).
 
     Returns
     -------
@@ -546,4 +582,4 @@ def batch_summaries(states: np.ndarray, params: np.ndarray, table: np.ndarray, t
     _measure_batch(states, idx, np.ascontiguousarray(params, dtype=float), np.ascontiguousarray(table, dtype=float),
                    t, segment_midpoints(t, np.asarray(bounds, dtype=float)), np.asarray(uses_spool, dtype=np.bool_),
                    g, NOISE_FACTOR * np.ascontiguousarray(atols, dtype=float), out)
-    return to_dict(out, experiment)
+    return to_dict(out, experiment, hardware)

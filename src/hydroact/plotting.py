@@ -12,7 +12,7 @@ if TYPE_CHECKING:
 
     from .signals import Signals
 
-__all__ = ["compact_log_ticks", "place_subplots", "plot_result"]
+__all__ = ["compact_log_ticks", "hardware_pressures", "place_subplots", "plot_result"]
 
 _SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
 _MATH_DECADE = re.compile(r"^\$\\mathdefault\{(\u2212|-)?10\^\{(-?\d+)\}\}\$$")
@@ -127,6 +127,29 @@ def compact_log_ticks(fig: "Figure") -> None:
                 ax.add_collection(grid, autolim=False)
 
 
+#: The optional hardware's node pressures drawn on the pressure panel: (signal, colour, line style, label).
+_HARDWARE_PRESSURES = (
+    ("pressure_port_1", "C3", (0, (4, 2)), "valve port 1 (line 1's valve end)"),
+    ("pressure_port_2", "C2", (0, (4, 2)), "valve port 2 (line 2's valve end)"),
+    ("p_supply", "C1", "-", "supply node (pump-fed)"),
+    ("p_pump", "C1", (0, (1, 1.5)), "pump node"),
+    ("p_return", "C0", (0, (1, 1.5)), "return node (tank line)"),
+)
+
+
+def hardware_pressures(ax: Any, result: "Signals", t: Any) -> str:
+    """Draw the optional hardware's node pressures of ``result`` on ``ax`` [MPa] over ``t`` [ms].
+
+    Returns ``"nominal "`` when a pump or a tank line sets the supply or return pressure (the
+    configured levels are then nominal), else ``""``.
+    """
+    names = set(getattr(result, "names", ()))
+    for name, color, ls, label in _HARDWARE_PRESSURES:
+        if name in names:
+            ax.plot(t, result[name] * 1e-6, color=color, ls=ls, lw=1.0, label=label)
+    return "nominal " if names & {"p_supply", "p_return"} else ""
+
+
 def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 130) -> "Figure":
     """Four stacked panels over time [ms]: position, chamber pressures, valve areas, forces.
 
@@ -165,9 +188,10 @@ def plot_result(result: "Signals", path: str | Path | None = None, dpi: int = 13
     s = act.supply
     ax.plot(t, result["p1"] * 1e-6, color="C3", lw=1.4, label="$p_1$ (chamber 1)")
     ax.plot(t, result["p2"] * 1e-6, color="C2", lw=1.4, label="$p_2$ (chamber 2)")
+    nominal = hardware_pressures(ax, result, t)
     levels: dict[float, str] = {}
-    for val, lab in ((s.supply_pressure_1, "supply"), (s.supply_pressure_2, "supply 2"),
-                     (s.return_pressure_1, "return"), (s.return_pressure_2, "return 2")):
+    for val, lab in ((s.supply_pressure_1, f"{nominal}supply"), (s.supply_pressure_2, f"{nominal}supply 2"),
+                     (s.return_pressure_1, f"{nominal}return"), (s.return_pressure_2, f"{nominal}return 2")):
         levels.setdefault(val, lab.replace(" 2", ""))
     for val, lab in levels.items():
         ax.axhline(val * 1e-6, color="0.5", ls=":" if "return" in lab else "-.", lw=1.0,

@@ -536,13 +536,14 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results", metri
     import numba
 
     from . import metrics_batch
-    from .metrics import NOISE_FACTOR
+    from .metrics import NOISE_FACTOR, hardware_energy_keys
 
     nb = len(prep.actuators)
     solver, experiment, errors = prep.solver, prep.experiment, list(prep.errors)
     results: list[Result | None] = [None] * nb
     if not prep.ok:
-        empty = {k: np.full(nb, math.nan) for k in metrics_batch.metric_names(experiment)}
+        empty = {k: np.full(nb, math.nan) for k in metrics_batch.metric_names(
+            experiment, hardware_energy_keys(prep.actuators))}
         return BatchResult(results, errors, 0.0, None if output == "results" else empty)
     ok, arr = prep.ok, prep.arrays
     ref = prep.asms[ok[0]]
@@ -603,7 +604,7 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results", metri
         if fused:
             full = np.full((nb, metrics_batch.N_COLUMNS), math.nan)
             full[ok] = table
-            per_run = metrics_batch.to_dict(full, experiment)
+            per_run = metrics_batch.to_dict(full, experiment, hardware_energy_keys(prep.actuators))
         else:
             per_run = _python_metrics(results, errors, experiment)
         if output == "metrics":
@@ -615,7 +616,7 @@ def _python_metrics(results: list[Result | None], errors: list[str | None],
                     experiment: Experiment) -> dict[str, np.ndarray]:
     """:func:`hydroact.metrics.summary` run by run (grids the compiled metrics do not cover); a run whose
     metrics raise fails with the reason."""
-    from .metrics import summary
+    from .metrics import hardware_energy_keys, summary
     from .metrics_batch import metric_names
 
     out: dict[str, np.ndarray] = {}
@@ -630,7 +631,8 @@ def _python_metrics(results: list[Result | None], errors: list[str | None],
             continue
         for k, v in m.items():
             out.setdefault(k, np.full(len(results), math.nan))[i] = v
-    return out or {k: np.full(len(results), math.nan) for k in metric_names(experiment)}
+    acts = [r.actuator for r in results if r is not None]
+    return out or {k: np.full(len(results), math.nan) for k in metric_names(experiment, hardware_energy_keys(acts))}
 
 
 def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Rodas4 | None = None,

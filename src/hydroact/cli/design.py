@@ -38,7 +38,10 @@ bracketed to 0.5 %; the optimum is checked at -10 % and +10 % stiffness and flag
 as a cliff when a metric jumps by more than 10 % or a constraint fails there. When
 no stiffness meets every limit it says so, exits with status 0 and reports the closest
 design (smallest normalised violation). Values take units: --max-rise-time "30 ms" --max-force "9 kN"
---k-min "1e4 N/m". Without FILE or --preset, the default preset is used.
+--k-min "1e4 N/m". Without FILE or --preset, the default preset is used. The design varies the
+spring stiffness of spring accumulators: a configuration with a gas-charged accumulator is refused
+(its stiffness follows from its gas volume, precharge and pressure; sweep accumulator_i.gas_volume or
+accumulator_i.precharge_pressure with 'hydroact sweep' instead, or --set accumulator_i.type=spring).
 """
 
 
@@ -123,7 +126,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..config import read_config
-    from ..studies.compliance import stiffness_grid
+    from ..studies.compliance import require_spring_accumulators, stiffness_grid
     from ..studies.design import design_compliance
 
     rmax = _positive(args.max_rise_time, "s", "--max-rise-time")
@@ -154,6 +157,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         raise UserError(f"--k-max ({kmax:g} N/m) must be above --k-min ({kmin:g} N/m)")
     source, preset, config = resolve_source(args.config, args.preset)
     cfg = read_config(source, args.overrides)
+    require_spring_accumulators(cfg.actuator)  # before any output folder is made or model compiled
     prepare_out(args.out, args.overwrite)
     announce_compilation()
     grid = stiffness_grid(kmin, kmax, points)

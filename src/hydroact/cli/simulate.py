@@ -40,7 +40,11 @@ _METRIC_DISPLAY: dict[str, tuple[str, str, float]] = {
     "energy_throttle_r1": ("energy throttled, 1->return", "J", 1.0),
     "energy_throttle_s2": ("energy throttled, supply->2", "J", 1.0),
     "energy_throttle_r2": ("energy throttled, 2->return", "J", 1.0),
-    "energy_throttle_total": ("energy throttled, total", "J", 1.0),
+    "energy_throttle_total": ("energy throttled, total (valves and reliefs)", "J", 1.0),
+    "energy_relief_1": ("energy lost in relief valve 1", "J", 1.0),
+    "energy_relief_2": ("energy lost in relief valve 2", "J", 1.0),
+    "energy_relief_supply": ("energy lost in the supply relief", "J", 1.0),
+    "energy_pump": ("energy from the pump (hydraulic work)", "J", 1.0),
     "accumulator_travel_1": ("accumulator 1 travel used", "mm", 1e3),
     "accumulator_travel_fraction_1": ("accumulator 1 share of its travel", "%", 1e2),
     "accumulator_travel_2": ("accumulator 2 travel used", "mm", 1e3),
@@ -63,7 +67,25 @@ METRIC_UNITS = {
     "accumulator_travel_1": "m", "accumulator_travel_2": "m", "accumulator_travel_fraction_1": "1",
     "accumulator_travel_fraction_2": "1", "accumulator_stop_time_1": "s", "accumulator_stop_time_2": "s",
     "piston_stop_time": "s", "min_pressure_1": "Pa", "min_pressure_2": "Pa", "cavitation_time": "s", "settled": "",
+    "energy_relief_1": "J", "energy_relief_2": "J", "energy_relief_supply": "J", "energy_pump": "J",
 }
+
+#: A gas accumulator's travel is its fluid volume: (label, unit, factor) and SI unit of those metrics.
+_GAS_DISPLAY: dict[str, tuple[str, str, float, str]] = {
+    "accumulator_travel_{i}": ("accumulator {i} fluid volume taken in", "cm^3", 1e6, "m^3"),
+    "accumulator_travel_fraction_{i}": ("accumulator {i} share of its fluid volume", "%", 1e2, "1"),
+    "accumulator_stop_time_{i}": ("accumulator {i} time at its largest fluid volume", "ms", 1e3, "s"),
+}
+
+
+def _gas_keys(actuator: Any) -> dict[str, tuple[str, str, float, str]]:
+    """The display of the travel metrics of ``actuator``'s gas accumulators (none without an actuator)."""
+    out = {}
+    for i in (1, 2):
+        if actuator is not None and hasattr(getattr(actuator, f"accumulator_{i}"), "precharge_pressure"):
+            for key, (label, unit, factor, si) in _GAS_DISPLAY.items():
+                out[key.format(i=i)] = (label.format(i=i), unit, factor, si)
+    return out
 
 _EXPERIMENT_CHOICES = ("step", "disturbance", "square")
 #: ``--solver`` names (lower case) of the option classes of :mod:`hydroact.simulate`, and ``auto``.
@@ -135,19 +157,23 @@ def _fmt(value: float, factor: float) -> str:
     return f"{v:.0f}" if abs(v) >= 1e4 else f"{v:.4g}"
 
 
-def metrics_table(metrics: dict[str, float]) -> str:
+def metrics_table(metrics: dict[str, float], actuator: Any = None) -> str:
     """The metrics as an aligned text table with readable units.
 
     Parameters
     ----------
     metrics : dict
         Metric name -> value (SI units).
+    actuator : Actuator, optional
+        The simulated actuator: a gas accumulator's travel metrics are fluid volumes (cm^3), not
+        displacements (mm).
 
     Returns
     -------
     str
         One line per metric: label, value and unit.
     """
+    gas = _gas_keys(actuator)
     rows = []
     for key, value in metrics.items():
         if key == "settled":
@@ -155,7 +181,7 @@ def metrics_table(metrics: dict[str, float]) -> str:
             continue
         if key == "peak_time" and not metrics.get("overshoot", 0.0) > 0.0:
             continue  # no overshoot: no peak to time
-        label, unit, factor = _METRIC_DISPLAY.get(key) or _guess_display(key)
+        label, unit, factor = gas[key][:3] if key in gas else (_METRIC_DISPLAY.get(key) or _guess_display(key))
         if unit == "N" and isinstance(value, float) and abs(value) >= 1e3:
             unit, factor = "kN", 1e-3
         shown = _fmt(value, factor)
@@ -180,7 +206,10 @@ def _guess_display(key: str) -> tuple[str, str, float]:
     return key.replace("_", " "), "", 1.0
 
 
-def _si_unit(key: str) -> str:
+def _si_unit(key: str, actuator: Any = None) -> str:
+    gas = _gas_keys(actuator)
+    if key in gas:
+        return gas[key][3]
     if key in METRIC_UNITS:
         return METRIC_UNITS[key]
     unit = _guess_display(key)[1]
@@ -213,6 +242,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """
     from ..config import read_config
     from ..errors import RunError
+    from ..hardware_summary import hardware_lines, hardware_notes, hardware_summary
     from ..limits import run_warnings
     from ..simulate import Rodas4, Rodas5P, Tsit5Rodas4, check_convergence, simulate
 
@@ -228,7 +258,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     except RunError as exc:
         raise UserError(f"{cfg.actuator.name!r}, {args.experiment} experiment: {exc}") from None
     metrics = result.metrics()
-    warnings = run_warnings(metrics, cfg.actuator)
+    warnings = run_warnings(metrics, cfg.actuator) + hardware_notes(cfg.actuator)
+    hardware = hardware_summary(result)
     from ..metrics import settling
 
     # which signal is not at rest and what was seen ("" when at rest)
@@ -240,12 +271,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "experiment": args.experiment,
         "overrides": list(args.overrides),
         "metrics": _jsonable(metrics, flags=("settled",)),
-        "units": {k: _si_unit(k) for k in metrics},
+        "units": {k: _si_unit(k, cfg.actuator) for k in metrics},
         "rtol": solver.rtol,
         "solver": type(solver).__name__,
         "warnings": warnings,
         "unsettled_reason": unsettled,
     }
+    if hardware:  # the optional hardware's figures (SI): supply sag, relief flows, line flows
+        report["hardware"] = _jsonable(hardware)
     if conv is not None:
         report["convergence"] = {"reference_rtol": conv.reference_rtol, "max_change": conv.max_change,
                                  "worst": conv.worst, "changes": _jsonable(conv.changes)}
@@ -266,7 +299,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return 0
     label = preset if preset is not None else config
     print(f"{cfg.actuator.name} ({label}), {args.experiment} experiment, {exp.duration * 1e3:g} ms simulated")
-    print(metrics_table(metrics))
+    print(metrics_table(metrics, cfg.actuator))
+    for line in hardware_lines(hardware):
+        print(line)
     if unsettled:
         print(f"not at rest: {unsettled}")
     for w in warnings:

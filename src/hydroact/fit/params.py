@@ -97,8 +97,9 @@ class FreeParameter:
 
 
 def _component_class(actuator: Actuator, section: str, key: str) -> type:
-    if section == "accumulators":
-        return Accumulator
+    if section == "accumulators":  # both accumulators: their class (a spring one's when they differ or are absent)
+        kinds = {type(a) for a in (actuator.accumulator_1, actuator.accumulator_2) if a is not None}
+        return kinds.pop() if len(kinds) == 1 else Accumulator
     if section not in SECTIONS:
         raise FitError(f"--free {key}: unknown section {section!r} (known: {', '.join(SECTIONS)}, accumulators)")
     comp = getattr(actuator, section)

@@ -415,9 +415,18 @@ def build(act: Actuator, n_core_params: int = L.N_PARAMS) -> Layout:
         slots[L.K_N_PRESS] = float(len(press))
         params = np.concatenate([params, np.array(press, dtype=float)])
     names = L.STATE_NAMES + tuple(s.name for s in b.states)
-    units = L.STATE_UNITS + tuple(s.unit for s in b.states)
+    units = _core_units(act) + tuple(s.unit for s in b.states)
     return Layout(names, units, L.OUTPUT_NAMES + tuple(n for n, _ in b.outputs),
                   L.OUTPUT_UNITS + tuple(u for _, u in b.outputs), extra=tuple(b.states), tail=params, slots=slots)
+
+
+def _core_units(act: Actuator) -> tuple[str, ...]:
+    """Units of the core states: a gas accumulator's ``xa``/``va`` are its fluid volume and inflow."""
+    units = list(L.STATE_UNITS)
+    for acc, k in ((act.accumulator_1, L.XA1), (act.accumulator_2, L.XA2)):
+        if is_gas(acc):
+            units[k], units[k + 1] = "m^3", "m^3/s"
+    return tuple(units)
 
 
 # where each quadrature's index sits inside its block

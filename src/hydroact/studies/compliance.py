@@ -48,6 +48,7 @@ __all__ = [
     "stiffness_grid",
     "with_stiffness",
     "behaviour",
+    "require_spring_accumulators",
 ]
 
 #: Stiffness value standing for "no accumulator" (rigid chamber walls).
@@ -85,6 +86,33 @@ def stiffness_grid(k_min: float = 1e4, k_max: float = 1e8, points: int = 30) -> 
     return np.logspace(math.log10(k_min), math.log10(k_max), int(points))
 
 
+def require_spring_accumulators(actuator: Actuator) -> None:
+    """Refuse an actuator with a gas-charged accumulator: the compliance studies vary spring stiffness.
+
+    A gas accumulator has no spring: its stiffness follows from its gas volume, precharge and
+    pressure (:meth:`~hydroact.components.GasAccumulator.hydraulic_stiffness`), so a stiffness grid
+    does not say what to build. Sweep its ``gas_volume`` or ``precharge_pressure`` instead.
+
+    Parameters
+    ----------
+    actuator : Actuator
+        The base actuator of the study.
+
+    Raises
+    ------
+    ParameterError
+        Naming the gas accumulator and what to sweep instead.
+    """
+    from ..components import ParameterError
+
+    for i in (1, 2):
+        if hasattr(getattr(actuator, f"accumulator_{i}"), "precharge_pressure"):
+            raise ParameterError(f"accumulator_{i}.type", "a gas accumulator has no spring stiffness to design; "
+                                 f"sweep its gas volume or precharge instead (hydroact sweep --param "
+                                 f"accumulator_{i}.gas_volume=log:0.02L:0.5L:10), or study spring accumulators "
+                                 f"(--set accumulator_{i}.type=spring)")
+
+
 def with_stiffness(actuator: Actuator, k: float) -> Actuator:
     """``actuator`` with both accumulators at stiffness ``k``; ``k = inf`` removes both.
 
@@ -104,6 +132,7 @@ def with_stiffness(actuator: Actuator, k: float) -> Actuator:
     Actuator
         A copy of ``actuator`` with the new accumulators.
     """
+    require_spring_accumulators(actuator)
     if math.isinf(k):
         return actuator.replace(accumulator_1=None, accumulator_2=None)
     from ..components import Accumulator

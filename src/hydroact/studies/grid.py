@@ -32,6 +32,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from ..actuator import OPTIONAL_SECTIONS
 from ..components import ParameterError
 from ..config import Config, ConfigError, read_config
 from ..errors import SweepError
@@ -172,6 +173,23 @@ def _field_of(cfg: Config, key: str) -> dataclasses.Field:  # type: ignore[type-
     return next(f for f in dataclasses.fields(obj) if f.name == parts[-1])
 
 
+def _with_swept_parts(source: str, cfg: Config, overrides: Sequence[str], spec: ParamSpec
+                      ) -> tuple[Config, list[str]]:
+    """The base configuration with the optional hardware ``spec`` sweeps added (with its defaults), as a
+    ``--set`` on an absent table adds it; an accumulator written absent (``present = false``) is refused."""
+    overrides = list(overrides)
+    for key in _sections(spec.key):
+        sec = key.split(".")[0]
+        if sec == "experiment" or getattr(cfg.actuator, sec, True) is not None:
+            continue
+        if sec not in OPTIONAL_SECTIONS:
+            raise SweepError(f"{_where(spec.text)}: {sec} is absent (a rigid chamber wall); add it first, e.g. "
+                             f"--set {sec}.present=true")
+        overrides.append(f"{sec}.present=true")
+        cfg = read_config(source, overrides)
+    return cfg, overrides
+
+
 def _unsweepable(key: str) -> str | None:
     parts = key.split(".")
     if len(parts) == 1 and parts[0] in ("name", "source"):
@@ -282,6 +300,7 @@ def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamS
             read_config(source, list(overrides) + [f"{k}={first}" for k in _sections(spec.key)])
         except ConfigError as exc:
             raise SweepError(f"{_where(spec.text)}: {exc}") from None
+        cfg, overrides = _with_swept_parts(source, cfg, overrides, spec)
         f = _field_of(cfg, _sections(spec.key)[0])
         unit = f.metadata.get("unit")
         if unit is None:
