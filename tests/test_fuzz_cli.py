@@ -22,6 +22,8 @@ from hypothesis import strategies as st
 
 from hydroact import Actuator, InitialState, Step, simulate
 from hydroact.cli import main
+from hydroact.actuator import OPTIONAL_SECTIONS
+from hydroact.components import GasAccumulator
 from hydroact.config import COMPONENTS, CONFIG_EXPERIMENTS
 from hydroact.controllers import FixedAreaController
 
@@ -32,17 +34,20 @@ def _fields() -> dict[str, object]:
     """Every configuration key with its default value (numbers only: the ones worth scaling)."""
     out: dict[str, object] = {}
     tables = [(sec, cls) for sec, cls in COMPONENTS.items()] + [("controller", FixedAreaController)]
+    # the optional hardware (a key of an absent table adds it) and the gas accumulator's own keys
+    tables += list(OPTIONAL_SECTIONS.items()) + [("accumulator_1", GasAccumulator), ("accumulator_2", GasAccumulator)]
     tables += [(f"experiment.{name}", cls) for name, cls in CONFIG_EXPERIMENTS.items()]
     for sec, cls in tables:
         for f in dataclasses.fields(cls):
             if f.init:
-                out[f"{sec}.{f.name}"] = f.default
+                out.setdefault(f"{sec}.{f.name}", f.default)
     return out
 
 
 _DEFAULTS = _fields()
 _KEYS = sorted([*_DEFAULTS, "accumulators.stiffness", "accumulators.area", "accumulator_1.present",
-                "accumulator_2.present", "name", "controller.type", "controller.law", "initial.mode"])
+                "accumulator_2.present", "name", "controller.type", "controller.law", "initial.mode",
+                "accumulator_1.type", "accumulator_2.type", "pump.feeds", "line_1.present", "pump.present"])
 _NUMERIC = sorted(k for k, v in _DEFAULTS.items() if isinstance(v, float) and not isinstance(v, bool))
 _UNITS = ["", " kg", " g", " MPa", " bar", " psi", " mm", " um", " m", " cm^2", " N/m", " kN", " s", " ms",
           " Hz", " rad/s", " L/min", " kg/m^3", " klogram", " (km/m)^99999", " m^(2^3)", " 1/s", " degC"]
@@ -55,6 +60,7 @@ _HOSTILE = st.one_of(
     st.builds(lambda n, u: f"{n}{u}", _NUMBERS, st.sampled_from(_UNITS)),
     _NUMBERS.map(str),
     st.sampled_from(["true", "false", "none", "unset", '"fixed_area"', '"independent_area"', "flow_matched", "given",
+                     '"gas"', '"spring"', '"both"', "2", '"3"',
                      "1" * 5000, "x" * 3000, "[1, 2]", "{a = 1}", "nan", "inf", "-inf", ""]),
     st.text(max_size=12),
 )
