@@ -361,7 +361,8 @@ def test_bad_hardware_values_are_one_line_with_exit_2(sets: tuple[str, ...], key
         assert key in lines[0] and "Traceback" not in err, (command, sets, err)
 
 
-@pytest.mark.parametrize("param", ["line_1.segments=[0, 2]", "line_1.segments=[1.5]", "pump.flow=[-1 L/min]",
+@pytest.mark.parametrize("param", ["line_1.segments=[0, 2]", "line_1.segments=[1.5]", "line_1.segments=1:8",
+                                   "pump.flow=[-1 L/min]",
                                    "pump.feeds=[1, 2]", "line_1.length=lin:0 m:1 m:3"])
 def test_bad_hardware_sweeps_are_one_line_with_exit_2(param: str, cli: Cli,
                                                       tmp_path: Path) -> None:

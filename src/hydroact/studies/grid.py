@@ -143,6 +143,9 @@ def parse_param(text: str) -> ParamSpec:
                 raise SweepError(f"{_where(text)}: N must be >= 1, got {count}")
         return ParamSpec(key=key, spec=spec, kind=kind, items=tuple(parts), count=count)
     body = spec
+    if ":" in body and not body.startswith("["):  # e.g. 1:8, a range without its kind
+        raise SweepError(f"{_where(text)}: a range needs its kind and count, e.g. lin:START:STOP:N "
+                         f"(lin:1:8:8 gives 1, 2, ..., 8), or list the values [V1, V2, ...]")
     if body.startswith("[") or body.endswith("]"):
         if not (body.startswith("[") and body.endswith("]")):
             raise SweepError(f"{_where(text)}: unbalanced brackets in the list")
