@@ -369,3 +369,14 @@ def test_bad_hardware_sweeps_are_one_line_with_exit_2(param: str, cli: Cli,
     code, _, err = cli(["sweep", "--param", param, "--out", str(tmp_path / "o")])
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: ") and param.split("=")[0] in lines[0], err
+
+
+def test_convergence_of_valve_energies_is_not_judged_against_the_pump_work(hw_step: hydroact.Result) -> None:
+    """The pump's work (mostly its relief's loss) would make any throttling error look small."""
+    from hydroact.simulate import metric_changes
+
+    ref = {"energy_supply": 100.0, "energy_throttle_s1": 50.0, "energy_pump": 4000.0, "energy_relief_1": 0.0}
+    got = {k: v + 1.0 for k, v in ref.items()}
+    changes = metric_changes(got, ref, hw_step)
+    assert changes["energy_throttle_s1"] == pytest.approx(1 / 100) and changes["energy_supply"] == pytest.approx(1 / 100)
+    assert changes["energy_pump"] == pytest.approx(1 / 4000) and changes["energy_relief_1"] == pytest.approx(1 / 100)

@@ -678,8 +678,9 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
     Each change is ``|m - m_ref| / scale`` with a scale that makes it meaningful for
     values near zero: the overshoot (in %) relative to at least 1 %, a lowest pressure
     relative to at least :data:`hydroact.metrics.CAVITATION_MARGIN`, the steady-state
-    error relative to the commanded change, every energy relative to the largest
-    energy of the run; all others relative to themselves (the settling time is
+    error relative to the commanded change, every energy of the metering valves relative to
+    the largest of them, a relief valve's or pump's energy relative to at least that and itself;
+    all others relative to themselves (the settling time is
     interpolated where the response enters its band, so it needs no allowance for
     the grid). The time of the peak is ill-conditioned where the peak is flat (a
     barely passed command: any time on the plateau is "the peak"), so its change is measured by what matters,
@@ -701,7 +702,13 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
     """
     exp = result.experiment
     amplitude = abs(float(getattr(exp, "amplitude", 0.0)))
-    e_scale = max((abs(v) for k, v in reference.items() if k.startswith("energy_")), default=0.0)
+    from .metrics import HARDWARE_ENERGIES
+
+    hardware = {k for k, _ in HARDWARE_ENERGIES}
+    # the metering valves' energies against the largest of them; the pump's work (mostly what its relief
+    # burns at rest) would hide their errors, so a hardware energy is measured against at least itself
+    e_scale = max((abs(v) for k, v in reference.items() if k.startswith("energy_") and k not in hardware),
+                  default=0.0)
     out: dict[str, float] = {}
     for name, ref in reference.items():
         val = metrics[name]
@@ -727,7 +734,7 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
         elif name == "steady_state_error" and amplitude > 0.0:
             scale = amplitude
         elif name.startswith("energy_"):
-            scale = e_scale
+            scale = max(e_scale, scale) if name in hardware else e_scale
         out[name] = diff / scale if scale > 0.0 else (0.0 if diff == 0.0 else math.inf)
     return out
 
