@@ -380,3 +380,20 @@ def test_convergence_of_valve_energies_is_not_judged_against_the_pump_work(hw_st
     changes = metric_changes(got, ref, hw_step)
     assert changes["energy_throttle_s1"] == pytest.approx(1 / 100) and changes["energy_supply"] == pytest.approx(1 / 100)
     assert changes["energy_pump"] == pytest.approx(1 / 4000) and changes["energy_relief_1"] == pytest.approx(1 / 100)
+
+
+def test_hydroact_fit_frees_hardware_keys_on_simulate_s_own_files(tmp_path: Path, cli: Cli) -> None:
+    """simulate --out's timeseries.csv (with its units sidecar) of known values, fitted from other starts."""
+    out = tmp_path / "truth"
+    truth = ["line_1.length=1.2 m", "pump.leakage_coefficient=2e-12", "experiment.step.duration=40 ms",
+             "experiment.step.amplitude=2 mm", "experiment.step.start_time=5 ms"]
+    code, _, err = cli(["simulate", *[a for s in truth for a in ("--set", s)], "--out", str(out)])
+    assert code == 0, err
+    code, text, err = cli(["fit", "--set", "line_1.length=0.8 m", "--set", "pump.leakage_coefficient=1e-12", "--data",
+                           str(out / "timeseries.csv"), "--free", "line_1.length=0.3 m:0.8 m:3 m:log", "--free",
+                           "pump.leakage_coefficient=1e-13:1e-12:1e-11:log", "--json"])
+    assert code == 0, err
+    got = {p["key"]: p for p in json.loads(text)["parameters"]}
+    for key, true in (("line_1.length", 1.2), ("pump.leakage_coefficient", 2e-12)):
+        assert got[key]["value"] == pytest.approx(true, rel=1e-4), key
+        assert got[key]["ci_low"] <= true <= got[key]["ci_high"], key
