@@ -397,3 +397,16 @@ def test_hydroact_fit_frees_hardware_keys_on_simulate_s_own_files(tmp_path: Path
     for key, true in (("line_1.length", 1.2), ("pump.leakage_coefficient", 2e-12)):
         assert got[key]["value"] == pytest.approx(true, rel=1e-4), key
         assert got[key]["ci_low"] <= true <= got[key]["ci_high"], key
+
+
+def test_a_hardware_sweep_on_dask_gives_the_local_table(tmp_path: Path) -> None:
+    """Lines of different segment counts and an added pump, on a local Dask cluster of one worker process."""
+    from hydroact.studies import plan_sweep, run_sweep
+
+    plan = plan_sweep("default", ["line_1.segments=[1, 3]", "pump.flow=[20 L/min, 40 L/min]"],
+                      overrides=list(SHORT) + ["supply_relief.rated_flow=60 L/min", "pump.present=true"],
+                      experiments="step", chunk_size=2)
+    local = run_sweep(plan, tmp_path / "local").table
+    on_dask = run_sweep(plan, tmp_path / "dask", workers=1).table
+    assert (local["status"] == "ok").all() and "step.energy_pump" in local
+    pd.testing.assert_frame_equal(on_dask, local, check_exact=True)
