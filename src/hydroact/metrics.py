@@ -579,7 +579,9 @@ def accumulator_travel(result: Signals) -> dict[str, float]:
         ``accumulator_travel_1``, ``accumulator_travel_2`` [m]: the largest displacement
         from the lower travel limit (from 0 without one); ``accumulator_travel_fraction_1``,
         ``_2`` [-]: that over the full travel (> 1 means pressed into the upper stop;
-        NaN without travel limits). NaN for an absent accumulator.
+        NaN without travel limits). NaN for an absent accumulator. For a gas accumulator
+        the travel is its largest fluid volume [m^3] and the fraction is over its
+        ``max_fluid_volume`` (:func:`travel_limits`).
     """
     return {k: float(v[0]) for k, v in _travel_arrays(on_metric_grid(result)).items()}
 
@@ -664,7 +666,8 @@ def stop_contact(result: Signals) -> dict[str, float]:
     -------
     dict
         ``accumulator_stop_time_1``, ``accumulator_stop_time_2`` [s] (NaN for an absent
-        accumulator, 0 without an upper stop) and ``piston_stop_time`` [s] (either end stop).
+        accumulator, 0 without an upper stop; for a gas accumulator the time above its
+        ``max_fluid_volume``) and ``piston_stop_time`` [s] (either end stop).
     """
     return {k: float(v[0]) for k, v in _stop_arrays(on_metric_grid(result)).items()}
 
