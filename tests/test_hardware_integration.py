@@ -125,6 +125,10 @@ def test_gas_accumulator_travel_is_its_fluid_volume_in_both_metric_paths() -> No
         above += dt if a > 0 and b > 0 else dt * a / (a - b) if a > 0 else dt * b / (b - a) if b > 0 else 0.0
     assert above > 1e-3  # it does reach its largest fluid volume
     assert m["accumulator_stop_time_1"] == pytest.approx(above, rel=1e-9)
+    from hydroact.limits import run_warnings
+
+    [stop] = [w for w in run_warnings(m, act) if w["kind"] == "stop"]
+    assert stop["message"].startswith("accumulator 1 is at its largest fluid volume for")
     compiled = hydroact.simulate_batch([act], exp, output="metrics").metrics
     for k in ("accumulator_travel_1", "accumulator_travel_fraction_1", "accumulator_stop_time_1",
               "accumulator_travel_fraction_2", "accumulator_stop_time_2"):
@@ -410,3 +414,13 @@ def test_a_hardware_sweep_on_dask_gives_the_local_table(tmp_path: Path) -> None:
     on_dask = run_sweep(plan, tmp_path / "dask", workers=1).table
     assert (local["status"] == "ok").all() and "step.energy_pump" in local
     pd.testing.assert_frame_equal(on_dask, local, check_exact=True)
+
+
+def test_the_chamber_pressure_warning_compares_with_what_a_pump_fed_supply_can_reach() -> None:
+    from hydroact.limits import run_warnings
+
+    act = _cfg("pump.present=true", "supply_relief.cracking_pressure=20 MPa").actuator
+    pf = 20e6 + 0.1 * (20e6 - act.fluid.ambient_pressure)  # the default full-flow pressure: 10 % override
+    assert run_warnings({"peak_pressure_1": 0.99 * pf, "peak_pressure_2": 0.5 * pf}, act) == []
+    [w] = run_warnings({"peak_pressure_1": 1.01 * pf, "peak_pressure_2": 0.5 * pf}, act)
+    assert w["limit"] == pytest.approx(pf, rel=1e-12) and "supply relief's full-flow pressure" in w["message"]
