@@ -382,7 +382,8 @@ def test_convergence_of_valve_energies_is_not_judged_against_the_pump_work(hw_st
     ref = {"energy_supply": 100.0, "energy_throttle_s1": 50.0, "energy_pump": 4000.0, "energy_relief_1": 0.0}
     got = {k: v + 1.0 for k, v in ref.items()}
     changes = metric_changes(got, ref, hw_step)
-    assert changes["energy_throttle_s1"] == pytest.approx(1 / 100) and changes["energy_supply"] == pytest.approx(1 / 100)
+    assert changes["energy_throttle_s1"] == pytest.approx(1 / 100)
+    assert changes["energy_supply"] == pytest.approx(1 / 100)
     assert changes["energy_pump"] == pytest.approx(1 / 4000) and changes["energy_relief_1"] == pytest.approx(1 / 100)
 
 

@@ -16,8 +16,8 @@ function :func:`summaries` go through the same code and give the same numbers.
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
 from dataclasses import dataclass, fields
+from typing import Any, Sequence
 
 import numpy as np
 
