@@ -335,6 +335,16 @@ def test_free_parameters_of_both_gas_accumulators_and_unknown_ones() -> None:
         parse_free("accumulators.stiffness=1e4:1e5:1e6", act)
 
 
+def test_freeing_a_part_no_data_set_has_is_refused_up_front() -> None:
+    from hydroact.fit import FitError, FitSet, MeasuredData, fit, parse_free
+
+    t = np.linspace(0.0, 0.01, 11)
+    data = MeasuredData("d", t, {"x_command": np.zeros_like(t), "x": np.zeros_like(t)})
+    act = hydroact.Actuator()
+    with pytest.raises(FitError, match=r"--free line_1.length: line_1 is absent .*line_1.present=true"):
+        fit([FitSet(data, act)], [parse_free("line_1.length=0.3 m:0.8 m:3 m", act)])
+
+
 # --------------------------------------------------------------------------- bad input
 
 @pytest.mark.parametrize(("sets", "key"), [

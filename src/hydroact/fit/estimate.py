@@ -27,7 +27,7 @@ from ..errors import RunError
 from ..result import Result
 from ..simulate import Rodas4
 from .initial import INITIAL_MODES, START_RANGE, start_coordinates, start_warnings
-from .params import FitError, FreeParameter
+from .params import FitError, FreeParameter, applies
 from .problem import FitSet, PreparedSet, Problem, prepare
 from .quality import (
     STRONG_CORRELATION,
@@ -323,6 +323,10 @@ def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | Non
     for k in keys:
         if keys.count(k) > 1:
             raise FitError(f"--free {k}: given twice")
+        section = k.partition(".")[0]
+        if section not in ("lag", "start") and not any(applies(k, fs.actuator) for fs in sets):
+            raise FitError(f"--free {k}: {section} is absent from every data set's configuration; add it first "
+                           f"(a [{section}] table or --set {section}.present=true)")
         name = k.partition(".")[2]  # accumulators.FIELD frees both accumulators' field (as in sweeps)
         for target in ([f"accumulator_1.{name}", f"accumulator_2.{name}"] if k.startswith("accumulators.") else [k]):
             if target in sets_by:

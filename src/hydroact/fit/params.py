@@ -175,7 +175,7 @@ def parse_free(spec: str, actuator: Actuator) -> FreeParameter:
 
 
 def applies(key: str, actuator: Actuator) -> bool:
-    """Whether ``key`` exists on ``actuator`` (False for a field of an absent accumulator).
+    """Whether ``key`` exists on ``actuator`` (False for a field of an absent accumulator or optional part).
 
     Parameters
     ----------
@@ -187,13 +187,13 @@ def applies(key: str, actuator: Actuator) -> bool:
     section = key.partition(".")[0]
     if section == "accumulators":
         return actuator.accumulator_1 is not None or actuator.accumulator_2 is not None
-    if section.startswith("accumulator_"):
+    if section.startswith("accumulator_") or section in OPTIONAL_SECTIONS:
         return getattr(actuator, section, None) is not None
     return True
 
 
 def set_values(actuator: Actuator, values: dict[str, float]) -> Actuator:
-    """``actuator`` with the given dotted keys set; keys of an absent accumulator are skipped.
+    """``actuator`` with the given dotted keys set; keys of an absent accumulator or optional part are skipped.
 
     Parameters
     ----------
@@ -213,7 +213,7 @@ def set_values(actuator: Actuator, values: dict[str, float]) -> Actuator:
             for sec in ("accumulator_1", "accumulator_2"):
                 if getattr(actuator, sec) is not None:
                     dotted[f"{sec}.{name}"] = v
-        elif section.startswith("accumulator_") and getattr(actuator, section) is None:
+        elif not applies(key, actuator):  # an absent accumulator or optional part
             continue
         else:
             dotted[key] = v
