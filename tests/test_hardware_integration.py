@@ -153,7 +153,8 @@ def test_simulate_writes_the_hardware_states_and_outputs_with_their_units(tmp_pa
     assert list(df.columns[1:]) == list(names.state_names + names.output_names)
     side = (out / "timeseries.csv.toml").read_text()
     for col, unit in (("xa1", "m^3"), ("va1", "m^3/s"), ("xa2", "m"), ("p_supply", "Pa"), ("line_1_q0", "m^3/s"),
-                      ("energy_pump", "J"), ("flow_pump", "m^3/s"), ("gas_pressure_1", "Pa")):
+                      ("energy_pump", "J"), ("flow_pump", "m^3/s"), ("gas_pressure_1", "Pa"),
+                      ("relief_supply", "dimensionless")):
         assert f'{col} = "ignore"  # {unit}\n' in side, col
     report = json.loads((out / "metrics.json").read_text())
     assert report["units"]["accumulator_travel_1"] == "m^3" and report["units"]["accumulator_travel_2"] == "m"

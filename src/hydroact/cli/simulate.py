@@ -339,7 +339,7 @@ def units_sidecar(units: dict[str, str]) -> str:
              "# Columns that are not measured channels are ignored by the fit; their unit is in the comment.",
              "[columns]", 't = "s"']
     for name, unit in units.items():
-        lines.append(f'{name} = "{unit}"' if name in CHANNELS else f'{name} = "ignore"  # {unit}')
+        lines.append(f'{name} = "{unit}"' if name in CHANNELS else f'{name} = "ignore"  # {unit or "dimensionless"}')
     return "\n".join(lines) + "\n"
 
 
