@@ -536,13 +536,14 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results", metri
     import numba
 
     from . import metrics_batch
-    from .metrics import NOISE_FACTOR
+    from .metrics import NOISE_FACTOR, hardware_energy_keys
 
     nb = len(prep.actuators)
     solver, experiment, errors = prep.solver, prep.experiment, list(prep.errors)
     results: list[Result | None] = [None] * nb
     if not prep.ok:
-        empty = {k: np.full(nb, math.nan) for k in metrics_batch.metric_names(experiment)}
+        empty = {k: np.full(nb, math.nan) for k in metrics_batch.metric_names(
+            experiment, hardware_energy_keys(prep.actuators))}
         return BatchResult(results, errors, 0.0, None if output == "results" else empty)
     ok, arr = prep.ok, prep.arrays
     ref = prep.asms[ok[0]]
@@ -603,7 +604,7 @@ def _run_prepared(prep: _Prepared, seed: int = 0, output: str = "results", metri
         if fused:
             full = np.full((nb, metrics_batch.N_COLUMNS), math.nan)
             full[ok] = table
-            per_run = metrics_batch.to_dict(full, experiment)
+            per_run = metrics_batch.to_dict(full, experiment, hardware_energy_keys(prep.actuators))
         else:
             per_run = _python_metrics(results, errors, experiment)
         if output == "metrics":
@@ -615,7 +616,7 @@ def _python_metrics(results: list[Result | None], errors: list[str | None],
                     experiment: Experiment) -> dict[str, np.ndarray]:
     """:func:`hydroact.metrics.summary` run by run (grids the compiled metrics do not cover); a run whose
     metrics raise fails with the reason."""
-    from .metrics import summary
+    from .metrics import hardware_energy_keys, summary
     from .metrics_batch import metric_names
 
     out: dict[str, np.ndarray] = {}
@@ -630,7 +631,8 @@ def _python_metrics(results: list[Result | None], errors: list[str | None],
             continue
         for k, v in m.items():
             out.setdefault(k, np.full(len(results), math.nan))[i] = v
-    return out or {k: np.full(len(results), math.nan) for k in metric_names(experiment)}
+    acts = [r.actuator for r in results if r is not None]
+    return out or {k: np.full(len(results), math.nan) for k in metric_names(experiment, hardware_energy_keys(acts))}
 
 
 def simulate_batch(actuators: list[Actuator], experiment: Experiment, solver: Rodas4 | None = None,
@@ -676,8 +678,9 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
     Each change is ``|m - m_ref| / scale`` with a scale that makes it meaningful for
     values near zero: the overshoot (in %) relative to at least 1 %, a lowest pressure
     relative to at least :data:`hydroact.metrics.CAVITATION_MARGIN`, the steady-state
-    error relative to the commanded change, every energy relative to the largest
-    energy of the run; all others relative to themselves (the settling time is
+    error relative to the commanded change, every energy of the metering valves relative to
+    the largest of them, a relief valve's or pump's energy relative to at least that and itself;
+    all others relative to themselves (the settling time is
     interpolated where the response enters its band, so it needs no allowance for
     the grid). The time of the peak is ill-conditioned where the peak is flat (a
     barely passed command: any time on the plateau is "the peak"), so its change is measured by what matters,
@@ -699,7 +702,13 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
     """
     exp = result.experiment
     amplitude = abs(float(getattr(exp, "amplitude", 0.0)))
-    e_scale = max((abs(v) for k, v in reference.items() if k.startswith("energy_")), default=0.0)
+    from .metrics import HARDWARE_ENERGIES
+
+    hardware = {k for k, _ in HARDWARE_ENERGIES}
+    # the metering valves' energies against the largest of them; the pump's work (mostly what its relief
+    # burns at rest) would hide their errors, so a hardware energy is measured against at least itself
+    e_scale = max((abs(v) for k, v in reference.items() if k.startswith("energy_") and k not in hardware),
+                  default=0.0)
     out: dict[str, float] = {}
     for name, ref in reference.items():
         val = metrics[name]
@@ -725,7 +734,7 @@ def metric_changes(metrics: dict[str, float], reference: dict[str, float], resul
         elif name == "steady_state_error" and amplitude > 0.0:
             scale = amplitude
         elif name.startswith("energy_"):
-            scale = e_scale
+            scale = max(e_scale, scale) if name in hardware else e_scale
         out[name] = diff / scale if scale > 0.0 else (0.0 if diff == 0.0 else math.inf)
     return out
 

@@ -97,8 +97,9 @@ class FreeParameter:
 
 
 def _component_class(actuator: Actuator, section: str, key: str) -> type:
-    if section == "accumulators":
-        return Accumulator
+    if section == "accumulators":  # both accumulators: their class (a spring one's when they differ or are absent)
+        kinds = {type(a) for a in (actuator.accumulator_1, actuator.accumulator_2) if a is not None}
+        return kinds.pop() if len(kinds) == 1 else Accumulator
     if section not in SECTIONS:
         raise FitError(f"--free {key}: unknown section {section!r} (known: {', '.join(SECTIONS)}, accumulators)")
     comp = getattr(actuator, section)
@@ -174,7 +175,7 @@ def parse_free(spec: str, actuator: Actuator) -> FreeParameter:
 
 
 def applies(key: str, actuator: Actuator) -> bool:
-    """Whether ``key`` exists on ``actuator`` (False for a field of an absent accumulator).
+    """Whether ``key`` exists on ``actuator`` (False for a field of an absent accumulator or optional part).
 
     Parameters
     ----------
@@ -186,13 +187,13 @@ def applies(key: str, actuator: Actuator) -> bool:
     section = key.partition(".")[0]
     if section == "accumulators":
         return actuator.accumulator_1 is not None or actuator.accumulator_2 is not None
-    if section.startswith("accumulator_"):
+    if section.startswith("accumulator_") or section in OPTIONAL_SECTIONS:
         return getattr(actuator, section, None) is not None
     return True
 
 
 def set_values(actuator: Actuator, values: dict[str, float]) -> Actuator:
-    """``actuator`` with the given dotted keys set; keys of an absent accumulator are skipped.
+    """``actuator`` with the given dotted keys set; keys of an absent accumulator or optional part are skipped.
 
     Parameters
     ----------
@@ -212,7 +213,7 @@ def set_values(actuator: Actuator, values: dict[str, float]) -> Actuator:
             for sec in ("accumulator_1", "accumulator_2"):
                 if getattr(actuator, sec) is not None:
                     dotted[f"{sec}.{name}"] = v
-        elif section.startswith("accumulator_") and getattr(actuator, section) is None:
+        elif not applies(key, actuator):  # an absent accumulator or optional part
             continue
         else:
             dotted[key] = v

@@ -32,6 +32,7 @@ from typing import Any, Iterable, Sequence
 
 import numpy as np
 
+from ..actuator import OPTIONAL_SECTIONS
 from ..components import ParameterError
 from ..config import Config, ConfigError, read_config
 from ..errors import SweepError
@@ -142,6 +143,9 @@ def parse_param(text: str) -> ParamSpec:
                 raise SweepError(f"{_where(text)}: N must be >= 1, got {count}")
         return ParamSpec(key=key, spec=spec, kind=kind, items=tuple(parts), count=count)
     body = spec
+    if ":" in body and not body.startswith("["):  # e.g. 1:8, a range without its kind
+        raise SweepError(f"{_where(text)}: a range needs its kind and count, e.g. lin:START:STOP:N "
+                         f"(lin:1:8:8 gives 1, 2, ..., 8), or list the values [V1, V2, ...]")
     if body.startswith("[") or body.endswith("]"):
         if not (body.startswith("[") and body.endswith("]")):
             raise SweepError(f"{_where(text)}: unbalanced brackets in the list")
@@ -170,6 +174,23 @@ def _field_of(cfg: Config, key: str) -> dataclasses.Field:  # type: ignore[type-
     else:
         obj = getattr(cfg.actuator, parts[0])
     return next(f for f in dataclasses.fields(obj) if f.name == parts[-1])
+
+
+def _with_swept_parts(source: str, cfg: Config, overrides: Sequence[str], spec: ParamSpec
+                      ) -> tuple[Config, list[str]]:
+    """The base configuration with the optional hardware ``spec`` sweeps added (with its defaults), as a
+    ``--set`` on an absent table adds it; an accumulator written absent (``present = false``) is refused."""
+    overrides = list(overrides)
+    for key in _sections(spec.key):
+        sec = key.split(".")[0]
+        if sec == "experiment" or getattr(cfg.actuator, sec, True) is not None:
+            continue
+        if sec not in OPTIONAL_SECTIONS:
+            raise SweepError(f"{_where(spec.text)}: {sec} is absent (a rigid chamber wall); add it first, e.g. "
+                             f"--set {sec}.present=true")
+        overrides.append(f"{sec}.present=true")
+        cfg = read_config(source, overrides)
+    return cfg, overrides
 
 
 def _unsweepable(key: str) -> str | None:
@@ -282,6 +303,7 @@ def resolve_params(source: str, overrides: Sequence[str], specs: Iterable[ParamS
             read_config(source, list(overrides) + [f"{k}={first}" for k in _sections(spec.key)])
         except ConfigError as exc:
             raise SweepError(f"{_where(spec.text)}: {exc}") from None
+        cfg, overrides = _with_swept_parts(source, cfg, overrides, spec)
         f = _field_of(cfg, _sections(spec.key)[0])
         unit = f.metadata.get("unit")
         if unit is None:
