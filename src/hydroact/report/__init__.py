@@ -8,7 +8,8 @@ Every sentence that states a trend, a comparison or a cause is a checked claim
 rule holds on them, and written with those numbers to ``claims.json``.
 
 One module per section (:mod:`~hydroact.report.validation`, :mod:`~hydroact.report.compliance`,
-:mod:`~hydroact.report.control`, :mod:`~hydroact.report.design`, :mod:`~hydroact.report.pareto`),
+:mod:`~hydroact.report.control`, :mod:`~hydroact.report.design`, :mod:`~hydroact.report.pareto`,
+:mod:`~hydroact.report.frequency`, :mod:`~hydroact.report.hardware`),
 each with ``TITLE``, ``PROGRESS`` and ``build(ctx) -> html`` that computes, draws and describes
 its part; :mod:`~hydroact.report.assemble` runs them in order and writes the page;
 :mod:`~hydroact.report.html` holds the HTML helpers and :mod:`~hydroact.report.context` what

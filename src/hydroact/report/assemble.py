@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from . import compliance, control, design, figures, frequency, pareto, validation
+from . import compliance, control, design, figures, frequency, hardware, pareto, validation
 from .context import PaperContext
 from .html import CSS, esc
 
@@ -23,11 +23,12 @@ SECTIONS = (
     design,
     pareto,
     frequency,
+    hardware,
 )
 #: The order the sections are built in: a section after those whose ``ctx.parts`` it reads; the frequency
 #: section in the middle, so that its stability map (computed in a forked child from the start, see
 #: ``frequency.prepare``) is ready when it is reached and its figures are drawn while the last sections compute.
-BUILD_ORDER = (compliance, validation, control, frequency, design, pareto)
+BUILD_ORDER = (compliance, validation, control, frequency, design, pareto, hardware)
 
 
 @dataclass

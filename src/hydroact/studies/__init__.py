@@ -4,6 +4,8 @@
 - :mod:`hydroact.studies.control` -- fixed vs independent area control at several loads (Figs. 6-9);
 - :mod:`hydroact.studies.design` -- choose the compliance from performance limits;
 - :mod:`hydroact.studies.pareto` -- Pareto fronts of rise time against disturbance force;
+- :mod:`hydroact.studies.hardware` -- spring vs gas accumulators of equal stiffness, a pump-fed
+  supply against the ideal one;
 - :mod:`hydroact.studies.sweep` -- the sweep engine: grids and random / Latin-hypercube samples
   of configuration keys, run in chunks locally or on a Dask cluster, stored as they finish
   (specs in :mod:`hydroact.studies.grid`, execution in :mod:`hydroact.studies.executors`,
@@ -25,6 +27,7 @@ _EXPORTS = {
                 "default_conditions", "plot_control_responses", "plot_improvements"),
     "design": ("DesignPoint", "DesignResult", "curve_evaluator", "design_compliance"),
     "pareto": ("pareto_front", "pareto_study", "plot_pareto"),
+    "hardware": ("HardwareStudy", "accumulator_comparison", "amplitude_sweep", "run_study", "supply_sizing"),
     "grid": ("ParamSpec", "SweepError", "generate_points", "parse_param", "resolve_params"),
     "sweep": ("SweepPlan", "SweepSummary", "plan_sweep", "run_sweep"),
 }
