@@ -436,6 +436,129 @@ def map_cause(rep: Report, claim: dict) -> None:
     assert ("accounts for the difference." in claim["text"]) == accounts
 
 
+# ---------------------------------------------------------------- the hardware section
+
+LPM = 1e-3 / 60  # m^3/s per L/min
+
+
+def finite(df: pd.DataFrame, *cols: str) -> pd.DataFrame:
+    return df[np.all([np.isfinite(df[c].to_numpy(dtype=float)) for c in cols], axis=0)].reset_index(drop=True)
+
+
+def hw_rise(rep: Report, claim: dict) -> None:
+    a = finite(rep.csv("hardware_accumulators.csv"), "spring_rise_time", "gas_rise_time")
+    k, s, g = a.stiffness.to_numpy(), a.spring_rise_time.to_numpy(), a.gas_rise_time.to_numpy()
+    diff = np.abs(g / s - 1)
+    i = int(np.argmax(diff))
+    k0, k1, pct_, ki, gi, si = nums(claim["text"])[:6]
+    assert near(k[0], k0, 3) and near(k[-1], k1, 3) and near(diff[i] * 100, pct_, 3), claim["text"]
+    assert near(k[i], ki, 3) and near(g[i] * 1e3, gi, 4) and near(s[i] * 1e3, si, 4), claim["text"]
+
+
+def hw_excess(rep: Report) -> tuple[pd.DataFrame, np.ndarray]:
+    a = finite(rep.csv("hardware_accumulators.csv"), "spring_max_disturbance_force", "gas_max_disturbance_force")
+    return a, a.gas_max_disturbance_force.to_numpy() / a.spring_max_disturbance_force.to_numpy() - 1
+
+
+def hw_force(rep: Report, claim: dict) -> None:
+    a, excess = hw_excess(rep)
+    more = int(np.sum(excess > 1e-3))
+    if claim["text"].startswith("At no stiffness"):
+        assert more == 0, excess
+        return
+    n, total, top, k_top = nums(claim["text"])[:4]
+    i = int(np.argmax(excess))
+    assert (n, total) == (more, len(a)) and more > 0, (excess, claim["text"])
+    assert near(excess[i] * 100, top, 3) and near(a.stiffness[i], k_top, 3), claim["text"]
+
+
+def hw_seat(rep: Report, claim: dict) -> None:
+    a, excess = hw_excess(rep)
+    threshold = nums(claim["text"].split("by more than", 1)[1])[0] / 100
+    big = excess > threshold
+    assert big.any() and np.all(a.gas_min_fluid_share_disturbance.to_numpy()[big] <= 0), (excess, claim["text"])
+
+
+def own_hydraulic_stiffness(rep: Report) -> float | None:
+    """k/A^2 of the report actuator's spring accumulator (the default one without accumulators); None for gas."""
+    from hydroact.components import Accumulator, GasAccumulator
+
+    acc = rep.config.actuator.accumulator_1 or rep.config.actuator.accumulator_2 or Accumulator()
+    return None if isinstance(acc, GasAccumulator) else acc.stiffness / acc.area ** 2
+
+
+def hw_small(rep: Report, claim: dict) -> None:
+    m = finite(rep.csv("hardware_amplitude.csv"), "spring_max_disturbance_force", "gas_max_disturbance_force")
+    j = int(np.argmin(m.peak_velocity.to_numpy()))
+    r = m.gas_max_disturbance_force[j] / m.spring_max_disturbance_force[j]
+    v, k_h, pct_ = nums(claim["text"])[:3]
+    assert near(m.peak_velocity[j], v, 3) and near(abs(r - 1) * 100, pct_, 2), claim["text"]
+    k_own = own_hydraulic_stiffness(rep)
+    assert k_own is None or near(k_own, k_h, 3), (k_own, claim["text"])
+    assert (abs(r - 1) > 0.01) == claim["text"].startswith("Even at"), (r, claim["text"])
+
+
+def hw_largest(rep: Report, claim: dict) -> None:
+    m = finite(rep.csv("hardware_amplitude.csv"), "spring_max_disturbance_force", "gas_max_disturbance_force",
+               "gas_peak_pressure_1", "gas_peak_pressure_2")
+    j = int(np.argmax(m.peak_velocity.to_numpy()))
+    row = m.iloc[j]
+    g, s_ = row.gas_max_disturbance_force, row.spring_max_disturbance_force
+    # each chamber's rest pressure from the gas law of its sized accumulator: k_h = n p / (V0 (p0/p)^(1/n)), n = 1.4
+    a = rep.csv("hardware_accumulators.csv").iloc[0]
+    n = 1.4
+    rest = [(a.stiffness * a[f"gas_volume_{i}"] * a[f"precharge_{i}"] ** (1 / n) / n) ** (n / (n + 1)) for i in (1, 2)]
+    up = [row[f"gas_peak_pressure_{i}"] / rest[i - 1] for i in (1, 2)]
+    c = 1 + int(up[1] > up[0])
+    t = claim["text"]
+    forces = f"({g / 1e3:.3g} against {s_ / 1e3:.3g} kN)"
+    for part in (f"(v = {row.peak_velocity:.3g} m/s)", f"transmit {g / s_:.3f} times", forces,
+                 f"chamber {c} reaches {row[f'gas_peak_pressure_{c}'] / 1e6:.3g} MPa",
+                 f"gas is {up[c - 1] ** (1 + 1 / n):.3g} times"):
+        assert part in t, (part, t)
+    assert t.endswith("and a poppet closes.") == bool(row.gas_min_fluid_share <= 0), t
+
+
+def supply_table(rep: Report) -> pd.DataFrame:
+    s = finite(rep.csv("hardware_supply.csv"), "rise_time", "ideal_rise_time", "rest_supply_pressure",
+               "min_supply_pressure")
+    return s.assign(ratio=s.rise_time / s.ideal_rise_time, sag=s.rest_supply_pressure - s.min_supply_pressure)
+
+
+def volume_words(v: float) -> str:
+    return "without a supply accumulator" if v == 0 else f"with a {v * 1e3:g} L supply accumulator"
+
+
+def hw_worst(rep: Report, claim: dict) -> None:
+    s = supply_table(rep)
+    w = s.iloc[int(np.argmax(s.ratio.to_numpy()))]
+    t = claim["text"]
+    for part in (f"configuration, {w.pump_flow / LPM:.3g} L/min {volume_words(w.supply_gas_volume)},",
+                 f"rises in {w.rise_time * 1e3:.4g} ms", f"{w.ratio:.3g} times", f"{w.ideal_rise_time * 1e3:.4g} ms",
+                 f"sagging by {w.sag / 1e6:.3g} MPa"):
+        assert part in t, (part, t)
+
+
+def hw_within(rep: Report, claim: dict) -> None:
+    s = supply_table(rep)
+    assert len(s) == len(rep.csv("hardware_supply.csv"))
+    within = nums(claim["text"])[0] / 100
+    for v, g in s.groupby("supply_gas_volume"):
+        g = g.sort_values("pump_flow")
+        ok = (g.ratio <= 1 + within).to_numpy()
+        q = g.pump_flow.to_numpy()
+        first = next((q[i] for i in range(q.size) if ok[i:].all()), None)
+        words = (f"from {first / LPM:.3g} L/min on" if first is not None else "at no pump flow of the grid")
+        assert f"{words} {volume_words(v)}" in claim["text"], (words, v, claim["text"])
+
+
+def hw_sag(rep: Report, claim: dict) -> None:
+    s = supply_table(rep)
+    falls = all(np.all(np.diff(g.sort_values("supply_gas_volume").sag.to_numpy()) < 0)
+                for _, g in s.groupby("pump_flow"))
+    assert falls == claim["text"].startswith("At every pump flow"), claim["text"]
+
+
 CHECKS = {
     "compliance.rise_trend": trend_check("rise_time", 1e3),
     "compliance.force_trend": trend_check("max_disturbance_force", 1e-3),
@@ -469,6 +592,14 @@ CHECKS = {
     "frequency.impedance": impedance,
     "frequency.map_grows": map_grows,
     "frequency.map_cause": map_cause,
+    "hardware.rise_compare": hw_rise,
+    "hardware.force_compare": hw_force,
+    "hardware.seat_cause": hw_seat,
+    "hardware.amplitude_small": hw_small,
+    "hardware.amplitude_largest": hw_largest,
+    "hardware.supply_worst": hw_worst,
+    "hardware.supply_within": hw_within,
+    "hardware.sag_trend": hw_sag,
 }
 
 

@@ -317,3 +317,53 @@ def test_bad_input_exits_2_with_one_line(args: list[str], tmp_path: Path) -> Non
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+# ----------------------------------------------------------------------------- hardware study
+
+def test_equal_stiffness_pair_has_the_stiffness_asked_for_and_the_same_linearisation() -> None:
+    from hydroact.studies.hardware import REFERENCE_AREA, equal_stiffness_pair
+
+    act, k, p, n, ratio = Actuator(), 3e13, (8.1e6, 7.9e6), 1.4, 0.7
+    spring, gas = equal_stiffness_pair(act, k, p, ratio, n, inlet_resistance=2e10, inlet_inertance=1e6)
+    pa = act.fluid.ambient_pressure
+    for i, pi in ((1, p[0]), (2, p[1])):
+        g, s = getattr(gas, f"accumulator_{i}"), getattr(spring, f"accumulator_{i}")
+        vg = g.gas_volume * (g.precharge_pressure / pi) ** (1 / n)  # isentropic charge curve, written out
+        assert g.precharge_pressure == pytest.approx(ratio * pi)
+        assert n * pi / vg == pytest.approx(k, rel=1e-12)
+        a2 = REFERENCE_AREA ** 2
+        assert (s.stiffness, s.mass, s.damping) == (pytest.approx(a2 * k), pytest.approx(a2 * 1e6),
+                                                    pytest.approx(a2 * 2e10))
+        # the same fluid volume at rest: the spring's static displacement times its area
+        x_rest = ((pi - pa) * s.area - s.preload) / s.stiffness
+        assert s.area * x_rest == pytest.approx(g.gas_volume - vg, rel=1e-9)
+
+
+def test_spring_and_gas_twins_agree_for_small_disturbances_and_part_for_large_ones() -> None:
+    from hydroact.experiments import Disturbance
+    from hydroact.studies.hardware import amplitude_sweep
+
+    df = amplitude_sweep(Actuator(), 2e13, [3e-4, 3e-3, 0.3], disturbance=Disturbance())
+    assert (df.error.fillna("") == "").all()
+    ratio = df.gas_max_disturbance_force / df.spring_max_disturbance_force
+    assert abs(ratio[0] - 1) < 1e-3                       # identical linearisation: equal small-signal response
+    assert abs(ratio[0] - 1) < abs(ratio[1] - 1)          # and the difference grows with the amplitude
+    assert ratio[2] > 1.05 and df.gas_min_fluid_share[2] <= 0  # large: the gas stiffens, a poppet seats
+    p_rest = 8.15e6  # the default actuator's rest pressure (symmetric valve, 16 / 0.3 MPa)
+    assert df.gas_stiffening[2] == pytest.approx((df.gas_peak_pressure[2] / p_rest) ** (1 + 1 / 1.4), rel=1e-3)
+
+
+def test_supply_sizing_approaches_the_ideal_supply_with_flow_and_accumulator() -> None:
+    from hydroact.studies.hardware import supply_sizing
+
+    lpm = 1e-3 / 60
+    df = supply_sizing(Actuator(), [3 * lpm, 48 * lpm], [0.0, 1e-3])
+    assert (df.error.fillna("") == "").all() and df.settled.all()
+    small = df[(df.pump_flow == 3 * lpm) & (df.supply_gas_volume == 0)].iloc[0]
+    big = df[(df.pump_flow == 48 * lpm) & (df.supply_gas_volume == 1e-3)].iloc[0]
+    assert small.rise_ratio > 1.5 and small.supply_sag > 5e6          # a pump far below the valve's demand
+    assert big.rise_ratio == pytest.approx(1.0, abs=0.03) and big.supply_sag < 0.5e6
+    # the rest supply pressure is the relief's regulated one: between its cracking and full-flow pressures
+    assert ((df.rest_supply_pressure > 15.5e6) & (df.rest_supply_pressure < 16.5e6)).all()
+    assert np.allclose(df.supply_sag, df.rest_supply_pressure - df.min_supply_pressure)

@@ -21,7 +21,7 @@ from .claims import Claim
 from .context import PaperContext
 from .html import esc, figure, fmt, table
 
-__all__ = ["TITLE", "PROGRESS", "build"]
+__all__ = ["PROGRESS", "TITLE", "build"]
 
 #: The section's heading (the assembler numbers it).
 TITLE = "Real hardware: gas vs spring accumulators of equal stiffness, and a pump-fed supply"
@@ -37,6 +37,11 @@ WITHIN = 0.10
 #: The small-signal agreement claimed at the smallest pulse [-].
 SMALL = 0.01
 _LPM = 1e-3 / 60.0
+
+
+def _e(x: float) -> str:
+    """A stiffness with three significant digits, exponent without its plus sign (``1e12``, ``1.84e11``)."""
+    return f"{x:.3g}".replace("e+", "e")
 
 
 def _volume_text(v: float) -> str:
@@ -67,8 +72,8 @@ def _rise_claims(ctx: PaperContext, a: pd.DataFrame) -> str:
     d = {"table": "hardware_accumulators.csv", "k": k, "spring": s, "gas": g, "k_max": float(k[i]),
          "diff": float(diff[i])}
     return ctx.claim(Claim(
-        "hardware.rise_compare", f"Over k_h = {k[0]:.3g} .. {k[-1]:.3g} Pa/m³ the gas accumulators' rise time differs "
-        f"from the springs' by at most {diff[i] * 100:.3g} % (at k_h = {k[i]:.3g} Pa/m³: {g[i] * 1e3:.4g} ms against "
+        "hardware.rise_compare", f"Over k_h = {_e(k[0])} .. {_e(k[-1])} Pa/m³ the gas accumulators' rise time differs "
+        f"from the springs' by at most {diff[i] * 100:.3g} % (at k_h = {_e(k[i])} Pa/m³: {g[i] * 1e3:.4g} ms against "
         f"{s[i] * 1e3:.4g} ms).", d, _rise_holds,
         "the largest |gas/spring - 1| of the rise time over the rows where both are finite, and where it is"))
 
@@ -93,7 +98,7 @@ def _force_claims(ctx: PaperContext, a: pd.DataFrame) -> str:
     rule = f"count of rows with gas/spring - 1 > {MORE} of the disturbance force, and the largest excess"
     said = [ctx.claim(
         Claim("hardware.force_compare", f"The gas accumulators transmit the larger disturbance force at {n} of "
-              f"{k.size} stiffnesses, by up to {top * 100:.3g} % (at k_h = {k_top:.3g} Pa/m³).", d,
+              f"{k.size} stiffnesses, by up to {top * 100:.3g} % (at k_h = {_e(k_top)} Pa/m³).", d,
               lambda d: d["count"] > 0 and _force_counts(d) == (d["count"], d["top"], d["k_top"]), rule),
         Claim("hardware.force_compare", f"At no stiffness do the gas accumulators transmit more than "
               f"{MORE * 100:g} % above the springs' disturbance force.", d,
@@ -112,7 +117,8 @@ def _force_claims(ctx: PaperContext, a: pd.DataFrame) -> str:
 
 
 def _amplitude_claims(ctx: PaperContext, m: pd.DataFrame, k_own: float) -> str:
-    f = _finite(m, "spring_max_disturbance_force", "gas_max_disturbance_force", "gas_peak_pressure")
+    f = _finite(m, "spring_max_disturbance_force", "gas_max_disturbance_force", "gas_peak_pressure_1",
+                "gas_peak_pressure_2")
     if f.empty:
         return ""
     v, r = f.peak_velocity.to_numpy(dtype=float), f.force_ratio.to_numpy(dtype=float)
@@ -122,26 +128,28 @@ def _amplitude_claims(ctx: PaperContext, m: pd.DataFrame, k_own: float) -> str:
     rule = "force_ratio of the first (smallest-pulse) row against 1 +- small"
     said = [ctx.claim(
         Claim("hardware.amplitude_small", f"At the smallest pulse (v = {v[0]:.3g} m/s) the spring and the gas "
-              f"accumulators of k_h = {k_own:.3g} Pa/m³ transmit the same force within {abs(r[0] - 1) * 100:.2g} %: "
+              f"accumulators of k_h = {_e(k_own)} Pa/m³ transmit the same force within {abs(r[0] - 1) * 100:.2g} %: "
               f"small motions see only the common linearisation.", d,
               lambda d: abs(d["ratio"][0] - 1.0) <= d["small"] and d["v"][0] == min(d["v"]), rule),
         Claim("hardware.amplitude_small", f"Even at the smallest pulse (v = {v[0]:.3g} m/s) the spring and the gas "
-              f"accumulators of k_h = {k_own:.3g} Pa/m³ differ by {abs(r[0] - 1) * 100:.2g} % in force: no pulse of "
+              f"accumulators of k_h = {_e(k_own)} Pa/m³ differ by {abs(r[0] - 1) * 100:.2g} % in force: no pulse of "
               f"this grid stays in the small-signal range of this actuator.", d,
               lambda d: abs(d["ratio"][0] - 1.0) > d["small"] and d["v"][0] == min(d["v"]), rule))]
     j = int(np.argmax(v))
     g_f, s_f = float(f.gas_max_disturbance_force.iloc[j]), float(f.spring_max_disturbance_force.iloc[j])
-    p_peak = float(f.gas_peak_pressure.iloc[j])
+    c = int(f.gas_peak_chamber.iloc[j])
+    p_peak = float(f[f"gas_peak_pressure_{c}"].iloc[j])
     dl = dict(d, j=j, gas_force=g_f, spring_force=s_f, peak=p_peak, seat_closed=bool(seat[j] <= 0))
     more = r[j] > 1.0 + MORE
     said.append(ctx.claim(Claim(
         "hardware.amplitude_largest", f"At the largest pulse (v = {v[j]:.3g} m/s) the gas accumulators transmit "
-        f"{r[j]:.3g} times the springs' force ({g_f / 1e3:.3g} against {s_f / 1e3:.3g} kN){';' if more else ','} the "
-        f"compressed chamber reaches {p_peak / 1e6:.3g} MPa, where the gas is {stiff[j]:.3g} times as stiff as at rest "
+        f"{r[j]:.3f} times the springs' force ({g_f / 1e3:.3g} against {s_f / 1e3:.3g} kN){';' if more else ','} "
+        f"chamber {c} reaches {p_peak / 1e6:.3g} MPa, where the gas is {stiff[j]:.3g} times as stiff as at rest "
         f"(k_h grows as p^(1+1/n) along the charge curve){'' if seat[j] > 0 else ', and a poppet closes'}.", dl,
         lambda d: (d["j"] == int(np.argmax(d["v"])) and d["ratio"][d["j"]] == d["gas_force"] / d["spring_force"]
                    and bool(d["seat"][d["j"]] <= 0) == d["seat_closed"]),
-        "the row of the largest peak velocity: force_ratio, the forces, gas_peak_pressure, gas_stiffening, seat")))
+        "the row of the largest peak velocity: force_ratio, the forces, the peak pressure of gas_peak_chamber, "
+        "gas_stiffening, seat")))
     return " ".join(t for t in said if t)
 
 
@@ -290,7 +298,7 @@ linearise to the same model. Rise time of the step and the largest disturbance f
 {figure(pics["hardware_accumulators"], "spring vs gas accumulators")}
 <p>{_rise_claims(ctx, a)} {_force_claims(ctx, a)}</p>
 {acc_html}
-<p>The same pair at the actuator's own accumulator stiffness (k_h = {st.amplitude_stiffness:.3g} Pa/m³) under sin²
+<p>The same pair at the actuator's own accumulator stiffness (k_h = {_e(st.amplitude_stiffness)} Pa/m³) under sin²
 pulses from {st.amplitudes.peak_velocity.iloc[0]:.3g} to {st.amplitudes.peak_velocity.iloc[-1]:.3g} m/s peak:</p>
 {figure(pics["hardware_amplitude"], "disturbance amplitude sweep")}
 <p>{_amplitude_claims(ctx, st.amplitudes, st.amplitude_stiffness)}</p>

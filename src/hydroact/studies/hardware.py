@@ -39,18 +39,18 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = [
-    "HardwareStudy",
     "PRECHARGE_RATIO",
     "RELIEF_BAND",
     "VOLUMETRIC_EFFICIENCY",
+    "HardwareStudy",
     "accumulator_comparison",
     "amplitude_sweep",
     "equal_stiffness_pair",
+    "own_stiffness",
     "plot_accumulators",
     "plot_amplitudes",
     "plot_supply",
     "port_of",
-    "own_stiffness",
     "rest_pressures",
     "run_study",
     "study_grids",
@@ -201,7 +201,8 @@ def _run_rows(acts: list[Actuator], exp: Step | Disturbance, kind: str) -> list[
             row["max_disturbance_force"] = max_disturbance_force(res)
             t0 = exp.start_time  # type: ignore[union-attr]
             on = (res.t >= t0) & (res.t <= t0 + exp.pulse_duration)  # type: ignore[union-attr]
-        row["peak_pressure"] = float(max(np.max(res["p1"][on]), np.max(res["p2"][on])))
+        row["peak_pressure_1"], row["peak_pressure_2"] = (float(np.max(res[f"p{i}"][on])) for i in (1, 2))
+        row["peak_pressure"] = max(row["peak_pressure_1"], row["peak_pressure_2"])
         if isinstance(act.accumulator_1, GasAccumulator) and isinstance(act.accumulator_2, GasAccumulator):
             row.update(_gas_row(res, 1, on))
             row.update(_gas_row(res, 2, on))
@@ -211,6 +212,8 @@ def _run_rows(acts: list[Actuator], exp: Step | Disturbance, kind: str) -> list[
                        supply_sag=float(p[0] - p.min()))
             if "relief_supply" in res.names:
                 row["min_relief_opening"] = float(np.min(res["relief_supply"]))
+        if "p_return" in res.names:  # the tank line: every relief drains into it
+            row["rest_return_pressure"] = float(res["p_return"][0])
         rows.append(row)
     return rows
 
@@ -280,10 +283,11 @@ def amplitude_sweep(actuator: Actuator, stiffness: float, peak_velocities: Seque
     """Maximum disturbance force of the equal-stiffness spring and gas pair against the pulse's peak velocity.
 
     Columns: ``peak_velocity`` [m/s], ``displacement`` (the pulse's travel, ``v T/2``) [m];
-    per type (``spring_`` / ``gas_``): ``max_disturbance_force`` [N], ``peak_pressure`` [Pa] (while the
-    pulse acts),
+    per type (``spring_`` / ``gas_``): ``max_disturbance_force`` [N], ``peak_pressure`` [Pa] (either
+    chamber's, while the pulse acts), ``gas_peak_pressure_1``, ``gas_peak_pressure_2`` [Pa] and
+    ``gas_peak_chamber`` (the chamber compressed furthest over its rest pressure),
     ``settled``; ``gas_min_fluid_share`` (<= 0: a poppet closed), ``gas_stiffening`` (the gas
-    stiffness at the run's peak chamber pressure over that at rest, ``(p_peak/p_rest)^(1+1/n)``
+    stiffness of that chamber at its peak pressure over that at rest, ``(p_peak/p_rest)^(1+1/n)``
     on the charge curve), ``force_ratio`` (gas over spring), ``error``.
 
     Parameters
@@ -309,19 +313,23 @@ def amplitude_sweep(actuator: Actuator, stiffness: float, peak_velocities: Seque
     disturbance = Disturbance() if disturbance is None else disturbance
     pressures, r, ell, ratio, n = _pair_setup(actuator, step)
     spring, gas = equal_stiffness_pair(actuator, float(stiffness), pressures, ratio, n, r, ell)
-    p_rest = max(pressures)
     rows = []
     for v in peak_velocities:
         exp = dataclasses.replace(disturbance, peak_velocity=float(v))
         s, g = _run_rows([spring, gas], exp, "disturbance")
+        # the chamber compressed furthest above its rest pressure: where the gas stiffens most
+        rise = [g.get(f"peak_pressure_{i}", math.nan) / pressures[i - 1] for i in (1, 2)]
+        c = 2 if rise[1] > rise[0] else 1
         rows.append({"peak_velocity": float(v), "displacement": float(v) * exp.pulse_duration / 2,
                      "spring_max_disturbance_force": s["max_disturbance_force"],
                      "gas_max_disturbance_force": g["max_disturbance_force"],
                      "spring_peak_pressure": s["peak_pressure"], "gas_peak_pressure": g["peak_pressure"],
+                     "gas_peak_pressure_1": g.get("peak_pressure_1", math.nan),
+                     "gas_peak_pressure_2": g.get("peak_pressure_2", math.nan), "gas_peak_chamber": c,
                      "spring_settled": s["settled"], "gas_settled": g["settled"],
                      "gas_min_fluid_share": min(g.get("min_fluid_share_1", math.nan),
                                                 g.get("min_fluid_share_2", math.nan)),
-                     "gas_stiffening": (g["peak_pressure"] / p_rest) ** (1.0 + 1.0 / n),
+                     "gas_stiffening": rise[c - 1] ** (1.0 + 1.0 / n),
                      "force_ratio": g["max_disturbance_force"] / s["max_disturbance_force"],
                      "error": "; ".join(e for e in (s["error"], g["error"]) if e)})
     return pd.DataFrame(rows)
@@ -391,7 +399,9 @@ def supply_sizing(actuator: Actuator, flows: Sequence[float], supply_gas_volumes
     Columns: ``pump_flow`` [m^3/s], ``supply_gas_volume`` [m^3] (0: no supply accumulator),
     ``rise_time``, ``overshoot``, ``settled``, ``rest_supply_pressure``, ``min_supply_pressure``,
     ``supply_sag`` (rest minus lowest supply-node pressure in the step) [Pa],
-    ``min_relief_opening`` [-] (0: the supply relief closed), ``ideal_rise_time`` [s],
+    ``min_relief_opening`` [-] (0: the supply relief closed), ``rest_return_pressure`` [Pa] (the
+    tank line's node at rest, NaN without a [tank]: the supply relief's flow at rest drains into it
+    and raises it), ``ideal_rise_time`` [s],
     ``ideal_settled``, ``rise_ratio`` (``rise_time / ideal_rise_time``), ``error``.
 
     Parameters
@@ -431,6 +441,7 @@ def supply_sizing(actuator: Actuator, flows: Sequence[float], supply_gas_volumes
                     "min_supply_pressure": row.get("min_supply_pressure", math.nan),
                     "supply_sag": row.get("supply_sag", math.nan),
                     "min_relief_opening": row.get("min_relief_opening", math.nan),
+                    "rest_return_pressure": row.get("rest_return_pressure", math.nan),
                     "ideal_rise_time": ideal["rise_time"], "ideal_settled": ideal["settled"],
                     "rise_ratio": row["rise_time"] / ideal["rise_time"],
                     "error": "; ".join(e for e in (row["error"], ideal["error"] and f"ideal: {ideal['error']}") if e)})
@@ -607,7 +618,8 @@ def _save(fig: Figure, path: str | Path | None, title: str) -> Figure:
 
 
 def plot_accumulators(df: pd.DataFrame, path: str | Path | None = None, title: str = "") -> Figure:
-    """Rise time and disturbance force against the hydraulic stiffness, spring and gas side by side.
+    """Rise time and disturbance force against the hydraulic stiffness, spring and gas side by side, and the
+    trade-off curve (force against rise time, one point per stiffness) of both types.
 
     Parameters
     ----------
@@ -622,7 +634,7 @@ def plot_accumulators(df: pd.DataFrame, path: str | Path | None = None, title: s
     -------
     matplotlib.figure.Figure
     """
-    fig, axes = _figure(2, 10.5)
+    fig, axes = _figure(3, 14.5)
     k = df.stiffness.to_numpy()
     for ax, col, fac, label in ((axes[0], "rise_time", 1e3, "rise time 10-90 % [ms]"),
                                 (axes[1], "max_disturbance_force", 1e-3, "max disturbance force [kN]")):
@@ -631,6 +643,14 @@ def plot_accumulators(df: pd.DataFrame, path: str | Path | None = None, title: s
                         label=f"{kind} accumulators")
         ax.set_xlabel("small-signal hydraulic stiffness at rest k_h [Pa/m³]")
         ax.set_ylabel(label)
+    for kind, style in (("spring", "o-"), ("gas", "s--")):
+        axes[2].plot(df[f"{kind}_rise_time"].to_numpy(dtype=float) * 1e3,
+                     df[f"{kind}_max_disturbance_force"].to_numpy(dtype=float) * 1e-3, style, ms=4,
+                     label=f"{kind} accumulators (one point per k_h)")
+    axes[2].set_xlabel("rise time 10-90 % [ms]")
+    axes[2].set_ylabel("max disturbance force [kN]")
+    axes[2].set_title("trade-off: lower left is better", fontsize=9)
+    for ax in axes:
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
     return _save(fig, path, title)
