@@ -14,7 +14,7 @@ from hydroact.config import read_config
 from hydroact.studies.hardware import run_study
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--preset", default="hardware_joint", help="bundled preset or TOML file (default hardware_joint)")
     ap.add_argument("--out", default="hardware_study", help="output folder (default hardware_study)")
@@ -24,8 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     study = run_study(cfg.actuator, cfg.experiment("step"), cfg.experiment("disturbance"), quick=args.quick)
     for path in study.write(args.out, title=cfg.actuator.name):
         print(path)
-    return 0
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    main()

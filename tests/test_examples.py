@@ -11,6 +11,7 @@ import runpy
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import hydroact as h
@@ -85,3 +86,17 @@ def test_stiffness_sweep_writes_a_resumable_sweep(tmp_path: Path, monkeypatch: p
     assert out.startswith("6 points: 6 ok, 0 failed")
     assert (tmp_path / "sweep" / "results.csv").is_file()
     assert out.count(" ok ") == 6
+
+
+def test_hardware_study_writes_its_tables_and_figures(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    import pandas as pd
+
+    out = _run("hardware_study.py", ["--preset", "default", "--out", str(tmp_path), "--quick"], monkeypatch, capsys)
+    names = ("hardware_accumulators", "hardware_amplitude", "hardware_supply")
+    assert out.split() == [str(tmp_path / f"{n}.{ext}") for n in names for ext in ("csv", "png")]
+    a = pd.read_csv(tmp_path / "hardware_accumulators.csv")
+    # the script's table is the library's: the gas volume of each stiffness from the gas law at the rest pressure
+    p = 8.15e6  # the default actuator's rest pressure
+    assert np.allclose(a.gas_volume_1, 1.4 * p / (a.stiffness * 0.75 ** (1 / 1.4)), rtol=1e-3)
+    assert (tmp_path / "hardware_supply.png").stat().st_size > 10_000
