@@ -271,8 +271,14 @@ def test_paper_quick_writes_a_self_contained_report(tmp_path: Path) -> None:
     assert text.count("<table") >= 6
     assert re.search(r"hydroact version</td><td>\d", text)
     for name in ("compliance.csv", "control_improvements.csv", "control_responses_table.csv", "design_example.csv",
-                 "pareto.csv", "fig4_5_compliance.png", "fig6_9_control_responses.png"):
+                 "pareto.csv", "fig4_5_compliance.png", "fig6_9_control_responses.png", "hardware_accumulators.csv",
+                 "hardware_amplitude.csv", "hardware_supply.csv", "fig_hardware_accumulators.png",
+                 "fig_hardware_amplitude.png", "fig_hardware_supply.png"):
         assert (tmp_path / "tmp" / name).is_file(), name
+    assert "Real hardware: gas vs spring accumulators of equal stiffness" in text
+    claims = json.loads((tmp_path / "tmp" / "claims.json").read_text(encoding="utf-8"))
+    shown = {c["key"] for c in claims if c["rendered"]}
+    assert {"hardware.rise_compare", "hardware.force_compare", "hardware.supply_worst"} <= shown
     assert 'src="fig' not in text                      # no links to outside files
 
 
