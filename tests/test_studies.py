@@ -373,3 +373,15 @@ def test_supply_sizing_approaches_the_ideal_supply_with_flow_and_accumulator() -
     # the rest supply pressure is the relief's regulated one: between its cracking and full-flow pressures
     assert ((df.rest_supply_pressure > 15.5e6) & (df.rest_supply_pressure < 16.5e6)).all()
     assert np.allclose(df.supply_sag, df.rest_supply_pressure - df.min_supply_pressure)
+
+
+def test_hardware_section_says_why_it_was_not_run_without_a_rest_state(tmp_path: Path) -> None:
+    from hydroact.config import read_config
+    from hydroact.report import hardware
+    from hydroact.report.context import PaperContext
+
+    cfg = read_config("default", ["piston.external_force=-50 kN"])  # six times the stall force: nothing holds it
+    ctx = PaperContext(config=cfg, out=tmp_path, quick=True, say=lambda s: None)
+    html = hardware.build(ctx)
+    assert "The hardware study was not run on this actuator" in html and "refused" in ctx.numbers["hardware"]
+    assert not ctx.claims.records and not list(tmp_path.iterdir())

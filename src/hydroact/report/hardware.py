@@ -262,8 +262,14 @@ def build(ctx: PaperContext) -> str:
     str
         The section's HTML after its heading.
     """
+    from ..errors import ParameterError, SteadyStateError
+
     act, out = ctx.actuator, ctx.out
-    st = run_study(act, ctx.step, ctx.disturbance, quick=ctx.quick)
+    try:
+        st = run_study(act, ctx.step, ctx.disturbance, quick=ctx.quick)
+    except (SteadyStateError, ParameterError) as exc:  # the study's pairs and pumps are built about the rest state
+        ctx.numbers["hardware"] = {"refused": str(exc)}
+        return f"<p>The hardware study was not run on this actuator: {esc(exc)}</p>"
     for name, df in (("hardware_accumulators", st.accumulators), ("hardware_amplitude", st.amplitudes),
                      ("hardware_supply", st.supply)):
         p = out / f"{name}.csv"
