@@ -98,3 +98,12 @@ def test_hardware_joint_comes_to_rest_in_both_experiments(preset: tuple, experim
     else:
         assert 0 < m["max_disturbance_force"] < act.stall_force
     assert np.all(np.isfinite(r.states))
+
+
+def test_hardware_joint_valve_play_does_not_limit_cycle_over_the_square_wave() -> None:
+    # 3 % play between command and opening in a position loop: the 10 s square wave must end at rest, not hunting
+    act, exps = load_config("hardware_joint")
+    r = h.simulate(act, exps["square"])
+    st = settling(r)
+    assert st.settled, st.reason
+    assert np.ptp(r["valve_play_s1"][r.t > 9.5]) < 0.01 * act.spool.max_stroke
