@@ -293,7 +293,9 @@ def _check(act: Actuator, p: np.ndarray, tab: np.ndarray, y: np.ndarray) -> None
     """Refuse a rest state that is not physical or that the valves cannot hold."""
     f = act.fluid
     floor = f.vapour_pressure + 3.0 * f.cavitation_width
-    for k, name in ((L.P1, "p1"), (L.P2, "p2")):
+    lay = blocks.layout_of(act)
+    nodes = [(k, lay.state_names[k]) for k, spec in enumerate(lay.extra, start=L.N_STATES) if spec.pressure]
+    for k, name in ((L.P1, "p1"), (L.P2, "p2"), *nodes):
         if y[k] < floor:
             raise SteadyStateError(
                 f"no physical steady state: {name} would be {y[k] / 1e6:.4g} MPa, at the cavitation floor "

@@ -46,6 +46,8 @@ from .layout import (
     K_CD,
     K_CTRL_KIND,
     K_EXT,
+    K_N_PRESS,
+    K_PRESS_STATES,
     K_LINE1,
     K_LINE2,
     K_PAMB,
@@ -392,3 +394,38 @@ def rest_sync(y, p):
     k = int(p[K_ACCS])
     if k >= 0 and int(p[k + A_THETA]) >= 0:
         y[int(p[k + A_THETA])] = 1.0
+
+
+@njit(inline="always", **_JIT)
+def _node_flow_factor(pres, p):
+    return p[K_BETA] / (fluid_modulus(pres, p) * cavitation_factor(pres, p[K_PVAP], p[K_PCAVW]))
+
+
+@njit(**_JIT)
+def rest_flow_factors(y, p, dy):
+    """Turn the rates of the hardware's node pressures in ``dy`` into net inflows over their
+    nominal capacitance ``V / beta``: multiplied by ``beta / (beta_e(p) f(p))``.
+
+    The rest-state search scales its residual rows by the nominal capacitance; at the
+    cavitation floor (or with entrained air at low pressure) the actual one is far larger, so a
+    node there would show a vanishing rate whatever flow still enters it (a false rest: a tank
+    line at 3 kPa with 0.29 L/s entering it). As the chambers' rows, the rows then measure flow.
+    """
+    n = int(p[K_N_PRESS])
+    k0 = int(p[K_PRESS_STATES])
+    for j in range(n):
+        i = int(p[k0 + j])
+        dy[i] *= _node_flow_factor(y[i], p)
+
+
+@njit(**_JIT)
+def rest_flow_rows(y, p, jac):
+    """The rows of :func:`rest_flow_factors`' states in a Jacobian, scaled alike (the capacitance's
+    own change, times a rate that vanishes at a root, is left out)."""
+    n = int(p[K_N_PRESS])
+    k0 = int(p[K_PRESS_STATES])
+    for j in range(n):
+        i = int(p[k0 + j])
+        f = _node_flow_factor(y[i], p)
+        for c in range(jac.shape[1]):
+            jac[i, c] *= f

@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from ..linalg import lu_factor, lu_solve
-from .hardware import rest_sync
+from .hardware import rest_flow_factors, rest_flow_rows, rest_sync
 from .hardware_jacobian import rest_chain
 from .jacobian import actuator_jacobian
 from .layout import (
@@ -66,10 +66,12 @@ def rest_residual(y, p, tab, free, row, dy, r):
 
     ``row[a]`` turns the rate of state ``free[a]`` into its dimensionless balance
     residual; chamber rows are first multiplied by the chamber's capacitance at
-    ``y``, so they measure net flow whatever the cavitation factor.
+    ``y``, so they measure net flow whatever the cavitation factor (the hardware's node
+    pressures likewise: :func:`hydroact.model.hardware.rest_flow_factors`).
     """
     rest_sync(y, p)
     rhs(-1.0, y, p, tab, -1.0, dy)
+    rest_flow_factors(y, p, dy)
     c1, c2 = chamber_capacitances(y, p)
     worst = 0.0
     for a in range(free.size):
@@ -112,6 +114,7 @@ def _jacobian(y, p, tab, free, row, scale, jac, work, dy, js):
     rest_sync(y, p)
     actuator_jacobian(-1.0, y, p, tab, -1.0, jac, work, dy)
     rest_chain(y, p, jac)
+    rest_flow_rows(y, p, jac)
     c1, c2 = chamber_capacitances(y, p)
     m = free.size
     for a in range(m):
