@@ -60,6 +60,16 @@ IDS = [c[0] for c in CASES]
 #: imperfections, entrained air) mixed in five configurations, a step and a disturbance each
 HARDWARE = reference_hardware_sample.configs()
 HW_CASES = reference_hardware_sample.cases()
+HW_LABELS = {c[0] for c in HW_CASES}
+# hydroact runs them at rtol 1e-9, the reference at 1e-10: the lines' node pressures ring at 1-10 kHz
+# and a seated gas accumulator's port rings against its chamber (lightly damped by the default inlet
+# resistance), which at 1e-10 takes hydroact past its step limit on one of them, and LSODA at 1e-9
+# is 1e-5 of a line node's scale off. hydroact's own change from 1e-9 to 1e-10 is 3e-7 .. 2e-6 of a
+# line node's scale, its difference from the reference at 1e-10 at most 2.6e-6 (bench/
+# reference_agreement.py --hardware): states are compared to 5e-6 of their scale, metrics to 1e-5.
+RTOL_HW = 1e-9
+RTOL_HW_REFERENCE = 1e-10
+TOL_HW = 5e-6
 
 
 PARAMS = [pytest.param(*c, id=c[0]) for c in CASES + HW_CASES]
@@ -204,7 +214,9 @@ def _pair(runs: dict, label: str, act: h.Actuator, exp):  # type: ignore[no-unty
     # sampled as finely as hydroact's metric grid, so that both read their metrics at the same resolution
     exp = replace(exp, sample_time=min(exp.sample_time, METRIC_SPACING))
     if label not in runs:
-        runs[label] = (h.simulate(act, exp, h.Rodas4(rtol=RTOL)), simulate_reference(act, exp, rtol=RTOL))
+        hw = label in HW_LABELS
+        runs[label] = (h.simulate(act, exp, h.Rodas4(rtol=RTOL_HW if hw else RTOL)),
+                       simulate_reference(act, exp, rtol=RTOL_HW_REFERENCE if hw else RTOL))
     return runs[label]
 
 
@@ -213,6 +225,7 @@ def test_metrics_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  #
     hy, rf = _pair(runs, label, act, exp)
     a, b = hy.metrics(), rf.metrics()
     assert a.keys() == b.keys()
+    tol = TOL_HW * 2 if label in HW_LABELS else TOL
     for k, va in a.items():
         vb = b[k]
         if k == "peak_time" and a["overshoot"] == 0.0:  # no overshoot, no peak (the reference times its plateau)
@@ -227,9 +240,9 @@ def test_metrics_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  #
             if a["overshoot"] > 0.5:
                 assert abs(va - vb) <= 1.0001 * exp.sample_time, k
         elif k == "overshoot":
-            assert va == pytest.approx(vb, rel=TOL, abs=1e-4), k  # percent
+            assert va == pytest.approx(vb, rel=tol, abs=1e-4), k  # percent
         elif k == "steady_state_error":
-            assert va == pytest.approx(vb, rel=TOL, abs=1e-9), k  # m
+            assert va == pytest.approx(vb, rel=tol, abs=1e-9), k  # m
         elif k in ("cavitation_time", "piston_stop_time") or k.startswith("accumulator_stop_time"):
             # a crossing of a level the signal approaches slowly (a pressure flattening towards the cavitation
             # floor) moves by a small share of an output interval between two accurate solutions
@@ -237,7 +250,7 @@ def test_metrics_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  #
         elif k.startswith("energy"):
             assert va == pytest.approx(vb, rel=1e-5, abs=1e-4), k  # J; throttle energies are small
         else:
-            assert va == pytest.approx(vb, rel=TOL), f"{k}: hydroact {va!r}, reference {vb!r}"
+            assert va == pytest.approx(vb, rel=tol), f"{k}: hydroact {va!r}, reference {vb!r}"
     if isinstance(exp, h.Step):
         assert 1e-3 < a["rise_time"] < 0.2
     else:
@@ -247,14 +260,15 @@ def test_metrics_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  #
 @pytest.mark.parametrize("label, act, exp", PARAMS)
 def test_trajectories_agree(runs: dict, label: str, act: h.Actuator, exp) -> None:  # type: ignore[no-untyped-def, type-arg]
     hy, rf = _pair(runs, label, act, exp)
+    tol = TOL_HW if label in HW_LABELS else TOL
     scale = ReferenceModel(act, exp).scales()
     near_cav = np.minimum(rf["p1"], rf["p2"]) < CAVITATION_MARGIN
     before = np.arange(hy.t.size) < (int(np.argmax(near_cav)) if near_cav.any() else hy.t.size)
     for n in rf.active:
         d = np.abs(hy[n] - rf[n]) / scale[n]
-        assert d[before].max() < TOL, f"{n}: {d[before].max():.3g} scales before any cavitation"
+        assert d[before].max() < tol, f"{n}: {d[before].max():.3g} scales before any cavitation"
         if n in ("x", "v", "integral_error"):  # the rest (valves too, under pressure-modulated laws) see p
-            assert d.max() < TOL, f"{n}: {d.max():.3g} scales"
+            assert d.max() < tol, f"{n}: {d.max():.3g} scales"
         else:
             assert d.max() < TOL_AFTER_CAVITATION, f"{n}: {d.max():.3g} scales"
     # every output; the first ones read come from the light path (the metrics' cheap outputs). Sizes per
@@ -264,4 +278,4 @@ def test_trajectories_agree(runs: dict, label: str, act: h.Actuator, exp) -> Non
         ref_out = rf[n][before]
         family = [m for m in L.OUTPUT_NAMES if m.split("_")[0] == n.split("_")[0]] if "_" in n else [n]
         size = max(max(float(np.max(np.abs(rf[m][before]))) for m in family), 1e-300)
-        assert np.max(np.abs(hy[n][before] - ref_out)) <= TOL * size, n
+        assert np.max(np.abs(hy[n][before] - ref_out)) <= tol * size, n

@@ -180,7 +180,14 @@ def metrics(run) -> dict[str, float]:  # type: ignore[no-untyped-def]
     for v in ("s1", "r1", "s2", "r2"):
         q = run[f"energy_throttle_{v}"]
         out[f"energy_throttle_{v}"] = float(q[-1] - q[0])
-    out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2"))
+    reliefs = [n for n in ("energy_relief_1", "energy_relief_2", "energy_relief_supply") if n in run.states]
+    for n in (*reliefs, "energy_pump"):
+        if n in run.states:
+            q = run[n]
+            out[n] = float(q[-1] - q[0])
+    # a relief throttles its flow as a metering valve does: its loss counts in the throttling total
+    out["energy_throttle_total"] = sum(out[f"energy_throttle_{v}"] for v in ("s1", "r1", "s2", "r2")) + sum(
+        out[n] for n in reliefs)
     out.update(travel(run))
     out.update(limits(run))
     out["settled"] = settled(run)

@@ -140,8 +140,20 @@ _HARDWARE_PRESSURES = (
 def hardware_pressures(ax: Any, result: "Signals", t: Any) -> str:
     """Draw the optional hardware's node pressures of ``result`` on ``ax`` [MPa] over ``t`` [ms].
 
-    Returns ``"nominal "`` when a pump or a tank line sets the supply or return pressure (the
-    configured levels are then nominal), else ``""``.
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The pressure panel.
+    result : Signals
+        A result (any object with ``names`` and signals by name).
+    t : ndarray
+        Times to plot against [ms].
+
+    Returns
+    -------
+    str
+        ``"nominal "`` when a pump or a tank line sets the supply or return pressure (the
+        configured levels are then nominal), else ``""``.
     """
     names = set(getattr(result, "names", ()))
     for name, color, ls, label in _HARDWARE_PRESSURES:

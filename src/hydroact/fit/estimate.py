@@ -325,6 +325,9 @@ def fit(sets: list[FitSet], free: list[FreeParameter], options: FitOptions | Non
             raise FitError(f"--free {k}: given twice")
         section = k.partition(".")[0]
         if section not in ("lag", "start") and not any(applies(k, fs.actuator) for fs in sets):
+            if section == "accumulators":
+                raise FitError(f"--free {k}: has no effect on the fitted channels: accumulator_1 and accumulator_2 "
+                               "are absent (rigid walls) in every data set's configuration")
             raise FitError(f"--free {k}: {section} is absent from every data set's configuration; add it first "
                            f"(a [{section}] table or --set {section}.present=true)")
         name = k.partition(".")[2]  # accumulators.FIELD frees both accumulators' field (as in sweeps)

@@ -411,6 +411,7 @@ def build(act: Actuator, n_core_params: int = L.N_PARAMS) -> Layout:
     slots = _absent_slots(act, thetas)
     slots.update(b.slots)
     slots[L.K_EXT] = 1.0
+    slots[L.K_PROBLEM] = float(L.PROBLEM_ACTUATOR_HARDWARE)
     press = [L.N_STATES + i for i, s in enumerate(b.states) if s.pressure]
     if press:
         slots[L.K_PRESS_STATES] = float(n_core_params + params.size)

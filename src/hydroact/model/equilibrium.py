@@ -293,13 +293,19 @@ def _check(act: Actuator, p: np.ndarray, tab: np.ndarray, y: np.ndarray) -> None
     """Refuse a rest state that is not physical or that the valves cannot hold."""
     f = act.fluid
     floor = f.vapour_pressure + 3.0 * f.cavitation_width
-    lay = blocks.layout_of(act)
-    nodes = [(k, lay.state_names[k]) for k, spec in enumerate(lay.extra, start=L.N_STATES) if spec.pressure]
-    for k, name in ((L.P1, "p1"), (L.P2, "p2"), *nodes):
+    for k, name in ((L.P1, "p1"), (L.P2, "p2")):
         if y[k] < floor:
             raise SteadyStateError(
                 f"no physical steady state: {name} would be {y[k] / 1e6:.4g} MPa, at the cavitation floor "
                 f"({f.vapour_pressure:.4g} Pa + 3 transition widths)"
+            )
+    # a hardware node (line, pump, tank line) within one width of the vapour pressure is vapour, not oil
+    lay = blocks.layout_of(act)
+    for k, spec in enumerate(lay.extra, start=L.N_STATES):
+        if spec.pressure and y[k] < f.vapour_pressure + f.cavitation_width:
+            raise SteadyStateError(
+                f"no physical steady state: {spec.name} would be {y[k] / 1e6:.4g} MPa, at the cavitation floor "
+                f"({f.vapour_pressure:.4g} Pa + 1 transition width)"
             )
     dy = np.empty(y.size)
     out = np.empty(blocks.layout_of(act).n_outputs)

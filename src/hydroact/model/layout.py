@@ -106,6 +106,12 @@ PARAMS = (
 )
 
 
+#: problem codes (``p[K_PROBLEM]``) of the actuator for the compiled integrator: the core alone, or with
+#: optional hardware (whose node pressures the domain check then also guards)
+PROBLEM_ACTUATOR = 0
+PROBLEM_ACTUATOR_HARDWARE = 4
+
+
 def _offsets(table: tuple[tuple[str, int], ...]) -> tuple[dict[str, int], int]:
     out, k = {}, 0
     for name, size in table:

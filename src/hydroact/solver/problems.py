@@ -13,6 +13,7 @@ import math
 from numba import njit
 
 from ..model.jacobian import actuator_jacobian, actuator_time_derivative
+from ..model.layout import PROBLEM_ACTUATOR, PROBLEM_ACTUATOR_HARDWARE
 from ..model.rhs import rhs as actuator_rhs
 from .domain import actuator_atol, actuator_limits, hardware_within, near_floor, within_limits
 
@@ -23,7 +24,10 @@ from .domain import actuator_atol, actuator_limits, hardware_within, near_floor,
 # depend on which caller compiled it first
 _JIT = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
 
-ACTUATOR = 0
+ACTUATOR = PROBLEM_ACTUATOR
+# the actuator with optional hardware: the same model; the domain check also guards the hardware's nodes
+# (a code of its own, so that the core's stages do not pay for that check: 6 % of an integration)
+ACTUATOR_HARDWARE = PROBLEM_ACTUATOR_HARDWARE
 PROTHERO_ROBINSON = 1   # y' = lam (y - sin t) + cos t, exact y = sin t;  p[1] = lam
 DAMPED_OSCILLATOR = 2   # y'' + 2 zeta w y' + w^2 y = 0;  p[1] = w, p[2] = zeta
 # y' = lam (y^2 - s^2) + s', s = 1 + sin(t)/2, exact y = s; p[1] = lam < 0. Its Jacobian 2 lam y changes
@@ -35,7 +39,7 @@ NONLINEAR_PR = 3
 def problem_rhs(t, y, p, tab, t_seg, dy):
     """Right-hand side of problem ``int(p[0])``."""
     k = int(p[0])
-    if k == ACTUATOR:
+    if k == ACTUATOR or k == ACTUATOR_HARDWARE:
         actuator_rhs(t, y, p, tab, t_seg, dy)
     elif k == PROTHERO_ROBINSON:
         dy[0] = p[1] * (y[0] - math.sin(t)) + math.cos(t)
@@ -55,7 +59,7 @@ def problem_jacobian(t, y, p, tab, t_seg, jac, work, dy):
     """Analytic Jacobian of problem ``int(p[0])`` into ``jac`` and its right-hand side
     at the same point into ``dy``; False (nothing written) if it has none."""
     k = int(p[0])
-    if k == ACTUATOR:
+    if k == ACTUATOR or k == ACTUATOR_HARDWARE:
         return actuator_jacobian(t, y, p, tab, t_seg, jac, work, dy)
     return False
 
@@ -64,7 +68,7 @@ def problem_jacobian(t, y, p, tab, t_seg, jac, work, dy):
 def problem_time_derivative(t, y, p, tab, t_seg, ft):
     """Analytic explicit time derivative of problem ``int(p[0])``; False if none."""
     k = int(p[0])
-    if k == ACTUATOR:
+    if k == ACTUATOR or k == ACTUATOR_HARDWARE:
         return actuator_time_derivative(t, y, p, tab, t_seg, ft)
     return False
 
@@ -73,7 +77,7 @@ def problem_time_derivative(t, y, p, tab, t_seg, ft):
 def problem_limits(p, lim):
     """Bounds of the physical domain of problem ``int(p[0])`` into ``lim`` (length :data:`N_LIMITS`,
     computed once per run); the reference problems have none."""
-    if int(p[0]) == ACTUATOR:
+    if int(p[0]) == ACTUATOR or int(p[0]) == ACTUATOR_HARDWARE:
         actuator_limits(p, lim)
     else:
         for i in range(lim.size):
@@ -84,7 +88,10 @@ def problem_limits(p, lim):
 def problem_in_domain(y, p, lim, stage):
     """Whether ``y`` lies in the physical domain of problem ``int(p[0])`` (a trial stage if
     ``stage``, else a step's result), ``lim`` from :func:`problem_limits`."""
-    if int(p[0]) == ACTUATOR:
+    k = int(p[0])
+    if k == ACTUATOR:
+        return within_limits(y, lim, stage)
+    if k == ACTUATOR_HARDWARE:
         return within_limits(y, lim, stage) and hardware_within(y, p, lim, stage)
     return True
 
@@ -93,7 +100,7 @@ def problem_in_domain(y, p, lim, stage):
 def problem_near_floor(y, p, lim):
     """Whether ``y`` is in a phase problem ``int(p[0])`` wants run implicitly (an actuator chamber
     near its cavitation floor), ``lim`` from :func:`problem_limits`."""
-    if int(p[0]) == ACTUATOR:
+    if int(p[0]) == ACTUATOR or int(p[0]) == ACTUATOR_HARDWARE:
         return near_floor(y, lim)
     return False
 
@@ -102,7 +109,7 @@ def problem_near_floor(y, p, lim):
 def problem_atol(y, ynew, p, atol, rtol, floor_relative, out):
     """Absolute tolerances of the error test of step ``y -> ynew`` of problem ``int(p[0])``
     into ``out``: ``atol``, tightened where the problem says its states need it."""
-    if int(p[0]) == ACTUATOR:
+    if int(p[0]) == ACTUATOR or int(p[0]) == ACTUATOR_HARDWARE:
         actuator_atol(y, ynew, p, atol, rtol, floor_relative, out)
     else:
         for i in range(atol.size):
