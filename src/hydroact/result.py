@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .errors import SimulationError
-from .model import layout as L
+
 
 if TYPE_CHECKING:
     import pandas as pd

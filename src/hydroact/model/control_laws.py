@@ -101,17 +101,18 @@ def independent_areas(u, p1, p2, p):
 
 
 @njit(inline="always", **_JIT)
-def control_law(kind, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p):
+def control_law(kind, x_d, f_d, x, v, p1, p2, f_load, f_hyd, z, p, ext):
     """Commands for controller ``kind``: ``(u, dz/dt, c_s1, c_r1, c_s2, c_r2)``.
 
     Channel commands are the spool position [m] (the same for all four channels)
     under fixed-area control, and the four areas [m^2] under independent control; a
-    valve dead band (:func:`hydroact.physics.dead_band`) acts between ``u`` and them.
+    valve dead band (:func:`hydroact.physics.dead_band`) acts between ``u`` and them (``ext``, a
+    constant where inlined: whether the configuration may have one, see :mod:`hydroact.model.blocks`).
     """
     e = x_d - x
     p_load = f_hyd / p[K_A1]
     u, dz = feedback(p, K_CTRL, e, z, v, f_d - f_load, p_load)
-    ud = dead_band(u, p[K_DEAD_BAND]) if p[K_DEAD_BAND] > 0.0 else u  # the valve's, after the law
+    ud = dead_band(u, p[K_DEAD_BAND]) if ext and p[K_DEAD_BAND] > 0.0 else u  # the valve's, after the law
     if kind == KIND_FIXED_AREA:
         xs = ud * p[K_XSMAX]
         return u, dz, xs, xs, xs, xs

@@ -418,7 +418,7 @@ def _jacobian(t, y, p, tab, t_seg, jac, work, dy, ext):
     db = p[K_DEAD_BAND]
     ud = u
     s_db = 1.0
-    if db > 0.0:  # the valve's dead band between u and the channel commands
+    if ext and db > 0.0:  # the valve's dead band between u and the channel commands
         ud = dead_band(u, db)
         s_db = 1.0 / (1.0 - 0.5 * db) if abs(u) > 0.5 * db else 0.0
     cols = (X, V, P1, P2, Z)

@@ -314,7 +314,7 @@ def write_rates(t, y, p, tab, t_seg, acc, n1, n2, c1, c2, f_hyd, f_load,
     x_d, f_d = commands(t, t_seg, p, tab)
     kind = int(p[K_CTRL_KIND])
     # the independent-area law meters on the drops the valves see: at their ports (a line's first node)
-    u, dz, c0, c1, c2, c3 = control_law(kind, x_d, f_d, y[X], v, pv1, pv2, f_load, f_hyd, y[Z], p)
+    u, dz, c0, c1, c2, c3 = control_law(kind, x_d, f_d, y[X], v, pv1, pv2, f_load, f_hyd, y[Z], p, ext)
     dy[Z] = dz
     nch = 1 if kind == KIND_FIXED_AREA else 4
     order2 = p[K_SVORDER] > 1.5
