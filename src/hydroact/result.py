@@ -10,7 +10,6 @@ import numpy as np
 
 from .errors import SimulationError
 
-
 if TYPE_CHECKING:
     import pandas as pd
 
