@@ -193,7 +193,7 @@ def load_numba_registries() -> None:
 
 
 #: The notice printed when a command starts compiling (tests filter stderr lines starting with its first words).
-COMPILE_NOTICE = "compiling the model (first run only, about a minute)..."
+COMPILE_NOTICE = "compiling the model (first run only, about two minutes on 2 cores)..."
 
 
 class CompileWatch:

@@ -56,7 +56,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
         return 0
     if not compiler_available():
         raise UserError(NO_COMPILER)
-    print("building the ahead-of-time core (numba compiles first if its cache is cold: about a minute)...",
+    print("building the ahead-of-time core (numba compiles first if its cache is cold: about two minutes on 2 cores)...",
           flush=True)
     try:
         built = build(force=args.force)
