@@ -178,7 +178,7 @@ def _relief(b: _Builder, r: object, name: str, drain: float, q_full: float) -> i
 def _later_quadrature(b: _Builder, name: str, unit: str) -> int:
     """Reserve a quadrature; quadratures are moved behind every other state in :func:`build`."""
     b.quads.append((name, unit))
-    return -len(b.quads)  # a placeholder, resolved in build()
+    return -len(b.quads)  # negative: the n-th quadrature; build() writes its state index once all states are placed
 
 
 def _accumulator_block(acc: object, act: Actuator, ix: int, theta: int) -> list[float]:
@@ -402,7 +402,7 @@ def build(act: Actuator, n_core_params: int = L.N_PARAMS) -> Layout:
     if not ext:
         return Layout(L.STATE_NAMES, L.STATE_UNITS, L.OUTPUT_NAMES, L.OUTPUT_UNITS,
                       slots=_absent_slots(act, thetas))
-    # quadratures go behind every other state; resolve their placeholders
+    # quadratures go behind every other state; write their state indices into the blocks that name them
     quad_index = {}
     for j, (name, unit) in enumerate(b.quads):
         quad_index[-(j + 1)] = b.state(StateSpec(name, unit, 1.0, kind="quadrature"))

@@ -46,10 +46,9 @@ from .layout import (
     K_CD,
     K_CTRL_KIND,
     K_EXT,
-    K_N_PRESS,
-    K_PRESS_STATES,
     K_LINE1,
     K_LINE2,
+    K_N_PRESS,
     K_PAMB,
     K_PCAVW,
     K_PLAM,
@@ -57,6 +56,7 @@ from .layout import (
     K_PLAY_W0,
     K_PR1,
     K_PR2,
+    K_PRESS_STATES,
     K_PS1,
     K_PS2,
     K_PUMP,
@@ -121,32 +121,38 @@ def node_capacitance(vol, inv_wall, pres, p):
     return vol * (1.0 / fluid_modulus(pres, p) + inv_wall) / cavitation_factor(pres, p[K_PVAP], p[K_PCAVW])
 
 
-@njit(inline="never", **_JIT)
-def node_pressures(y, p):
-    """Pressures the valves see: ``(ps1, ps2, pr1, pr2, pv1, pv2)``."""
-    ps1 = p[K_PS1]
-    ps2 = p[K_PS2]
-    pr1 = p[K_PR1]
-    pr2 = p[K_PR2]
-    pv1 = y[P1]
-    pv2 = y[P2]
+@njit(inline="always", **_JIT)
+def node_columns(p):
+    """State indices of the nodes the valves join, ``-1`` for a constant pressure:
+    ``(supply 1, supply 2, return 1, return 2, port 1, port 2)``."""
+    cs1 = cs2 = cr1 = cr2 = -1
+    cv1 = P1
+    cv2 = P2
     k = int(p[K_PUMP])
     if k >= 0:
-        psup = y[int(p[k + PU_STATE]) + 1]
+        s = int(p[k + PU_STATE]) + 1
         if p[k + PU_FEED1] > 0.5:
-            ps1 = psup
+            cs1 = s
         if p[k + PU_FEED2] > 0.5:
-            ps2 = psup
+            cs2 = s
     k = int(p[K_TANK])
     if k >= 0:
-        pr1 = pr2 = y[int(p[k + TK_STATE])]
+        cr1 = cr2 = int(p[k + TK_STATE])
     k = int(p[K_LINE1])
     if k >= 0:
-        pv1 = y[int(p[k + LN_STATE])]
+        cv1 = int(p[k + LN_STATE])
     k = int(p[K_LINE2])
     if k >= 0:
-        pv2 = y[int(p[k + LN_STATE])]
-    return ps1, ps2, pr1, pr2, pv1, pv2
+        cv2 = int(p[k + LN_STATE])
+    return cs1, cs2, cr1, cr2, cv1, cv2
+
+
+@njit(inline="never", **_JIT)
+def node_pressures(y, p):
+    """Pressures the valves see: ``(ps1, ps2, pr1, pr2, pv1, pv2)``, from the nodes of :func:`node_columns`."""
+    cs1, cs2, cr1, cr2, cv1, cv2 = node_columns(p)
+    return (y[cs1] if cs1 >= 0 else p[K_PS1], y[cs2] if cs2 >= 0 else p[K_PS2],
+            y[cr1] if cr1 >= 0 else p[K_PR1], y[cr2] if cr2 >= 0 else p[K_PR2], y[cv1], y[cv2])
 
 
 @njit(inline="never", **_JIT)

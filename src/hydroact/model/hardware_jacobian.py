@@ -66,8 +66,6 @@ from .layout import (
     P1,
     P2,
     PU_E_STATE,
-    PU_FEED1,
-    PU_FEED2,
     PU_FLOW,
     PU_LEAK,
     PU_RLINE,
@@ -141,32 +139,6 @@ def chamber_extra_partials(p1, p2, p):
         e2 = 0.5 * p[k + LN_VOL] * (g + p[k + LN_WALL])
         de2 = 0.5 * p[k + LN_VOL] * dg
     return e1, de1, e2, de2
-
-
-@njit(inline="always", **_JIT)
-def node_columns(p):
-    """State indices of the nodes the valves join, ``-1`` for a constant pressure:
-    ``(supply 1, supply 2, return 1, return 2, port 1, port 2)``."""
-    cs1 = cs2 = cr1 = cr2 = -1
-    cv1 = P1
-    cv2 = P2
-    k = int(p[K_PUMP])
-    if k >= 0:
-        s = int(p[k + PU_STATE]) + 1
-        if p[k + PU_FEED1] > 0.5:
-            cs1 = s
-        if p[k + PU_FEED2] > 0.5:
-            cs2 = s
-    k = int(p[K_TANK])
-    if k >= 0:
-        cr1 = cr2 = int(p[k + TK_STATE])
-    k = int(p[K_LINE1])
-    if k >= 0:
-        cv1 = int(p[k + LN_STATE])
-    k = int(p[K_LINE2])
-    if k >= 0:
-        cv2 = int(p[k + LN_STATE])
-    return cs1, cs2, cr1, cr2, cv1, cv2
 
 
 @njit(inline="always", **_JIT)

@@ -17,14 +17,21 @@ from numba import njit
 
 from ..physics import cavitation_factor, dead_band, orifice_flow
 from .control_laws import KIND_FIXED_AREA, independent_areas
-from .hardware import fluid_modulus, hardware_rates, node_pressures, play_openings, port_inflows, saturated
+from .hardware import (
+    fluid_modulus,
+    hardware_rates,
+    node_columns,
+    node_pressures,
+    play_openings,
+    port_inflows,
+    saturated,
+)
 from .hardware_jacobian import (
     accumulator_partials,
     chamber_extra_partials,
     compliance_partials,
     hardware_jacobian,
     node_capacitance_at,
-    node_columns,
     port_capacitance,
 )
 from .layout import (
